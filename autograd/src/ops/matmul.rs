@@ -1,0 +1,160 @@
+//! Matrix products on faer, over the tape's own memory.
+
+use super::Op;
+use crate::error::{Error, Result};
+use crate::scalar::{MatMut, MatRef, Scalar};
+use crate::shape::Shape;
+use crate::tape::{GradContext, Tape, Var};
+
+fn mat<S>(data: &[S], rows: usize, cols: usize, transposed: bool) -> MatRef<'_, S> {
+    MatRef {
+        data,
+        rows,
+        cols,
+        transposed,
+    }
+}
+
+fn mat_mut<S>(data: &mut [S], rows: usize, cols: usize) -> MatMut<'_, S> {
+    MatMut { data, rows, cols }
+}
+
+fn matrix_dims(op: &'static str, a: Shape, b: Shape) -> Result<(usize, usize)> {
+    match a.dims() {
+        [r, c] => Ok((*r, *c)),
+        _ => Err(Error::ShapeMismatch {
+            op,
+            lhs: a,
+            rhs: b,
+            reason: "the left operand must be a 2-D matrix",
+        }),
+    }
+}
+
+/// C = A·B: dA += dC·Bᵀ, dB += Aᵀ·dC.
+pub(crate) fn matmul_backward<S: Scalar>(a: usize, b: usize, gy: &[S], ctx: &mut GradContext<'_, S>) {
+    let nodes = ctx.nodes;
+    let (av, bv) = (&nodes[a].value, &nodes[b].value);
+    let (m, k, n) = (av.dims()[0], av.dims()[1], bv.dims()[1]);
+    if ctx.wants(a) {
+        S::gemm(mat_mut(&mut ctx.grads[a], m, k), mat(gy, m, n, false), mat(bv.data(), k, n, true), true);
+    }
+    if ctx.wants(b) {
+        S::gemm(mat_mut(&mut ctx.grads[b], k, n), mat(av.data(), m, k, true), mat(gy, m, n, false), true);
+    }
+}
+
+/// Y = X·Wᵀ + b: dX += dY·W, dW += dYᵀ·X, db += Σ_rows dY.
+pub(crate) fn linear_backward<S: Scalar>(
+    x: usize,
+    w: usize,
+    b: Option<usize>,
+    gy: &[S],
+    ctx: &mut GradContext<'_, S>,
+) {
+    let nodes = ctx.nodes;
+    let (xv, wv) = (&nodes[x].value, &nodes[w].value);
+    let (rows, fan_in, fan_out) = (xv.dims()[0], xv.dims()[1], wv.dims()[0]);
+    if ctx.wants(x) {
+        S::gemm(
+            mat_mut(&mut ctx.grads[x], rows, fan_in),
+            mat(gy, rows, fan_out, false),
+            mat(wv.data(), fan_out, fan_in, false),
+            true,
+        );
+    }
+    if ctx.wants(w) {
+        S::gemm(
+            mat_mut(&mut ctx.grads[w], fan_out, fan_in),
+            mat(gy, rows, fan_out, true),
+            mat(xv.data(), rows, fan_in, false),
+            true,
+        );
+    }
+    if let Some(b) = b.filter(|&b| ctx.wants(b)) {
+        let gb = &mut ctx.grads[b];
+        for row in gy.chunks_exact(fan_out) {
+            super::add_into(gb, row);
+        }
+    }
+}
+
+impl<S: Scalar> Tape<S> {
+    /// The matrix product of `a` `[M, K]` and `b` `[K, N]`, giving `[M, N]`.
+    /// Gradients: dA = dC·Bᵀ, dB = Aᵀ·dC.
+    pub fn matmul(&mut self, a: Var, b: Var) -> Result<Var> {
+        let (ia, ib) = (self.index(a)?, self.index(b)?);
+        let (sa, sb) = (self.shape(a)?, self.shape(b)?);
+        let (m, k) = matrix_dims("matmul", sa, sb)?;
+        let n = match sb.dims() {
+            [kb, n] if *kb == k => *n,
+            _ => {
+                return Err(Error::ShapeMismatch {
+                    op: "matmul",
+                    lhs: sa,
+                    rhs: sb,
+                    reason: "the right operand must be a 2-D matrix with as many rows as the left has columns",
+                })
+            }
+        };
+        let shape = Shape::new(&[m, n])?;
+        Ok(self.record(Op::Matmul { a: ia, b: ib }, shape, &[ia, ib], |inp, out| {
+            S::gemm(
+                mat_mut(out.value, m, n),
+                mat(inp.value(ia), m, k, false),
+                mat(inp.value(ib), k, n, false),
+                false,
+            )
+        }))
+    }
+
+    /// PyTorch's `F.linear`: `x` `[B, in]`, `weight` `[out, in]`, optional
+    /// `bias` `[out]`, giving y = x·Wᵀ + b of shape `[B, out]` in one node.
+    /// Gradients: dx = dy·W, dW = dyᵀ·x, db = Σ over the batch of dy.
+    pub fn linear(&mut self, x: Var, weight: Var, bias: Option<Var>) -> Result<Var> {
+        let (ix, iw) = (self.index(x)?, self.index(weight)?);
+        let (sx, sw) = (self.shape(x)?, self.shape(weight)?);
+        let (rows, fan_in) = matrix_dims("linear", sx, sw)?;
+        let fan_out = match sw.dims() {
+            [o, i] if *i == fan_in => *o,
+            _ => {
+                return Err(Error::ShapeMismatch {
+                    op: "linear",
+                    lhs: sx,
+                    rhs: sw,
+                    reason: "the weight must be [out, in] with `in` equal to the input's columns",
+                })
+            }
+        };
+        let ib = match bias {
+            Some(b) => {
+                let sb = self.shape(b)?;
+                if sb.dims() != [fan_out] {
+                    return Err(Error::ShapeMismatch {
+                        op: "linear",
+                        lhs: sw,
+                        rhs: sb,
+                        reason: "the bias must be [out]",
+                    });
+                }
+                Some(self.index(b)?)
+            }
+            None => None,
+        };
+        let shape = Shape::new(&[rows, fan_out])?;
+        let deps = [ix, iw, ib.unwrap_or(ix)];
+        Ok(self.record(Op::Linear { x: ix, w: iw, b: ib }, shape, &deps, |inp, out| {
+            if let Some(ib) = ib {
+                for row in out.value.chunks_exact_mut(fan_out) {
+                    row.copy_from_slice(inp.value(ib));
+                }
+            }
+            S::gemm(
+                mat_mut(out.value, rows, fan_out),
+                mat(inp.value(ix), rows, fan_in, false),
+                mat(inp.value(iw), fan_out, fan_in, true),
+                ib.is_some(),
+            )
+        }))
+    }
+}

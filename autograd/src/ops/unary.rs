@@ -1,0 +1,277 @@
+//! Elementwise functions of one tensor, and the affine map `scale·x + shift`
+//! behind the scalar ops.
+
+use super::Op;
+use crate::error::{invalid, Result};
+use crate::scalar::Scalar;
+use crate::tape::{GradContext, Tape, Var};
+
+/// An elementwise function y = f(x). Each variant's doc gives f and its
+/// derivative f′, which the backward rule multiplies into the upstream gradient.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Unary<S> {
+    /// y = −x; f′ = −1.
+    Neg,
+    /// y = eˣ; f′ = y.
+    Exp,
+    /// y = ln x; f′ = 1/x.
+    Log,
+    /// y = √x; f′ = 1/(2y).
+    Sqrt,
+    /// y = xᵖ; f′ = p·xᵖ⁻¹.
+    Pow(S),
+    /// y = x²; f′ = 2x.
+    Square,
+    /// y = |x|; f′ = sign(x) (0 at 0).
+    Abs,
+    /// y = tanh x; f′ = 1 − y².
+    Tanh,
+    /// y = 1/(1 + e⁻ˣ); f′ = y(1 − y).
+    Sigmoid,
+    /// y = max(x, 0); f′ = 1 for x > 0, else 0.
+    Relu,
+    /// y = x for x > 0, else slope·x; f′ = 1 or slope.
+    LeakyRelu(S),
+    /// y = x for x > 0, else α(eˣ − 1); f′ = 1 or y + α.
+    Elu(S),
+    /// y = ln(1 + e^(βx))/β, or x where βx > threshold; f′ = sigmoid(βx), or 1.
+    Softplus {
+        /// β.
+        beta: S,
+        /// Above this value of βx the function is the identity.
+        threshold: S,
+    },
+    /// y = min(max(x, lo), hi), either bound optional; f′ = 1 for lo ≤ x ≤ hi, else 0.
+    Clamp {
+        /// Lower bound.
+        min: Option<S>,
+        /// Upper bound.
+        max: Option<S>,
+    },
+}
+
+#[inline]
+fn sigmoid<S: Scalar>(x: S) -> S {
+    if x >= S::ZERO {
+        S::ONE / (S::ONE + (-x).exp())
+    } else {
+        let e = x.exp();
+        e / (S::ONE + e)
+    }
+}
+
+#[inline]
+fn map<S: Scalar>(x: &[S], y: &mut [S], f: impl Fn(S) -> S) {
+    for (y, &x) in y.iter_mut().zip(x) {
+        *y = f(x);
+    }
+}
+
+#[inline]
+fn accumulate<S: Scalar>(x: &[S], y: &[S], gy: &[S], gx: &mut [S], df: impl Fn(S, S) -> S) {
+    for (((gx, &gy), &x), &y) in gx.iter_mut().zip(gy).zip(x).zip(y) {
+        *gx += gy * df(x, y);
+    }
+}
+
+impl<S: Scalar> Unary<S> {
+    /// y = f(x), elementwise.
+    pub(crate) fn forward(self, x: &[S], y: &mut [S]) {
+        match self {
+            Unary::Neg => map(x, y, |x| -x),
+            Unary::Exp => map(x, y, |x| x.exp()),
+            Unary::Log => map(x, y, |x| x.ln()),
+            Unary::Sqrt => map(x, y, |x| x.sqrt()),
+            Unary::Pow(p) => map(x, y, |x| x.powf(p)),
+            Unary::Square => map(x, y, |x| x * x),
+            Unary::Abs => map(x, y, |x| x.abs()),
+            Unary::Tanh => map(x, y, |x| x.tanh()),
+            Unary::Sigmoid => map(x, y, sigmoid),
+            Unary::Relu => map(x, y, |x| if x > S::ZERO { x } else { S::ZERO }),
+            Unary::LeakyRelu(slope) => map(x, y, |x| if x > S::ZERO { x } else { slope * x }),
+            Unary::Elu(alpha) => map(x, y, |x| if x > S::ZERO { x } else { alpha * (x.exp() - S::ONE) }),
+            Unary::Softplus { beta, threshold } => map(x, y, |x| {
+                if beta * x > threshold {
+                    x
+                } else {
+                    (beta * x).exp().ln_1p() / beta
+                }
+            }),
+            Unary::Clamp { min, max } => map(x, y, |x| {
+                let x = min.map_or(x, |lo| if x < lo { lo } else { x });
+                max.map_or(x, |hi| if x > hi { hi } else { x })
+            }),
+        }
+    }
+
+    /// gx += gy · f′(x), elementwise, where y = f(x) is the saved output.
+    pub(crate) fn backward(self, x: &[S], y: &[S], gy: &[S], gx: &mut [S]) {
+        let one = S::ONE;
+        let zero = S::ZERO;
+        match self {
+            Unary::Neg => accumulate(x, y, gy, gx, |_, _| -one),
+            Unary::Exp => accumulate(x, y, gy, gx, |_, y| y),
+            Unary::Log => accumulate(x, y, gy, gx, |x, _| one / x),
+            Unary::Sqrt => accumulate(x, y, gy, gx, |_, y| one / (y + y)),
+            Unary::Pow(p) => accumulate(x, y, gy, gx, |x, _| p * x.powf(p - one)),
+            Unary::Square => accumulate(x, y, gy, gx, |x, _| x + x),
+            Unary::Abs => accumulate(x, y, gy, gx, |x, _| {
+                if x > zero {
+                    one
+                } else if x < zero {
+                    -one
+                } else {
+                    zero
+                }
+            }),
+            Unary::Tanh => accumulate(x, y, gy, gx, |_, y| one - y * y),
+            Unary::Sigmoid => accumulate(x, y, gy, gx, |_, y| y * (one - y)),
+            Unary::Relu => accumulate(x, y, gy, gx, |x, _| if x > zero { one } else { zero }),
+            Unary::LeakyRelu(slope) => accumulate(x, y, gy, gx, |x, _| if x > zero { one } else { slope }),
+            Unary::Elu(alpha) => accumulate(x, y, gy, gx, |x, y| if x > zero { one } else { y + alpha }),
+            Unary::Softplus { beta, threshold } => accumulate(x, y, gy, gx, |x, _| {
+                if beta * x > threshold {
+                    one
+                } else {
+                    sigmoid(beta * x)
+                }
+            }),
+            Unary::Clamp { min, max } => accumulate(x, y, gy, gx, |x, _| {
+                let above = min.is_none_or(|lo| x >= lo);
+                let below = max.is_none_or(|hi| x <= hi);
+                if above && below {
+                    one
+                } else {
+                    zero
+                }
+            }),
+        }
+    }
+}
+
+pub(crate) fn backward<S: Scalar>(f: Unary<S>, x: usize, y: &[S], gy: &[S], ctx: &mut GradContext<'_, S>) {
+    if ctx.wants(x) {
+        let nodes = ctx.nodes;
+        f.backward(nodes[x].value.data(), y, gy, &mut ctx.grads[x]);
+    }
+}
+
+pub(crate) fn affine_backward<S: Scalar>(x: usize, scale: S, gy: &[S], ctx: &mut GradContext<'_, S>) {
+    if ctx.wants(x) {
+        for (gx, &g) in ctx.grads[x].iter_mut().zip(gy) {
+            *gx += scale * g;
+        }
+    }
+}
+
+impl<S: Scalar> Tape<S> {
+    /// Applies an elementwise function (see [`Unary`] for each one's derivative).
+    pub fn unary(&mut self, x: Var, f: Unary<S>) -> Result<Var> {
+        let i = self.index(x)?;
+        let shape = self.shape(x)?;
+        Ok(self.record(Op::Unary { x: i, f }, shape, &[i], |inp, out| {
+            f.forward(inp.value(i), out.value)
+        }))
+    }
+
+    /// y = scale·x + shift, elementwise; dy/dx = scale.
+    pub fn affine(&mut self, x: Var, scale: S, shift: S) -> Result<Var> {
+        let i = self.index(x)?;
+        let shape = self.shape(x)?;
+        Ok(self.record(Op::Affine { x: i, scale }, shape, &[i], |inp, out| {
+            for (y, &x) in out.value.iter_mut().zip(inp.value(i)) {
+                *y = scale * x + shift;
+            }
+        }))
+    }
+
+    /// −x; d/dx = −1.
+    pub fn neg(&mut self, x: Var) -> Result<Var> {
+        self.unary(x, Unary::Neg)
+    }
+    /// eˣ; d/dx = eˣ.
+    pub fn exp(&mut self, x: Var) -> Result<Var> {
+        self.unary(x, Unary::Exp)
+    }
+    /// ln x; d/dx = 1/x.
+    pub fn log(&mut self, x: Var) -> Result<Var> {
+        self.unary(x, Unary::Log)
+    }
+    /// √x; d/dx = 1/(2√x).
+    pub fn sqrt(&mut self, x: Var) -> Result<Var> {
+        self.unary(x, Unary::Sqrt)
+    }
+    /// xᵖ for a constant p; d/dx = p·xᵖ⁻¹.
+    pub fn pow(&mut self, x: Var, p: S) -> Result<Var> {
+        self.unary(x, Unary::Pow(p))
+    }
+    /// x²; d/dx = 2x.
+    pub fn square(&mut self, x: Var) -> Result<Var> {
+        self.unary(x, Unary::Square)
+    }
+    /// |x|; d/dx = sign(x).
+    pub fn abs(&mut self, x: Var) -> Result<Var> {
+        self.unary(x, Unary::Abs)
+    }
+    /// tanh x; d/dx = 1 − tanh²x.
+    pub fn tanh(&mut self, x: Var) -> Result<Var> {
+        self.unary(x, Unary::Tanh)
+    }
+    /// σ(x) = 1/(1 + e⁻ˣ); d/dx = σ(x)(1 − σ(x)).
+    pub fn sigmoid(&mut self, x: Var) -> Result<Var> {
+        self.unary(x, Unary::Sigmoid)
+    }
+    /// max(x, 0); d/dx = 1 for x > 0, else 0.
+    pub fn relu(&mut self, x: Var) -> Result<Var> {
+        self.unary(x, Unary::Relu)
+    }
+    /// x for x > 0, else slope·x; d/dx = 1 or slope.
+    pub fn leaky_relu(&mut self, x: Var, negative_slope: S) -> Result<Var> {
+        self.unary(x, Unary::LeakyRelu(negative_slope))
+    }
+    /// x for x > 0, else α(eˣ − 1); d/dx = 1 or αeˣ.
+    pub fn elu(&mut self, x: Var, alpha: S) -> Result<Var> {
+        self.unary(x, Unary::Elu(alpha))
+    }
+    /// PyTorch's softplus: ln(1 + e^(βx))/β, or x where βx > threshold;
+    /// d/dx = σ(βx), or 1 above the threshold.
+    pub fn softplus(&mut self, x: Var, beta: S, threshold: S) -> Result<Var> {
+        if beta <= S::ZERO {
+            return Err(invalid("softplus", format!("beta must be positive, got {beta}")));
+        }
+        self.unary(x, Unary::Softplus { beta, threshold })
+    }
+    /// min(max(x, lo), hi) with either bound optional; d/dx = 1 inside the
+    /// bounds, 0 outside.
+    pub fn clamp(&mut self, x: Var, min: Option<S>, max: Option<S>) -> Result<Var> {
+        if let (Some(lo), Some(hi)) = (min, max) {
+            if lo > hi {
+                return Err(invalid("clamp", format!("min {lo} is above max {hi}")));
+            }
+        }
+        self.unary(x, Unary::Clamp { min, max })
+    }
+    /// x + c; d/dx = 1.
+    pub fn add_scalar(&mut self, x: Var, c: S) -> Result<Var> {
+        self.affine(x, S::ONE, c)
+    }
+    /// x − c; d/dx = 1.
+    pub fn sub_scalar(&mut self, x: Var, c: S) -> Result<Var> {
+        self.affine(x, S::ONE, -c)
+    }
+    /// c − x (as in `1 − dones`); d/dx = −1.
+    pub fn rsub_scalar(&mut self, x: Var, c: S) -> Result<Var> {
+        self.affine(x, -S::ONE, c)
+    }
+    /// c·x; d/dx = c.
+    pub fn mul_scalar(&mut self, x: Var, c: S) -> Result<Var> {
+        self.affine(x, c, S::ZERO)
+    }
+    /// x / c; d/dx = 1/c.
+    pub fn div_scalar(&mut self, x: Var, c: S) -> Result<Var> {
+        if c == S::ZERO {
+            return Err(invalid("div_scalar", "division by zero"));
+        }
+        self.affine(x, S::ONE / c, S::ZERO)
+    }
+}

@@ -1,0 +1,79 @@
+//! Helpers shared by the integration tests: where the reference data lives,
+//! how its tensors are parsed, and how values are compared.
+#![allow(dead_code)]
+
+use drl::autograd::Tensor;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+/// The PyTorch fixtures: `$DRL_FIXTURES_DIR`, or the in-repo copy.
+pub fn fixtures_dir() -> PathBuf {
+    data_dir("DRL_FIXTURES_DIR", "tests/data/fixtures")
+}
+
+/// The Gymnasium parity data: `$DRL_PARITY_DIR`, or the in-repo copy.
+pub fn parity_dir() -> PathBuf {
+    data_dir("DRL_PARITY_DIR", "tests/data/parity")
+}
+
+fn data_dir(var: &str, default: &str) -> PathBuf {
+    match std::env::var_os(var) {
+        Some(dir) => PathBuf::from(dir),
+        None => Path::new(env!("CARGO_MANIFEST_DIR")).join(default),
+    }
+}
+
+/// Every file under `dir` (recursively) whose name is `name`, sorted.
+pub fn find_files(dir: &Path, name: &str) -> Vec<PathBuf> {
+    let mut found = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else { continue };
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.file_name().is_some_and(|f| f == name) {
+                found.push(p);
+            }
+        }
+    }
+    found.sort();
+    found
+}
+
+/// Reads a JSON file (floats parsed with correct rounding).
+pub fn read_json(path: &Path) -> Value {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("reading {}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("parsing {}: {e}", path.display()))
+}
+
+/// A fixture tensor object `{"shape": [...], "data": [...]}` as f64.
+pub fn tensor(v: &Value) -> Tensor<f64> {
+    let shape: Vec<usize> = v["shape"].as_array().expect("shape").iter().map(|d| d.as_u64().unwrap() as usize).collect();
+    let data: Vec<f64> = v["data"].as_array().expect("data").iter().map(|x| x.as_f64().unwrap()).collect();
+    Tensor::from_vec(&shape, data).expect("fixture tensor")
+}
+
+/// A fixture integer tensor (`"dtype": "i64"`) as indices.
+pub fn indices(v: &Value) -> Vec<usize> {
+    assert_eq!(v["dtype"], "i64", "expected an integer tensor");
+    v["data"].as_array().unwrap().iter().map(|x| usize::try_from(x.as_i64().unwrap()).expect("non-negative index")).collect()
+}
+
+/// Asserts |got − want| ≤ rtol·|want| + atol elementwise, naming the first miss.
+pub fn assert_close(what: &str, got: &[f64], want: &[f64], rtol: f64, atol: f64) {
+    assert_eq!(got.len(), want.len(), "{what}: {} values, expected {}", got.len(), want.len());
+    for (i, (&g, &w)) in got.iter().zip(want).enumerate() {
+        assert!(
+            (g - w).abs() <= rtol * w.abs() + atol,
+            "{what}[{i}]: got {g:e}, want {w:e} (diff {:e})",
+            (g - w).abs()
+        );
+    }
+}
+
+/// The fixtures README's f64 tolerance: 1e-9 relative + 1e-10 absolute.
+pub fn assert_close_f64(what: &str, got: &[f64], want: &[f64]) {
+    assert_close(what, got, want, 1e-9, 1e-10);
+}

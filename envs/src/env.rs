@@ -1,0 +1,147 @@
+//! The environment contract, as Gymnasium's `Env`.
+//!
+//! `reset(seed)` starts an episode and writes the first observation;
+//! `step(action)` advances one step, writes the next observation and returns
+//! the reward and the two end flags. As in Gymnasium ≥ 0.26, `terminated`
+//! means the MDP reached a terminal state (no bootstrapping past it) and
+//! `truncated` means the episode was cut short from outside, usually by a
+//! time limit (bootstrapping is still correct). Observations go into a
+//! caller's `&mut [f32]` of `observation_space().flat_dim()` values, so
+//! stepping allocates nothing.
+//!
+//! Seeding follows `gymnasium.Env.reset`: `reset(Some(seed))` replaces the
+//! env's generator by `PCG64(SeedSequence(seed))`; `reset(None)` keeps
+//! drawing from the generator it has (and seeds one from system entropy if
+//! it never had one).
+
+use crate::error::EnvError;
+use crate::space::Space;
+
+/// One action, borrowed from the caller.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Action<'a> {
+    /// An index into a [`Space::Discrete`].
+    Discrete(usize),
+    /// The components of a [`Space::Box`] action.
+    Continuous(&'a [f32]),
+    /// The components of a [`Space::MultiDiscrete`] action.
+    MultiDiscrete(&'a [usize]),
+}
+
+impl Action<'_> {
+    /// `"discrete"`, `"continuous"` or `"multi-discrete"`, for messages.
+    pub fn kind_name(&self) -> &'static str {
+        match self {
+            Action::Discrete(_) => "discrete",
+            Action::Continuous(_) => "continuous",
+            Action::MultiDiscrete(_) => "multi-discrete",
+        }
+    }
+}
+
+/// What one step returns besides the observation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Step {
+    /// The reward for this transition.
+    pub reward: f64,
+    /// The env reached a terminal state of its MDP.
+    pub terminated: bool,
+    /// The episode was cut short from outside (e.g. a time limit).
+    pub truncated: bool,
+}
+
+impl Step {
+    /// `terminated || truncated`: the episode is over and needs a reset.
+    pub fn done(&self) -> bool {
+        self.terminated || self.truncated
+    }
+}
+
+/// The numeric type in which Gymnasium holds an env's state array.
+///
+/// It matters for `MountainCarContinuous-v0`, whose state is `float32`
+/// after a step and whose next step then computes in `float32` (numpy's
+/// NEP 50 rules); the other envs compute in `float64` whatever they hold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StateDtype {
+    /// `np.float64`, what `env.unwrapped.state = np.array(values)` stores.
+    F64,
+    /// `np.float32`; the values must then be exact `f32` numbers.
+    F32,
+}
+
+/// An environment: Gymnasium's `reset`/`step` contract over flat `f32`
+/// observation buffers.
+pub trait Env: Send {
+    /// The space of observations (`obs` buffers hold `flat_dim()` values).
+    fn observation_space(&self) -> &Space;
+
+    /// The space of actions that `step` accepts.
+    fn action_space(&self) -> &Space;
+
+    /// Starts an episode and writes its first observation into `obs`.
+    ///
+    /// `Some(seed)` reseeds the env's generator as Gymnasium's
+    /// `reset(seed=seed)` does; `None` continues the current generator.
+    fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<(), EnvError>;
+
+    /// Applies `action`, writes the next observation into `obs`.
+    fn step(&mut self, action: Action<'_>, obs: &mut [f32]) -> Result<Step, EnvError>;
+
+    /// Writes the observation of the current state (what the last `reset` or
+    /// `step` returned, or what a `set_state` implies) into `obs`.
+    fn observe(&self, obs: &mut [f32]) -> Result<(), EnvError>;
+
+    /// The physical state, Gymnasium's `env.unwrapped.state`, as `f64`
+    /// (empty for an env without one).
+    fn state(&self) -> &[f64] {
+        &[]
+    }
+
+    /// Overwrites the physical state, as `env.unwrapped.state = values` does
+    /// in Gymnasium (held as `dtype`). The env counts as reset afterwards.
+    fn set_state(&mut self, state: &[f64], dtype: StateDtype) -> Result<(), EnvError> {
+        let _ = (state, dtype);
+        Err(EnvError::StateUnsupported)
+    }
+
+    /// A text picture of the current state, for envs that have one.
+    fn render(&self) -> Option<String> {
+        None
+    }
+
+    /// `observation_space().flat_dim()`.
+    fn obs_dim(&self) -> usize {
+        self.observation_space().flat_dim()
+    }
+}
+
+impl<E: Env + ?Sized> Env for Box<E> {
+    fn observation_space(&self) -> &Space {
+        (**self).observation_space()
+    }
+    fn action_space(&self) -> &Space {
+        (**self).action_space()
+    }
+    fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<(), EnvError> {
+        (**self).reset(seed, obs)
+    }
+    fn step(&mut self, action: Action<'_>, obs: &mut [f32]) -> Result<Step, EnvError> {
+        (**self).step(action, obs)
+    }
+    fn observe(&self, obs: &mut [f32]) -> Result<(), EnvError> {
+        (**self).observe(obs)
+    }
+    fn state(&self) -> &[f64] {
+        (**self).state()
+    }
+    fn set_state(&mut self, state: &[f64], dtype: StateDtype) -> Result<(), EnvError> {
+        (**self).set_state(state, dtype)
+    }
+    fn render(&self) -> Option<String> {
+        (**self).render()
+    }
+    fn obs_dim(&self) -> usize {
+        (**self).obs_dim()
+    }
+}

@@ -1,0 +1,48 @@
+//! drl-envs: Gymnasium-faithful environments, wrappers and vectorised
+//! stepping, in plain Rust.
+//!
+//! * [`Env`]: Gymnasium's contract — `reset(seed)` and `step(action)` over a
+//!   caller's `&mut [f32]` observation buffer, returning a [`Step`] with
+//!   `reward`, `terminated` and `truncated`.
+//! * [`make`]: envs by Gymnasium id (`CartPole-v1`, `Pendulum-v1`,
+//!   `MountainCar-v0`, `MountainCarContinuous-v0`, `Acrobot-v1`,
+//!   `GridWorld-5x5`), with the registered time limit; [`registry`] lists
+//!   them.
+//! * [`classic`]: exact ports of Gymnasium's classic-control envs, seeded
+//!   with numpy's `SeedSequence`/`PCG64` ([`rng`]) so a seed gives the same
+//!   start as in Gymnasium.
+//! * [`grid_world`]: a small grid world with its transition model and value
+//!   iteration.
+//! * [`VecEnv`]: N copies stepped together with same-step auto-reset.
+//! * [`wrappers`]: TimeLimit, RecordEpisodeStatistics, NormalizeObservation,
+//!   NormalizeReward, FrameStack, ClipAction, RescaleAction.
+//!
+//! ```
+//! use drl_envs::{make, Action};
+//!
+//! let mut env = make("CartPole-v1").unwrap();
+//! let mut obs = vec![0.0f32; env.obs_dim()];
+//! env.reset(Some(0), &mut obs).unwrap();
+//! let step = env.step(Action::Discrete(1), &mut obs).unwrap();
+//! assert_eq!(step.reward, 1.0);
+//! ```
+
+#![warn(missing_docs)]
+
+pub mod classic;
+mod env;
+mod error;
+pub mod grid_world;
+mod numerics;
+mod registry;
+pub mod rng;
+mod space;
+pub mod vec_env;
+pub mod wrappers;
+
+pub use env::{Action, Env, StateDtype, Step};
+pub use error::EnvError;
+pub use grid_world::GridWorld;
+pub use registry::{make, make_unwrapped, registry, EnvSpec};
+pub use space::Space;
+pub use vec_env::{EpisodeStats, VecAction, VecEnv};

@@ -1,0 +1,128 @@
+//! Envs by Gymnasium id, with the time limits Gymnasium registers
+//! (`gymnasium/envs/__init__.py`).
+//!
+//! [`make`] gives the env wrapped in [`TimeLimit`] as `gymnasium.make(id)`
+//! does (Gymnasium's `OrderEnforcing` and `PassiveEnvChecker` have no
+//! counterpart: every env here reports a step before reset as an error);
+//! [`make_unwrapped`] gives the bare env. [`registry`] lists the ids with a
+//! one-line description each.
+
+use crate::classic::{Acrobot, CartPole, MountainCar, MountainCarContinuous, Pendulum};
+use crate::env::Env;
+use crate::error::EnvError;
+use crate::grid_world::GridWorld;
+use crate::wrappers::TimeLimit;
+
+/// One registered env.
+#[derive(Debug, Clone, Copy)]
+pub struct EnvSpec {
+    /// The Gymnasium id, e.g. `CartPole-v1`.
+    pub id: &'static str,
+    /// One line saying what the env is.
+    pub description: &'static str,
+    /// The time limit [`make`] applies, if any.
+    pub max_episode_steps: Option<usize>,
+    /// The return at which Gymnasium considers the task solved, if it names one.
+    pub reward_threshold: Option<f64>,
+    constructor: fn() -> Box<dyn Env>,
+}
+
+fn boxed<E: Env + Default + 'static>() -> Box<dyn Env> {
+    Box::new(E::default())
+}
+
+static REGISTRY: [EnvSpec; 6] = [
+    EnvSpec {
+        id: "CartPole-v1",
+        description: "balance a pole on a cart pushed left or right (2 actions, 4-d obs)",
+        max_episode_steps: Some(500),
+        reward_threshold: Some(475.0),
+        constructor: boxed::<CartPole>,
+    },
+    EnvSpec {
+        id: "Pendulum-v1",
+        description: "swing a pendulum up and hold it with a torque in [-2, 2] (1-d action, 3-d obs)",
+        max_episode_steps: Some(200),
+        reward_threshold: None,
+        constructor: boxed::<Pendulum>,
+    },
+    EnvSpec {
+        id: "MountainCar-v0",
+        description: "rock an underpowered car up a hill (3 actions, 2-d obs)",
+        max_episode_steps: Some(200),
+        reward_threshold: Some(-110.0),
+        constructor: boxed::<MountainCar>,
+    },
+    EnvSpec {
+        id: "MountainCarContinuous-v0",
+        description: "mountain car with a continuous push in [-1, 1] (1-d action, 2-d obs)",
+        max_episode_steps: Some(999),
+        reward_threshold: Some(90.0),
+        constructor: boxed::<MountainCarContinuous>,
+    },
+    EnvSpec {
+        id: "Acrobot-v1",
+        description: "swing a two-link arm's tip above a bar with torque on the elbow (3 actions, 6-d obs)",
+        max_episode_steps: Some(500),
+        reward_threshold: Some(-100.0),
+        constructor: boxed::<Acrobot>,
+    },
+    EnvSpec {
+        id: "GridWorld-5x5",
+        description: "walk from the top-left to the bottom-right corner of a 5x5 grid (4 actions, one-hot obs)",
+        max_episode_steps: Some(100),
+        reward_threshold: None,
+        constructor: boxed::<GridWorld>,
+    },
+];
+
+/// Every registered env, in a fixed order.
+pub fn registry() -> &'static [EnvSpec] {
+    &REGISTRY
+}
+
+fn spec(id: &str) -> Result<&'static EnvSpec, EnvError> {
+    REGISTRY
+        .iter()
+        .find(|spec| spec.id == id)
+        .ok_or_else(|| EnvError::UnknownEnv {
+            id: id.to_string(),
+            known: REGISTRY.iter().map(|spec| spec.id).collect(),
+        })
+}
+
+/// The env registered as `id`, with its time limit (`gymnasium.make(id)`).
+pub fn make(id: &str) -> Result<Box<dyn Env>, EnvError> {
+    let spec = spec(id)?;
+    let env = (spec.constructor)();
+    Ok(match spec.max_episode_steps {
+        Some(limit) => Box::new(TimeLimit::new(env, limit)),
+        None => env,
+    })
+}
+
+/// The env registered as `id`, without a time limit (`gymnasium.make(id).unwrapped`).
+pub fn make_unwrapped(id: &str) -> Result<Box<dyn Env>, EnvError> {
+    Ok((spec(id)?.constructor)())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_registered_id_makes_an_env() {
+        for spec in registry() {
+            let mut env = make(spec.id).unwrap();
+            let mut obs = vec![0.0; env.obs_dim()];
+            env.reset(Some(0), &mut obs).unwrap();
+        }
+    }
+
+    #[test]
+    fn unknown_id_names_itself_and_the_known_ids() {
+        let message = make("CartPole-v0").err().unwrap().to_string();
+        assert!(message.contains("\"CartPole-v0\""), "{message}");
+        assert!(message.contains("Acrobot-v1"), "{message}");
+    }
+}

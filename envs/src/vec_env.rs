@@ -1,0 +1,409 @@
+//! `VecEnv`: N copies of an env stepped together.
+//!
+//! * **One buffer.** The observations of all copies live in one contiguous
+//!   row-major `[N, obs_dim]` `f32` buffer ([`VecEnv::observations`]), ready
+//!   to be a policy's input batch without a copy.
+//! * **Same-step auto-reset.** When copy `i` ends an episode
+//!   (`terminated || truncated`), it is reset in the same `step` call: its
+//!   row of `observations` then holds the first observation of the next
+//!   episode, while [`VecEnv::final_observation`] keeps the last observation
+//!   of the finished one (needed to bootstrap on truncation) and
+//!   [`VecEnv::finished_episode`] its return and length. The flags and
+//!   reward of that step are those of the finished episode. (Gymnasium's
+//!   `AutoresetMode.SAME_STEP`, with `final_obs` in the info.)
+//! * **Seeding.** `reset(Some(seed))` resets copy `i` with seed `seed + i`,
+//!   as Gymnasium's vector envs do, so copy `i` draws what
+//!   `gymnasium.make(id).reset(seed=seed + i)` draws; auto-resets continue
+//!   each copy's own generator. Every copy owns its generator, so results do
+//!   not depend on how many threads step them.
+//! * **Threads.** Copies are stepped in chunks on rayon's pool only when a
+//!   batch step is costly enough to pay for the fork-join:
+//!   [`Parallelism::Auto`] times the first sequential batch steps and goes
+//!   parallel when one takes longer than [`PARALLEL_THRESHOLD`] (measured
+//!   with `benches/envs.rs`; see `docs/benchmarks.md`). Classic-control
+//!   batches of 16 stay sequential.
+
+use std::time::{Duration, Instant};
+
+use rayon::prelude::*;
+
+use crate::env::{Action, Env, Step};
+use crate::error::EnvError;
+use crate::registry::make;
+use crate::space::Space;
+
+/// A sequential batch step slower than this is worth spreading over rayon's
+/// threads (from the `vec_env_threshold` bench: a fork-join over 2 threads
+/// costs a few microseconds here; below ~20 µs of work it does not pay).
+pub const PARALLEL_THRESHOLD: Duration = Duration::from_micros(20);
+
+/// How many sequential batch steps [`Parallelism::Auto`] times before it decides.
+const AUTO_PROBE_STEPS: usize = 8;
+
+/// Whether a [`VecEnv`] steps its copies on rayon's thread pool.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Parallelism {
+    /// Always on the calling thread.
+    Sequential,
+    /// Always in chunks on rayon's current pool.
+    Parallel,
+    /// Decide from the measured cost of a batch step (the default).
+    Auto,
+}
+
+/// The actions of all copies for one [`VecEnv::step`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum VecAction<'a> {
+    /// One index per copy.
+    Discrete(&'a [usize]),
+    /// `[N, action_dim]` row-major.
+    Continuous(&'a [f32]),
+    /// `[N, components]` row-major.
+    MultiDiscrete(&'a [usize]),
+}
+
+impl<'a> VecAction<'a> {
+    fn len(&self) -> usize {
+        match self {
+            VecAction::Discrete(a) | VecAction::MultiDiscrete(a) => a.len(),
+            VecAction::Continuous(a) => a.len(),
+        }
+    }
+
+    /// The action of copy `index`, each copy's action being `width` values.
+    fn row(&self, index: usize, width: usize) -> Action<'a> {
+        match *self {
+            VecAction::Discrete(a) => Action::Discrete(a[index]),
+            VecAction::Continuous(a) => Action::Continuous(&a[index * width..(index + 1) * width]),
+            VecAction::MultiDiscrete(a) => {
+                Action::MultiDiscrete(&a[index * width..(index + 1) * width])
+            }
+        }
+    }
+}
+
+/// Return and length of a finished episode.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EpisodeStats {
+    /// The sum of its rewards.
+    pub episode_return: f64,
+    /// Its number of steps.
+    pub length: usize,
+}
+
+/// Per-copy bookkeeping of the running episode.
+#[derive(Debug, Clone, Copy, Default)]
+struct Tracker {
+    running_return: f64,
+    running_length: usize,
+    finished: Option<EpisodeStats>,
+}
+
+/// N copies of an env with one observation buffer and same-step auto-reset.
+pub struct VecEnv<E: Env = Box<dyn Env>> {
+    envs: Vec<E>,
+    obs_dim: usize,
+    action_width: usize,
+    observations: Vec<f32>,
+    final_observations: Vec<f32>,
+    rewards: Vec<f64>,
+    terminated: Vec<bool>,
+    truncated: Vec<bool>,
+    trackers: Vec<Tracker>,
+    parallelism: Parallelism,
+    auto_probe: Vec<Duration>,
+    auto_parallel: Option<bool>,
+    has_reset: bool,
+}
+
+impl VecEnv<Box<dyn Env>> {
+    /// `num_envs` copies of the registered env `id` (with its time limit).
+    pub fn make(id: &str, num_envs: usize) -> Result<VecEnv<Box<dyn Env>>, EnvError> {
+        let envs = (0..num_envs)
+            .map(|_| make(id))
+            .collect::<Result<Vec<_>, _>>()?;
+        VecEnv::new(envs)
+    }
+}
+
+impl<E: Env> VecEnv<E> {
+    /// A batch of the given copies, which must have equal spaces (at least one copy).
+    pub fn new(envs: Vec<E>) -> Result<VecEnv<E>, EnvError> {
+        let first = envs.first().ok_or_else(|| {
+            EnvError::InvalidConfig("a VecEnv needs at least one env".to_string())
+        })?;
+        if let Some(index) = envs.iter().position(|env| {
+            env.observation_space() != first.observation_space()
+                || env.action_space() != first.action_space()
+        }) {
+            return Err(EnvError::MismatchedSpaces { index });
+        }
+        let obs_dim = first.obs_dim();
+        let action_width = match first.action_space() {
+            Space::Discrete { .. } => 1,
+            space => space.flat_dim(),
+        };
+        let n = envs.len();
+        Ok(VecEnv {
+            envs,
+            obs_dim,
+            action_width,
+            observations: vec![0.0; n * obs_dim],
+            final_observations: vec![0.0; n * obs_dim],
+            rewards: vec![0.0; n],
+            terminated: vec![false; n],
+            truncated: vec![false; n],
+            trackers: vec![Tracker::default(); n],
+            parallelism: Parallelism::Auto,
+            auto_probe: Vec::with_capacity(AUTO_PROBE_STEPS),
+            auto_parallel: None,
+            has_reset: false,
+        })
+    }
+
+    /// Sets how copies are stepped (default [`Parallelism::Auto`]).
+    pub fn with_parallelism(mut self, parallelism: Parallelism) -> VecEnv<E> {
+        self.parallelism = parallelism;
+        self
+    }
+
+    /// The number of copies, N.
+    pub fn num_envs(&self) -> usize {
+        self.envs.len()
+    }
+
+    /// The length of one copy's observation.
+    pub fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+
+    /// The observation space of one copy.
+    pub fn single_observation_space(&self) -> &Space {
+        self.envs[0].observation_space()
+    }
+
+    /// The action space of one copy.
+    pub fn single_action_space(&self) -> &Space {
+        self.envs[0].action_space()
+    }
+
+    /// The copies.
+    pub fn envs(&self) -> &[E] {
+        &self.envs
+    }
+
+    /// The current observations, `[N, obs_dim]` row-major.
+    pub fn observations(&self) -> &[f32] {
+        &self.observations
+    }
+
+    /// The observation of copy `index`.
+    pub fn observation(&self, index: usize) -> &[f32] {
+        &self.observations[index * self.obs_dim..(index + 1) * self.obs_dim]
+    }
+
+    /// The rewards of the last step.
+    pub fn rewards(&self) -> &[f64] {
+        &self.rewards
+    }
+
+    /// The `terminated` flags of the last step.
+    pub fn terminated(&self) -> &[bool] {
+        &self.terminated
+    }
+
+    /// The `truncated` flags of the last step.
+    pub fn truncated(&self) -> &[bool] {
+        &self.truncated
+    }
+
+    /// The last observation of the episode that copy `index` finished in the
+    /// last step, if it finished one.
+    pub fn final_observation(&self, index: usize) -> Option<&[f32]> {
+        self.trackers[index].finished?;
+        Some(&self.final_observations[index * self.obs_dim..(index + 1) * self.obs_dim])
+    }
+
+    /// Return and length of the episode that copy `index` finished in the
+    /// last step, if it finished one.
+    pub fn finished_episode(&self, index: usize) -> Option<EpisodeStats> {
+        self.trackers[index].finished
+    }
+
+    /// Resets every copy: with `Some(seed)`, copy `i` gets seed `seed + i`.
+    /// Returns the observations.
+    pub fn reset(&mut self, seed: Option<u64>) -> Result<&[f32], EnvError> {
+        let d = self.obs_dim;
+        for (i, (env, obs)) in self
+            .envs
+            .iter_mut()
+            .zip(self.observations.chunks_exact_mut(d))
+            .enumerate()
+        {
+            env.reset(seed.map(|s| s.wrapping_add(i as u64)), obs)?;
+        }
+        self.trackers.fill(Tracker::default());
+        self.rewards.fill(0.0);
+        self.terminated.fill(false);
+        self.truncated.fill(false);
+        self.has_reset = true;
+        Ok(&self.observations)
+    }
+
+    /// Steps every copy with its action, auto-resetting copies whose episode
+    /// ended. All actions are checked before any copy moves, so an invalid
+    /// action leaves the batch untouched.
+    pub fn step(&mut self, actions: VecAction<'_>) -> Result<(), EnvError> {
+        if !self.has_reset {
+            return Err(EnvError::StepBeforeReset);
+        }
+        let n = self.envs.len();
+        let expected = n * self.action_width;
+        if actions.len() != expected {
+            return Err(EnvError::WrongActionLength {
+                expected,
+                got: actions.len(),
+            });
+        }
+        let space = self.envs[0].action_space();
+        for i in 0..n {
+            space.check(&actions.row(i, self.action_width))?;
+        }
+        match self.parallelism {
+            Parallelism::Sequential => self.step_chunk_range(actions, n),
+            Parallelism::Parallel => self.step_parallel(actions),
+            Parallelism::Auto => match self.auto_parallel {
+                Some(true) => self.step_parallel(actions),
+                Some(false) => self.step_chunk_range(actions, n),
+                None => {
+                    let start = Instant::now();
+                    self.step_chunk_range(actions, n)?;
+                    self.auto_probe.push(start.elapsed());
+                    if self.auto_probe.len() == AUTO_PROBE_STEPS {
+                        let fastest = self.auto_probe.iter().min().copied().unwrap_or_default();
+                        self.auto_parallel =
+                            Some(fastest > PARALLEL_THRESHOLD && rayon::current_num_threads() > 1);
+                    }
+                    Ok(())
+                }
+            },
+        }
+    }
+
+    /// Whether [`Parallelism::Auto`] has decided to step in parallel
+    /// (`None` while it is still measuring).
+    pub fn auto_decision(&self) -> Option<bool> {
+        self.auto_parallel
+    }
+
+    /// Steps all copies on the calling thread, in chunks of `chunk` copies.
+    fn step_chunk_range(&mut self, actions: VecAction<'_>, chunk: usize) -> Result<(), EnvError> {
+        let d = self.obs_dim;
+        let width = self.action_width;
+        self.envs
+            .chunks_mut(chunk)
+            .zip(self.observations.chunks_mut(chunk * d))
+            .zip(self.final_observations.chunks_mut(chunk * d))
+            .zip(self.rewards.chunks_mut(chunk))
+            .zip(self.terminated.chunks_mut(chunk))
+            .zip(self.truncated.chunks_mut(chunk))
+            .zip(self.trackers.chunks_mut(chunk))
+            .enumerate()
+            .try_for_each(
+                |(c, ((((((envs, obs), finals), rewards), terminated), truncated), trackers))| {
+                    step_chunk(
+                        ChunkMut {
+                            envs,
+                            obs,
+                            finals,
+                            rewards,
+                            terminated,
+                            truncated,
+                            trackers,
+                        },
+                        |i| actions.row(c * chunk + i, width),
+                        d,
+                    )
+                },
+            )
+    }
+
+    fn step_parallel(&mut self, actions: VecAction<'_>) -> Result<(), EnvError> {
+        let n = self.envs.len();
+        let chunk = n.div_ceil(rayon::current_num_threads().max(1)).max(1);
+        let d = self.obs_dim;
+        let width = self.action_width;
+        self.envs
+            .par_chunks_mut(chunk)
+            .zip(self.observations.par_chunks_mut(chunk * d))
+            .zip(self.final_observations.par_chunks_mut(chunk * d))
+            .zip(self.rewards.par_chunks_mut(chunk))
+            .zip(self.terminated.par_chunks_mut(chunk))
+            .zip(self.truncated.par_chunks_mut(chunk))
+            .zip(self.trackers.par_chunks_mut(chunk))
+            .enumerate()
+            .try_for_each(
+                |(c, ((((((envs, obs), finals), rewards), terminated), truncated), trackers))| {
+                    step_chunk(
+                        ChunkMut {
+                            envs,
+                            obs,
+                            finals,
+                            rewards,
+                            terminated,
+                            truncated,
+                            trackers,
+                        },
+                        |i| actions.row(c * chunk + i, width),
+                        d,
+                    )
+                },
+            )
+    }
+}
+
+/// The slices of one chunk of copies.
+struct ChunkMut<'a, E> {
+    envs: &'a mut [E],
+    obs: &'a mut [f32],
+    finals: &'a mut [f32],
+    rewards: &'a mut [f64],
+    terminated: &'a mut [bool],
+    truncated: &'a mut [bool],
+    trackers: &'a mut [Tracker],
+}
+
+/// Steps the copies of one chunk; `action_of(i)` is the action of its i-th copy.
+fn step_chunk<'a, E: Env>(
+    chunk: ChunkMut<'_, E>,
+    action_of: impl Fn(usize) -> Action<'a>,
+    obs_dim: usize,
+) -> Result<(), EnvError> {
+    for (i, env) in chunk.envs.iter_mut().enumerate() {
+        let obs = &mut chunk.obs[i * obs_dim..(i + 1) * obs_dim];
+        let Step {
+            reward,
+            terminated,
+            truncated,
+        } = env.step(action_of(i), obs)?;
+        let tracker = &mut chunk.trackers[i];
+        tracker.running_return += reward;
+        tracker.running_length += 1;
+        chunk.rewards[i] = reward;
+        chunk.terminated[i] = terminated;
+        chunk.truncated[i] = truncated;
+        if terminated || truncated {
+            chunk.finals[i * obs_dim..(i + 1) * obs_dim].copy_from_slice(obs);
+            tracker.finished = Some(EpisodeStats {
+                episode_return: tracker.running_return,
+                length: tracker.running_length,
+            });
+            tracker.running_return = 0.0;
+            tracker.running_length = 0;
+            env.reset(None, obs)?;
+        } else {
+            tracker.finished = None;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,271 @@
+//! `ClipAction` and `RescaleAction`, as Gymnasium's
+//! (`gymnasium/wrappers/transform_action.py`).
+//!
+//! * `ClipAction`: `np.clip(a, low, high)` with the env's bounds before the
+//!   env sees the action; its own action space is unbounded.
+//! * `RescaleAction`: the agent acts in `[min, max]`; the env receives
+//!   `(a − intercept) / gradient` with `gradient = (max − min)/(high − low)`
+//!   and `intercept = gradient·(−low) + min`, in float32 as Gymnasium's
+//!   `rescale_box` computes them. It does not clip.
+
+use crate::env::{Action, Env, Step};
+use crate::error::EnvError;
+use crate::space::Space;
+use crate::wrappers::{forward_state_and_render, inner_accessors};
+
+/// The bounds of a Box action space, or an error naming the wrapper.
+fn box_bounds(space: &Space, wrapper: &str) -> Result<(Vec<f32>, Vec<f32>, Vec<usize>), EnvError> {
+    match space {
+        Space::Box { low, high, shape } => Ok((low.clone(), high.clone(), shape.clone())),
+        other => Err(EnvError::InvalidConfig(format!(
+            "{wrapper} needs a Box action space, got {}",
+            other.describe()
+        ))),
+    }
+}
+
+/// Clips continuous actions to the wrapped env's bounds.
+#[derive(Debug, Clone)]
+pub struct ClipAction<E> {
+    env: E,
+    action_space: Space,
+    low: Vec<f32>,
+    high: Vec<f32>,
+    clipped: Vec<f32>,
+}
+
+impl<E: Env> ClipAction<E> {
+    /// Wraps an env with a Box action space.
+    pub fn new(env: E) -> Result<ClipAction<E>, EnvError> {
+        let (low, high, shape) = box_bounds(env.action_space(), "ClipAction")?;
+        let dim = low.len();
+        Ok(ClipAction {
+            env,
+            action_space: Space::Box {
+                low: vec![f32::NEG_INFINITY; dim],
+                high: vec![f32::INFINITY; dim],
+                shape,
+            },
+            low,
+            high,
+            clipped: vec![0.0; dim],
+        })
+    }
+}
+
+inner_accessors!(ClipAction);
+
+impl<E: Env> Env for ClipAction<E> {
+    fn observation_space(&self) -> &Space {
+        self.env.observation_space()
+    }
+
+    fn action_space(&self) -> &Space {
+        &self.action_space
+    }
+
+    fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<(), EnvError> {
+        self.env.reset(seed, obs)
+    }
+
+    fn step(&mut self, action: Action<'_>, obs: &mut [f32]) -> Result<Step, EnvError> {
+        let values = self.action_space.continuous_action(&action)?;
+        for (((c, a), lo), hi) in self
+            .clipped
+            .iter_mut()
+            .zip(values)
+            .zip(&self.low)
+            .zip(&self.high)
+        {
+            *c = a.max(*lo).min(*hi);
+        }
+        self.env.step(Action::Continuous(&self.clipped), obs)
+    }
+
+    fn observe(&self, obs: &mut [f32]) -> Result<(), EnvError> {
+        self.env.observe(obs)
+    }
+
+    forward_state_and_render!();
+}
+
+/// Maps actions from `[min, max]` onto the wrapped env's bounds.
+#[derive(Debug, Clone)]
+pub struct RescaleAction<E> {
+    env: E,
+    action_space: Space,
+    gradient: Vec<f32>,
+    intercept: Vec<f32>,
+    rescaled: Vec<f32>,
+}
+
+impl<E: Env> RescaleAction<E> {
+    /// Wraps an env with a finite Box action space so that the agent acts in
+    /// `[min_action, max_action]` in every component.
+    pub fn new(env: E, min_action: f32, max_action: f32) -> Result<RescaleAction<E>, EnvError> {
+        let dim = env.action_space().flat_dim();
+        RescaleAction::with_bounds(env, vec![min_action; dim], vec![max_action; dim])
+    }
+
+    /// As [`RescaleAction::new`] with per-component bounds.
+    pub fn with_bounds(
+        env: E,
+        min_action: Vec<f32>,
+        max_action: Vec<f32>,
+    ) -> Result<RescaleAction<E>, EnvError> {
+        let (low, high, shape) = box_bounds(env.action_space(), "RescaleAction")?;
+        if min_action.len() != low.len() || max_action.len() != low.len() {
+            return Err(EnvError::InvalidConfig(format!(
+                "RescaleAction bounds have lengths {} and {}, the action space has {}",
+                min_action.len(),
+                max_action.len(),
+                low.len()
+            )));
+        }
+        let all_finite = [&low, &high, &min_action, &max_action]
+            .iter()
+            .all(|v| v.iter().all(|x| x.is_finite()));
+        if !all_finite {
+            return Err(EnvError::InvalidConfig(
+                "RescaleAction needs finite bounds on both sides".to_string(),
+            ));
+        }
+        if let Some(i) =
+            (0..low.len()).find(|&i| min_action[i] >= max_action[i] || low[i] > high[i])
+        {
+            return Err(EnvError::InvalidConfig(format!(
+                "RescaleAction component {i}: min {} must be below max {} (env bounds {}..{})",
+                min_action[i], max_action[i], low[i], high[i]
+            )));
+        }
+        let gradient: Vec<f32> = (0..low.len())
+            .map(|i| {
+                ((f64::from(max_action[i]) - f64::from(min_action[i]))
+                    / (f64::from(high[i]) - f64::from(low[i]))) as f32
+            })
+            .collect();
+        let intercept = (0..low.len())
+            .map(|i| (f64::from(gradient[i] * -low[i]) + f64::from(min_action[i])) as f32)
+            .collect();
+        Ok(RescaleAction {
+            env,
+            action_space: Space::Box {
+                low: min_action,
+                high: max_action,
+                shape,
+            },
+            gradient,
+            intercept,
+            rescaled: vec![0.0; low.len()],
+        })
+    }
+}
+
+inner_accessors!(RescaleAction);
+
+impl<E: Env> Env for RescaleAction<E> {
+    fn observation_space(&self) -> &Space {
+        self.env.observation_space()
+    }
+
+    fn action_space(&self) -> &Space {
+        &self.action_space
+    }
+
+    fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<(), EnvError> {
+        self.env.reset(seed, obs)
+    }
+
+    fn step(&mut self, action: Action<'_>, obs: &mut [f32]) -> Result<Step, EnvError> {
+        let values = self.action_space.continuous_action(&action)?;
+        for (((r, a), g), b) in self
+            .rescaled
+            .iter_mut()
+            .zip(values)
+            .zip(&self.gradient)
+            .zip(&self.intercept)
+        {
+            *r = (a - b) / g;
+        }
+        self.env.step(Action::Continuous(&self.rescaled), obs)
+    }
+
+    fn observe(&self, obs: &mut [f32]) -> Result<(), EnvError> {
+        self.env.observe(obs)
+    }
+
+    forward_state_and_render!();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::classic::{CartPole, MountainCarContinuous, Pendulum};
+    use crate::StateDtype;
+
+    /// Pendulum's next angular velocity from rest at θ = 0 under `torque`.
+    fn velocity_after(env: &mut impl Env, torque: f32) -> f64 {
+        let mut obs = [0.0f32; 3];
+        env.reset(Some(0), &mut obs).unwrap();
+        env.set_state(&[0.0, 0.0], StateDtype::F64).unwrap();
+        env.step(Action::Continuous(&[torque]), &mut obs).unwrap();
+        env.state()[1]
+    }
+
+    #[test]
+    fn clip_action_clips_to_the_env_bounds() {
+        let mut clipped = ClipAction::new(MountainCarContinuous::new()).unwrap();
+        let mut obs = [0.0f32; 2];
+        clipped.reset(Some(0), &mut obs).unwrap();
+        // MountainCarContinuous's reward uses the unclipped action, so a
+        // clipped 5.0 costs what 1.0 costs.
+        let step = clipped.step(Action::Continuous(&[5.0]), &mut obs).unwrap();
+        assert!((step.reward - -0.1).abs() < 1e-12);
+        assert!(matches!(clipped.action_space(), Space::Box { high, .. } if high[0].is_infinite()));
+    }
+
+    #[test]
+    fn clip_action_rejects_nan_and_wrong_length() {
+        let mut clipped = ClipAction::new(Pendulum::new()).unwrap();
+        let mut obs = [0.0f32; 3];
+        clipped.reset(Some(0), &mut obs).unwrap();
+        assert_eq!(
+            clipped.step(Action::Continuous(&[f32::NAN]), &mut obs),
+            Err(EnvError::NanAction { index: 0 })
+        );
+        assert_eq!(
+            clipped.step(Action::Continuous(&[0.0, 1.0]), &mut obs),
+            Err(EnvError::WrongActionLength {
+                expected: 1,
+                got: 2
+            })
+        );
+    }
+
+    #[test]
+    fn rescale_action_maps_unit_bounds_onto_the_env_bounds() {
+        let mut rescaled = RescaleAction::new(Pendulum::new(), -1.0, 1.0).unwrap();
+        for (agent, env_torque) in [(1.0f32, 2.0f32), (-1.0, -2.0), (0.0, 0.0), (0.5, 1.0)] {
+            assert_eq!(
+                velocity_after(&mut rescaled, agent),
+                velocity_after(&mut Pendulum::new(), env_torque)
+            );
+        }
+    }
+
+    #[test]
+    fn action_wrappers_need_a_box_action_space() {
+        assert!(matches!(
+            ClipAction::new(CartPole::new()),
+            Err(EnvError::InvalidConfig(_))
+        ));
+        assert!(matches!(
+            RescaleAction::new(CartPole::new(), -1.0, 1.0),
+            Err(EnvError::InvalidConfig(_))
+        ));
+        assert!(matches!(
+            RescaleAction::new(Pendulum::new(), 1.0, 1.0),
+            Err(EnvError::InvalidConfig(_))
+        ));
+    }
+}

@@ -1,0 +1,78 @@
+//! Wrappers, as Gymnasium's `gymnasium.wrappers`.
+//!
+//! Each wraps any [`Env`](crate::Env) (including `Box<dyn Env>`) and is an
+//! `Env` itself, so they stack like Gymnasium's:
+//! `NormalizeReward::new(NormalizeObservation::new(make("Pendulum-v1")?), 0.99)`.
+//! A wrapper forwards `state`/`set_state`/`render` to the env it wraps and
+//! gives it back with `into_inner`.
+//!
+//! | wrapper | Gymnasium | what it does |
+//! |---|---|---|
+//! | [`TimeLimit`] | `TimeLimit` | `truncated` on step `max_episode_steps` |
+//! | [`RecordEpisodeStatistics`] | `RecordEpisodeStatistics` | return, length and wall time of each finished episode |
+//! | [`NormalizeObservation`] | `NormalizeObservation` | observations scaled by running mean/variance |
+//! | [`NormalizeReward`] | `NormalizeReward` | rewards scaled by the running std of the discounted return |
+//! | [`FrameStack`] | `FrameStackObservation` | the last `k` observations, oldest first |
+//! | [`ClipAction`] | `ClipAction` | continuous actions clipped to the env's bounds |
+//! | [`RescaleAction`] | `RescaleAction` | continuous actions mapped affinely from new bounds |
+
+mod action;
+mod frame_stack;
+mod normalize;
+mod record_episode_statistics;
+mod running_mean_std;
+mod time_limit;
+
+pub use action::{ClipAction, RescaleAction};
+pub use frame_stack::{FramePadding, FrameStack};
+pub use normalize::{NormalizeObservation, NormalizeReward};
+pub use record_episode_statistics::{EpisodeRecord, RecordEpisodeStatistics};
+pub use running_mean_std::RunningMeanStd;
+pub use time_limit::TimeLimit;
+
+/// Implements `state`, `set_state` and `render` of [`Env`](crate::Env) by
+/// forwarding to the field `env`.
+macro_rules! forward_state_and_render {
+    () => {
+        fn state(&self) -> &[f64] {
+            self.env.state()
+        }
+
+        fn set_state(
+            &mut self,
+            state: &[f64],
+            dtype: $crate::StateDtype,
+        ) -> Result<(), $crate::EnvError> {
+            self.env.set_state(state, dtype)
+        }
+
+        fn render(&self) -> Option<String> {
+            self.env.render()
+        }
+    };
+}
+pub(crate) use forward_state_and_render;
+
+/// Implements `inner`, `inner_mut` and `into_inner` for a wrapper whose
+/// wrapped env is the field `env`.
+macro_rules! inner_accessors {
+    ($wrapper:ident) => {
+        impl<E> $wrapper<E> {
+            /// The wrapped env.
+            pub fn inner(&self) -> &E {
+                &self.env
+            }
+
+            /// The wrapped env, mutably.
+            pub fn inner_mut(&mut self) -> &mut E {
+                &mut self.env
+            }
+
+            /// Unwraps, giving back the wrapped env.
+            pub fn into_inner(self) -> E {
+                self.env
+            }
+        }
+    };
+}
+pub(crate) use inner_accessors;

@@ -1,0 +1,427 @@
+//! Checkpoints in safetensors, with the names and shapes of a PyTorch
+//! `state_dict`, so that weights move both ways
+//! (`safetensors.torch.save_file(model.state_dict(), path)` and
+//! `load_file` read and write the same files).
+//!
+//! * Parameters are stored under their store names (`0.weight`, `q.2.bias`)
+//!   as `F32` for an f32 store and `F64` for an f64 store.
+//! * Optimizer state, when saved, is stored as `optim/<param>/<buffer>` (the
+//!   parameter's shape; buffers named as PyTorch's: `exp_avg`, `exp_avg_sq`,
+//!   `momentum_buffer`, `square_avg`, `grad_avg`) and the step count as
+//!   `optim/step` (`I64`, 0-d); the header's metadata holds
+//!   `"format": "pt"` and `"optimizer": <name>`.
+//! * Files are written atomically: to a temporary file in the same
+//!   directory, flushed to disk (fsync), then renamed over the target.
+//! * Loading is strict, as `load_state_dict(strict=True)`: missing names,
+//!   unexpected names, wrong shapes, wrong dtypes and truncated or corrupt
+//!   files are errors, and the store is changed only when every check passed.
+
+use crate::error::{invalid, Error, Result};
+use crate::optim::{Optimizer, OptimizerState};
+use crate::params::ParamStore;
+use drl_autograd::{Scalar, Tensor};
+use safetensors::{Dtype, SafeTensors, View};
+use std::borrow::Cow;
+use std::collections::HashMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// The key prefix of optimizer state.
+pub const OPTIM_PREFIX: &str = "optim/";
+/// The key of the optimizer's step count.
+pub const OPTIM_STEP_KEY: &str = "optim/step";
+
+struct Entry {
+    dtype: Dtype,
+    shape: Vec<usize>,
+    bytes: Vec<u8>,
+}
+
+impl View for &Entry {
+    fn dtype(&self) -> Dtype {
+        self.dtype
+    }
+    fn shape(&self) -> &[usize] {
+        &self.shape
+    }
+    fn data(&self) -> Cow<'_, [u8]> {
+        Cow::Borrowed(&self.bytes)
+    }
+    fn data_len(&self) -> usize {
+        self.bytes.len()
+    }
+}
+
+fn dtype_of<S: Scalar>() -> Dtype {
+    if S::NAME == "f32" {
+        Dtype::F32
+    } else {
+        Dtype::F64
+    }
+}
+
+fn encode<S: Scalar>(values: &[S]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(values.len() * 8);
+    if S::NAME == "f32" {
+        for v in values {
+            out.extend_from_slice(&(v.to_f64() as f32).to_le_bytes());
+        }
+    } else {
+        for v in values {
+            out.extend_from_slice(&v.to_f64().to_le_bytes());
+        }
+    }
+    out
+}
+
+fn decode<S: Scalar>(name: &str, dtype: Dtype, bytes: &[u8]) -> Result<Vec<S>> {
+    let expected = dtype_of::<S>();
+    if dtype != expected {
+        return Err(Error::DtypeMismatch {
+            name: name.to_string(),
+            expected: format!("{expected}"),
+            found: format!("{dtype}"),
+        });
+    }
+    Ok(match dtype {
+        Dtype::F32 => bytes
+            .chunks_exact(4)
+            .map(|c| S::from_f64(f32::from_le_bytes([c[0], c[1], c[2], c[3]]) as f64))
+            .collect(),
+        _ => bytes
+            .chunks_exact(8)
+            .map(|c| {
+                let mut b = [0u8; 8];
+                b.copy_from_slice(c);
+                S::from_f64(f64::from_le_bytes(b))
+            })
+            .collect(),
+    })
+}
+
+fn entry<S: Scalar>(dims: &[usize], values: &[S]) -> Entry {
+    Entry {
+        dtype: dtype_of::<S>(),
+        shape: dims.to_vec(),
+        bytes: encode(values),
+    }
+}
+
+/// The safetensors bytes of `store` and, if given, `optimizer`'s state.
+pub fn to_bytes<S: Scalar>(
+    store: &ParamStore<S>,
+    optimizer: Option<&dyn Optimizer<S>>,
+) -> Result<Vec<u8>> {
+    let mut entries: Vec<(String, Entry)> = store
+        .iter()
+        .map(|p| (p.name().to_string(), entry(p.dims(), p.value().data())))
+        .collect();
+    let mut metadata = HashMap::from([("format".to_string(), "pt".to_string())]);
+    if let Some(opt) = optimizer {
+        metadata.insert("optimizer".to_string(), opt.name().to_string());
+        let state = opt.state();
+        let step = i64::try_from(state.step)
+            .map_err(|_| invalid("checkpoint::to_bytes", "the step count does not fit in i64"))?;
+        entries.push((
+            OPTIM_STEP_KEY.to_string(),
+            Entry {
+                dtype: Dtype::I64,
+                shape: Vec::new(),
+                bytes: step.to_le_bytes().to_vec(),
+            },
+        ));
+        for (buffer, per_param) in &state.buffers {
+            if per_param.len() != store.len() {
+                return Err(invalid(
+                    "checkpoint::to_bytes",
+                    format!(
+                        "the optimizer holds {} {buffer} buffers for {} parameters",
+                        per_param.len(),
+                        store.len()
+                    ),
+                ));
+            }
+            for (p, values) in store.iter().zip(per_param) {
+                if values.len() != p.value().numel() {
+                    return Err(Error::ShapeMismatch {
+                        name: format!("{OPTIM_PREFIX}{}/{buffer}", p.name()),
+                        expected: p.dims().to_vec(),
+                        found: vec![values.len()],
+                    });
+                }
+                entries.push((
+                    format!("{OPTIM_PREFIX}{}/{buffer}", p.name()),
+                    entry(p.dims(), values),
+                ));
+            }
+        }
+    }
+    safetensors::serialize(entries.iter().map(|(n, e)| (n.as_str(), e)), Some(metadata)).map_err(
+        |e| Error::Corrupt {
+            origin: "serialize".to_string(),
+            message: e.to_string(),
+        },
+    )
+}
+
+/// Saves `store` to `path` atomically.
+pub fn save<S: Scalar>(path: impl AsRef<Path>, store: &ParamStore<S>) -> Result<()> {
+    write_atomic(path.as_ref(), &to_bytes(store, None)?)
+}
+
+/// Saves `store` and `optimizer`'s state to `path` atomically.
+pub fn save_with_optimizer<S: Scalar>(
+    path: impl AsRef<Path>,
+    store: &ParamStore<S>,
+    optimizer: &dyn Optimizer<S>,
+) -> Result<()> {
+    write_atomic(path.as_ref(), &to_bytes(store, Some(optimizer))?)
+}
+
+/// Writes `bytes` to a temporary file beside `path`, fsyncs it, and renames
+/// it over `path`; the temporary file is removed on failure.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let io = |source: std::io::Error, p: &Path| Error::Io {
+        path: p.to_path_buf(),
+        source,
+    };
+    let file_name = path.file_name().ok_or_else(|| {
+        invalid(
+            "checkpoint::write_atomic",
+            format!("{} has no file name", path.display()),
+        )
+    })?;
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let tmp = dir.join(format!(
+        ".{}.tmp-{}",
+        file_name.to_string_lossy(),
+        std::process::id()
+    ));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp).map_err(|e| io(e, &tmp))?;
+        f.write_all(bytes).map_err(|e| io(e, &tmp))?;
+        f.sync_all().map_err(|e| io(e, &tmp))?;
+        drop(f);
+        std::fs::rename(&tmp, path).map_err(|e| io(e, path))
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    } else if let Ok(d) = std::fs::File::open(&dir) {
+        let _ = d.sync_all(); // make the rename durable where the platform allows
+    }
+    result
+}
+
+fn read(path: &Path) -> Result<Vec<u8>> {
+    std::fs::read(path).map_err(|source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+fn parse<'a>(origin: &str, bytes: &'a [u8]) -> Result<SafeTensors<'a>> {
+    SafeTensors::deserialize(bytes).map_err(|e| Error::Corrupt {
+        origin: origin.to_string(),
+        message: e.to_string(),
+    })
+}
+
+/// Loads the parameters of the checkpoint in `bytes` into `store` (and, if
+/// given, the optimizer state into `optimizer`). The names must be exactly
+/// the store's (keys under `optim/` belong to the optimizer and are ignored
+/// when none is given), with the store's shapes and dtype. Nothing changes
+/// unless everything checks out.
+pub fn from_bytes<S: Scalar>(
+    bytes: &[u8],
+    store: &mut ParamStore<S>,
+    optimizer: Option<&mut dyn Optimizer<S>>,
+) -> Result<()> {
+    load_impl("bytes", bytes, store, optimizer)
+}
+
+/// Loads a checkpoint's parameters into `store` (see [`from_bytes`]).
+pub fn load<S: Scalar>(path: impl AsRef<Path>, store: &mut ParamStore<S>) -> Result<()> {
+    let path = path.as_ref();
+    load_impl(&path.display().to_string(), &read(path)?, store, None)
+}
+
+/// Loads a checkpoint's parameters into `store` and its optimizer state into
+/// `optimizer` (see [`from_bytes`]).
+pub fn load_with_optimizer<S: Scalar>(
+    path: impl AsRef<Path>,
+    store: &mut ParamStore<S>,
+    optimizer: &mut dyn Optimizer<S>,
+) -> Result<()> {
+    let path = path.as_ref();
+    load_impl(
+        &path.display().to_string(),
+        &read(path)?,
+        store,
+        Some(optimizer),
+    )
+}
+
+fn load_impl<S: Scalar>(
+    origin: &str,
+    bytes: &[u8],
+    store: &mut ParamStore<S>,
+    optimizer: Option<&mut dyn Optimizer<S>>,
+) -> Result<()> {
+    let st = parse(origin, bytes)?;
+    let file_names: Vec<String> = st.names().into_iter().map(String::from).collect();
+    let missing: Vec<String> = store
+        .names()
+        .filter(|n| !file_names.iter().any(|f| f == n))
+        .map(String::from)
+        .collect();
+    let unexpected: Vec<String> = file_names
+        .iter()
+        .filter(|f| !f.starts_with(OPTIM_PREFIX) && store.get(f).is_none())
+        .cloned()
+        .collect();
+    if !missing.is_empty() || !unexpected.is_empty() {
+        let (mut missing, mut unexpected) = (missing, unexpected);
+        missing.sort();
+        unexpected.sort();
+        return Err(Error::NameMismatch {
+            missing,
+            unexpected,
+        });
+    }
+    let mut values = Vec::with_capacity(store.len());
+    for p in store.iter() {
+        values.push(checked_values::<S>(&st, p.name(), p.dims())?);
+    }
+    let state = match &optimizer {
+        Some(opt) => {
+            let saved = SafeTensors::read_metadata(bytes).ok().and_then(|(_, m)| {
+                m.metadata()
+                    .as_ref()
+                    .and_then(|m| m.get("optimizer").cloned())
+            });
+            Some(optimizer_state(&st, store, opt.name(), saved.as_deref())?)
+        }
+        None => None,
+    };
+    if let (Some(opt), Some(state)) = (optimizer, state) {
+        opt.load_state(state)?;
+    }
+    for (p, v) in store.iter_mut().zip(values) {
+        p.value_mut().copy_from_slice(&v);
+    }
+    Ok(())
+}
+
+fn checked_values<S: Scalar>(st: &SafeTensors<'_>, name: &str, dims: &[usize]) -> Result<Vec<S>> {
+    let view = st.tensor(name).map_err(|_| Error::NameMismatch {
+        missing: vec![name.to_string()],
+        unexpected: Vec::new(),
+    })?;
+    if view.shape() != dims {
+        return Err(Error::ShapeMismatch {
+            name: name.to_string(),
+            expected: dims.to_vec(),
+            found: view.shape().to_vec(),
+        });
+    }
+    decode(name, view.dtype(), view.data())
+}
+
+fn optimizer_state<S: Scalar>(
+    st: &SafeTensors<'_>,
+    store: &ParamStore<S>,
+    opt_name: &str,
+    saved_name: Option<&str>,
+) -> Result<OptimizerState<S>> {
+    if let Some(saved) = saved_name {
+        if saved != opt_name {
+            return Err(invalid(
+                "checkpoint::load",
+                format!("the checkpoint holds {saved} state but the optimizer is {opt_name}"),
+            ));
+        }
+    }
+    let step_view = st.tensor(OPTIM_STEP_KEY).map_err(|_| Error::NameMismatch {
+        missing: vec![OPTIM_STEP_KEY.to_string()],
+        unexpected: Vec::new(),
+    })?;
+    if step_view.dtype() != Dtype::I64 || !step_view.shape().is_empty() {
+        return Err(Error::DtypeMismatch {
+            name: OPTIM_STEP_KEY.to_string(),
+            expected: "I64 of shape []".to_string(),
+            found: format!("{} of shape {:?}", step_view.dtype(), step_view.shape()),
+        });
+    }
+    let mut b = [0u8; 8];
+    b.copy_from_slice(step_view.data());
+    let step = u64::try_from(i64::from_le_bytes(b))
+        .map_err(|_| invalid("checkpoint::load", "the optimizer step count is negative"))?;
+    // Buffer kinds, in first-seen order of the keys `optim/<param>/<buffer>`.
+    let mut kinds: Vec<String> = Vec::new();
+    let mut names: Vec<String> = st.names().into_iter().map(String::from).collect();
+    names.sort();
+    for key in &names {
+        let Some(rest) = key.strip_prefix(OPTIM_PREFIX) else {
+            continue;
+        };
+        if key == OPTIM_STEP_KEY {
+            continue;
+        }
+        let Some((param, kind)) = rest.rsplit_once('/') else {
+            return Err(Error::NameMismatch {
+                missing: Vec::new(),
+                unexpected: vec![key.clone()],
+            });
+        };
+        if store.get(param).is_none() {
+            return Err(Error::NameMismatch {
+                missing: Vec::new(),
+                unexpected: vec![key.clone()],
+            });
+        }
+        if !kinds.iter().any(|k| k == kind) {
+            kinds.push(kind.to_string());
+        }
+    }
+    let mut buffers = Vec::with_capacity(kinds.len());
+    for kind in kinds {
+        let mut per_param = Vec::with_capacity(store.len());
+        for p in store.iter() {
+            let key = format!("{OPTIM_PREFIX}{}/{kind}", p.name());
+            per_param.push(checked_values::<S>(st, &key, p.dims())?);
+        }
+        buffers.push((kind, per_param));
+    }
+    Ok(OptimizerState { step, buffers })
+}
+
+/// Every tensor of a safetensors file as `S`, sorted by name: a reader for
+/// files that are not a store's checkpoint (reference data such as
+/// `param/<name>` and `grad/<name>`). Every tensor must have `S`'s dtype.
+pub fn read_tensors<S: Scalar>(path: impl AsRef<Path>) -> Result<Vec<(String, Tensor<S>)>> {
+    let path = path.as_ref();
+    read_tensors_from_bytes(&path.display().to_string(), &read(path)?)
+}
+
+/// [`read_tensors`] over bytes in memory; `origin` names them in errors.
+pub fn read_tensors_from_bytes<S: Scalar>(
+    origin: &str,
+    bytes: &[u8],
+) -> Result<Vec<(String, Tensor<S>)>> {
+    let st = parse(origin, bytes)?;
+    let mut names: Vec<&str> = st.names();
+    names.sort();
+    let mut out = Vec::with_capacity(names.len());
+    for name in names {
+        let view = st.tensor(name).map_err(|e| Error::Corrupt {
+            origin: origin.to_string(),
+            message: e.to_string(),
+        })?;
+        let data = decode::<S>(name, view.dtype(), view.data())?;
+        out.push((name.to_string(), Tensor::from_vec(view.shape(), data)?));
+    }
+    Ok(out)
+}

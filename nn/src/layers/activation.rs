@@ -1,0 +1,78 @@
+//! Parameter-free layers: elementwise activations and flatten.
+
+use crate::error::Result;
+use drl_autograd::{Scalar, Tape, Var};
+
+/// An elementwise activation, as the PyTorch module of the same name.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Activation {
+    /// The identity (`nn.Identity`).
+    Identity,
+    /// max(x, 0) (`nn.ReLU`).
+    Relu,
+    /// tanh x (`nn.Tanh`).
+    Tanh,
+    /// 1/(1 + e⁻ˣ) (`nn.Sigmoid`).
+    Sigmoid,
+    /// x for x > 0, else slope·x (`nn.LeakyReLU`, default slope 0.01).
+    LeakyRelu {
+        /// The slope for negative inputs.
+        negative_slope: f64,
+    },
+    /// x for x > 0, else α(eˣ − 1) (`nn.ELU`, default α = 1).
+    Elu {
+        /// α.
+        alpha: f64,
+    },
+    /// ln(1 + e^(βx))/β, or x where βx > threshold (`nn.Softplus`, defaults β = 1, threshold 20).
+    Softplus {
+        /// β.
+        beta: f64,
+        /// Above β·x > threshold the output is x.
+        threshold: f64,
+    },
+}
+
+impl Activation {
+    /// `nn.LeakyReLU()` with PyTorch's default slope 0.01.
+    pub fn leaky_relu() -> Activation {
+        Activation::LeakyRelu {
+            negative_slope: 0.01,
+        }
+    }
+    /// `nn.Softplus()` with PyTorch's defaults β = 1, threshold 20.
+    pub fn softplus() -> Activation {
+        Activation::Softplus {
+            beta: 1.0,
+            threshold: 20.0,
+        }
+    }
+
+    /// Applies the activation on the tape (the identity records nothing).
+    pub fn forward<S: Scalar>(&self, tape: &mut Tape<S>, x: Var) -> Result<Var> {
+        Ok(match *self {
+            Activation::Identity => x,
+            Activation::Relu => tape.relu(x)?,
+            Activation::Tanh => tape.tanh(x)?,
+            Activation::Sigmoid => tape.sigmoid(x)?,
+            Activation::LeakyRelu { negative_slope } => {
+                tape.leaky_relu(x, S::from_f64(negative_slope))?
+            }
+            Activation::Elu { alpha } => tape.elu(x, S::from_f64(alpha))?,
+            Activation::Softplus { beta, threshold } => {
+                tape.softplus(x, S::from_f64(beta), S::from_f64(threshold))?
+            }
+        })
+    }
+}
+
+/// `nn.Flatten()`: `[N, d1, d2, …]` becomes `[N, d1·d2·…]` in row-major order.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Flatten;
+
+impl Flatten {
+    /// Flattens every dim after the first.
+    pub fn forward<S: Scalar>(&self, tape: &mut Tape<S>, x: Var) -> Result<Var> {
+        Ok(tape.flatten(x, 1, -1)?)
+    }
+}

@@ -1,0 +1,184 @@
+//! Adam and AdamW.
+
+use super::{
+    check_lr, check_nonneg, check_range, lerp, take_buffers, Optimizer, OptimizerState, Slots,
+};
+use crate::error::Result;
+use crate::params::ParamStore;
+use drl_autograd::Scalar;
+
+/// Adam (Kingma & Ba 2015, "Adam: A Method for Stochastic Optimization")
+/// and, with [`Adam::adamw`], AdamW (Loshchilov & Hutter 2019, "Decoupled
+/// Weight Decay Regularization"), as `torch.optim.Adam` / `torch.optim.AdamW`
+/// (`amsgrad=False`, `maximize=False`, `foreach=False`).
+///
+/// At step t (from 1), for each parameter p with gradient g:
+///
+/// * Adam with weight decay λ: g ← g + λ·p. AdamW instead first decays the
+///   parameter itself: p ← p·(1 − lr·λ).
+/// * m ← m + (1 − β₁)(g − m)  (`exp_avg.lerp_(g, 1 − β₁)`)
+/// * v ← β₂·v + (1 − β₂)·g²  (`exp_avg_sq`)
+/// * p ← p − (lr / (1 − β₁ᵗ)) · m / (√v / √(1 − β₂ᵗ) + ε)
+///
+/// Defaults are PyTorch's: lr 1e-3, β = (0.9, 0.999), ε = 1e-8, λ = 0 for
+/// Adam and 0.01 for AdamW. CleanRL's PPO uses `Adam::new(2.5e-4).eps(1e-5)`.
+#[derive(Clone, Debug)]
+pub struct Adam<S> {
+    lr: f64,
+    beta1: f64,
+    beta2: f64,
+    eps: f64,
+    weight_decay: f64,
+    decoupled: bool,
+    step: u64,
+    exp_avg: Slots<S>,
+    exp_avg_sq: Slots<S>,
+}
+
+impl<S: Scalar> Adam<S> {
+    /// Adam with learning rate `lr` and PyTorch's other defaults.
+    pub fn new(lr: f64) -> Adam<S> {
+        Adam {
+            lr,
+            beta1: 0.9,
+            beta2: 0.999,
+            eps: 1e-8,
+            weight_decay: 0.0,
+            decoupled: false,
+            step: 0,
+            exp_avg: Slots::default(),
+            exp_avg_sq: Slots::default(),
+        }
+    }
+
+    /// AdamW with learning rate `lr` and PyTorch's other defaults
+    /// (weight decay 0.01, decoupled).
+    pub fn adamw(lr: f64) -> Adam<S> {
+        Adam {
+            weight_decay: 0.01,
+            decoupled: true,
+            ..Adam::new(lr)
+        }
+    }
+
+    /// Sets (β₁, β₂), each in [0, 1).
+    pub fn betas(mut self, beta1: f64, beta2: f64) -> Self {
+        self.beta1 = beta1;
+        self.beta2 = beta2;
+        self
+    }
+
+    /// Sets ε, added to the denominator.
+    pub fn eps(mut self, eps: f64) -> Self {
+        self.eps = eps;
+        self
+    }
+
+    /// Sets the weight decay λ (L2 for Adam, decoupled for AdamW).
+    pub fn weight_decay(mut self, weight_decay: f64) -> Self {
+        self.weight_decay = weight_decay;
+        self
+    }
+
+    fn validate(&self) -> Result<()> {
+        let what = "Adam";
+        check_lr(what, self.lr)?;
+        check_range(what, "beta1", self.beta1, 0.0, 1.0)?;
+        check_range(what, "beta2", self.beta2, 0.0, 1.0)?;
+        check_nonneg(what, "eps", self.eps)?;
+        check_nonneg(what, "weight_decay", self.weight_decay)
+    }
+}
+
+impl<S: Scalar> Optimizer<S> for Adam<S> {
+    fn step(&mut self, store: &mut ParamStore<S>) -> Result<()> {
+        self.validate()?;
+        self.exp_avg.ensure(store, "Adam::step")?;
+        self.exp_avg_sq.ensure(store, "Adam::step")?;
+        self.step += 1;
+        let t = self.step as f64;
+        let bias_correction1 = 1.0 - self.beta1.powf(t);
+        let bias_correction2 = 1.0 - self.beta2.powf(t);
+        let step_size = S::from_f64(self.lr / bias_correction1);
+        let bc2_sqrt = S::from_f64(bias_correction2.sqrt());
+        let (b1w, b2, b2w) = (
+            S::from_f64(1.0 - self.beta1),
+            S::from_f64(self.beta2),
+            S::from_f64(1.0 - self.beta2),
+        );
+        let (eps, wd) = (S::from_f64(self.eps), S::from_f64(self.weight_decay));
+        let decay = S::from_f64(1.0 - self.lr * self.weight_decay);
+        let half = S::from_f64(0.5);
+        let coupled = !self.decoupled && self.weight_decay != 0.0;
+        for ((p, m), v) in store
+            .iter_mut()
+            .zip(&mut self.exp_avg.data)
+            .zip(&mut self.exp_avg_sq.data)
+        {
+            let (value, grad) = p.value_and_grad_mut();
+            if self.decoupled && self.weight_decay != 0.0 {
+                for x in value.iter_mut() {
+                    *x *= decay;
+                }
+            }
+            for (((x, &g), m), v) in value
+                .iter_mut()
+                .zip(grad)
+                .zip(m.iter_mut())
+                .zip(v.iter_mut())
+            {
+                let g = if coupled { g + wd * *x } else { g };
+                *m = lerp(*m, g, b1w, half);
+                *v = *v * b2 + b2w * g * g;
+                let denom = v.sqrt() / bc2_sqrt + eps;
+                *x += -step_size * (*m / denom);
+            }
+        }
+        Ok(())
+    }
+
+    fn lr(&self) -> f64 {
+        self.lr
+    }
+
+    fn set_lr(&mut self, lr: f64) -> Result<()> {
+        check_lr("Adam::set_lr", lr)?;
+        self.lr = lr;
+        Ok(())
+    }
+
+    fn name(&self) -> &'static str {
+        if self.decoupled {
+            "adamw"
+        } else {
+            "adam"
+        }
+    }
+
+    fn steps(&self) -> u64 {
+        self.step
+    }
+
+    fn state(&self) -> OptimizerState<S> {
+        let buffers = if self.exp_avg.data.is_empty() {
+            Vec::new()
+        } else {
+            vec![
+                ("exp_avg".to_string(), self.exp_avg.data.clone()),
+                ("exp_avg_sq".to_string(), self.exp_avg_sq.data.clone()),
+            ]
+        };
+        OptimizerState {
+            step: self.step,
+            buffers,
+        }
+    }
+
+    fn load_state(&mut self, state: OptimizerState<S>) -> Result<()> {
+        let (step, mut bufs) = take_buffers(state, &["exp_avg", "exp_avg_sq"])?;
+        self.exp_avg_sq.data = bufs.pop().unwrap_or_default();
+        self.exp_avg.data = bufs.pop().unwrap_or_default();
+        self.step = step;
+        Ok(())
+    }
+}

@@ -107,8 +107,7 @@ fn load_episodes() -> BTreeMap<String, Vec<Episode>> {
             .filter(|line| !line.trim().is_empty())
             .enumerate()
             .map(|(i, line)| {
-                serde_json::from_str(line)
-                    .unwrap_or_else(|e| panic!("{name} line {}: {e}", i + 1))
+                serde_json::from_str(line).unwrap_or_else(|e| panic!("{name} line {}: {e}", i + 1))
             })
             .collect();
         files.insert(name, episodes);
@@ -168,7 +167,7 @@ impl Tally {
         self.values += 1;
         if ours.to_bits() == theirs.to_bits() {
             self.exact += 1;
-        } else if !((ours - theirs).abs() <= TOLERANCE) {
+        } else if (ours - theirs).abs().is_nan() || (ours - theirs).abs() > TOLERANCE {
             self.failures
                 .push(format!("{}: ours {ours:?}, Gymnasium {theirs:?}", what()));
         }
@@ -286,7 +285,10 @@ fn teacher_forced_steps_match_gymnasium() {
             for (t, recorded) in episode.steps.iter().enumerate() {
                 env.set_state(previous_state, previous_dtype).unwrap();
                 let step = apply(env.as_mut(), &recorded.action, &mut obs);
-                let label = format!("{name} episode {} step {t} (teacher-forced)", episode.episode);
+                let label = format!(
+                    "{name} episode {} step {t} (teacher-forced)",
+                    episode.episode
+                );
                 tally.check_step(&label, env.as_ref(), &obs, step, recorded);
                 previous_state = &recorded.state;
                 previous_dtype = dtype_after_steps(episode);
@@ -343,10 +345,17 @@ fn seeded_resets_match_gymnasium_bit_for_bit() {
     for (name, episodes) in load_episodes() {
         for episode in episodes.iter().filter(|e| e.kind == "seeded") {
             let label = format!("{name} episode {} reset", episode.episode);
-            let rng_record = episode.reset_rng.as_ref().expect("seeded records carry reset_rng");
+            let rng_record = episode
+                .reset_rng
+                .as_ref()
+                .expect("seeded records carry reset_rng");
             let mut rng = Pcg64::from_seed_sequence(&SeedSequence::new(episode.reset_seed));
             let (state, inc) = rng.raw_state();
-            assert_eq!(state.to_string(), rng_record.pcg64_state, "{label} PCG64 state");
+            assert_eq!(
+                state.to_string(),
+                rng_record.pcg64_state,
+                "{label} PCG64 state"
+            );
             assert_eq!(inc.to_string(), rng_record.pcg64_inc, "{label} PCG64 inc");
             for (raw, unit) in rng_record.raw_uint64.iter().zip(&rng_record.unit_doubles) {
                 let mut copy = rng.clone();
@@ -357,7 +366,11 @@ fn seeded_resets_match_gymnasium_bit_for_bit() {
             let mut env = make_env(&episode.env_id);
             let mut obs = vec![0.0f32; env.obs_dim()];
             env.reset(Some(episode.reset_seed), &mut obs).unwrap();
-            assert_eq!(env.state(), episode.initial_state.as_slice(), "{label} state");
+            assert_eq!(
+                env.state(),
+                episode.initial_state.as_slice(),
+                "{label} state"
+            );
             let obs: Vec<f64> = obs.iter().map(|o| f64::from(*o)).collect();
             tally.values_match(&|| format!("{label} obs"), &obs, &episode.initial_obs);
         }
@@ -402,10 +415,7 @@ fn unseeded_reset_continues_the_seeded_generator() {
     pendulum.reset(Some(0), &mut obs).unwrap();
     pendulum.reset(None, &mut obs).unwrap();
     let pi = std::f64::consts::PI;
-    let expected = [
-        -pi + (pi - -pi) * draws[2],
-        -1.0 + (1.0 - -1.0) * draws[3],
-    ];
+    let expected = [-pi + (pi - -pi) * draws[2], -1.0 + (1.0 - -1.0) * draws[3]];
     assert_eq!(pendulum.state(), expected);
 }
 
@@ -431,8 +441,12 @@ fn summarize(samples: &[Vec<f64>]) -> ComponentStats {
     let column = |j: usize| samples.iter().map(move |s| s[j]);
     let mean: Vec<f64> = (0..dim).map(|j| column(j).sum::<f64>() / n).collect();
     ComponentStats {
-        min: (0..dim).map(|j| column(j).fold(f64::INFINITY, f64::min)).collect(),
-        max: (0..dim).map(|j| column(j).fold(f64::NEG_INFINITY, f64::max)).collect(),
+        min: (0..dim)
+            .map(|j| column(j).fold(f64::INFINITY, f64::min))
+            .collect(),
+        max: (0..dim)
+            .map(|j| column(j).fold(f64::NEG_INFINITY, f64::max))
+            .collect(),
         std: (0..dim)
             .map(|j| (column(j).map(|x| (x - mean[j]).powi(2)).sum::<f64>() / n).sqrt())
             .collect(),
@@ -450,7 +464,10 @@ fn assert_stats_close(label: &str, ours: &ComponentStats, theirs: &ComponentStat
     for (field, a, b) in fields {
         assert_eq!(a.len(), b.len(), "{label} {field}");
         for (j, (x, y)) in a.iter().zip(b.iter()).enumerate() {
-            assert!((x - y).abs() <= tolerance, "{label} {field}[{j}]: ours {x}, Gymnasium {y}");
+            assert!(
+                (x - y).abs() <= tolerance,
+                "{label} {field}[{j}]: ours {x}, Gymnasium {y}"
+            );
         }
     }
 }
@@ -476,7 +493,17 @@ fn reset_statistics_match_reset_stats_json() {
         // The states are bit-exact, so only summation order separates the
         // moments; float32 observations may differ from numpy's float32
         // cos/sin by an ulp (Acrobot's reset), hence the looser bound there.
-        assert_stats_close(&format!("{id} state"), &summarize(&states), &reference.state, 1e-12);
-        assert_stats_close(&format!("{id} obs"), &summarize(&observations), &reference.obs, 1e-7);
+        assert_stats_close(
+            &format!("{id} state"),
+            &summarize(&states),
+            &reference.state,
+            1e-12,
+        );
+        assert_stats_close(
+            &format!("{id} obs"),
+            &summarize(&observations),
+            &reference.obs,
+            1e-7,
+        );
     }
 }

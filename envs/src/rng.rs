@@ -76,9 +76,9 @@ impl SeedSequence {
             }
         }
         for &word in entropy.iter().skip(POOL_SIZE) {
-            for i_dst in 0..POOL_SIZE {
+            for pool_word in pool.iter_mut() {
                 let hashed = hashmix(word, &mut hash_const);
-                pool[i_dst] = mix(pool[i_dst], hashed);
+                *pool_word = mix(*pool_word, hashed);
             }
         }
         SeedSequence { pool }

@@ -119,6 +119,8 @@ impl Env for CartPole {
             theta_dot + TAU * theta_acc,
         ];
         let [x, _, theta, _] = self.state;
+        // Spelled as Gymnasium spells it (a NaN state does not terminate).
+        #[allow(clippy::manual_range_contains)]
         let terminated = x < -X_THRESHOLD
             || x > X_THRESHOLD
             || theta < -THETA_THRESHOLD_RADIANS

@@ -13,10 +13,21 @@ use crate::error::EnvError;
 use crate::space::Space;
 use crate::wrappers::{forward_state_and_render, inner_accessors};
 
+/// The bounds and shape of a Box action space.
+struct BoxBounds {
+    low: Vec<f32>,
+    high: Vec<f32>,
+    shape: Vec<usize>,
+}
+
 /// The bounds of a Box action space, or an error naming the wrapper.
-fn box_bounds(space: &Space, wrapper: &str) -> Result<(Vec<f32>, Vec<f32>, Vec<usize>), EnvError> {
+fn box_bounds(space: &Space, wrapper: &str) -> Result<BoxBounds, EnvError> {
     match space {
-        Space::Box { low, high, shape } => Ok((low.clone(), high.clone(), shape.clone())),
+        Space::Box { low, high, shape } => Ok(BoxBounds {
+            low: low.clone(),
+            high: high.clone(),
+            shape: shape.clone(),
+        }),
         other => Err(EnvError::InvalidConfig(format!(
             "{wrapper} needs a Box action space, got {}",
             other.describe()
@@ -37,7 +48,7 @@ pub struct ClipAction<E> {
 impl<E: Env> ClipAction<E> {
     /// Wraps an env with a Box action space.
     pub fn new(env: E) -> Result<ClipAction<E>, EnvError> {
-        let (low, high, shape) = box_bounds(env.action_space(), "ClipAction")?;
+        let BoxBounds { low, high, shape } = box_bounds(env.action_space(), "ClipAction")?;
         let dim = low.len();
         Ok(ClipAction {
             env,
@@ -113,7 +124,7 @@ impl<E: Env> RescaleAction<E> {
         min_action: Vec<f32>,
         max_action: Vec<f32>,
     ) -> Result<RescaleAction<E>, EnvError> {
-        let (low, high, shape) = box_bounds(env.action_space(), "RescaleAction")?;
+        let BoxBounds { low, high, shape } = box_bounds(env.action_space(), "RescaleAction")?;
         if min_action.len() != low.len() || max_action.len() != low.len() {
             return Err(EnvError::InvalidConfig(format!(
                 "RescaleAction bounds have lengths {} and {}, the action space has {}",

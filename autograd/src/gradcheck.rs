@@ -71,7 +71,13 @@ impl SplitMix64 {
 }
 
 /// Records the inputs as parameters, evaluates f, and returns L = ⟨u, y⟩ and y's size.
-fn evaluate<F>(f: &F, tape: &mut Tape<f64>, inputs: &[Tensor<f64>], u: &mut Vec<f64>, seed: u64) -> Result<(Vec<Var>, Var, f64)>
+fn evaluate<F>(
+    f: &F,
+    tape: &mut Tape<f64>,
+    inputs: &[Tensor<f64>],
+    u: &mut Vec<f64>,
+    seed: u64,
+) -> Result<(Vec<Var>, Var, f64)>
 where
     F: Fn(&mut Tape<f64>, &[Var]) -> Result<Var>,
 {
@@ -87,14 +93,21 @@ where
     Ok((vars, y, l))
 }
 
-fn analytic_gradients<F>(f: &F, inputs: &[Tensor<f64>], u: &mut Vec<f64>, seed: u64) -> Result<Vec<Vec<f64>>>
+fn analytic_gradients<F>(
+    f: &F,
+    inputs: &[Tensor<f64>],
+    u: &mut Vec<f64>,
+    seed: u64,
+) -> Result<Vec<Vec<f64>>>
 where
     F: Fn(&mut Tape<f64>, &[Var]) -> Result<Var>,
 {
     let mut tape = Tape::new();
     let (vars, y, _) = evaluate(f, &mut tape, inputs, u, seed)?;
     tape.backward_with_grad(y, u)?;
-    vars.iter().map(|&v| tape.grad(v).map(<[f64]>::to_vec)).collect()
+    vars.iter()
+        .map(|&v| tape.grad(v).map(<[f64]>::to_vec))
+        .collect()
 }
 
 fn scalar_at<F>(f: &F, inputs: &[Tensor<f64>], u: &mut Vec<f64>, seed: u64) -> Result<f64>
@@ -120,7 +133,7 @@ where
         max_abs_error: 0.0,
     };
     for (k, grad) in analytic.iter().enumerate() {
-        for e in 0..grad.len() {
+        for (e, &analytic) in grad.iter().enumerate() {
             let original = work[k].data()[e];
             work[k].data_mut()[e] = original + opts.eps;
             let plus = scalar_at(&f, &work, &mut u, opts.seed)?;
@@ -128,7 +141,7 @@ where
             let minus = scalar_at(&f, &work, &mut u, opts.seed)?;
             work[k].data_mut()[e] = original;
             let numeric = (plus - minus) / (2.0 * opts.eps);
-            compare(&mut report, k, e, grad[e], numeric, opts)?;
+            compare(&mut report, k, e, analytic, numeric, opts)?;
         }
     }
     Ok(report)
@@ -153,7 +166,10 @@ where
         max_abs_error: 0.0,
     };
     for d in 0..directions {
-        let v: Vec<Vec<f64>> = inputs.iter().map(|t| (0..t.numel()).map(|_| rng.next_signed()).collect()).collect();
+        let v: Vec<Vec<f64>> = inputs
+            .iter()
+            .map(|t| (0..t.numel()).map(|_| rng.next_signed()).collect())
+            .collect();
         let shifted = |sign: f64| -> Vec<Tensor<f64>> {
             inputs
                 .iter()
@@ -170,7 +186,11 @@ where
         let plus = scalar_at(&f, &shifted(1.0), &mut u, opts.seed)?;
         let minus = scalar_at(&f, &shifted(-1.0), &mut u, opts.seed)?;
         let numeric = (plus - minus) / (2.0 * opts.eps);
-        let exact: f64 = analytic.iter().zip(&v).flat_map(|(g, v)| g.iter().zip(v).map(|(a, b)| a * b)).sum();
+        let exact: f64 = analytic
+            .iter()
+            .zip(&v)
+            .flat_map(|(g, v)| g.iter().zip(v).map(|(a, b)| a * b))
+            .sum();
         compare(&mut report, 0, d, exact, numeric, opts)?;
     }
     Ok(report)
@@ -185,7 +205,8 @@ fn compare(
     opts: GradcheckOptions,
 ) -> Result<()> {
     let err = (analytic - numeric).abs();
-    if !(err <= opts.atol + opts.rtol * numeric.abs()) {
+    let within = err <= opts.atol + opts.rtol * numeric.abs();
+    if !within {
         return Err(Error::GradcheckFailed {
             input,
             element,

@@ -20,7 +20,10 @@ impl Shape {
         if dims.len() > MAX_DIMS {
             return Err(invalid(
                 "shape",
-                format!("{dims:?} has {} dims; at most {MAX_DIMS} are supported", dims.len()),
+                format!(
+                    "{dims:?} has {} dims; at most {MAX_DIMS} are supported",
+                    dims.len()
+                ),
             ));
         }
         let mut out = Shape {

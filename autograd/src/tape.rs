@@ -161,7 +161,11 @@ impl<S: Scalar> Tape<S> {
         if shape.numel() != data.len() {
             return Err(crate::error::invalid(
                 "leaf",
-                format!("shape {shape} holds {} elements but {} were given", shape.numel(), data.len()),
+                format!(
+                    "shape {shape} holds {} elements but {} were given",
+                    shape.numel(),
+                    data.len()
+                ),
             ));
         }
         Ok(self.leaf_from(shape, data, requires_grad && self.grad_enabled))
@@ -202,7 +206,9 @@ impl<S: Scalar> Tape<S> {
         let i = self.index(var)?;
         if !self.nodes[i].requires_grad || self.grads.len() <= i {
             return Err(Error::Backward {
-                message: format!("var #{i} has no gradient (it is an input, or backward has not run)"),
+                message: format!(
+                    "var #{i} has no gradient (it is an input, or backward has not run)"
+                ),
             });
         }
         Ok(&self.grads[i])

@@ -107,7 +107,11 @@ impl<S: Scalar> Tensor<S> {
         if new.numel() != self.numel() {
             return Err(invalid(
                 "Tensor::reshaped",
-                format!("cannot view {} elements of shape {} as {new}", self.numel(), self.shape),
+                format!(
+                    "cannot view {} elements of shape {} as {new}",
+                    self.numel(),
+                    self.shape
+                ),
             ));
         }
         self.shape = new;

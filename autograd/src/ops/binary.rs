@@ -36,8 +36,20 @@ impl BinaryFn {
             BinaryFn::Sub => a - b,
             BinaryFn::Mul => a * b,
             BinaryFn::Div => a / b,
-            BinaryFn::Minimum => if a < b { a } else { b },
-            BinaryFn::Maximum => if a > b { a } else { b },
+            BinaryFn::Minimum => {
+                if a < b {
+                    a
+                } else {
+                    b
+                }
+            }
+            BinaryFn::Maximum => {
+                if a > b {
+                    a
+                } else {
+                    b
+                }
+            }
         }
     }
 
@@ -51,9 +63,21 @@ impl BinaryFn {
             BinaryFn::Mul => (b, a),
             BinaryFn::Div => (one / b, -a / (b * b)),
             BinaryFn::Minimum if a == b => (half, half),
-            BinaryFn::Minimum => if a < b { (one, zero) } else { (zero, one) },
+            BinaryFn::Minimum => {
+                if a < b {
+                    (one, zero)
+                } else {
+                    (zero, one)
+                }
+            }
             BinaryFn::Maximum if a == b => (half, half),
-            BinaryFn::Maximum => if a > b { (one, zero) } else { (zero, one) },
+            BinaryFn::Maximum => {
+                if a > b {
+                    (one, zero)
+                } else {
+                    (zero, one)
+                }
+            }
         }
     }
 
@@ -179,10 +203,20 @@ impl<S: Scalar> Tape<S> {
     fn binary(&mut self, a: Var, b: Var, f: BinaryFn) -> Result<Var> {
         let (ia, ib) = (self.index(a)?, self.index(b)?);
         let (shape, bc) = Broadcast::new(f.name(), self.shape(a)?, self.shape(b)?)?;
-        Ok(self.record(Op::Binary { a: ia, b: ib, f, bc }, shape, &[ia, ib], |inp, out| {
-            let (av, bv) = (inp.value(ia), inp.value(ib));
-            bc.for_each(|i, j, o| out.value[o] = f.apply(av[i], bv[j]));
-        }))
+        Ok(self.record(
+            Op::Binary {
+                a: ia,
+                b: ib,
+                f,
+                bc,
+            },
+            shape,
+            &[ia, ib],
+            |inp, out| {
+                let (av, bv) = (inp.value(ia), inp.value(ib));
+                bc.for_each(|i, j, o| out.value[o] = f.apply(av[i], bv[j]));
+            },
+        ))
     }
 
     /// a + b with broadcasting; ∂a = ∂b = 1 (summed over stretched dims).

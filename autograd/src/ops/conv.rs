@@ -83,9 +83,23 @@ pub(crate) fn conv2d_backward<S: Scalar>(
     let image_grad = |n: usize| &gy[n * g.o * pos..(n + 1) * g.o * pos];
     if ctx.wants(w) {
         for n in 0..g.n {
-            let dw = MatMut { data: &mut ctx.grads[w][..], rows: g.o, cols: patch };
-            let dout = MatRef { data: image_grad(n), rows: g.o, cols: pos, transposed: false };
-            let cols_t = MatRef { data: image_cols(n), rows: patch, cols: pos, transposed: true };
+            let dw = MatMut {
+                data: &mut ctx.grads[w][..],
+                rows: g.o,
+                cols: patch,
+            };
+            let dout = MatRef {
+                data: image_grad(n),
+                rows: g.o,
+                cols: pos,
+                transposed: false,
+            };
+            let cols_t = MatRef {
+                data: image_cols(n),
+                rows: patch,
+                cols: pos,
+                transposed: true,
+            };
             S::gemm(dw, dout, cols_t, true);
         }
     }
@@ -104,9 +118,28 @@ pub(crate) fn conv2d_backward<S: Scalar>(
         dcols.resize(patch * pos, S::ZERO);
         let gx = &mut ctx.grads[x];
         for n in 0..g.n {
-            let w_t = MatRef { data: weight, rows: g.o, cols: patch, transposed: true };
-            let dout = MatRef { data: image_grad(n), rows: g.o, cols: pos, transposed: false };
-            S::gemm(MatMut { data: &mut dcols[..], rows: patch, cols: pos }, w_t, dout, false);
+            let w_t = MatRef {
+                data: weight,
+                rows: g.o,
+                cols: patch,
+                transposed: true,
+            };
+            let dout = MatRef {
+                data: image_grad(n),
+                rows: g.o,
+                cols: pos,
+                transposed: false,
+            };
+            S::gemm(
+                MatMut {
+                    data: &mut dcols[..],
+                    rows: patch,
+                    cols: pos,
+                },
+                w_t,
+                dout,
+                false,
+            );
             g.for_each_tap(n, |row, col, at| gx[at] += dcols[row * pos + col]);
         }
     }
@@ -135,7 +168,13 @@ pub(crate) fn max_pool2d_backward<S: Scalar>(
     }
 }
 
-fn out_size(op: &'static str, input: usize, kernel: usize, stride: usize, pad: usize) -> Result<usize> {
+fn out_size(
+    op: &'static str,
+    input: usize,
+    kernel: usize,
+    stride: usize,
+    pad: usize,
+) -> Result<usize> {
     if stride == 0 || kernel == 0 {
         return Err(invalid(op, "kernel and stride must be positive"));
     }
@@ -196,31 +235,67 @@ impl<S: Scalar> Tape<S> {
         };
         let ho = out_size("conv2d", h, kh, stride[0], padding[0])?;
         let wo = out_size("conv2d", w, kw, stride[1], padding[1])?;
-        let g = ConvGeometry { n, c, h, w, o, kh, kw, stride, padding, ho, wo };
+        let g = ConvGeometry {
+            n,
+            c,
+            h,
+            w,
+            o,
+            kh,
+            kw,
+            stride,
+            padding,
+            ho,
+            wo,
+        };
         let shape = Shape::new(&[n, o, ho, wo])?;
         let deps = [ix, iw, ib.unwrap_or(ix)];
-        Ok(self.record(Op::Conv2d { x: ix, w: iw, b: ib, g }, shape, &deps, |inp, out| {
-            let (xv, wv) = (inp.value(ix), inp.value(iw));
-            let (patch, pos) = (g.patch(), g.positions());
-            let cols = &mut *out.saved_values;
-            cols.resize(n * patch * pos, S::ZERO);
-            for img in 0..n {
-                let image_cols = &mut cols[img * patch * pos..(img + 1) * patch * pos];
-                g.for_each_tap(img, |row, col, at| image_cols[row * pos + col] = xv[at]);
-                let dst = &mut out.value[img * o * pos..(img + 1) * o * pos];
-                if let Some(ib) = ib {
-                    for (plane, &bias) in dst.chunks_exact_mut(pos).zip(inp.value(ib)) {
-                        plane.fill(bias);
+        Ok(self.record(
+            Op::Conv2d {
+                x: ix,
+                w: iw,
+                b: ib,
+                g,
+            },
+            shape,
+            &deps,
+            |inp, out| {
+                let (xv, wv) = (inp.value(ix), inp.value(iw));
+                let (patch, pos) = (g.patch(), g.positions());
+                let cols = &mut *out.saved_values;
+                cols.resize(n * patch * pos, S::ZERO);
+                for img in 0..n {
+                    let image_cols = &mut cols[img * patch * pos..(img + 1) * patch * pos];
+                    g.for_each_tap(img, |row, col, at| image_cols[row * pos + col] = xv[at]);
+                    let dst = &mut out.value[img * o * pos..(img + 1) * o * pos];
+                    if let Some(ib) = ib {
+                        for (plane, &bias) in dst.chunks_exact_mut(pos).zip(inp.value(ib)) {
+                            plane.fill(bias);
+                        }
                     }
+                    S::gemm(
+                        MatMut {
+                            data: dst,
+                            rows: o,
+                            cols: pos,
+                        },
+                        MatRef {
+                            data: wv,
+                            rows: o,
+                            cols: patch,
+                            transposed: false,
+                        },
+                        MatRef {
+                            data: image_cols,
+                            rows: patch,
+                            cols: pos,
+                            transposed: false,
+                        },
+                        ib.is_some(),
+                    );
                 }
-                S::gemm(
-                    MatMut { data: dst, rows: o, cols: pos },
-                    MatRef { data: wv, rows: o, cols: patch, transposed: false },
-                    MatRef { data: image_cols, rows: patch, cols: pos, transposed: false },
-                    ib.is_some(),
-                );
-            }
-        }))
+            },
+        ))
     }
 
     /// `F.max_pool2d` with no padding, floor mode: the max of each
@@ -230,33 +305,39 @@ impl<S: Scalar> Tape<S> {
         let ix = self.index(x)?;
         let sx = self.shape(x)?;
         let &[n, c, h, w] = sx.dims() else {
-            return Err(invalid("max_pool2d", format!("input must be [N, C, H, W], got {sx}")));
+            return Err(invalid(
+                "max_pool2d",
+                format!("input must be [N, C, H, W], got {sx}"),
+            ));
         };
         let ho = out_size("max_pool2d", h, kernel[0], stride[0], 0)?;
         let wo = out_size("max_pool2d", w, kernel[1], stride[1], 0)?;
         let g = PoolGeometry { kernel, stride };
         let shape = Shape::new(&[n, c, ho, wo])?;
-        Ok(self.record(Op::MaxPool2d { x: ix, g }, shape, &[ix], |inp, out| {
-            let xv = inp.value(ix);
-            let mut r = 0;
-            for plane in 0..n * c {
-                for i in 0..ho {
-                    for j in 0..wo {
-                        let mut best = plane * h * w + (i * stride[0]) * w + j * stride[1];
-                        for u in 0..kernel[0] {
-                            for v in 0..kernel[1] {
-                                let at = plane * h * w + (i * stride[0] + u) * w + j * stride[1] + v;
-                                if xv[at] > xv[best] {
-                                    best = at;
+        Ok(
+            self.record(Op::MaxPool2d { x: ix, g }, shape, &[ix], |inp, out| {
+                let xv = inp.value(ix);
+                let mut r = 0;
+                for plane in 0..n * c {
+                    for i in 0..ho {
+                        for j in 0..wo {
+                            let mut best = plane * h * w + (i * stride[0]) * w + j * stride[1];
+                            for u in 0..kernel[0] {
+                                for v in 0..kernel[1] {
+                                    let at =
+                                        plane * h * w + (i * stride[0] + u) * w + j * stride[1] + v;
+                                    if xv[at] > xv[best] {
+                                        best = at;
+                                    }
                                 }
                             }
+                            out.value[r] = xv[best];
+                            out.saved_indices.push(best);
+                            r += 1;
                         }
-                        out.value[r] = xv[best];
-                        out.saved_indices.push(best);
-                        r += 1;
                     }
                 }
-            }
-        }))
+            }),
+        )
     }
 }

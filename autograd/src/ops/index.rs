@@ -53,7 +53,11 @@ pub(crate) fn index_select_backward<S: Scalar>(
 
 fn check_indices(op: &'static str, index: &[usize], size: usize) -> Result<()> {
     match index.iter().find(|&&v| v >= size) {
-        Some(&bad) => Err(Error::IndexOutOfRange { op, index: bad, size }),
+        Some(&bad) => Err(Error::IndexOutOfRange {
+            op,
+            index: bad,
+            size,
+        }),
         None => Ok(()),
     }
 }
@@ -72,24 +76,29 @@ impl<S: Scalar> Tape<S> {
         if rows == 0 || index.len() % rows != 0 {
             return Err(invalid(
                 "gather",
-                format!("{} indices do not fill whole rows of x of shape {s} along dim {d}", index.len()),
+                format!(
+                    "{} indices do not fill whole rows of x of shape {s} along dim {d}",
+                    index.len()
+                ),
             ));
         }
         let k = index.len() / rows;
         check_indices("gather", index, a.dim)?;
         let to = s.with_dim(d, k);
-        Ok(self.record(Op::Gather { x: i, axes: a, k }, to, &[i], |inp, out| {
-            let xv = inp.value(i);
-            out.saved_indices.extend_from_slice(index);
-            for o in 0..a.outer {
-                for j in 0..k {
-                    for ii in 0..a.inner {
-                        let r = (o * k + j) * a.inner + ii;
-                        out.value[r] = xv[(o * a.dim + index[r]) * a.inner + ii];
+        Ok(
+            self.record(Op::Gather { x: i, axes: a, k }, to, &[i], |inp, out| {
+                let xv = inp.value(i);
+                out.saved_indices.extend_from_slice(index);
+                for o in 0..a.outer {
+                    for j in 0..k {
+                        for ii in 0..a.inner {
+                            let r = (o * k + j) * a.inner + ii;
+                            out.value[r] = xv[(o * a.dim + index[r]) * a.inner + ii];
+                        }
                     }
                 }
-            }
-        }))
+            }),
+        )
     }
 
     /// `torch.index_select(x, dim, index)`: the slices of x at `index` along
@@ -101,17 +110,19 @@ impl<S: Scalar> Tape<S> {
         let a = s.around(d);
         check_indices("index_select", index, a.dim)?;
         let to = s.with_dim(d, index.len());
-        Ok(self.record(Op::IndexSelect { x: i, axes: a }, to, &[i], |inp, out| {
-            let xv = inp.value(i);
-            out.saved_indices.extend_from_slice(index);
-            let k = index.len();
-            for o in 0..a.outer {
-                for (j, &src) in index.iter().enumerate() {
-                    let from = (o * a.dim + src) * a.inner;
-                    let to = (o * k + j) * a.inner;
-                    out.value[to..to + a.inner].copy_from_slice(&xv[from..from + a.inner]);
+        Ok(
+            self.record(Op::IndexSelect { x: i, axes: a }, to, &[i], |inp, out| {
+                let xv = inp.value(i);
+                out.saved_indices.extend_from_slice(index);
+                let k = index.len();
+                for o in 0..a.outer {
+                    for (j, &src) in index.iter().enumerate() {
+                        let from = (o * a.dim + src) * a.inner;
+                        let to = (o * k + j) * a.inner;
+                        out.value[to..to + a.inner].copy_from_slice(&xv[from..from + a.inner]);
+                    }
                 }
-            }
-        }))
+            }),
+        )
     }
 }

@@ -8,7 +8,12 @@ use crate::shape::Shape;
 use crate::tape::{GradContext, Tape, Var};
 
 /// L = mean((x − t)²): dx = 2(x − t)/n·dL, dt = −dx.
-pub(crate) fn mse_backward<S: Scalar>(input: usize, target: usize, gy: &[S], ctx: &mut GradContext<'_, S>) {
+pub(crate) fn mse_backward<S: Scalar>(
+    input: usize,
+    target: usize,
+    gy: &[S],
+    ctx: &mut GradContext<'_, S>,
+) {
     let nodes = ctx.nodes;
     let (x, t) = (nodes[input].value.data(), nodes[target].value.data());
     let scale = gy[0] * S::from_f64(2.0 / x.len() as f64);
@@ -70,11 +75,19 @@ impl<S: Scalar> Tape<S> {
     /// ∂L/∂x = 2(x − t)/n, ∂L/∂t = −2(x − t)/n.
     pub fn mse_loss(&mut self, input: Var, target: Var) -> Result<Var> {
         let (i, t) = self.loss_operands("mse_loss", input, target)?;
-        Ok(self.record(Op::MseLoss { input: i, target: t }, Shape::scalar(), &[i, t], |inp, out| {
-            let (x, y) = (inp.value(i), inp.value(t));
-            let s: S = x.iter().zip(y).map(|(&a, &b)| (a - b) * (a - b)).sum();
-            out.value[0] = s / S::from_f64(x.len() as f64);
-        }))
+        Ok(self.record(
+            Op::MseLoss {
+                input: i,
+                target: t,
+            },
+            Shape::scalar(),
+            &[i, t],
+            |inp, out| {
+                let (x, y) = (inp.value(i), inp.value(t));
+                let s: S = x.iter().zip(y).map(|(&a, &b)| (a - b) * (a - b)).sum();
+                out.value[0] = s / S::from_f64(x.len() as f64);
+            },
+        ))
     }
 
     /// Smooth L1 (Huber with δ = β, scaled by 1/β inside): with d = x − t,
@@ -82,11 +95,18 @@ impl<S: Scalar> Tape<S> {
     /// elements. ∂/∂d = d/β inside, sign(d) outside.
     pub fn smooth_l1_loss(&mut self, input: Var, target: Var, beta: S) -> Result<Var> {
         if beta <= S::ZERO {
-            return Err(invalid("smooth_l1_loss", format!("beta must be positive, got {beta}")));
+            return Err(invalid(
+                "smooth_l1_loss",
+                format!("beta must be positive, got {beta}"),
+            ));
         }
         let (i, t) = self.loss_operands("smooth_l1_loss", input, target)?;
         let half = S::from_f64(0.5);
-        let op = Op::SmoothL1Loss { input: i, target: t, beta };
+        let op = Op::SmoothL1Loss {
+            input: i,
+            target: t,
+            beta,
+        };
         Ok(self.record(op, Shape::scalar(), &[i, t], |inp, out| {
             let (x, y) = (inp.value(i), inp.value(t));
             let s: S = x

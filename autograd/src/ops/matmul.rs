@@ -32,15 +32,30 @@ fn matrix_dims(op: &'static str, a: Shape, b: Shape) -> Result<(usize, usize)> {
 }
 
 /// C = A·B: dA += dC·Bᵀ, dB += Aᵀ·dC.
-pub(crate) fn matmul_backward<S: Scalar>(a: usize, b: usize, gy: &[S], ctx: &mut GradContext<'_, S>) {
+pub(crate) fn matmul_backward<S: Scalar>(
+    a: usize,
+    b: usize,
+    gy: &[S],
+    ctx: &mut GradContext<'_, S>,
+) {
     let nodes = ctx.nodes;
     let (av, bv) = (&nodes[a].value, &nodes[b].value);
     let (m, k, n) = (av.dims()[0], av.dims()[1], bv.dims()[1]);
     if ctx.wants(a) {
-        S::gemm(mat_mut(&mut ctx.grads[a], m, k), mat(gy, m, n, false), mat(bv.data(), k, n, true), true);
+        S::gemm(
+            mat_mut(&mut ctx.grads[a], m, k),
+            mat(gy, m, n, false),
+            mat(bv.data(), k, n, true),
+            true,
+        );
     }
     if ctx.wants(b) {
-        S::gemm(mat_mut(&mut ctx.grads[b], k, n), mat(av.data(), m, k, true), mat(gy, m, n, false), true);
+        S::gemm(
+            mat_mut(&mut ctx.grads[b], k, n),
+            mat(av.data(), m, k, true),
+            mat(gy, m, n, false),
+            true,
+        );
     }
 }
 
@@ -98,14 +113,16 @@ impl<S: Scalar> Tape<S> {
             }
         };
         let shape = Shape::new(&[m, n])?;
-        Ok(self.record(Op::Matmul { a: ia, b: ib }, shape, &[ia, ib], |inp, out| {
-            S::gemm(
-                mat_mut(out.value, m, n),
-                mat(inp.value(ia), m, k, false),
-                mat(inp.value(ib), k, n, false),
-                false,
-            )
-        }))
+        Ok(
+            self.record(Op::Matmul { a: ia, b: ib }, shape, &[ia, ib], |inp, out| {
+                S::gemm(
+                    mat_mut(out.value, m, n),
+                    mat(inp.value(ia), m, k, false),
+                    mat(inp.value(ib), k, n, false),
+                    false,
+                )
+            }),
+        )
     }
 
     /// PyTorch's `F.linear`: `x` `[B, in]`, `weight` `[out, in]`, optional
@@ -143,18 +160,27 @@ impl<S: Scalar> Tape<S> {
         };
         let shape = Shape::new(&[rows, fan_out])?;
         let deps = [ix, iw, ib.unwrap_or(ix)];
-        Ok(self.record(Op::Linear { x: ix, w: iw, b: ib }, shape, &deps, |inp, out| {
-            if let Some(ib) = ib {
-                for row in out.value.chunks_exact_mut(fan_out) {
-                    row.copy_from_slice(inp.value(ib));
+        Ok(self.record(
+            Op::Linear {
+                x: ix,
+                w: iw,
+                b: ib,
+            },
+            shape,
+            &deps,
+            |inp, out| {
+                if let Some(ib) = ib {
+                    for row in out.value.chunks_exact_mut(fan_out) {
+                        row.copy_from_slice(inp.value(ib));
+                    }
                 }
-            }
-            S::gemm(
-                mat_mut(out.value, rows, fan_out),
-                mat(inp.value(ix), rows, fan_in, false),
-                mat(inp.value(iw), fan_out, fan_in, true),
-                ib.is_some(),
-            )
-        }))
+                S::gemm(
+                    mat_mut(out.value, rows, fan_out),
+                    mat(inp.value(ix), rows, fan_in, false),
+                    mat(inp.value(iw), fan_out, fan_in, true),
+                    ib.is_some(),
+                )
+            },
+        ))
     }
 }

@@ -31,7 +31,13 @@ pub(crate) fn argmax<S: Scalar>(x: &[S], a: Axes, out: &mut Vec<usize>) {
 }
 
 /// y = Σ_j x_j (times `scale`, 1/n for the mean): dx_j += scale·dy.
-pub(crate) fn sum_backward<S: Scalar>(x: usize, a: Axes, scale: S, gy: &[S], ctx: &mut GradContext<'_, S>) {
+pub(crate) fn sum_backward<S: Scalar>(
+    x: usize,
+    a: Axes,
+    scale: S,
+    gy: &[S],
+    ctx: &mut GradContext<'_, S>,
+) {
     if ctx.wants(x) {
         let gx = &mut ctx.grads[x];
         for o in 0..a.outer {
@@ -45,7 +51,13 @@ pub(crate) fn sum_backward<S: Scalar>(x: usize, a: Axes, scale: S, gy: &[S], ctx
 }
 
 /// y = max_j x_j: the gradient goes to the saved argmax only.
-pub(crate) fn max_backward<S: Scalar>(x: usize, a: Axes, arg: &[usize], gy: &[S], ctx: &mut GradContext<'_, S>) {
+pub(crate) fn max_backward<S: Scalar>(
+    x: usize,
+    a: Axes,
+    arg: &[usize],
+    gy: &[S],
+    ctx: &mut GradContext<'_, S>,
+) {
     if ctx.wants(x) {
         let gx = &mut ctx.grads[x];
         for o in 0..a.outer {
@@ -58,7 +70,13 @@ pub(crate) fn max_backward<S: Scalar>(x: usize, a: Axes, arg: &[usize], gy: &[S]
 }
 
 /// y = ln Σ_j e^(x_j): dx_j += dy·e^(x_j − y) = dy·softmax(x)_j.
-pub(crate) fn logsumexp_backward<S: Scalar>(x: usize, a: Axes, y: &[S], gy: &[S], ctx: &mut GradContext<'_, S>) {
+pub(crate) fn logsumexp_backward<S: Scalar>(
+    x: usize,
+    a: Axes,
+    y: &[S],
+    gy: &[S],
+    ctx: &mut GradContext<'_, S>,
+) {
     if ctx.wants(x) {
         let nodes = ctx.nodes;
         let xv = nodes[x].value.data();
@@ -76,12 +94,20 @@ pub(crate) fn logsumexp_backward<S: Scalar>(x: usize, a: Axes, y: &[S], gy: &[S]
 }
 
 /// y = softmax(x): dx_j += y_j·(dy_j − Σ_k dy_k·y_k).
-pub(crate) fn softmax_backward<S: Scalar>(x: usize, a: Axes, y: &[S], gy: &[S], ctx: &mut GradContext<'_, S>) {
+pub(crate) fn softmax_backward<S: Scalar>(
+    x: usize,
+    a: Axes,
+    y: &[S],
+    gy: &[S],
+    ctx: &mut GradContext<'_, S>,
+) {
     if ctx.wants(x) {
         let gx = &mut ctx.grads[x];
         for o in 0..a.outer {
             for i in 0..a.inner {
-                let dot: S = (0..a.dim).map(|j| gy[at(a, o, j, i)] * y[at(a, o, j, i)]).sum();
+                let dot: S = (0..a.dim)
+                    .map(|j| gy[at(a, o, j, i)] * y[at(a, o, j, i)])
+                    .sum();
                 for j in 0..a.dim {
                     let k = at(a, o, j, i);
                     gx[k] += y[k] * (gy[k] - dot);
@@ -92,7 +118,13 @@ pub(crate) fn softmax_backward<S: Scalar>(x: usize, a: Axes, y: &[S], gy: &[S], 
 }
 
 /// y = x − logsumexp(x): dx_j += dy_j − e^(y_j)·Σ_k dy_k.
-pub(crate) fn log_softmax_backward<S: Scalar>(x: usize, a: Axes, y: &[S], gy: &[S], ctx: &mut GradContext<'_, S>) {
+pub(crate) fn log_softmax_backward<S: Scalar>(
+    x: usize,
+    a: Axes,
+    y: &[S],
+    gy: &[S],
+    ctx: &mut GradContext<'_, S>,
+) {
     if ctx.wants(x) {
         let gx = &mut ctx.grads[x];
         for o in 0..a.outer {
@@ -130,7 +162,13 @@ enum Reduction {
 impl<S: Scalar> Tape<S> {
     /// Resolves `dim` (None: all elements) into the `[outer, dim, inner]`
     /// split and the output shape.
-    fn reduced(&self, op: &'static str, x: Var, dim: Option<isize>, keepdim: bool) -> Result<(Axes, Shape)> {
+    fn reduced(
+        &self,
+        op: &'static str,
+        x: Var,
+        dim: Option<isize>,
+        keepdim: bool,
+    ) -> Result<(Axes, Shape)> {
         let s = self.shape(x)?;
         match dim {
             None => Ok((
@@ -143,13 +181,23 @@ impl<S: Scalar> Tape<S> {
             )),
             Some(d) => {
                 let d = s.resolve_dim(op, d)?;
-                let out = if keepdim { s.with_dim(d, 1) } else { s.without_dim(d) };
+                let out = if keepdim {
+                    s.with_dim(d, 1)
+                } else {
+                    s.without_dim(d)
+                };
                 Ok((s.around(d), out))
             }
         }
     }
 
-    fn reduce(&mut self, x: Var, dim: Option<isize>, keepdim: bool, kind: Reduction) -> Result<Var> {
+    fn reduce(
+        &mut self,
+        x: Var,
+        dim: Option<isize>,
+        keepdim: bool,
+        kind: Reduction,
+    ) -> Result<Var> {
         let name = match kind {
             Reduction::Sum => "sum",
             Reduction::Mean => "mean",
@@ -245,7 +293,11 @@ impl<S: Scalar> Tape<S> {
         let i = self.index(x)?;
         let s = self.shape(x)?;
         let a = s.around(s.resolve_dim(name, dim)?);
-        let op = if log { Op::LogSoftmax { x: i, axes: a } } else { Op::Softmax { x: i, axes: a } };
+        let op = if log {
+            Op::LogSoftmax { x: i, axes: a }
+        } else {
+            Op::Softmax { x: i, axes: a }
+        };
         Ok(self.record(op, s, &[i], |inp, out| {
             let xv = inp.value(i);
             for o in 0..a.outer {
@@ -253,7 +305,11 @@ impl<S: Scalar> Tape<S> {
                     let lse = row_logsumexp(xv, a, o, i);
                     for j in 0..a.dim {
                         let k = at(a, o, j, i);
-                        out.value[k] = if log { xv[k] - lse } else { (xv[k] - lse).exp() };
+                        out.value[k] = if log {
+                            xv[k] - lse
+                        } else {
+                            (xv[k] - lse).exp()
+                        };
                     }
                 }
             }

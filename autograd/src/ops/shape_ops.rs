@@ -43,14 +43,25 @@ pub(crate) fn reshape_backward<S: Scalar>(x: usize, gy: &[S], ctx: &mut GradCont
     }
 }
 
-pub(crate) fn transpose_backward<S: Scalar>(x: usize, tr: &TransposeMap, gy: &[S], ctx: &mut GradContext<'_, S>) {
+pub(crate) fn transpose_backward<S: Scalar>(
+    x: usize,
+    tr: &TransposeMap,
+    gy: &[S],
+    ctx: &mut GradContext<'_, S>,
+) {
     if ctx.wants(x) {
         let gx = &mut ctx.grads[x];
         tr.for_each(|i, o| gx[i] += gy[o]);
     }
 }
 
-pub(crate) fn narrow_backward<S: Scalar>(x: usize, axes: Axes, start: usize, gy: &[S], ctx: &mut GradContext<'_, S>) {
+pub(crate) fn narrow_backward<S: Scalar>(
+    x: usize,
+    axes: Axes,
+    start: usize,
+    gy: &[S],
+    ctx: &mut GradContext<'_, S>,
+) {
     if ctx.wants(x) {
         let len = gy.len() / (axes.outer * axes.inner).max(1);
         let block = len * axes.inner;
@@ -80,7 +91,10 @@ pub(crate) fn concat_backward<S: Scalar>(
             let gx = &mut ctx.grads[x];
             for o in 0..outer {
                 let src = (o * total + offset) * inner;
-                add_into(&mut gx[o * part * inner..(o + 1) * part * inner], &gy[src..src + part * inner]);
+                add_into(
+                    &mut gx[o * part * inner..(o + 1) * part * inner],
+                    &gy[src..src + part * inner],
+                );
             }
         }
         offset += part;
@@ -96,7 +110,10 @@ impl<S: Scalar> Tape<S> {
         let n = from.numel();
         let mut dims = [0usize; MAX_DIMS];
         if shape.len() > MAX_DIMS {
-            return Err(invalid("reshape", format!("{shape:?} has more than {MAX_DIMS} dims")));
+            return Err(invalid(
+                "reshape",
+                format!("{shape:?} has more than {MAX_DIMS} dims"),
+            ));
         }
         let mut inferred = None;
         let mut known = 1usize;
@@ -112,13 +129,19 @@ impl<S: Scalar> Tape<S> {
         }
         if let Some(k) = inferred {
             if known == 0 || n % known != 0 {
-                return Err(invalid("reshape", format!("cannot infer -1 in {shape:?} for {n} elements")));
+                return Err(invalid(
+                    "reshape",
+                    format!("cannot infer -1 in {shape:?} for {n} elements"),
+                ));
             }
             dims[k] = n / known;
         }
         let to = Shape::new(&dims[..shape.len()])?;
         if to.numel() != n {
-            return Err(invalid("reshape", format!("cannot reshape {from} ({n} elements) to {shape:?}")));
+            return Err(invalid(
+                "reshape",
+                format!("cannot reshape {from} ({n} elements) to {shape:?}"),
+            ));
         }
         Ok(self.record(Op::Reshape { x: i }, to, &[i], |inp, out| {
             out.value.copy_from_slice(inp.value(i))
@@ -135,7 +158,10 @@ impl<S: Scalar> Tape<S> {
         let s = from.resolve_dim("flatten", start_dim)?;
         let e = from.resolve_dim("flatten", end_dim)?;
         if s > e {
-            return Err(invalid("flatten", format!("start_dim {start_dim} is after end_dim {end_dim}")));
+            return Err(invalid(
+                "flatten",
+                format!("start_dim {start_dim} is after end_dim {end_dim}"),
+            ));
         }
         let d = from.dims();
         let mut target: Vec<isize> = d[..s].iter().map(|&v| v as isize).collect();
@@ -149,7 +175,10 @@ impl<S: Scalar> Tape<S> {
     pub fn transpose(&mut self, x: Var, dim0: isize, dim1: isize) -> Result<Var> {
         let i = self.index(x)?;
         let from = self.shape(x)?;
-        let (d0, d1) = (from.resolve_dim("transpose", dim0)?, from.resolve_dim("transpose", dim1)?);
+        let (d0, d1) = (
+            from.resolve_dim("transpose", dim0)?,
+            from.resolve_dim("transpose", dim1)?,
+        );
         let nd = from.ndim();
         let mut dims: Vec<usize> = from.dims().to_vec();
         let mut in_strides = vec![0; nd];
@@ -167,10 +196,12 @@ impl<S: Scalar> Tape<S> {
         };
         tr.dims[MAX_DIMS - nd..].copy_from_slice(&dims);
         tr.strides[MAX_DIMS - nd..].copy_from_slice(&in_strides);
-        Ok(self.record(Op::Transpose { x: i, tr }, to, &[i], |inp, out| {
-            let xv = inp.value(i);
-            tr.for_each(|src, o| out.value[o] = xv[src]);
-        }))
+        Ok(
+            self.record(Op::Transpose { x: i, tr }, to, &[i], |inp, out| {
+                let xv = inp.value(i);
+                tr.for_each(|src, o| out.value[o] = xv[src]);
+            }),
+        )
     }
 
     /// The slice `start..start + length` of dim `dim` (`torch.narrow`). The
@@ -183,31 +214,42 @@ impl<S: Scalar> Tape<S> {
         if start + length > axes.dim {
             return Err(invalid(
                 "narrow",
-                format!("slice {start}..{} is outside dim {d} of size {} (shape {from})", start + length, axes.dim),
+                format!(
+                    "slice {start}..{} is outside dim {d} of size {} (shape {from})",
+                    start + length,
+                    axes.dim
+                ),
             ));
         }
         let to = from.with_dim(d, length);
-        Ok(self.record(Op::Narrow { x: i, axes, start }, to, &[i], |inp, out| {
-            let xv = inp.value(i);
-            let block = length * axes.inner;
-            for o in 0..axes.outer {
-                let at = (o * axes.dim + start) * axes.inner;
-                out.value[o * block..(o + 1) * block].copy_from_slice(&xv[at..at + block]);
-            }
-        }))
+        Ok(
+            self.record(Op::Narrow { x: i, axes, start }, to, &[i], |inp, out| {
+                let xv = inp.value(i);
+                let block = length * axes.inner;
+                for o in 0..axes.outer {
+                    let at = (o * axes.dim + start) * axes.inner;
+                    out.value[o * block..(o + 1) * block].copy_from_slice(&xv[at..at + block]);
+                }
+            }),
+        )
     }
 
     /// Joins tensors along `dim` (`torch.cat`); all other dims must agree.
     /// Each input's gradient is its slice of the upstream gradient.
     pub fn concat(&mut self, inputs: &[Var], dim: isize) -> Result<Var> {
-        let first = *inputs.first().ok_or_else(|| invalid("concat", "no inputs given"))?;
+        let first = *inputs
+            .first()
+            .ok_or_else(|| invalid("concat", "no inputs given"))?;
         let base = self.shape(first)?;
         let d = base.resolve_dim("concat", dim)?;
         let axes = base.around(d);
         let mut total = 0;
         let mut indices = [0usize; 16];
         if inputs.len() > indices.len() {
-            return Err(invalid("concat", format!("at most {} inputs, got {}", indices.len(), inputs.len())));
+            return Err(invalid(
+                "concat",
+                format!("at most {} inputs, got {}", indices.len(), inputs.len()),
+            ));
         }
         for (k, &v) in inputs.iter().enumerate() {
             let s = self.shape(v)?;
@@ -226,7 +268,11 @@ impl<S: Scalar> Tape<S> {
         let range = self.push_list(indices);
         let to = base.with_dim(d, total);
         let (outer, inner) = (axes.outer, axes.inner);
-        let op = Op::Concat { inputs: range.clone(), outer, inner };
+        let op = Op::Concat {
+            inputs: range.clone(),
+            outer,
+            inner,
+        };
         Ok(self.record(op, to, indices, |inp, out| {
             let mut offset = 0;
             for k in range {
@@ -234,7 +280,8 @@ impl<S: Scalar> Tape<S> {
                 let part = xv.len() / (outer * inner).max(1);
                 for o in 0..outer {
                     let at = (o * total + offset) * inner;
-                    out.value[at..at + part * inner].copy_from_slice(&xv[o * part * inner..(o + 1) * part * inner]);
+                    out.value[at..at + part * inner]
+                        .copy_from_slice(&xv[o * part * inner..(o + 1) * part * inner]);
                 }
                 offset += part;
             }
@@ -246,6 +293,8 @@ impl<S: Scalar> Tape<S> {
     pub fn detach(&mut self, x: Var) -> Result<Var> {
         let i = self.index(x)?;
         let shape = self.shape(x)?;
-        Ok(self.record(Op::Leaf, shape, &[], |inp, out| out.value.copy_from_slice(inp.value(i))))
+        Ok(self.record(Op::Leaf, shape, &[], |inp, out| {
+            out.value.copy_from_slice(inp.value(i))
+        }))
     }
 }

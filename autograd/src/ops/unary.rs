@@ -89,7 +89,13 @@ impl<S: Scalar> Unary<S> {
             Unary::Sigmoid => map(x, y, sigmoid),
             Unary::Relu => map(x, y, |x| if x > S::ZERO { x } else { S::ZERO }),
             Unary::LeakyRelu(slope) => map(x, y, |x| if x > S::ZERO { x } else { slope * x }),
-            Unary::Elu(alpha) => map(x, y, |x| if x > S::ZERO { x } else { alpha * (x.exp() - S::ONE) }),
+            Unary::Elu(alpha) => map(x, y, |x| {
+                if x > S::ZERO {
+                    x
+                } else {
+                    alpha * (x.exp() - S::ONE)
+                }
+            }),
             Unary::Softplus { beta, threshold } => map(x, y, |x| {
                 if beta * x > threshold {
                     x
@@ -127,8 +133,12 @@ impl<S: Scalar> Unary<S> {
             Unary::Tanh => accumulate(x, y, gy, gx, |_, y| one - y * y),
             Unary::Sigmoid => accumulate(x, y, gy, gx, |_, y| y * (one - y)),
             Unary::Relu => accumulate(x, y, gy, gx, |x, _| if x > zero { one } else { zero }),
-            Unary::LeakyRelu(slope) => accumulate(x, y, gy, gx, |x, _| if x > zero { one } else { slope }),
-            Unary::Elu(alpha) => accumulate(x, y, gy, gx, |x, y| if x > zero { one } else { y + alpha }),
+            Unary::LeakyRelu(slope) => {
+                accumulate(x, y, gy, gx, |x, _| if x > zero { one } else { slope })
+            }
+            Unary::Elu(alpha) => {
+                accumulate(x, y, gy, gx, |x, y| if x > zero { one } else { y + alpha })
+            }
             Unary::Softplus { beta, threshold } => accumulate(x, y, gy, gx, |x, _| {
                 if beta * x > threshold {
                     one
@@ -149,14 +159,25 @@ impl<S: Scalar> Unary<S> {
     }
 }
 
-pub(crate) fn backward<S: Scalar>(f: Unary<S>, x: usize, y: &[S], gy: &[S], ctx: &mut GradContext<'_, S>) {
+pub(crate) fn backward<S: Scalar>(
+    f: Unary<S>,
+    x: usize,
+    y: &[S],
+    gy: &[S],
+    ctx: &mut GradContext<'_, S>,
+) {
     if ctx.wants(x) {
         let nodes = ctx.nodes;
         f.backward(nodes[x].value.data(), y, gy, &mut ctx.grads[x]);
     }
 }
 
-pub(crate) fn affine_backward<S: Scalar>(x: usize, scale: S, gy: &[S], ctx: &mut GradContext<'_, S>) {
+pub(crate) fn affine_backward<S: Scalar>(
+    x: usize,
+    scale: S,
+    gy: &[S],
+    ctx: &mut GradContext<'_, S>,
+) {
     if ctx.wants(x) {
         for (gx, &g) in ctx.grads[x].iter_mut().zip(gy) {
             *gx += scale * g;
@@ -178,11 +199,13 @@ impl<S: Scalar> Tape<S> {
     pub fn affine(&mut self, x: Var, scale: S, shift: S) -> Result<Var> {
         let i = self.index(x)?;
         let shape = self.shape(x)?;
-        Ok(self.record(Op::Affine { x: i, scale }, shape, &[i], |inp, out| {
-            for (y, &x) in out.value.iter_mut().zip(inp.value(i)) {
-                *y = scale * x + shift;
-            }
-        }))
+        Ok(
+            self.record(Op::Affine { x: i, scale }, shape, &[i], |inp, out| {
+                for (y, &x) in out.value.iter_mut().zip(inp.value(i)) {
+                    *y = scale * x + shift;
+                }
+            }),
+        )
     }
 
     /// −x; d/dx = −1.
@@ -237,7 +260,10 @@ impl<S: Scalar> Tape<S> {
     /// d/dx = σ(βx), or 1 above the threshold.
     pub fn softplus(&mut self, x: Var, beta: S, threshold: S) -> Result<Var> {
         if beta <= S::ZERO {
-            return Err(invalid("softplus", format!("beta must be positive, got {beta}")));
+            return Err(invalid(
+                "softplus",
+                format!("beta must be positive, got {beta}"),
+            ));
         }
         self.unary(x, Unary::Softplus { beta, threshold })
     }

@@ -1,0 +1,119 @@
+//! Bad input is an error that names the op and the shapes, never a panic;
+//! the tape's bookkeeping (reset, stale vars, inference mode) behaves as documented.
+
+use drl_autograd::{Error, Tape, Tensor};
+
+fn t(dims: &[usize]) -> Tensor<f32> {
+    Tensor::zeros(dims).unwrap()
+}
+
+#[test]
+fn mismatched_broadcast_names_both_shapes() {
+    let mut tape = Tape::new();
+    let a = tape.input(&t(&[2, 3]));
+    let b = tape.input(&t(&[4]));
+    let err = tape.add(a, b).unwrap_err();
+    assert!(matches!(err, Error::ShapeMismatch { op: "add", .. }));
+    assert_eq!(
+        err.to_string(),
+        "add: shapes [2, 3] and [4] do not fit: each dimension must be equal or 1 to broadcast"
+    );
+}
+
+#[test]
+fn matmul_with_wrong_inner_dims_is_an_error() {
+    let mut tape = Tape::new();
+    let a = tape.input(&t(&[2, 3]));
+    let b = tape.input(&t(&[2, 3]));
+    assert!(tape
+        .matmul(a, b)
+        .unwrap_err()
+        .to_string()
+        .contains("[2, 3] and [2, 3]"));
+}
+
+#[test]
+fn out_of_range_index_is_an_error() {
+    let mut tape = Tape::new();
+    let x = tape.input(&t(&[2, 3]));
+    let err = tape.gather(x, 1, &[0, 3]).unwrap_err();
+    assert_eq!(
+        err,
+        Error::IndexOutOfRange {
+            op: "gather",
+            index: 3,
+            size: 3
+        }
+    );
+    assert!(tape.index_select(x, 0, &[2]).is_err());
+    assert!(tape.narrow(x, 1, 2, 2).is_err());
+    assert!(tape.sum(x, Some(2), false).is_err());
+}
+
+#[test]
+fn conv2d_rejects_mismatched_channels_and_oversized_kernels() {
+    let mut tape = Tape::new();
+    let x = tape.input(&t(&[1, 3, 5, 5]));
+    let w = tape.input(&t(&[4, 2, 3, 3]));
+    assert!(tape.conv2d(x, w, None, [1, 1], [0, 0]).is_err());
+    let w = tape.input(&t(&[4, 3, 7, 7]));
+    assert!(tape.conv2d(x, w, None, [1, 1], [0, 0]).is_err());
+    assert!(tape.conv2d(x, w, None, [0, 1], [1, 1]).is_err());
+}
+
+#[test]
+fn too_many_dims_is_an_error() {
+    assert!(Tensor::<f32>::zeros(&[1, 1, 1, 1, 1]).is_err());
+    assert!(Tensor::<f32>::from_vec(&[2, 2], vec![1.0; 3]).is_err());
+}
+
+#[test]
+fn a_var_from_before_reset_is_stale() {
+    let mut tape = Tape::new();
+    let x = tape.input(&t(&[2]));
+    tape.reset();
+    assert!(matches!(tape.relu(x), Err(Error::StaleVar { .. })));
+}
+
+#[test]
+fn backward_needs_a_scalar_that_depends_on_a_parameter() {
+    let mut tape = Tape::new();
+    let x = tape.input(&t(&[2]));
+    let s = tape.sum_all(x).unwrap();
+    assert!(matches!(tape.backward(s), Err(Error::Backward { .. })));
+    let p = tape.param(&t(&[2]));
+    assert!(matches!(tape.backward(p), Err(Error::Backward { .. })));
+}
+
+#[test]
+fn inference_mode_records_no_gradients() {
+    let mut tape = Tape::inference();
+    let p = tape.param(&Tensor::from_vec(&[1], vec![2.0f32]).unwrap());
+    let y = tape.mul(p, p).unwrap();
+    assert_eq!(tape.value(y).unwrap().data(), &[4.0]);
+    assert!(!tape.requires_grad(y).unwrap());
+    assert!(tape.backward(y).is_err());
+}
+
+#[test]
+fn gradients_accumulate_over_every_use() {
+    // y = x·x + 3x: dy/dx = 2x + 3.
+    let mut tape = Tape::<f64>::new();
+    let x = tape.param(&Tensor::from_vec(&[1], vec![2.0]).unwrap());
+    let sq = tape.mul(x, x).unwrap();
+    let lin = tape.mul_scalar(x, 3.0).unwrap();
+    let y = tape.add(sq, lin).unwrap();
+    let y = tape.sum_all(y).unwrap();
+    tape.backward(y).unwrap();
+    assert_eq!(tape.grad(x).unwrap(), &[7.0]);
+    // A second backward starts from zero rather than adding to the first.
+    tape.backward(y).unwrap();
+    assert_eq!(tape.grad(x).unwrap(), &[7.0]);
+}
+
+#[test]
+fn argmax_picks_the_first_of_ties() {
+    let x = Tensor::from_vec(&[2, 3], vec![1.0f32, 3.0, 3.0, -1.0, -5.0, -0.5]).unwrap();
+    assert_eq!(x.argmax(1).unwrap(), vec![1, 2]);
+    assert_eq!(x.argmax(0).unwrap(), vec![0, 0, 0]);
+}

@@ -105,6 +105,12 @@ impl Bound {
     pub fn new() -> Self {
         Bound::default()
     }
+    /// A binding of these vars, the `i`-th standing for the parameter with
+    /// index `i` (for calling layers on vars made some other way, such as
+    /// the inputs of a gradient check).
+    pub fn from_vars(vars: Vec<Var>) -> Self {
+        Bound { vars }
+    }
     /// The var of parameter `id`; an error if `id` is not of the bound store.
     pub fn var(&self, id: ParamId) -> Result<Var> {
         self.vars

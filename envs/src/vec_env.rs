@@ -17,11 +17,15 @@
 //!   each copy's own generator. Every copy owns its generator, so results do
 //!   not depend on how many threads step them.
 //! * **Threads.** Copies are stepped in chunks on rayon's pool only when a
-//!   batch step is costly enough to pay for the fork-join:
-//!   [`Parallelism::Auto`] times the first sequential batch steps and goes
-//!   parallel when one takes longer than [`PARALLEL_THRESHOLD`] (measured
-//!   with `benches/envs.rs`; see `docs/benchmarks.md`). Classic-control
-//!   batches of 16 stay sequential.
+//!   batch step is costly enough to pay for the fork-join. With two
+//!   threads a parallel batch takes at best `T/2 + overhead`, and the
+//!   `vec_parallel` bench of `benches/envs.rs` measures the overhead at
+//!   about 8 µs here, so parallel stepping can only pay for batches above
+//!   [`PARALLEL_THRESHOLD`] (20 µs). [`Parallelism::Auto`] (the default)
+//!   times its first sequential batch steps; below the threshold it stays
+//!   sequential (every classic-control batch of 16 does), above it it also
+//!   times parallel steps and keeps whichever was faster, since on a busy
+//!   machine parallel steps may not pay at all (see `docs/benchmarks.md`).
 
 use std::time::{Duration, Instant};
 
@@ -32,9 +36,9 @@ use crate::error::EnvError;
 use crate::registry::make;
 use crate::space::Space;
 
-/// A sequential batch step slower than this is worth spreading over rayon's
-/// threads (from the `vec_env_threshold` bench: a fork-join over 2 threads
-/// costs a few microseconds here; below ~20 µs of work it does not pay).
+/// Below this cost of a sequential batch step, spreading the batch over
+/// rayon's threads cannot pay: twice the fork-join overhead of about 8 µs
+/// measured by the `vec_parallel` bench (2 threads).
 pub const PARALLEL_THRESHOLD: Duration = Duration::from_micros(20);
 
 /// How many sequential batch steps [`Parallelism::Auto`] times before it decides.
@@ -111,7 +115,8 @@ pub struct VecEnv<E: Env = Box<dyn Env>> {
     truncated: Vec<bool>,
     trackers: Vec<Tracker>,
     parallelism: Parallelism,
-    auto_probe: Vec<Duration>,
+    sequential_probe: Vec<Duration>,
+    parallel_probe: Vec<Duration>,
     auto_parallel: Option<bool>,
     has_reset: bool,
 }
@@ -155,7 +160,8 @@ impl<E: Env> VecEnv<E> {
             truncated: vec![false; n],
             trackers: vec![Tracker::default(); n],
             parallelism: Parallelism::Auto,
-            auto_probe: Vec::with_capacity(AUTO_PROBE_STEPS),
+            sequential_probe: Vec::with_capacity(AUTO_PROBE_STEPS),
+            parallel_probe: Vec::with_capacity(AUTO_PROBE_STEPS),
             auto_parallel: None,
             has_reset: false,
         })
@@ -275,19 +281,36 @@ impl<E: Env> VecEnv<E> {
             Parallelism::Auto => match self.auto_parallel {
                 Some(true) => self.step_parallel(actions),
                 Some(false) => self.step_chunk_range(actions, n),
-                None => {
-                    let start = Instant::now();
-                    self.step_chunk_range(actions, n)?;
-                    self.auto_probe.push(start.elapsed());
-                    if self.auto_probe.len() == AUTO_PROBE_STEPS {
-                        let fastest = self.auto_probe.iter().min().copied().unwrap_or_default();
-                        self.auto_parallel =
-                            Some(fastest > PARALLEL_THRESHOLD && rayon::current_num_threads() > 1);
-                    }
-                    Ok(())
-                }
+                None => self.step_and_probe(actions),
             },
         }
+    }
+
+    /// One step of [`Parallelism::Auto`]'s measuring phase: first
+    /// [`AUTO_PROBE_STEPS`] sequential steps; if the fastest of them is
+    /// above [`PARALLEL_THRESHOLD`] (and rayon has more than one thread),
+    /// as many parallel steps; then the faster way is kept.
+    fn step_and_probe(&mut self, actions: VecAction<'_>) -> Result<(), EnvError> {
+        let n = self.envs.len();
+        let probing_parallel = self.sequential_probe.len() == AUTO_PROBE_STEPS;
+        let start = Instant::now();
+        if probing_parallel {
+            self.step_parallel(actions)?;
+            self.parallel_probe.push(start.elapsed());
+        } else {
+            self.step_chunk_range(actions, n)?;
+            self.sequential_probe.push(start.elapsed());
+        }
+        let fastest = |probe: &[Duration]| probe.iter().min().copied().unwrap_or_default();
+        let sequential = fastest(&self.sequential_probe);
+        if !probing_parallel && self.sequential_probe.len() == AUTO_PROBE_STEPS {
+            if sequential <= PARALLEL_THRESHOLD || rayon::current_num_threads() < 2 {
+                self.auto_parallel = Some(false);
+            }
+        } else if self.parallel_probe.len() == AUTO_PROBE_STEPS {
+            self.auto_parallel = Some(fastest(&self.parallel_probe) < sequential);
+        }
+        Ok(())
     }
 
     /// Whether [`Parallelism::Auto`] has decided to step in parallel

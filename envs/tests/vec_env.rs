@@ -158,3 +158,18 @@ fn copies_with_different_spaces_are_rejected() {
         Err(drl_envs::EnvError::MismatchedSpaces { index: 1 })
     ));
 }
+
+#[test]
+fn auto_parallelism_decides_on_costly_batches_without_changing_results() {
+    let run = |parallelism| {
+        let mut envs = VecEnv::make("Acrobot-v1", 300)
+            .unwrap()
+            .with_parallelism(parallelism);
+        let trace = rollout(&mut envs, 40, false);
+        (trace, envs.auto_decision())
+    };
+    let (sequential, _) = run(Parallelism::Sequential);
+    let (auto, decision) = in_pool(2, || run(Parallelism::Auto));
+    assert_eq!(sequential, auto);
+    assert!(decision.is_some(), "Auto decides within 16 batch steps");
+}

@@ -60,6 +60,7 @@ mod layers;
 pub mod optim;
 mod params;
 
+pub use drl_autograd::Scalar;
 pub use error::{Error, Result};
 pub use init::{Fans, Init, LayerInit};
 pub use layers::{

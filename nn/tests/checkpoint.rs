@@ -1,0 +1,320 @@
+//! Checkpoints: a save → load round trip reproduces every bit (parameters
+//! and optimizer state, f32 and f64); every mismatch between a file and a
+//! store is an error that names what is wrong, and leaves the store as it
+//! was; truncated and bit-flipped files never panic.
+
+use drl_autograd::{Tape, Tensor};
+use drl_nn::checkpoint::{self, from_bytes, to_bytes};
+use drl_nn::{
+    init, Activation, Adam, Bound, Error, Mlp, Optimizer, ParamStore, RmsProp, Scalar, Sequential,
+    Sgd,
+};
+
+fn net<S: Scalar>(seed: u64) -> (ParamStore<S>, Sequential) {
+    let mut store = ParamStore::new();
+    let net = Mlp::new(&[3, 5, 2], Activation::Tanh)
+        .build(&mut store, "q", &mut init::rng(seed))
+        .unwrap();
+    (store, net)
+}
+
+/// One MSE training step of `net` on fixed data.
+fn train_step<S: Scalar>(store: &mut ParamStore<S>, net: &Sequential, opt: &mut dyn Optimizer<S>) {
+    let x = Tensor::from_vec(
+        &[4, 3],
+        (0..12).map(|i| S::from_f64(i as f64 / 7.0 - 0.8)).collect(),
+    )
+    .unwrap();
+    let y = Tensor::from_vec(
+        &[4, 2],
+        (0..8).map(|i| S::from_f64((i % 3) as f64 - 1.0)).collect(),
+    )
+    .unwrap();
+    let mut tape = Tape::new();
+    let mut bound = Bound::new();
+    store.bind_into(&mut tape, &mut bound);
+    let (xv, yv) = (tape.input(&x), tape.input(&y));
+    let out = net.forward(&mut tape, &bound, xv).unwrap();
+    let loss = tape.mse_loss(out, yv).unwrap();
+    tape.backward(loss).unwrap();
+    store.zero_grad();
+    store.accumulate_grads(&tape, &bound).unwrap();
+    opt.step(store).unwrap();
+}
+
+fn bits<S: Scalar>(store: &ParamStore<S>) -> Vec<u64> {
+    store
+        .iter()
+        .flat_map(|p| p.value().data().iter().map(|v| v.to_f64().to_bits()))
+        .collect()
+}
+
+fn temp_dir(tag: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("drl-nn-checkpoint-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn round_trip_reproduces_every_bit_f32_and_f64() {
+    let dir = temp_dir("roundtrip");
+    let (a32, _) = net::<f32>(1);
+    let path = dir.join("f32.safetensors");
+    checkpoint::save(&path, &a32).unwrap();
+    let (mut b32, _) = net::<f32>(2);
+    assert_ne!(bits(&a32), bits(&b32));
+    checkpoint::load(&path, &mut b32).unwrap();
+    assert_eq!(bits(&a32), bits(&b32));
+
+    let (a64, _) = net::<f64>(3);
+    let path = dir.join("f64.safetensors");
+    checkpoint::save(&path, &a64).unwrap();
+    let (mut b64, _) = net::<f64>(4);
+    checkpoint::load(&path, &mut b64).unwrap();
+    assert_eq!(bits(&a64), bits(&b64));
+    // No temporary file is left beside the checkpoints.
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["f32.safetensors", "f64.safetensors"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn checkpoint_uses_state_dict_names_shapes_and_dtypes() {
+    let (store, _) = net::<f32>(5);
+    let tensors =
+        checkpoint::read_tensors_from_bytes::<f32>("test", &to_bytes(&store, None).unwrap())
+            .unwrap();
+    let got: Vec<(&str, &[usize])> = tensors
+        .iter()
+        .map(|(n, t)| (n.as_str(), t.dims()))
+        .collect();
+    assert_eq!(
+        got,
+        [
+            ("q.0.bias", &[5][..]),
+            ("q.0.weight", &[5, 3]),
+            ("q.2.bias", &[2]),
+            ("q.2.weight", &[2, 5])
+        ]
+    );
+    // The same bytes read as f64 are a dtype error naming the tensor.
+    let err = checkpoint::read_tensors_from_bytes::<f64>("test", &to_bytes(&store, None).unwrap())
+        .unwrap_err();
+    assert!(matches!(err, Error::DtypeMismatch { .. }), "{err}");
+}
+
+#[test]
+fn optimizer_state_round_trip_resumes_the_same_trajectory() {
+    let dir = temp_dir("optim");
+    let optimizers: Vec<(&str, Box<dyn Fn() -> Box<dyn Optimizer<f64>>>)> = vec![
+        ("adam", Box::new(|| Box::new(Adam::new(1e-2)))),
+        ("adamw", Box::new(|| Box::new(Adam::adamw(1e-2)))),
+        ("sgd", Box::new(|| Box::new(Sgd::new(1e-2).momentum(0.9)))),
+        (
+            "rmsprop",
+            Box::new(|| Box::new(RmsProp::new(1e-3).centered(true).momentum(0.5))),
+        ),
+    ];
+    for (name, make) in optimizers {
+        // Uninterrupted: 6 steps.
+        let (mut s1, n) = net::<f64>(6);
+        let mut o1 = make();
+        for _ in 0..6 {
+            train_step(&mut s1, &n, o1.as_mut());
+        }
+        // Interrupted after 3 steps: save, load into fresh objects, 3 more.
+        let (mut s2, _) = net::<f64>(6);
+        let mut o2 = make();
+        for _ in 0..3 {
+            train_step(&mut s2, &n, o2.as_mut());
+        }
+        let path = dir.join(format!("{name}.safetensors"));
+        checkpoint::save_with_optimizer(&path, &s2, o2.as_ref()).unwrap();
+        let (mut s3, _) = net::<f64>(99);
+        let mut o3 = make();
+        checkpoint::load_with_optimizer(&path, &mut s3, o3.as_mut()).unwrap();
+        assert_eq!(o3.steps(), 3, "{name}");
+        assert_eq!(o3.state(), o2.state(), "{name}");
+        for _ in 0..3 {
+            train_step(&mut s3, &n, o3.as_mut());
+        }
+        assert_eq!(bits(&s1), bits(&s3), "{name}: resumed trajectory differs");
+        // The parameters alone load from the same file without an optimizer.
+        let (mut s4, _) = net::<f64>(100);
+        checkpoint::load(&path, &mut s4).unwrap();
+        assert_eq!(bits(&s4), bits(&s2));
+    }
+    // State of one optimizer does not load into another.
+    let (mut s, n) = net::<f64>(7);
+    let mut adam = Adam::new(1e-3);
+    train_step(&mut s, &n, &mut adam);
+    let bytes = to_bytes(&s, Some(&adam)).unwrap();
+    let err = from_bytes(&bytes, &mut s, Some(&mut RmsProp::new(1e-3))).unwrap_err();
+    assert!(err.to_string().contains("adam"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn mismatches_are_errors_that_leave_the_store_unchanged() {
+    let (saved, _) = net::<f32>(8);
+    let bytes = to_bytes(&saved, None).unwrap();
+
+    // Missing and unexpected names.
+    let mut other = ParamStore::<f32>::new();
+    Mlp::new(&[3, 5, 2], Activation::Tanh)
+        .build(&mut other, "pi", &mut init::rng(0))
+        .unwrap();
+    let before = other.clone();
+    let err = from_bytes(&bytes, &mut other, None).unwrap_err();
+    match &err {
+        Error::NameMismatch {
+            missing,
+            unexpected,
+        } => {
+            assert_eq!(
+                missing,
+                &["pi.0.bias", "pi.0.weight", "pi.2.bias", "pi.2.weight"]
+            );
+            assert_eq!(
+                unexpected,
+                &["q.0.bias", "q.0.weight", "q.2.bias", "q.2.weight"]
+            );
+        }
+        e => panic!("expected a name mismatch, got {e}"),
+    }
+    assert!(
+        err.to_string().contains("missing") && err.to_string().contains("q.0.weight"),
+        "{err}"
+    );
+    assert_eq!(other, before);
+
+    // Wrong shapes: a wider hidden layer.
+    let mut wide = ParamStore::<f32>::new();
+    Mlp::new(&[3, 6, 2], Activation::Tanh)
+        .build(&mut wide, "q", &mut init::rng(0))
+        .unwrap();
+    let before = wide.clone();
+    let err = from_bytes(&bytes, &mut wide, None).unwrap_err();
+    assert!(
+        matches!(&err, Error::ShapeMismatch { name, expected, found } if name == "q.0.weight" && expected == &[6, 3] && found == &[5, 3]),
+        "{err}"
+    );
+    assert_eq!(wide, before);
+
+    // Wrong dtype: an f32 file into an f64 store.
+    let (mut f64_store, _) = net::<f64>(9);
+    let before = f64_store.clone();
+    let err = from_bytes(&bytes, &mut f64_store, None).unwrap_err();
+    assert!(
+        matches!(&err, Error::DtypeMismatch { expected, found, .. } if expected == "F64" && found == "F32"),
+        "{err}"
+    );
+    assert_eq!(f64_store, before);
+
+    // An optimizer load from a file without optimizer state.
+    let (mut s, _) = net::<f32>(8);
+    let err = from_bytes(&bytes, &mut s, Some(&mut Adam::new(1e-3))).unwrap_err();
+    assert!(err.to_string().contains("optim/step"), "{err}");
+
+    // A file that does not exist.
+    let err = checkpoint::load("/nonexistent/dir/x.safetensors", &mut s).unwrap_err();
+    assert!(
+        matches!(err, Error::Io { .. })
+            && err.to_string().contains("/nonexistent/dir/x.safetensors"),
+        "{err}"
+    );
+    let err = checkpoint::save("/nonexistent/dir/x.safetensors", &s).unwrap_err();
+    assert!(matches!(err, Error::Io { .. }), "{err}");
+}
+
+#[test]
+fn truncated_files_are_errors_at_every_length() {
+    let (saved, _) = net::<f32>(10);
+    let mut opt = Adam::new(1e-3);
+    let (mut s, n) = net::<f32>(10);
+    train_step(&mut s, &n, &mut opt);
+    for bytes in [
+        to_bytes(&saved, None).unwrap(),
+        to_bytes(&s, Some(&opt)).unwrap(),
+    ] {
+        for len in 0..bytes.len() {
+            let (mut target, _) = net::<f32>(11);
+            let before = target.clone();
+            let mut adam = Adam::new(1e-3);
+            let err = from_bytes(&bytes[..len], &mut target, Some(&mut adam));
+            assert!(
+                matches!(err, Err(Error::Corrupt { .. })),
+                "length {len} of {}: {err:?}",
+                bytes.len()
+            );
+            assert!(from_bytes(&bytes[..len], &mut target, None).is_err());
+            assert_eq!(target, before);
+        }
+    }
+}
+
+#[test]
+fn bit_flips_never_panic_and_data_flips_change_one_value() {
+    let (saved, _) = net::<f32>(12);
+    let bytes = to_bytes(&saved, None).unwrap();
+    let header_end = 8 + u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+    let mut rng = init::rng(13);
+    let (mut header_errors, mut data_flips) = (0, 0);
+    for _ in 0..3000 {
+        let mut corrupt = bytes.clone();
+        let at = (init::uniform01(&mut rng) * bytes.len() as f64) as usize;
+        let bit = (init::uniform01(&mut rng) * 8.0) as u32;
+        corrupt[at] ^= 1 << bit;
+        let (mut target, _) = net::<f32>(14);
+        match from_bytes(&corrupt, &mut target, None) {
+            Err(e) => {
+                assert!(at < header_end, "flip at data byte {at} gave {e}");
+                assert!(!e.to_string().is_empty());
+                header_errors += 1;
+            }
+            Ok(()) => {
+                // A flip that the parser accepts changed at most one value,
+                // by exactly the flipped bit.
+                let diff: Vec<(u64, u64)> = bits(&saved)
+                    .into_iter()
+                    .zip(bits(&target))
+                    .filter(|(a, b)| a != b)
+                    .collect();
+                if at >= header_end {
+                    data_flips += 1;
+                    assert!(
+                        diff.len() <= 1,
+                        "flip at {at} changed {} values",
+                        diff.len()
+                    );
+                } else {
+                    assert!(
+                        diff.is_empty(),
+                        "a header flip at {at} was accepted but changed values"
+                    );
+                }
+            }
+        }
+    }
+    assert!(
+        header_errors > 0 && data_flips > 0,
+        "{header_errors} header errors, {data_flips} data flips"
+    );
+}
+
+#[test]
+fn an_extra_tensor_is_an_unexpected_name() {
+    // Loading only succeeds for exactly the store's names: an extra tensor is unexpected.
+    let (mut a, _) = net::<f32>(15);
+    let (mut b, _) = net::<f32>(16);
+    b.add("extra", Tensor::zeros(&[2]).unwrap()).unwrap();
+    let err = from_bytes(&to_bytes(&b, None).unwrap(), &mut a, None).unwrap_err();
+    assert!(
+        matches!(&err, Error::NameMismatch { missing, unexpected } if missing.is_empty() && unexpected == &["extra"]),
+        "{err}"
+    );
+}

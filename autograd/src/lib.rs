@@ -40,7 +40,7 @@ mod tensor;
 pub use error::{Error, Result};
 pub use gradcheck::{gradcheck, gradcheck_directional, GradcheckOptions, GradcheckReport};
 pub use ops::Unary;
-pub use scalar::{MatMut, MatRef, Scalar, PARALLEL_MIN_FLOPS};
+pub use scalar::{tanh_f32, MatMut, MatRef, Scalar, PARALLEL_MIN_FLOPS};
 pub use shape::{Shape, MAX_DIMS};
 pub use tape::{Tape, Var};
 pub use tensor::Tensor;

@@ -48,7 +48,9 @@ pub trait Scalar:
     fn powf(self, p: Self) -> Self;
     /// |self|.
     fn abs(self) -> Self;
-    /// The hyperbolic tangent.
+    /// The hyperbolic tangent. For `f32` this is a vectorizable rational
+    /// approximation ([`tanh_f32`]) within 5e-7 of the exact value; for `f64`
+    /// it is the C library's `tanh`.
     fn tanh(self) -> Self;
     /// The larger of the two (NaN-ignoring, as `f64::max`).
     fn max(self, other: Self) -> Self;
@@ -90,8 +92,33 @@ pub struct MatMut<'a, S> {
 /// (see `benches/autograd.rs`, group `matmul_parallel_threshold`).
 pub const PARALLEL_MIN_FLOPS: usize = 192 * 192 * 192;
 
+/// tanh for f32 as the ratio of an odd degree-13 and an even degree-6
+/// polynomial, on inputs clamped to ±7.905 (where tanh rounds to ±1 in
+/// f32): the minimax approximation Eigen uses for its vectorized float tanh.
+/// Unlike the C library's branchy `tanhf` it compiles to straight-line code
+/// that LLVM vectorizes, which matters on the tanh MLPs of RL; measured
+/// error ≤ 4.4e-7 absolute over [−12, 12] (tested in this module).
+#[inline]
+pub fn tanh_f32(x: f32) -> f32 {
+    const CLAMP: f32 = 7.905_311;
+    let x = x.clamp(-CLAMP, CLAMP);
+    let x2 = x * x;
+    let mut p = -2.760_768_5e-16f32;
+    p = p * x2 + 2.000_188e-13;
+    p = p * x2 + -8.604_671_5e-11;
+    p = p * x2 + 5.122_297e-8;
+    p = p * x2 + 1.485_722_4e-5;
+    p = p * x2 + 6.372_619e-4;
+    p = p * x2 + 4.893_524_6e-3;
+    let mut q = 1.198_258_4e-6f32;
+    q = q * x2 + 1.185_347e-4;
+    q = q * x2 + 2.268_434_6e-3;
+    q = q * x2 + 4.893_525e-3;
+    x * p / q
+}
+
 macro_rules! impl_scalar {
-    ($t:ty, $name:literal) => {
+    ($t:ty, $name:literal, $tanh:expr) => {
         impl Scalar for $t {
             const ZERO: Self = 0.0;
             const ONE: Self = 1.0;
@@ -130,7 +157,7 @@ macro_rules! impl_scalar {
             }
             #[inline]
             fn tanh(self) -> Self {
-                <$t>::tanh(self)
+                $tanh(self)
             }
             #[inline]
             fn max(self, other: Self) -> Self {
@@ -177,5 +204,23 @@ macro_rules! impl_scalar {
     };
 }
 
-impl_scalar!(f32, "f32");
-impl_scalar!(f64, "f64");
+impl_scalar!(f32, "f32", tanh_f32);
+impl_scalar!(f64, "f64", f64::tanh);
+
+#[cfg(test)]
+mod tests {
+    use super::tanh_f32;
+
+    #[test]
+    fn f32_tanh_is_within_5e_7_of_the_exact_value() {
+        let n = 200_000;
+        let worst = (0..=n)
+            .map(|i| -12.0 + 24.0 * i as f32 / n as f32)
+            .map(|x| (tanh_f32(x) as f64 - (x as f64).tanh()).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 5e-7, "max error {worst:e}");
+        assert_eq!(tanh_f32(0.0), 0.0);
+        assert!(tanh_f32(1e-6) > 0.0 && tanh_f32(-1e-6) < 0.0);
+        assert!(tanh_f32(30.0) <= 1.0 && tanh_f32(-30.0) >= -1.0);
+    }
+}

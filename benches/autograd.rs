@@ -1,0 +1,224 @@
+//! Autograd speed on the shapes reinforcement learning uses: matrix products,
+//! MLP forward + backward, conv2d forward + backward, and the fixed cost of
+//! one op. Figures and the comparison with PyTorch are in docs/benchmarks.md.
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use drl::autograd::{MatMut, MatRef, Scalar, Tape, Tensor, Var};
+use std::hint::black_box;
+
+/// Deterministic values in [−1, 1) without pulling a RNG into the bench.
+fn filled(dims: &[usize], seed: u64) -> Tensor<f32> {
+    let n: usize = dims.iter().product();
+    let mut s = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
+    let data = (0..n)
+        .map(|_| {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 40) as f32 / (1u64 << 23) as f32 - 1.0
+        })
+        .collect();
+    Tensor::from_vec(dims, data).unwrap()
+}
+
+fn matmul(c: &mut Criterion) {
+    let mut group = c.benchmark_group("matmul");
+    for n in [64usize, 256, 1024] {
+        let (a, b) = (filled(&[n, n], 1), filled(&[n, n], 2));
+        let mut out = vec![0f32; n * n];
+        group.bench_function(
+            BenchmarkId::from_parameter(format!("{n}x{n}x{n}")),
+            |bench| {
+                bench.iter(|| {
+                    f32::gemm(
+                        MatMut {
+                            data: &mut out,
+                            rows: n,
+                            cols: n,
+                        },
+                        MatRef {
+                            data: a.data(),
+                            rows: n,
+                            cols: n,
+                            transposed: false,
+                        },
+                        MatRef {
+                            data: b.data(),
+                            rows: n,
+                            cols: n,
+                            transposed: false,
+                        },
+                        false,
+                    );
+                    black_box(&out);
+                })
+            },
+        );
+    }
+    group.finish();
+}
+
+/// Sequential against two-thread faer products, to place `PARALLEL_MIN_FLOPS`.
+fn matmul_parallel_threshold(c: &mut Criterion) {
+    let mut group = c.benchmark_group("matmul_parallel_threshold");
+    for n in [64usize, 128, 192, 256, 384] {
+        let (a, b) = (filled(&[n, n], 1), filled(&[n, n], 2));
+        let mut out = faer::Mat::<f32>::zeros(n, n);
+        let (fa, fb) = (
+            faer::MatRef::from_row_major_slice(a.data(), n, n),
+            faer::MatRef::from_row_major_slice(b.data(), n, n),
+        );
+        for (name, par) in [("seq", faer::Par::Seq), ("rayon2", faer::Par::rayon(2))] {
+            group.bench_function(BenchmarkId::new(name, n), |bench| {
+                bench.iter(|| {
+                    faer::linalg::matmul::matmul(&mut out, faer::Accum::Replace, fa, fb, 1.0, par);
+                    black_box(&out);
+                })
+            });
+        }
+    }
+    group.finish();
+}
+
+/// An MLP as bare tape ops: Linear layers with an activation between them.
+struct Mlp {
+    layers: Vec<(Tensor<f32>, Tensor<f32>)>,
+}
+
+impl Mlp {
+    fn new(sizes: &[usize]) -> Mlp {
+        let layers = sizes
+            .windows(2)
+            .enumerate()
+            .map(|(k, w)| {
+                (
+                    filled(&[w[1], w[0]], 10 + k as u64),
+                    filled(&[w[1]], 20 + k as u64),
+                )
+            })
+            .collect();
+        Mlp { layers }
+    }
+
+    fn forward(&self, tape: &mut Tape<f32>, x: Var, relu: bool, params: &mut Vec<Var>) -> Var {
+        params.clear();
+        let mut h = x;
+        for (k, (w, b)) in self.layers.iter().enumerate() {
+            let (w, b) = (tape.param(w), tape.param(b));
+            params.extend([w, b]);
+            h = tape.linear(h, w, Some(b)).unwrap();
+            if k + 1 < self.layers.len() {
+                h = if relu {
+                    tape.relu(h).unwrap()
+                } else {
+                    tape.tanh(h).unwrap()
+                };
+            }
+        }
+        h
+    }
+}
+
+fn mlp(c: &mut Criterion) {
+    let mut group = c.benchmark_group("mlp_forward_backward");
+    for (name, sizes, batch, relu) in [
+        ("4-64-64-2_tanh_b64", vec![4, 64, 64, 2], 64, false),
+        ("8-256-256-4_relu_b256", vec![8, 256, 256, 4], 256, true),
+    ] {
+        let net = Mlp::new(&sizes);
+        let x = filled(&[batch, sizes[0]], 3);
+        let target = filled(&[batch, *sizes.last().unwrap()], 4);
+        let mut tape = Tape::new();
+        let mut params = Vec::new();
+        group.bench_function(name, |bench| {
+            bench.iter(|| {
+                tape.reset();
+                let xv = tape.input(&x);
+                let tv = tape.input(&target);
+                let y = net.forward(&mut tape, xv, relu, &mut params);
+                let loss = tape.mse_loss(y, tv).unwrap();
+                tape.backward(loss).unwrap();
+                black_box(tape.grad(params[0]).unwrap()[0]);
+            })
+        });
+    }
+    let net = Mlp::new(&[4, 64, 64, 2]);
+    let x = filled(&[1, 4], 5);
+    let mut tape = Tape::inference();
+    let mut params = Vec::new();
+    group.bench_function("4-64-64-2_tanh_b1_inference", |bench| {
+        bench.iter(|| {
+            tape.reset();
+            let xv = tape.input(&x);
+            let y = net.forward(&mut tape, xv, false, &mut params);
+            black_box(tape.value(y).unwrap().data()[0]);
+        })
+    });
+    group.finish();
+}
+
+fn conv(c: &mut Criterion) {
+    let x = filled(&[32, 4, 10, 10], 6);
+    let w = filled(&[16, 4, 3, 3], 7);
+    let b = filled(&[16], 8);
+    let mut tape = Tape::new();
+    c.bench_function("conv2d_forward_backward/32x4x10x10_16x3x3", |bench| {
+        bench.iter(|| {
+            tape.reset();
+            let (xv, wv, bv) = (tape.input(&x), tape.param(&w), tape.param(&b));
+            let y = tape.conv2d(xv, wv, Some(bv), [1, 1], [0, 0]).unwrap();
+            let loss = tape.sum_all(y).unwrap();
+            tape.backward(loss).unwrap();
+            black_box(tape.grad(wv).unwrap()[0]);
+        })
+    });
+}
+
+/// 100 elementwise ops on a 1×8 tensor: the fixed cost per recorded op
+/// (divide the time by 100), forward only and forward + backward.
+fn per_op_overhead(c: &mut Criterion) {
+    let x = filled(&[1, 8], 9);
+    let mut group = c.benchmark_group("chain_of_100_ops_1x8");
+    for backward in [false, true] {
+        let mut tape = Tape::new();
+        group.bench_function(
+            if backward {
+                "forward_backward"
+            } else {
+                "forward"
+            },
+            |bench| {
+                bench.iter(|| {
+                    tape.reset();
+                    let p = tape.param(&x);
+                    let mut h = p;
+                    for k in 0..100 {
+                        h = match k % 4 {
+                            0 => tape.tanh(h),
+                            1 => tape.mul_scalar(h, 1.01),
+                            2 => tape.add(h, p),
+                            _ => tape.relu(h),
+                        }
+                        .unwrap();
+                    }
+                    if backward {
+                        let s = tape.sum_all(h).unwrap();
+                        tape.backward(s).unwrap();
+                    }
+                    black_box(tape.value(h).unwrap().data()[0]);
+                })
+            },
+        );
+    }
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    matmul,
+    matmul_parallel_threshold,
+    mlp,
+    conv,
+    per_op_overhead
+);
+criterion_main!(benches);

@@ -10,16 +10,25 @@ use drl::autograd::{Result, Tape, Tensor, Var};
 use serde_json::Value;
 
 fn num(attrs: &Value, key: &str) -> f64 {
-    attrs[key].as_f64().unwrap_or_else(|| panic!("attr {key} missing in {attrs}"))
+    attrs[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("attr {key} missing in {attrs}"))
 }
 
 fn int(attrs: &Value, key: &str) -> isize {
-    attrs[key].as_i64().unwrap_or_else(|| panic!("attr {key} missing in {attrs}")) as isize
+    attrs[key]
+        .as_i64()
+        .unwrap_or_else(|| panic!("attr {key} missing in {attrs}")) as isize
 }
 
 fn pair(attrs: &Value, key: &str) -> [usize; 2] {
-    let a = attrs[key].as_array().unwrap_or_else(|| panic!("attr {key} missing in {attrs}"));
-    [a[0].as_u64().unwrap() as usize, a[1].as_u64().unwrap() as usize]
+    let a = attrs[key]
+        .as_array()
+        .unwrap_or_else(|| panic!("attr {key} missing in {attrs}"));
+    [
+        a[0].as_u64().unwrap() as usize,
+        a[1].as_u64().unwrap() as usize,
+    ]
 }
 
 fn opt_num(attrs: &Value, key: &str) -> Option<f64> {
@@ -31,7 +40,13 @@ fn opt_dim(attrs: &Value) -> Option<isize> {
 }
 
 /// Records one fixture op on the tape. `x` maps input names to vars.
-fn apply(tape: &mut Tape<f64>, op: &str, attrs: &Value, x: &dyn Fn(&str) -> Var, ints: &dyn Fn(&str) -> Vec<usize>) -> Result<Var> {
+fn apply(
+    tape: &mut Tape<f64>,
+    op: &str,
+    attrs: &Value,
+    x: &dyn Fn(&str) -> Var,
+    ints: &dyn Fn(&str) -> Vec<usize>,
+) -> Result<Var> {
     let keepdim = attrs["keepdim"].as_bool().unwrap_or(false);
     match op {
         "add" => tape.add(x("a"), x("b")),
@@ -70,18 +85,39 @@ fn apply(tape: &mut Tape<f64>, op: &str, attrs: &Value, x: &dyn Fn(&str) -> Var,
         "gather" => tape.gather(x("x"), int(attrs, "dim"), &ints("index")),
         "index_select" => tape.index_select(x("x"), int(attrs, "dim"), &ints("index")),
         "concat" => {
-            let order: Vec<Var> = attrs["inputs_order"].as_array().unwrap().iter().map(|n| x(n.as_str().unwrap())).collect();
+            let order: Vec<Var> = attrs["inputs_order"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|n| x(n.as_str().unwrap()))
+                .collect();
             tape.concat(&order, int(attrs, "dim"))
         }
-        "narrow" => tape.narrow(x("x"), int(attrs, "dim"), int(attrs, "start") as usize, int(attrs, "length") as usize),
+        "narrow" => tape.narrow(
+            x("x"),
+            int(attrs, "dim"),
+            int(attrs, "start") as usize,
+            int(attrs, "length") as usize,
+        ),
         "reshape" => {
-            let shape: Vec<isize> = attrs["shape"].as_array().unwrap().iter().map(|d| d.as_i64().unwrap() as isize).collect();
+            let shape: Vec<isize> = attrs["shape"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|d| d.as_i64().unwrap() as isize)
+                .collect();
             tape.reshape(x("x"), &shape)
         }
         "flatten" => tape.flatten(x("x"), int(attrs, "start_dim"), int(attrs, "end_dim")),
         "mse_loss" => tape.mse_loss(x("input"), x("target")),
         "smooth_l1_loss" => tape.smooth_l1_loss(x("input"), x("target"), num(attrs, "beta")),
-        "conv2d" => tape.conv2d(x("x"), x("weight"), Some(x("bias")), pair(attrs, "stride"), pair(attrs, "padding")),
+        "conv2d" => tape.conv2d(
+            x("x"),
+            x("weight"),
+            Some(x("bias")),
+            pair(attrs, "stride"),
+            pair(attrs, "padding"),
+        ),
         "max_pool2d" => tape.max_pool2d(x("x"), pair(attrs, "kernel_size"), pair(attrs, "stride")),
         other => panic!("unknown op `{other}` in the fixtures: the engine must implement it"),
     }
@@ -98,15 +134,22 @@ fn run_case(case: &Value) {
             vars.push((key.clone(), tape.param(&tensor(v))));
         }
     }
-    let lookup = |n: &str| vars.iter().find(|(k, _)| k == n).unwrap_or_else(|| panic!("{name}: no input {n}")).1;
+    let lookup = |n: &str| {
+        vars.iter()
+            .find(|(k, _)| k == n)
+            .unwrap_or_else(|| panic!("{name}: no input {n}"))
+            .1
+    };
     let ints = |n: &str| indices(&inputs[n]);
-    let out = apply(&mut tape, op, &case["attrs"], &lookup, &ints).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let out = apply(&mut tape, op, &case["attrs"], &lookup, &ints)
+        .unwrap_or_else(|e| panic!("{name}: {e}"));
     let want = tensor(&case["output"]);
     let got = tape.value(out).unwrap().clone();
     assert_eq!(got.dims(), want.dims(), "{name}: output shape");
     assert_close_f64(&format!("{name} output"), got.data(), want.data());
     let grad_output = tensor(&case["grad_output"]);
-    tape.backward_with_grad(out, grad_output.data()).unwrap_or_else(|e| panic!("{name}: {e}"));
+    tape.backward_with_grad(out, grad_output.data())
+        .unwrap_or_else(|e| panic!("{name}: {e}"));
     for (key, want) in case["grads"].as_object().unwrap() {
         let want: Tensor<f64> = tensor(want);
         let got = tape.grad(lookup(key)).unwrap();
@@ -117,7 +160,11 @@ fn run_case(case: &Value) {
 #[test]
 fn every_ops_fixture_case_matches_pytorch() {
     let files = find_files(&fixtures_dir(), "ops.json");
-    assert!(!files.is_empty(), "no ops.json under {}", fixtures_dir().display());
+    assert!(
+        !files.is_empty(),
+        "no ops.json under {}",
+        fixtures_dir().display()
+    );
     let mut count = 0;
     for path in files {
         let doc = read_json(&path);

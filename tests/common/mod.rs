@@ -28,7 +28,9 @@ pub fn find_files(dir: &Path, name: &str) -> Vec<PathBuf> {
     let mut found = Vec::new();
     let mut stack = vec![dir.to_path_buf()];
     while let Some(d) = stack.pop() {
-        let Ok(entries) = std::fs::read_dir(&d) else { continue };
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
         for e in entries.flatten() {
             let p = e.path();
             if p.is_dir() {
@@ -44,26 +46,48 @@ pub fn find_files(dir: &Path, name: &str) -> Vec<PathBuf> {
 
 /// Reads a JSON file (floats parsed with correct rounding).
 pub fn read_json(path: &Path) -> Value {
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("reading {}: {e}", path.display()));
+    let text =
+        std::fs::read_to_string(path).unwrap_or_else(|e| panic!("reading {}: {e}", path.display()));
     serde_json::from_str(&text).unwrap_or_else(|e| panic!("parsing {}: {e}", path.display()))
 }
 
 /// A fixture tensor object `{"shape": [...], "data": [...]}` as f64.
 pub fn tensor(v: &Value) -> Tensor<f64> {
-    let shape: Vec<usize> = v["shape"].as_array().expect("shape").iter().map(|d| d.as_u64().unwrap() as usize).collect();
-    let data: Vec<f64> = v["data"].as_array().expect("data").iter().map(|x| x.as_f64().unwrap()).collect();
+    let shape: Vec<usize> = v["shape"]
+        .as_array()
+        .expect("shape")
+        .iter()
+        .map(|d| d.as_u64().unwrap() as usize)
+        .collect();
+    let data: Vec<f64> = v["data"]
+        .as_array()
+        .expect("data")
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
     Tensor::from_vec(&shape, data).expect("fixture tensor")
 }
 
 /// A fixture integer tensor (`"dtype": "i64"`) as indices.
 pub fn indices(v: &Value) -> Vec<usize> {
     assert_eq!(v["dtype"], "i64", "expected an integer tensor");
-    v["data"].as_array().unwrap().iter().map(|x| usize::try_from(x.as_i64().unwrap()).expect("non-negative index")).collect()
+    v["data"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| usize::try_from(x.as_i64().unwrap()).expect("non-negative index"))
+        .collect()
 }
 
 /// Asserts |got − want| ≤ rtol·|want| + atol elementwise, naming the first miss.
 pub fn assert_close(what: &str, got: &[f64], want: &[f64], rtol: f64, atol: f64) {
-    assert_eq!(got.len(), want.len(), "{what}: {} values, expected {}", got.len(), want.len());
+    assert_eq!(
+        got.len(),
+        want.len(),
+        "{what}: {} values, expected {}",
+        got.len(),
+        want.len()
+    );
     for (i, (&g, &w)) in got.iter().zip(want).enumerate() {
         assert!(
             (g - w).abs() <= rtol * w.abs() + atol,

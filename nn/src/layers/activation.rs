@@ -73,6 +73,15 @@ pub struct Flatten;
 impl Flatten {
     /// Flattens every dim after the first.
     pub fn forward<S: Scalar>(&self, tape: &mut Tape<S>, x: Var) -> Result<Var> {
-        Ok(tape.flatten(x, 1, -1)?)
+        let shape = tape.shape(x)?;
+        match shape.dims() {
+            // `Tape::flatten` builds its target shape in a Vec; a reshape to
+            // [N, rest] from a stack array keeps the step allocation-free.
+            [n, rest @ ..] if !rest.is_empty() => {
+                let rest: usize = rest.iter().product();
+                Ok(tape.reshape(x, &[*n as isize, rest as isize])?)
+            }
+            _ => Ok(tape.flatten(x, 1, -1)?),
+        }
     }
 }

@@ -197,10 +197,9 @@ impl Pcg64 {
         low + (high - low) * self.next_double()
     }
 
-    /// An integer in `0..n` for `n ≥ 1`, by Lemire's multiply-shift with
-    /// rejection on the 64-bit output (unbiased; not numpy's `integers`).
+    /// An integer in `0..n` (0 when `n` is 0), by Lemire's multiply-shift
+    /// with rejection on the 64-bit output (unbiased; not numpy's `integers`).
     pub fn below(&mut self, n: u64) -> u64 {
-        debug_assert!(n > 0);
         let n = n.max(1);
         let threshold = n.wrapping_neg() % n;
         loop {

@@ -176,3 +176,65 @@ pub(crate) fn check_obs_len(space: &Space, obs: &[f32]) -> Result<(), EnvError> 
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn multi_discrete_checks_length_and_every_component() {
+        let space = Space::MultiDiscrete { nvec: vec![3, 2] };
+        assert_eq!(space.flat_dim(), 2);
+        assert_eq!(space.check(&Action::MultiDiscrete(&[2, 1])), Ok(()));
+        assert_eq!(
+            space.check(&Action::MultiDiscrete(&[2, 2])),
+            Err(EnvError::MultiDiscreteOutOfRange {
+                index: 1,
+                action: 2,
+                n: 2
+            })
+        );
+        assert_eq!(
+            space.check(&Action::MultiDiscrete(&[0])),
+            Err(EnvError::WrongActionLength {
+                expected: 2,
+                got: 1
+            })
+        );
+        assert!(space.contains(&[2.0, 0.0]));
+        assert!(!space.contains(&[3.0, 0.0]));
+    }
+
+    #[test]
+    fn box_contains_respects_bounds_and_rejects_nan() {
+        let space = Space::bounded(vec![-1.0, f32::NEG_INFINITY], vec![1.0, f32::INFINITY]);
+        assert!(space.contains(&[1.0, -1e30]));
+        assert!(!space.contains(&[1.5, 0.0]));
+        assert!(!space.contains(&[f32::NAN, 0.0]));
+        assert!(!space.contains(&[0.0]));
+        assert_eq!(space.describe(), "Box(shape [2])");
+    }
+
+    #[test]
+    fn out_of_bound_continuous_actions_pass_the_check() {
+        // Envs clip them where Gymnasium clips; the space only rejects NaN.
+        let space = Space::bounded(vec![-2.0], vec![2.0]);
+        assert_eq!(space.check(&Action::Continuous(&[9.0])), Ok(()));
+        assert_eq!(
+            space.continuous_action(&Action::Continuous(&[9.0])),
+            Ok(&[9.0f32][..])
+        );
+    }
+
+    #[test]
+    fn discrete_contains_whole_numbers_in_range() {
+        let space = Space::Discrete { n: 3 };
+        assert!(space.contains(&[2.0]));
+        assert!(!space.contains(&[1.5]));
+        assert!(!space.contains(&[3.0]));
+        assert_eq!(
+            space.discrete_action(&Action::Discrete(3)),
+            Err(EnvError::ActionOutOfRange { action: 3, n: 3 })
+        );
+    }
+}

@@ -15,15 +15,19 @@ mod common;
 use common::{assert_close, assert_close_f64, find_files, fixtures_dir, read_json, tensor};
 use drl::autograd::{Tape, Tensor};
 use drl::nn::{
-    checkpoint, clip_grad_norm, init, Activation, Adam, Bound, Cnn, Mlp, Optimizer, ParamStore, RmsProp, Sequential,
-    Sgd,
+    checkpoint, clip_grad_norm, init, Activation, Adam, Bound, Cnn, Mlp, Optimizer, ParamStore,
+    RmsProp, Sequential, Sgd,
 };
 use serde_json::Value;
 use std::path::Path;
 
 fn files(name: &str) -> Vec<std::path::PathBuf> {
     let found = find_files(&fixtures_dir(), name);
-    assert!(!found.is_empty(), "no {name} under {}", fixtures_dir().display());
+    assert!(
+        !found.is_empty(),
+        "no {name} under {}",
+        fixtures_dir().display()
+    );
     found
 }
 
@@ -35,7 +39,11 @@ fn num(v: &Value, key: &str) -> f64 {
 fn mlp_sizes(shapes: &[(String, Vec<usize>)]) -> Vec<usize> {
     let mut weights: Vec<(usize, &Vec<usize>)> = shapes
         .iter()
-        .filter_map(|(n, s)| n.strip_suffix(".weight").and_then(|i| i.parse().ok()).map(|i| (i, s)))
+        .filter_map(|(n, s)| {
+            n.strip_suffix(".weight")
+                .and_then(|i| i.parse().ok())
+                .map(|i| (i, s))
+        })
         .collect();
     weights.sort();
     let mut sizes = vec![weights[0].1[1]];
@@ -45,7 +53,13 @@ fn mlp_sizes(shapes: &[(String, Vec<usize>)]) -> Vec<usize> {
 
 /// The MinAtar CNN for inputs `[C, H, W]`, sized from its parameter shapes.
 fn minatar_cnn(input: [usize; 3], shapes: &[(String, Vec<usize>)]) -> Cnn {
-    let shape = |name: &str| &shapes.iter().find(|(n, _)| n == name).unwrap_or_else(|| panic!("no {name}")).1;
+    let shape = |name: &str| {
+        &shapes
+            .iter()
+            .find(|(n, _)| n == name)
+            .unwrap_or_else(|| panic!("no {name}"))
+            .1
+    };
     let mut cnn = Cnn::minatar(input).head(shape("5.weight")[0]);
     cnn.convs[0].out_channels = shape("0.weight")[0];
     cnn.convs[0].kernel = shape("0.weight")[2];
@@ -54,7 +68,10 @@ fn minatar_cnn(input: [usize; 3], shapes: &[(String, Vec<usize>)]) -> Cnn {
 }
 
 /// Builds `net` in a fresh f64 store and sets its parameters from `params`.
-fn store_with(build: impl FnOnce(&mut ParamStore<f64>) -> Sequential, params: &[(String, Tensor<f64>)]) -> (ParamStore<f64>, Sequential) {
+fn store_with(
+    build: impl FnOnce(&mut ParamStore<f64>) -> Sequential,
+    params: &[(String, Tensor<f64>)],
+) -> (ParamStore<f64>, Sequential) {
     let mut store = ParamStore::new();
     let net = build(&mut store);
     assert_eq!(store.len(), params.len(), "parameter count");
@@ -80,8 +97,16 @@ fn check_training_step(
     let tv = tape.input(&target);
     let out = net.forward(&mut tape, &bound, xv).unwrap();
     let loss = tape.mse_loss(out, tv).unwrap();
-    assert_close_f64(&format!("{what} output"), tape.value(out).unwrap().data(), tensor(&case["output"]).data());
-    assert_close_f64(&format!("{what} loss"), tape.value(loss).unwrap().data(), &[num(case, "loss_value")]);
+    assert_close_f64(
+        &format!("{what} output"),
+        tape.value(out).unwrap().data(),
+        tensor(&case["output"]).data(),
+    );
+    assert_close_f64(
+        &format!("{what} loss"),
+        tape.value(loss).unwrap().data(),
+        &[num(case, "loss_value")],
+    );
     tape.backward(loss).unwrap();
     store.zero_grad();
     store.accumulate_grads(&tape, &bound).unwrap();
@@ -90,7 +115,11 @@ fn check_training_step(
         assert_eq!(p.dims(), want.dims(), "{what} grad {} shape", p.name());
         assert_close_f64(&format!("{what} grad {}", p.name()), p.grad(), want.data());
     }
-    assert_close_f64(&format!("{what} grad_x"), tape.grad(xv).unwrap(), tensor(&case["grad_x"]).data());
+    assert_close_f64(
+        &format!("{what} grad_x"),
+        tape.grad(xv).unwrap(),
+        tensor(&case["grad_x"]).data(),
+    );
 }
 
 #[test]
@@ -100,24 +129,60 @@ fn nn_linear_cases_match_torch() {
         for case in doc["linear"]["cases"].as_array().unwrap() {
             let name = case["name"].as_str().unwrap();
             let inputs = &case["inputs"];
-            let (x, w, b) = (tensor(&inputs["x"]), tensor(&inputs["weight"]), tensor(&inputs["bias"]));
+            let (x, w, b) = (
+                tensor(&inputs["x"]),
+                tensor(&inputs["weight"]),
+                tensor(&inputs["bias"]),
+            );
             let (out_f, in_f) = (w.dims()[0], w.dims()[1]);
-            assert_eq!((in_f as u64, out_f as u64), (case["in_features"].as_u64().unwrap(), case["out_features"].as_u64().unwrap()));
+            assert_eq!(
+                (in_f as u64, out_f as u64),
+                (
+                    case["in_features"].as_u64().unwrap(),
+                    case["out_features"].as_u64().unwrap()
+                )
+            );
             let mut store = ParamStore::new();
-            let layer = drl::nn::Linear::new(&mut store, "", in_f, out_f, true, Default::default(), &mut init::rng(0)).unwrap();
+            let layer = drl::nn::Linear::new(
+                &mut store,
+                "",
+                in_f,
+                out_f,
+                true,
+                Default::default(),
+                &mut init::rng(0),
+            )
+            .unwrap();
             store.set("weight", &w).unwrap();
             store.set("bias", &b).unwrap();
             let mut tape = Tape::new();
             let bound = store.bind(&mut tape);
             let xv = tape.leaf(x.dims(), x.data(), true).unwrap();
             let y = layer.forward(&mut tape, &bound, xv).unwrap();
-            assert_close_f64(&format!("{name} output"), tape.value(y).unwrap().data(), tensor(&case["output"]).data());
-            tape.backward_with_grad(y, tensor(&case["grad_output"]).data()).unwrap();
+            assert_close_f64(
+                &format!("{name} output"),
+                tape.value(y).unwrap().data(),
+                tensor(&case["output"]).data(),
+            );
+            tape.backward_with_grad(y, tensor(&case["grad_output"]).data())
+                .unwrap();
             store.accumulate_grads(&tape, &bound).unwrap();
             let g = &case["grads"];
-            assert_close_f64(&format!("{name} grad x"), tape.grad(xv).unwrap(), tensor(&g["x"]).data());
-            assert_close_f64(&format!("{name} grad weight"), store.get("weight").unwrap().grad(), tensor(&g["weight"]).data());
-            assert_close_f64(&format!("{name} grad bias"), store.get("bias").unwrap().grad(), tensor(&g["bias"]).data());
+            assert_close_f64(
+                &format!("{name} grad x"),
+                tape.grad(xv).unwrap(),
+                tensor(&g["x"]).data(),
+            );
+            assert_close_f64(
+                &format!("{name} grad weight"),
+                store.get("weight").unwrap().grad(),
+                tensor(&g["weight"]).data(),
+            );
+            assert_close_f64(
+                &format!("{name} grad bias"),
+                store.get("bias").unwrap().grad(),
+                tensor(&g["bias"]).data(),
+            );
         }
     }
 }
@@ -127,16 +192,33 @@ fn nn_tanh_mlp_matches_torch() {
     for path in files("nn.json") {
         let doc = read_json(&path);
         let mlp = &doc["mlp"];
-        let params: Vec<(String, Tensor<f64>)> =
-            mlp["params"].as_object().unwrap().iter().map(|(k, v)| (k.clone(), tensor(v))).collect();
-        let shapes: Vec<(String, Vec<usize>)> = params.iter().map(|(n, t)| (n.clone(), t.dims().to_vec())).collect();
+        let params: Vec<(String, Tensor<f64>)> = mlp["params"]
+            .as_object()
+            .unwrap()
+            .iter()
+            .map(|(k, v)| (k.clone(), tensor(v)))
+            .collect();
+        let shapes: Vec<(String, Vec<usize>)> = params
+            .iter()
+            .map(|(n, t)| (n.clone(), t.dims().to_vec()))
+            .collect();
         let sizes = mlp_sizes(&shapes);
         let (mut store, net) = store_with(
-            |s| Mlp::new(&sizes, Activation::Tanh).build(s, "", &mut init::rng(0)).unwrap(),
+            |s| {
+                Mlp::new(&sizes, Activation::Tanh)
+                    .build(s, "", &mut init::rng(0))
+                    .unwrap()
+            },
             &params,
         );
         let grads = |name: &str| tensor(&mlp["grads"][name]);
-        check_training_step(&format!("{} mlp", path.display()), &mut store, &net, mlp, &grads);
+        check_training_step(
+            &format!("{} mlp", path.display()),
+            &mut store,
+            &net,
+            mlp,
+            &grads,
+        );
     }
 }
 
@@ -145,25 +227,52 @@ fn nn_minatar_cnn_matches_torch() {
     for path in files("nn.json") {
         let doc = read_json(&path);
         let cnn = &doc["cnn"];
-        let file = path.parent().unwrap().join(cnn["params_file"].as_str().unwrap());
+        let file = path
+            .parent()
+            .unwrap()
+            .join(cnn["params_file"].as_str().unwrap());
         let tensors = checkpoint::read_tensors::<f64>(&file).unwrap_or_else(|e| panic!("{e}"));
         let params: Vec<(String, Tensor<f64>)> = tensors
             .iter()
             .filter_map(|(k, t)| k.strip_prefix("param/").map(|n| (n.to_string(), t.clone())))
             .collect();
-        let shapes: Vec<(String, Vec<usize>)> = params.iter().map(|(n, t)| (n.clone(), t.dims().to_vec())).collect();
+        let shapes: Vec<(String, Vec<usize>)> = params
+            .iter()
+            .map(|(n, t)| (n.clone(), t.dims().to_vec()))
+            .collect();
         for (name, shape) in cnn["param_shapes"].as_object().unwrap() {
-            let want: Vec<usize> = shape.as_array().unwrap().iter().map(|d| d.as_u64().unwrap() as usize).collect();
-            assert_eq!(shapes.iter().find(|(n, _)| n == name).map(|(_, s)| s), Some(&want), "param_shapes[{name}]");
+            let want: Vec<usize> = shape
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|d| d.as_u64().unwrap() as usize)
+                .collect();
+            assert_eq!(
+                shapes.iter().find(|(n, _)| n == name).map(|(_, s)| s),
+                Some(&want),
+                "param_shapes[{name}]"
+            );
         }
         let x = tensor(&cnn["x"]);
         let spec = minatar_cnn([x.dims()[1], x.dims()[2], x.dims()[3]], &shapes);
-        let (mut store, net) = store_with(|s| spec.build(s, "", &mut init::rng(0)).unwrap(), &params);
+        let (mut store, net) =
+            store_with(|s| spec.build(s, "", &mut init::rng(0)).unwrap(), &params);
         let grads = |name: &str| {
             let key = format!("grad/{name}");
-            tensors.iter().find(|(k, _)| *k == key).unwrap_or_else(|| panic!("no {key}")).1.clone()
+            tensors
+                .iter()
+                .find(|(k, _)| *k == key)
+                .unwrap_or_else(|| panic!("no {key}"))
+                .1
+                .clone()
         };
-        check_training_step(&format!("{} cnn", path.display()), &mut store, &net, cnn, &grads);
+        check_training_step(
+            &format!("{} cnn", path.display()),
+            &mut store,
+            &net,
+            cnn,
+            &grads,
+        );
     }
 }
 
@@ -181,10 +290,27 @@ fn optimizer(run: &Value) -> Box<dyn Optimizer<f64>> {
                 .nesterov(h["nesterov"].as_bool().unwrap_or(false)),
         ),
         name @ ("torch.optim.Adam" | "torch.optim.AdamW") => {
-            assert!(!h["amsgrad"].as_bool().unwrap_or(false), "amsgrad is not supported");
-            let base = if name.ends_with('W') { Adam::adamw(lr) } else { Adam::new(lr) };
-            let betas = h["betas"].as_array().map(|b| (b[0].as_f64().unwrap(), b[1].as_f64().unwrap())).unwrap_or((0.9, 0.999));
-            Box::new(base.betas(betas.0, betas.1).eps(get("eps", 1e-8)).weight_decay(get("weight_decay", if name.ends_with('W') { 0.01 } else { 0.0 })))
+            assert!(
+                !h["amsgrad"].as_bool().unwrap_or(false),
+                "amsgrad is not supported"
+            );
+            let base = if name.ends_with('W') {
+                Adam::adamw(lr)
+            } else {
+                Adam::new(lr)
+            };
+            let betas = h["betas"]
+                .as_array()
+                .map(|b| (b[0].as_f64().unwrap(), b[1].as_f64().unwrap()))
+                .unwrap_or((0.9, 0.999));
+            Box::new(
+                base.betas(betas.0, betas.1)
+                    .eps(get("eps", 1e-8))
+                    .weight_decay(get(
+                        "weight_decay",
+                        if name.ends_with('W') { 0.01 } else { 0.0 },
+                    )),
+            )
         }
         "torch.optim.RMSprop" => Box::new(
             RmsProp::new(lr)
@@ -221,18 +347,32 @@ fn optim_trajectories_match_torch() {
                 let d = tape.sub(pred, yv).unwrap();
                 let sq = tape.square(d).unwrap();
                 let loss = tape.sum_all(sq).unwrap();
-                assert_close_f64(&format!("{name} step {t} loss"), tape.value(loss).unwrap().data(), &[num(step, "loss_before")]);
+                assert_close_f64(
+                    &format!("{name} step {t} loss"),
+                    tape.value(loss).unwrap().data(),
+                    &[num(step, "loss_before")],
+                );
                 tape.backward(loss).unwrap();
                 store.zero_grad();
                 store.accumulate_grads(&tape, &bound).unwrap();
                 for (id, key) in [(p, "p"), (q, "q")] {
-                    assert_close_f64(&format!("{name} step {t} grad {key}"), store.grad(id).unwrap(), tensor(&step["grads"][key]).data());
+                    assert_close_f64(
+                        &format!("{name} step {t} grad {key}"),
+                        store.grad(id).unwrap(),
+                        tensor(&step["grads"][key]).data(),
+                    );
                 }
                 opt.step(&mut store).unwrap();
                 assert_eq!(opt.steps(), t);
                 for (id, key) in [(p, "p"), (q, "q")] {
                     let want = tensor(&step["params_after"][key]);
-                    assert_close(&format!("{name} step {t} {key} after"), store.value(id).unwrap().data(), want.data(), 1e-8, 1e-12);
+                    assert_close(
+                        &format!("{name} step {t} {key} after"),
+                        store.value(id).unwrap().data(),
+                        want.data(),
+                        1e-8,
+                        1e-12,
+                    );
                 }
             }
         }
@@ -257,15 +397,27 @@ fn clip_grad_norm_matches_torch() {
         let doc = read_json(&path);
         for case in doc["clip_grad_norm"]["cases"].as_array().unwrap() {
             let name = format!("{} clip {}", path.display(), case["name"].as_str().unwrap());
-            assert_eq!(num(case, "norm_type"), 2.0, "{name}: only the 2-norm is supported");
+            assert_eq!(
+                num(case, "norm_type"),
+                2.0,
+                "{name}: only the 2-norm is supported"
+            );
             let grads = tensor_list(&case["grads"]);
             let mut store = store_of(&grads);
             for (p, g) in store.iter_mut().zip(&grads) {
                 p.grad_mut().copy_from_slice(g.data());
             }
             let norm = clip_grad_norm(&mut store, num(case, "max_norm")).unwrap();
-            assert_close_f64(&format!("{name} total_norm"), &[norm], &[num(case, "total_norm")]);
-            for (i, (p, want)) in store.iter().zip(tensor_list(&case["clipped_grads"])).enumerate() {
+            assert_close_f64(
+                &format!("{name} total_norm"),
+                &[norm],
+                &[num(case, "total_norm")],
+            );
+            for (i, (p, want)) in store
+                .iter()
+                .zip(tensor_list(&case["clipped_grads"]))
+                .enumerate()
+            {
                 assert_close_f64(&format!("{name} clipped grad {i}"), p.grad(), want.data());
             }
         }
@@ -277,11 +429,19 @@ fn polyak_matches_torch() {
     for path in files("optim.json") {
         let doc = read_json(&path);
         for case in doc["polyak"]["cases"].as_array().unwrap() {
-            let name = format!("{} polyak {}", path.display(), case["name"].as_str().unwrap());
+            let name = format!(
+                "{} polyak {}",
+                path.display(),
+                case["name"].as_str().unwrap()
+            );
             let mut target = store_of(&tensor_list(&case["target"]));
             let source = store_of(&tensor_list(&case["source"]));
             target.polyak(&source, num(case, "tau")).unwrap();
-            for (i, (p, want)) in target.iter().zip(tensor_list(&case["new_target"])).enumerate() {
+            for (i, (p, want)) in target
+                .iter()
+                .zip(tensor_list(&case["new_target"]))
+                .enumerate()
+            {
                 assert_close_f64(&format!("{name} tensor {i}"), p.value().data(), want.data());
             }
         }
@@ -290,43 +450,87 @@ fn polyak_matches_torch() {
 
 /// Loads a PyTorch-written f32 state_dict into `net`'s store and checks the
 /// f32 and upcast f64 outputs.
-fn check_interop(io_path: &Path, build: &dyn Fn(&[(String, Vec<usize>)], &[usize], &mut ParamStore<f32>) -> Sequential) {
+fn check_interop(
+    io_path: &Path,
+    build: &dyn Fn(&[(String, Vec<usize>)], &[usize], &mut ParamStore<f32>) -> Sequential,
+) {
     let io = read_json(io_path);
     let what = io_path.display().to_string();
-    let weights = io_path.parent().unwrap().join(io["weights_file"].as_str().unwrap());
+    let weights = io_path
+        .parent()
+        .unwrap()
+        .join(io["weights_file"].as_str().unwrap());
     let file_tensors = checkpoint::read_tensors::<f32>(&weights).unwrap_or_else(|e| panic!("{e}"));
-    let shapes: Vec<(String, Vec<usize>)> = file_tensors.iter().map(|(n, t)| (n.clone(), t.dims().to_vec())).collect();
+    let shapes: Vec<(String, Vec<usize>)> = file_tensors
+        .iter()
+        .map(|(n, t)| (n.clone(), t.dims().to_vec()))
+        .collect();
     let input = tensor(&io["input"]);
     let mut store = ParamStore::<f32>::new();
     let net = build(&shapes, input.dims(), &mut store);
     checkpoint::load(&weights, &mut store).unwrap_or_else(|e| panic!("{what}: {e}"));
     for (name, sum) in io["param_sums"].as_object().unwrap() {
-        let p = store.get(name).unwrap_or_else(|| panic!("{what}: no {name}"));
+        let p = store
+            .get(name)
+            .unwrap_or_else(|| panic!("{what}: no {name}"));
         let got: f64 = p.value().data().iter().map(|&v| v as f64).sum();
-        assert_close(&format!("{what} param_sum {name}"), &[got], &[sum.as_f64().unwrap()], 1e-9, 1e-9);
+        assert_close(
+            &format!("{what} param_sum {name}"),
+            &[got],
+            &[sum.as_f64().unwrap()],
+            1e-9,
+            1e-9,
+        );
     }
     // f32, on an inference tape.
     let mut tape = Tape::<f32>::inference();
     let bound = store.bind(&mut tape);
     let x = tape.input(&input.cast::<f32>());
     let y = net.forward(&mut tape, &bound, x).unwrap();
-    let got: Vec<f64> = tape.value(y).unwrap().data().iter().map(|&v| v as f64).collect();
-    assert_close(&format!("{what} f32 output"), &got, tensor(&io["output"]).data(), 1e-5, 1e-5);
+    let got: Vec<f64> = tape
+        .value(y)
+        .unwrap()
+        .data()
+        .iter()
+        .map(|&v| v as f64)
+        .collect();
+    assert_close(
+        &format!("{what} f32 output"),
+        &got,
+        tensor(&io["output"]).data(),
+        1e-5,
+        1e-5,
+    );
     // f64 from the same weights.
     let store64 = store.cast::<f64>();
     let mut tape = Tape::<f64>::inference();
     let bound = store64.bind(&mut tape);
     let x = tape.input(&input);
     let y = net.forward(&mut tape, &bound, x).unwrap();
-    assert_close_f64(&format!("{what} f64 output"), tape.value(y).unwrap().data(), tensor(&io["output_f64_from_same_weights"]).data());
+    assert_close_f64(
+        &format!("{what} f64 output"),
+        tape.value(y).unwrap().data(),
+        tensor(&io["output_f64_from_same_weights"]).data(),
+    );
 }
 
 #[test]
 fn interop_mlp_runs_pytorch_weights() {
     for path in files("mlp_io.json") {
-        let arch = read_json(&path)["architecture"].as_str().unwrap_or("").to_string();
-        let act = if arch.contains("ReLU") { Activation::Relu } else { Activation::Tanh };
-        check_interop(&path, &|shapes, _, store| Mlp::new(&mlp_sizes(shapes), act).build(store, "", &mut init::rng(0)).unwrap());
+        let arch = read_json(&path)["architecture"]
+            .as_str()
+            .unwrap_or("")
+            .to_string();
+        let act = if arch.contains("ReLU") {
+            Activation::Relu
+        } else {
+            Activation::Tanh
+        };
+        check_interop(&path, &|shapes, _, store| {
+            Mlp::new(&mlp_sizes(shapes), act)
+                .build(store, "", &mut init::rng(0))
+                .unwrap()
+        });
     }
 }
 
@@ -334,7 +538,9 @@ fn interop_mlp_runs_pytorch_weights() {
 fn interop_cnn_runs_pytorch_weights() {
     for path in files("cnn_io.json") {
         check_interop(&path, &|shapes, input, store| {
-            minatar_cnn([input[1], input[2], input[3]], shapes).build(store, "", &mut init::rng(0)).unwrap()
+            minatar_cnn([input[1], input[2], input[3]], shapes)
+                .build(store, "", &mut init::rng(0))
+                .unwrap()
         });
     }
 }

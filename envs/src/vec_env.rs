@@ -20,7 +20,7 @@
 //!   batch step is costly enough to pay for the fork-join. With two
 //!   threads a parallel batch takes at best `T/2 + overhead`, and the
 //!   `vec_parallel` bench of `benches/envs.rs` measures the overhead at
-//!   about 8 µs here, so parallel stepping can only pay for batches above
+//!   about 6 µs here, so parallel stepping can only pay for batches above
 //!   [`PARALLEL_THRESHOLD`] (20 µs). [`Parallelism::Auto`] (the default)
 //!   times its first sequential batch steps; below the threshold it stays
 //!   sequential (every classic-control batch of 16 does), above it it also
@@ -37,8 +37,9 @@ use crate::registry::make;
 use crate::space::Space;
 
 /// Below this cost of a sequential batch step, spreading the batch over
-/// rayon's threads cannot pay: twice the fork-join overhead of about 8 µs
-/// measured by the `vec_parallel` bench (2 threads).
+/// rayon's threads cannot pay: twice the fork-join overhead of about 6 µs
+/// measured by the `vec_parallel` bench (2 threads; CartPole ×16: 0.6 µs
+/// sequential, 6.2 µs parallel).
 pub const PARALLEL_THRESHOLD: Duration = Duration::from_micros(20);
 
 /// How many sequential batch steps [`Parallelism::Auto`] times before it decides.

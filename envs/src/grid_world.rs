@@ -30,7 +30,7 @@
 use crate::env::{Action, Env, StateDtype, Step};
 use crate::error::EnvError;
 use crate::rng::EnvRng;
-use crate::space::{check_obs_len, Space};
+use crate::space::{check_obs_len, check_ready, Space};
 
 /// Move to the row above (row − 1).
 pub const UP: usize = 0;
@@ -259,10 +259,7 @@ impl Env for GridWorld {
 
     fn step(&mut self, action: Action<'_>, obs: &mut [f32]) -> Result<Step, EnvError> {
         let mut executed = self.action_space.discrete_action(&action)?;
-        check_obs_len(&self.observation_space, obs)?;
-        if !self.has_state {
-            return Err(EnvError::StepBeforeReset);
-        }
+        check_ready(&self.observation_space, obs, self.has_state)?;
         let slip = self.config.slip_probability;
         if slip > 0.0 {
             let rng = self.rng.generator();
@@ -282,10 +279,7 @@ impl Env for GridWorld {
     }
 
     fn observe(&self, obs: &mut [f32]) -> Result<(), EnvError> {
-        check_obs_len(&self.observation_space, obs)?;
-        if !self.has_state {
-            return Err(EnvError::StepBeforeReset);
-        }
+        check_ready(&self.observation_space, obs, self.has_state)?;
         self.write_obs(obs);
         Ok(())
     }

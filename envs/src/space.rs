@@ -177,6 +177,17 @@ pub(crate) fn check_obs_len(space: &Space, obs: &[f32]) -> Result<(), EnvError> 
     }
 }
 
+/// What `step` and `observe` need before they touch anything: an
+/// observation buffer of the right length, and a state (a reset before).
+pub(crate) fn check_ready(space: &Space, obs: &[f32], has_state: bool) -> Result<(), EnvError> {
+    check_obs_len(space, obs)?;
+    if has_state {
+        Ok(())
+    } else {
+        Err(EnvError::StepBeforeReset)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

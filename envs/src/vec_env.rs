@@ -277,11 +277,11 @@ impl<E: Env> VecEnv<E> {
             space.check(&actions.row(i, self.action_width))?;
         }
         match self.parallelism {
-            Parallelism::Sequential => self.step_chunk_range(actions, n),
+            Parallelism::Sequential => self.step_sequential(actions),
             Parallelism::Parallel => self.step_parallel(actions),
             Parallelism::Auto => match self.auto_parallel {
                 Some(true) => self.step_parallel(actions),
-                Some(false) => self.step_chunk_range(actions, n),
+                Some(false) => self.step_sequential(actions),
                 None => self.step_and_probe(actions),
             },
         }
@@ -292,14 +292,13 @@ impl<E: Env> VecEnv<E> {
     /// above [`PARALLEL_THRESHOLD`] (and rayon has more than one thread),
     /// as many parallel steps; then the faster way is kept.
     fn step_and_probe(&mut self, actions: VecAction<'_>) -> Result<(), EnvError> {
-        let n = self.envs.len();
         let probing_parallel = self.sequential_probe.len() == AUTO_PROBE_STEPS;
         let start = Instant::now();
         if probing_parallel {
             self.step_parallel(actions)?;
             self.parallel_probe.push(start.elapsed());
         } else {
-            self.step_chunk_range(actions, n)?;
+            self.step_sequential(actions)?;
             self.sequential_probe.push(start.elapsed());
         }
         let fastest = |probe: &[Duration]| probe.iter().min().copied().unwrap_or_default();
@@ -320,38 +319,22 @@ impl<E: Env> VecEnv<E> {
         self.auto_parallel
     }
 
-    /// Steps all copies on the calling thread, in chunks of `chunk` copies.
-    fn step_chunk_range(&mut self, actions: VecAction<'_>, chunk: usize) -> Result<(), EnvError> {
-        let d = self.obs_dim;
+    /// Steps all copies on the calling thread.
+    fn step_sequential(&mut self, actions: VecAction<'_>) -> Result<(), EnvError> {
         let width = self.action_width;
-        self.envs
-            .chunks_mut(chunk)
-            .zip(self.observations.chunks_mut(chunk * d))
-            .zip(self.final_observations.chunks_mut(chunk * d))
-            .zip(self.rewards.chunks_mut(chunk))
-            .zip(self.terminated.chunks_mut(chunk))
-            .zip(self.truncated.chunks_mut(chunk))
-            .zip(self.trackers.chunks_mut(chunk))
-            .enumerate()
-            .try_for_each(
-                |(c, ((((((envs, obs), finals), rewards), terminated), truncated), trackers))| {
-                    step_chunk(
-                        ChunkMut {
-                            envs,
-                            obs,
-                            finals,
-                            rewards,
-                            terminated,
-                            truncated,
-                            trackers,
-                        },
-                        |i| actions.row(c * chunk + i, width),
-                        d,
-                    )
-                },
-            )
+        let chunk = ChunkMut {
+            envs: &mut self.envs,
+            obs: &mut self.observations,
+            finals: &mut self.final_observations,
+            rewards: &mut self.rewards,
+            terminated: &mut self.terminated,
+            truncated: &mut self.truncated,
+            trackers: &mut self.trackers,
+        };
+        step_chunk(chunk, |i| actions.row(i, width), self.obs_dim)
     }
 
+    /// Steps the copies in chunks, one chunk per thread of rayon's pool.
     fn step_parallel(&mut self, actions: VecAction<'_>) -> Result<(), EnvError> {
         let n = self.envs.len();
         let chunk = n.div_ceil(rayon::current_num_threads().max(1)).max(1);

@@ -29,11 +29,12 @@
 use std::f64::consts::PI;
 use std::sync::LazyLock;
 
+use crate::classic::{fixed_state, observe_and_state};
 use crate::env::{Action, Env, StateDtype, Step};
 use crate::error::EnvError;
 use crate::numerics::pow2;
 use crate::rng::EnvRng;
-use crate::space::{check_obs_len, Space};
+use crate::space::{check_obs_len, check_ready, Space};
 
 const DT: f64 = 0.2;
 const LINK_LENGTH_1: f64 = 1.0;
@@ -163,10 +164,7 @@ impl Env for Acrobot {
 
     fn step(&mut self, action: Action<'_>, obs: &mut [f32]) -> Result<Step, EnvError> {
         let action = ACTION_SPACE.discrete_action(&action)?;
-        check_obs_len(&OBSERVATION_SPACE, obs)?;
-        if !self.has_state {
-            return Err(EnvError::StepBeforeReset);
-        }
+        check_ready(&OBSERVATION_SPACE, obs, self.has_state)?;
         let [theta1, theta2, dtheta1, dtheta2] = self.state;
         let augmented = [theta1, theta2, dtheta1, dtheta2, AVAILABLE_TORQUE[action]];
         let next = rk4_step(augmented, DT);
@@ -186,24 +184,10 @@ impl Env for Acrobot {
         })
     }
 
-    fn observe(&self, obs: &mut [f32]) -> Result<(), EnvError> {
-        check_obs_len(&OBSERVATION_SPACE, obs)?;
-        if !self.has_state {
-            return Err(EnvError::StepBeforeReset);
-        }
-        self.write_obs(obs);
-        Ok(())
-    }
-
-    fn state(&self) -> &[f64] {
-        &self.state
-    }
+    observe_and_state!();
 
     fn set_state(&mut self, state: &[f64], _dtype: StateDtype) -> Result<(), EnvError> {
-        self.state = state.try_into().map_err(|_| EnvError::WrongStateLength {
-            expected: 4,
-            got: state.len(),
-        })?;
+        self.state = fixed_state(state)?;
         self.has_state = true;
         Ok(())
     }

@@ -19,3 +19,31 @@ pub use cartpole::CartPole;
 pub use mountain_car::MountainCar;
 pub use mountain_car_continuous::MountainCarContinuous;
 pub use pendulum::Pendulum;
+
+use crate::error::EnvError;
+
+/// A state of `N` values from a slice, or the error naming both lengths.
+pub(crate) fn fixed_state<const N: usize>(state: &[f64]) -> Result<[f64; N], EnvError> {
+    state.try_into().map_err(|_| EnvError::WrongStateLength {
+        expected: N,
+        got: state.len(),
+    })
+}
+
+/// Implements `observe` and `state` of [`Env`](crate::Env) for a classic
+/// env with the fields `state: [f64; N]` and `has_state`, a `write_obs`
+/// method and a static `OBSERVATION_SPACE`.
+macro_rules! observe_and_state {
+    () => {
+        fn observe(&self, obs: &mut [f32]) -> Result<(), EnvError> {
+            $crate::space::check_ready(&OBSERVATION_SPACE, obs, self.has_state)?;
+            self.write_obs(obs);
+            Ok(())
+        }
+
+        fn state(&self) -> &[f64] {
+            &self.state
+        }
+    };
+}
+pub(crate) use observe_and_state;

@@ -16,10 +16,11 @@
 
 use std::sync::LazyLock;
 
+use crate::classic::{fixed_state, observe_and_state};
 use crate::env::{Action, Env, StateDtype, Step};
 use crate::error::EnvError;
 use crate::rng::EnvRng;
-use crate::space::{check_obs_len, Space};
+use crate::space::{check_obs_len, check_ready, Space};
 
 pub(crate) const MIN_POSITION: f64 = -1.2;
 pub(crate) const MAX_POSITION: f64 = 0.6;
@@ -80,10 +81,7 @@ impl Env for MountainCar {
 
     fn step(&mut self, action: Action<'_>, obs: &mut [f32]) -> Result<Step, EnvError> {
         let action = ACTION_SPACE.discrete_action(&action)?;
-        check_obs_len(&OBSERVATION_SPACE, obs)?;
-        if !self.has_state {
-            return Err(EnvError::StepBeforeReset);
-        }
+        check_ready(&OBSERVATION_SPACE, obs, self.has_state)?;
         let [mut position, mut velocity] = self.state;
         let push = (action as f64 - 1.0) * FORCE;
         velocity += push + (3.0 * position).cos() * (-GRAVITY);
@@ -103,24 +101,10 @@ impl Env for MountainCar {
         })
     }
 
-    fn observe(&self, obs: &mut [f32]) -> Result<(), EnvError> {
-        check_obs_len(&OBSERVATION_SPACE, obs)?;
-        if !self.has_state {
-            return Err(EnvError::StepBeforeReset);
-        }
-        self.write_obs(obs);
-        Ok(())
-    }
-
-    fn state(&self) -> &[f64] {
-        &self.state
-    }
+    observe_and_state!();
 
     fn set_state(&mut self, state: &[f64], _dtype: StateDtype) -> Result<(), EnvError> {
-        self.state = state.try_into().map_err(|_| EnvError::WrongStateLength {
-            expected: 2,
-            got: state.len(),
-        })?;
+        self.state = fixed_state(state)?;
         self.has_state = true;
         Ok(())
     }

@@ -27,11 +27,12 @@ use std::sync::LazyLock;
 use crate::classic::mountain_car::{
     MAX_POSITION, MAX_SPEED, MIN_POSITION, OBSERVATION_SPACE, RESET_HIGH, RESET_LOW,
 };
+use crate::classic::{fixed_state, observe_and_state};
 use crate::env::{Action, Env, StateDtype, Step};
 use crate::error::EnvError;
 use crate::numerics::pow2;
 use crate::rng::EnvRng;
-use crate::space::{check_obs_len, Space};
+use crate::space::{check_obs_len, check_ready, Space};
 
 const MIN_ACTION: f32 = -1.0;
 const MAX_ACTION: f32 = 1.0;
@@ -183,10 +184,7 @@ impl Env for MountainCarContinuous {
 
     fn step(&mut self, action: Action<'_>, obs: &mut [f32]) -> Result<Step, EnvError> {
         let action = ACTION_SPACE.continuous_action(&action)?[0];
-        check_obs_len(&OBSERVATION_SPACE, obs)?;
-        if !self.has_state {
-            return Err(EnvError::StepBeforeReset);
-        }
+        check_ready(&OBSERVATION_SPACE, obs, self.has_state)?;
         let state_kind = if self.state_is_f32 {
             Kind::F32
         } else {
@@ -244,24 +242,10 @@ impl Env for MountainCarContinuous {
         })
     }
 
-    fn observe(&self, obs: &mut [f32]) -> Result<(), EnvError> {
-        check_obs_len(&OBSERVATION_SPACE, obs)?;
-        if !self.has_state {
-            return Err(EnvError::StepBeforeReset);
-        }
-        self.write_obs(obs);
-        Ok(())
-    }
-
-    fn state(&self) -> &[f64] {
-        &self.state
-    }
+    observe_and_state!();
 
     fn set_state(&mut self, state: &[f64], dtype: StateDtype) -> Result<(), EnvError> {
-        let state: [f64; 2] = state.try_into().map_err(|_| EnvError::WrongStateLength {
-            expected: 2,
-            got: state.len(),
-        })?;
+        let state: [f64; 2] = fixed_state(state)?;
         self.state_is_f32 = dtype == StateDtype::F32;
         self.state = if self.state_is_f32 {
             state.map(|s| f64::from(s as f32))

@@ -21,11 +21,12 @@
 
 use std::sync::LazyLock;
 
+use crate::classic::{fixed_state, observe_and_state};
 use crate::env::{Action, Env, StateDtype, Step};
 use crate::error::EnvError;
 use crate::numerics::{pow2, pow2_f32, python_mod};
 use crate::rng::EnvRng;
-use crate::space::{check_obs_len, Space};
+use crate::space::{check_obs_len, check_ready, Space};
 
 use std::f64::consts::PI;
 
@@ -96,10 +97,7 @@ impl Env for Pendulum {
 
     fn step(&mut self, action: Action<'_>, obs: &mut [f32]) -> Result<Step, EnvError> {
         let action = ACTION_SPACE.continuous_action(&action)?;
-        check_obs_len(&OBSERVATION_SPACE, obs)?;
-        if !self.has_state {
-            return Err(EnvError::StepBeforeReset);
-        }
+        check_ready(&OBSERVATION_SPACE, obs, self.has_state)?;
         let [theta, theta_dot] = self.state;
         // np.clip(u, -2.0, 2.0)[0]: a float32 scalar.
         let u = action[0].clamp(-MAX_TORQUE, MAX_TORQUE);
@@ -120,24 +118,10 @@ impl Env for Pendulum {
         })
     }
 
-    fn observe(&self, obs: &mut [f32]) -> Result<(), EnvError> {
-        check_obs_len(&OBSERVATION_SPACE, obs)?;
-        if !self.has_state {
-            return Err(EnvError::StepBeforeReset);
-        }
-        self.write_obs(obs);
-        Ok(())
-    }
-
-    fn state(&self) -> &[f64] {
-        &self.state
-    }
+    observe_and_state!();
 
     fn set_state(&mut self, state: &[f64], _dtype: StateDtype) -> Result<(), EnvError> {
-        self.state = state.try_into().map_err(|_| EnvError::WrongStateLength {
-            expected: 2,
-            got: state.len(),
-        })?;
+        self.state = fixed_state(state)?;
         self.has_state = true;
         Ok(())
     }

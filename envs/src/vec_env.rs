@@ -26,6 +26,26 @@
 //!   sequential (every classic-control batch of 16 does), above it it also
 //!   times parallel steps and keeps whichever was faster, since on a busy
 //!   machine parallel steps may not pay at all (see `docs/benchmarks.md`).
+//!
+//! ```
+//! use drl_envs::{VecAction, VecEnv};
+//!
+//! let mut envs = VecEnv::make("CartPole-v1", 4).unwrap();
+//! envs.reset(Some(0)).unwrap();
+//! let obs_batch: &[f32] = envs.observations(); // [4, 4] row-major
+//! assert_eq!(obs_batch.len(), 4 * envs.obs_dim());
+//! for _ in 0..100 {
+//!     envs.step(VecAction::Discrete(&[0, 1, 0, 1])).unwrap();
+//!     for i in 0..envs.num_envs() {
+//!         if let Some(episode) = envs.finished_episode(i) {
+//!             // Bootstrap from the final observation when only truncated.
+//!             let _last = envs.final_observation(i).unwrap();
+//!             assert!(envs.terminated()[i] || envs.truncated()[i]);
+//!             assert!(episode.length > 0);
+//!         }
+//!     }
+//! }
+//! ```
 
 use std::time::{Duration, Instant};
 

@@ -11,7 +11,7 @@
 use crate::env::{Action, Env, Step};
 use crate::error::EnvError;
 use crate::space::Space;
-use crate::wrappers::{forward_state_and_render, inner_accessors};
+use crate::wrappers::{forward_observations, forward_state_and_render, inner_accessors};
 
 /// The bounds and shape of a Box action space.
 struct BoxBounds {
@@ -67,16 +67,10 @@ impl<E: Env> ClipAction<E> {
 inner_accessors!(ClipAction);
 
 impl<E: Env> Env for ClipAction<E> {
-    fn observation_space(&self) -> &Space {
-        self.env.observation_space()
-    }
+    forward_observations!();
 
     fn action_space(&self) -> &Space {
         &self.action_space
-    }
-
-    fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<(), EnvError> {
-        self.env.reset(seed, obs)
     }
 
     fn step(&mut self, action: Action<'_>, obs: &mut [f32]) -> Result<Step, EnvError> {
@@ -91,10 +85,6 @@ impl<E: Env> Env for ClipAction<E> {
             *c = a.max(*lo).min(*hi);
         }
         self.env.step(Action::Continuous(&self.clipped), obs)
-    }
-
-    fn observe(&self, obs: &mut [f32]) -> Result<(), EnvError> {
-        self.env.observe(obs)
     }
 
     forward_state_and_render!();
@@ -175,16 +165,10 @@ impl<E: Env> RescaleAction<E> {
 inner_accessors!(RescaleAction);
 
 impl<E: Env> Env for RescaleAction<E> {
-    fn observation_space(&self) -> &Space {
-        self.env.observation_space()
-    }
+    forward_observations!();
 
     fn action_space(&self) -> &Space {
         &self.action_space
-    }
-
-    fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<(), EnvError> {
-        self.env.reset(seed, obs)
     }
 
     fn step(&mut self, action: Action<'_>, obs: &mut [f32]) -> Result<Step, EnvError> {
@@ -199,10 +183,6 @@ impl<E: Env> Env for RescaleAction<E> {
             *r = (a - b) / g;
         }
         self.env.step(Action::Continuous(&self.rescaled), obs)
-    }
-
-    fn observe(&self, obs: &mut [f32]) -> Result<(), EnvError> {
-        self.env.observe(obs)
     }
 
     forward_state_and_render!();

@@ -53,6 +53,26 @@ macro_rules! forward_state_and_render {
 }
 pub(crate) use forward_state_and_render;
 
+/// Implements `observation_space`, `reset` and `observe` of
+/// [`Env`](crate::Env) by forwarding to the field `env`, for wrappers that
+/// leave observations alone.
+macro_rules! forward_observations {
+    () => {
+        fn observation_space(&self) -> &$crate::Space {
+            self.env.observation_space()
+        }
+
+        fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<(), $crate::EnvError> {
+            self.env.reset(seed, obs)
+        }
+
+        fn observe(&self, obs: &mut [f32]) -> Result<(), $crate::EnvError> {
+            self.env.observe(obs)
+        }
+    };
+}
+pub(crate) use forward_observations;
+
 /// Implements `inner`, `inner_mut` and `into_inner` for a wrapper whose
 /// wrapped env is the field `env`.
 macro_rules! inner_accessors {

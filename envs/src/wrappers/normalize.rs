@@ -17,7 +17,9 @@
 use crate::env::{Action, Env, Step};
 use crate::error::EnvError;
 use crate::space::Space;
-use crate::wrappers::{forward_state_and_render, inner_accessors, RunningMeanStd};
+use crate::wrappers::{
+    forward_observations, forward_state_and_render, inner_accessors, RunningMeanStd,
+};
 
 /// Normalises observations by their running mean and variance.
 #[derive(Debug, Clone)]
@@ -173,16 +175,10 @@ impl<E: Env> NormalizeReward<E> {
 inner_accessors!(NormalizeReward);
 
 impl<E: Env> Env for NormalizeReward<E> {
-    fn observation_space(&self) -> &Space {
-        self.env.observation_space()
-    }
+    forward_observations!();
 
     fn action_space(&self) -> &Space {
         self.env.action_space()
-    }
-
-    fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<(), EnvError> {
-        self.env.reset(seed, obs)
     }
 
     fn step(&mut self, action: Action<'_>, obs: &mut [f32]) -> Result<Step, EnvError> {
@@ -198,10 +194,6 @@ impl<E: Env> Env for NormalizeReward<E> {
         }
         step.reward = reward;
         Ok(step)
-    }
-
-    fn observe(&self, obs: &mut [f32]) -> Result<(), EnvError> {
-        self.env.observe(obs)
     }
 
     forward_state_and_render!();

@@ -29,7 +29,7 @@
 use std::f64::consts::PI;
 use std::sync::LazyLock;
 
-use crate::classic::{fixed_state, observe_and_state};
+use crate::classic::{fixed_state, spaces_observe_and_state};
 use crate::env::{Action, Env, StateDtype, Step};
 use crate::error::EnvError;
 use crate::numerics::pow2;
@@ -143,13 +143,7 @@ impl Acrobot {
 }
 
 impl Env for Acrobot {
-    fn observation_space(&self) -> &Space {
-        &OBSERVATION_SPACE
-    }
-
-    fn action_space(&self) -> &Space {
-        &ACTION_SPACE
-    }
+    spaces_observe_and_state!();
 
     fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<(), EnvError> {
         check_obs_len(&OBSERVATION_SPACE, obs)?;
@@ -183,8 +177,6 @@ impl Env for Acrobot {
             truncated: false,
         })
     }
-
-    observe_and_state!();
 
     fn set_state(&mut self, state: &[f64], _dtype: StateDtype) -> Result<(), EnvError> {
         self.state = fixed_state(state)?;

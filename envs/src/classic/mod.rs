@@ -30,11 +30,20 @@ pub(crate) fn fixed_state<const N: usize>(state: &[f64]) -> Result<[f64; N], Env
     })
 }
 
-/// Implements `observe` and `state` of [`Env`](crate::Env) for a classic
-/// env with the fields `state: [f64; N]` and `has_state`, a `write_obs`
-/// method and a static `OBSERVATION_SPACE`.
-macro_rules! observe_and_state {
+/// Implements `observation_space`, `action_space`, `observe` and `state` of
+/// [`Env`](crate::Env) for a classic env with statics `OBSERVATION_SPACE`
+/// and `ACTION_SPACE`, the fields `state: [f64; N]` and `has_state`, and a
+/// `write_obs` method.
+macro_rules! spaces_observe_and_state {
     () => {
+        fn observation_space(&self) -> &Space {
+            &OBSERVATION_SPACE
+        }
+
+        fn action_space(&self) -> &Space {
+            &ACTION_SPACE
+        }
+
         fn observe(&self, obs: &mut [f32]) -> Result<(), EnvError> {
             $crate::space::check_ready(&OBSERVATION_SPACE, obs, self.has_state)?;
             self.write_obs(obs);
@@ -46,4 +55,4 @@ macro_rules! observe_and_state {
         }
     };
 }
-pub(crate) use observe_and_state;
+pub(crate) use spaces_observe_and_state;

@@ -27,7 +27,7 @@ use std::sync::LazyLock;
 use crate::classic::mountain_car::{
     MAX_POSITION, MAX_SPEED, MIN_POSITION, OBSERVATION_SPACE, RESET_HIGH, RESET_LOW,
 };
-use crate::classic::{fixed_state, observe_and_state};
+use crate::classic::{fixed_state, spaces_observe_and_state};
 use crate::env::{Action, Env, StateDtype, Step};
 use crate::error::EnvError;
 use crate::numerics::pow2;
@@ -164,13 +164,7 @@ impl MountainCarContinuous {
 }
 
 impl Env for MountainCarContinuous {
-    fn observation_space(&self) -> &Space {
-        &OBSERVATION_SPACE
-    }
-
-    fn action_space(&self) -> &Space {
-        &ACTION_SPACE
-    }
+    spaces_observe_and_state!();
 
     fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<(), EnvError> {
         check_obs_len(&OBSERVATION_SPACE, obs)?;
@@ -241,8 +235,6 @@ impl Env for MountainCarContinuous {
             truncated: false,
         })
     }
-
-    observe_and_state!();
 
     fn set_state(&mut self, state: &[f64], dtype: StateDtype) -> Result<(), EnvError> {
         let state: [f64; 2] = fixed_state(state)?;

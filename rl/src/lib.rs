@@ -1,1 +1,35 @@
-//! drl-rl
+//! # drl-rl
+//!
+//! Reinforcement-learning agents on [`drl_nn`] and [`drl_envs`], and the math
+//! they share, one place each:
+//!
+//! * [`buffers`]: the uniform replay buffer and prioritized replay (sum tree).
+//! * [`targets`]: DQN, Double-DQN and n-step bootstrap targets, masked by
+//!   `terminated` only (a time-limit cut bootstraps).
+//! * [`exploration`]: ε-greedy schedules (linear, exponential) and Boltzmann.
+//! * One module per algorithm, readable top to bottom: its config struct
+//!   (every hyperparameter with its default), its networks, its loop —
+//!   [`tabular`] (Q-learning, SARSA, Expected SARSA) and [`dqn`].
+//! * [`Agent`], [`Reporter`] and [`registry`]: how the command line drives them.
+//!
+//! Randomness comes only from explicitly seeded PCG-64 generators, so a seed
+//! means the same run across releases and thread counts.
+
+#![warn(missing_docs)]
+
+pub mod agent;
+pub mod buffers;
+pub mod config;
+pub mod dqn;
+mod error;
+pub mod exploration;
+pub mod registry;
+pub mod report;
+pub mod tabular;
+pub mod targets;
+
+pub use agent::{evaluate, Agent, GridPolicy, PolicyAction};
+pub use config::{Hyperparameter, Hyperparameters};
+pub use error::{Result, RlError};
+pub use registry::{algo, algos, AlgoSpec};
+pub use report::{EpisodeLog, Reporter, Silent};

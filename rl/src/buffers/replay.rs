@@ -1,0 +1,206 @@
+//! The uniform replay buffer (Lin 1992; Mnih et al. 2015): a ring of the
+//! last `capacity` transitions, stored as structure of arrays and sampled
+//! uniformly into reusable batch tensors.
+//!
+//! `terminated` and `truncated` are stored apart, and `next_obs` is the
+//! observation the step really produced (on auto-reset, the final one, not
+//! the first of the next episode), so a time-limit cut still bootstraps.
+
+use drl_autograd::Tensor;
+use drl_nn::init::Rng;
+use rand::Rng as _;
+
+/// One sampled minibatch, in tensors reused from sample to sample.
+#[derive(Debug, Clone, Default)]
+pub struct Batch {
+    /// `[B, obs_dim]` observations.
+    pub obs: Tensor<f32>,
+    /// `[B, action_dim]` actions (a discrete action is its index as f32).
+    pub actions: Tensor<f32>,
+    /// `[B]` rewards (or n-step discounted reward sums).
+    pub rewards: Tensor<f32>,
+    /// `[B, obs_dim]` observations after the transition.
+    pub next_obs: Tensor<f32>,
+    /// `[B]` 1.0 where the transition ended in a terminal state.
+    pub terminated: Tensor<f32>,
+    /// `[B]` the discount to apply to the bootstrap value (γ, or γⁿ for n-step).
+    pub discounts: Tensor<f32>,
+    /// The buffer slots sampled (for priority updates).
+    pub indices: Vec<usize>,
+    /// `[B]` importance-sampling weights (all 1 for uniform sampling).
+    pub weights: Tensor<f32>,
+}
+
+impl Batch {
+    /// The sampled actions as indices (for discrete action spaces).
+    pub fn discrete_actions(&self, out: &mut Vec<usize>) {
+        out.clear();
+        out.extend(self.actions.data().iter().map(|&a| a as usize));
+    }
+
+    fn resize(&mut self, batch: usize, obs_dim: usize, action_dim: usize) {
+        let fit = |t: &mut Tensor<f32>, dims: &[usize]| {
+            if t.dims() != dims {
+                *t = Tensor::zeros(dims).expect("batch dims are at most 2-D");
+            }
+        };
+        fit(&mut self.obs, &[batch, obs_dim]);
+        fit(&mut self.next_obs, &[batch, obs_dim]);
+        fit(&mut self.actions, &[batch, action_dim]);
+        fit(&mut self.rewards, &[batch]);
+        fit(&mut self.terminated, &[batch]);
+        fit(&mut self.discounts, &[batch]);
+        fit(&mut self.weights, &[batch]);
+        self.indices.clear();
+    }
+}
+
+/// A fixed-capacity ring of transitions.
+#[derive(Debug, Clone)]
+pub struct ReplayBuffer {
+    capacity: usize,
+    obs_dim: usize,
+    action_dim: usize,
+    obs: Vec<f32>,
+    next_obs: Vec<f32>,
+    actions: Vec<f32>,
+    rewards: Vec<f32>,
+    terminated: Vec<bool>,
+    truncated: Vec<bool>,
+    discounts: Vec<f32>,
+    next: usize,
+    len: usize,
+}
+
+impl ReplayBuffer {
+    /// An empty buffer for `capacity` transitions of the given widths,
+    /// allocated up front.
+    pub fn new(capacity: usize, obs_dim: usize, action_dim: usize) -> ReplayBuffer {
+        let capacity = capacity.max(1);
+        ReplayBuffer {
+            capacity,
+            obs_dim,
+            action_dim,
+            obs: vec![0.0; capacity * obs_dim],
+            next_obs: vec![0.0; capacity * obs_dim],
+            actions: vec![0.0; capacity * action_dim],
+            rewards: vec![0.0; capacity],
+            terminated: vec![false; capacity],
+            truncated: vec![false; capacity],
+            discounts: vec![0.0; capacity],
+            next: 0,
+            len: 0,
+        }
+    }
+
+    /// Transitions stored (at most the capacity).
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether nothing is stored.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// The most transitions it holds.
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
+    /// Stores one transition, overwriting the oldest when full; returns its
+    /// slot. `discount` is the factor on the bootstrap value (γ for a
+    /// one-step transition).
+    #[allow(clippy::too_many_arguments)]
+    pub fn push(
+        &mut self,
+        obs: &[f32],
+        action: &[f32],
+        reward: f32,
+        next_obs: &[f32],
+        terminated: bool,
+        truncated: bool,
+        discount: f32,
+    ) -> usize {
+        let i = self.next;
+        let (o, a) = (self.obs_dim, self.action_dim);
+        self.obs[i * o..(i + 1) * o].copy_from_slice(obs);
+        self.next_obs[i * o..(i + 1) * o].copy_from_slice(next_obs);
+        self.actions[i * a..(i + 1) * a].copy_from_slice(action);
+        self.rewards[i] = reward;
+        self.terminated[i] = terminated;
+        self.truncated[i] = truncated;
+        self.discounts[i] = discount;
+        self.next = (i + 1) % self.capacity;
+        self.len = (self.len + 1).min(self.capacity);
+        i
+    }
+
+    /// Whether slot `i` ended its episode by a time limit (kept for
+    /// diagnostics: the targets use `terminated` only).
+    pub fn truncated(&self, i: usize) -> bool {
+        self.truncated[i]
+    }
+
+    /// Fills `batch` with `batch_size` transitions drawn uniformly with
+    /// replacement (weights 1).
+    pub fn sample(&self, batch_size: usize, rng: &mut Rng, batch: &mut Batch) {
+        batch.resize(batch_size, self.obs_dim, self.action_dim);
+        for _ in 0..batch_size {
+            let i = rng.random_range(0..self.len.max(1));
+            batch.indices.push(i);
+        }
+        self.gather(batch);
+        batch.weights.data_mut().fill(1.0);
+    }
+
+    /// Copies the transitions at `batch.indices` into the batch tensors.
+    pub(crate) fn gather(&self, batch: &mut Batch) {
+        let (o, a) = (self.obs_dim, self.action_dim);
+        for (k, &i) in batch.indices.iter().enumerate() {
+            batch.obs.data_mut()[k * o..(k + 1) * o].copy_from_slice(&self.obs[i * o..(i + 1) * o]);
+            batch.next_obs.data_mut()[k * o..(k + 1) * o]
+                .copy_from_slice(&self.next_obs[i * o..(i + 1) * o]);
+            batch.actions.data_mut()[k * a..(k + 1) * a]
+                .copy_from_slice(&self.actions[i * a..(i + 1) * a]);
+            batch.rewards.data_mut()[k] = self.rewards[i];
+            batch.terminated.data_mut()[k] = f32::from(u8::from(self.terminated[i]));
+            batch.discounts.data_mut()[k] = self.discounts[i];
+        }
+    }
+
+    /// Resizes `batch` for `batch_size` samples from this buffer.
+    pub(crate) fn prepare(&self, batch: &mut Batch, batch_size: usize) {
+        batch.resize(batch_size, self.obs_dim, self.action_dim);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_ring_overwrites_the_oldest_and_keeps_both_end_flags() {
+        let mut buf = ReplayBuffer::new(2, 1, 1);
+        buf.push(&[1.0], &[0.0], 1.0, &[2.0], false, false, 0.9);
+        buf.push(&[2.0], &[1.0], 2.0, &[3.0], false, true, 0.9);
+        buf.push(&[3.0], &[0.0], 3.0, &[4.0], true, false, 0.9);
+        assert_eq!(buf.len(), 2);
+        let mut batch = Batch::default();
+        let mut rng = drl_nn::init::rng(0);
+        buf.sample(64, &mut rng, &mut batch);
+        for k in 0..64 {
+            let obs = batch.obs.data()[k];
+            assert!(
+                obs == 2.0 || obs == 3.0,
+                "slot of the overwritten transition sampled"
+            );
+            assert_eq!(batch.next_obs.data()[k], obs + 1.0);
+            assert_eq!(
+                batch.terminated.data()[k],
+                if obs == 3.0 { 1.0 } else { 0.0 }
+            );
+        }
+        assert!(buf.truncated(1) && !buf.truncated(0));
+    }
+}

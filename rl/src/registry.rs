@@ -1,0 +1,133 @@
+//! Algorithms by name, as `drl train NAME` takes them.
+
+use crate::agent::Agent;
+use crate::config::Hyperparameter;
+use crate::error::{Result, RlError};
+
+/// One registered algorithm.
+#[derive(Clone, Copy)]
+pub struct AlgoSpec {
+    /// The name `drl train` takes (`dqn`, `q-learning`, ...).
+    pub name: &'static str,
+    /// One line saying what it is, with its paper.
+    pub description: &'static str,
+    /// The env it trains on when none is given.
+    pub default_env: &'static str,
+    /// The env-step budget when none is given.
+    pub default_steps: u64,
+    /// The action spaces it handles, described ("discrete", "continuous").
+    pub action_spaces: &'static str,
+    make: fn(env_id: &str, seed: u64, overrides: &[(String, String)]) -> Result<Box<dyn Agent>>,
+    defaults: fn() -> Vec<Hyperparameter>,
+}
+
+impl AlgoSpec {
+    /// Builds the agent for `env_id` with its default hyperparameters
+    /// overridden by `overrides` (`key`, `value` pairs), seeded by `seed`.
+    pub fn make(
+        &self,
+        env_id: &str,
+        seed: u64,
+        overrides: &[(String, String)],
+    ) -> Result<Box<dyn Agent>> {
+        (self.make)(env_id, seed, overrides)
+    }
+
+    /// The default hyperparameters.
+    pub fn defaults(&self) -> Vec<Hyperparameter> {
+        (self.defaults)()
+    }
+}
+
+impl std::fmt::Debug for AlgoSpec {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("AlgoSpec")
+            .field("name", &self.name)
+            .finish_non_exhaustive()
+    }
+}
+
+fn defaults_of<C: crate::config::Hyperparameters + Default>() -> Vec<Hyperparameter> {
+    C::default().hyperparameters()
+}
+
+static ALGOS: &[AlgoSpec] = &[
+    AlgoSpec {
+        name: "q-learning",
+        description: "tabular Q-learning (Watkins 1989): off-policy TD control",
+        default_env: "GridWorld-5x5",
+        default_steps: 1_000_000,
+        action_spaces: "discrete (tabular observations)",
+        make: crate::tabular::make_q_learning,
+        defaults: defaults_of::<crate::tabular::TabularConfig>,
+    },
+    AlgoSpec {
+        name: "sarsa",
+        description: "tabular SARSA (Rummery & Niranjan 1994): on-policy TD control",
+        default_env: "GridWorld-5x5",
+        default_steps: 1_000_000,
+        action_spaces: "discrete (tabular observations)",
+        make: crate::tabular::make_sarsa,
+        defaults: defaults_of::<crate::tabular::TabularConfig>,
+    },
+    AlgoSpec {
+        name: "expected-sarsa",
+        description: "tabular Expected SARSA (van Seijen et al. 2009): TD control on the expected next value",
+        default_env: "GridWorld-5x5",
+        default_steps: 1_000_000,
+        action_spaces: "discrete (tabular observations)",
+        make: crate::tabular::make_expected_sarsa,
+        defaults: defaults_of::<crate::tabular::TabularConfig>,
+    },
+    AlgoSpec {
+        name: "dqn",
+        description: "DQN (Mnih et al. 2015) with Double-DQN (van Hasselt et al. 2016) and prioritized replay (Schaul et al. 2016) switches",
+        default_env: "CartPole-v1",
+        default_steps: 50_000,
+        action_spaces: "discrete",
+        make: crate::dqn::make,
+        defaults: defaults_of::<crate::dqn::DqnConfig>,
+    },
+];
+
+/// Every registered algorithm.
+pub fn algos() -> &'static [AlgoSpec] {
+    ALGOS
+}
+
+/// The algorithm called `name`, or an error suggesting the closest names.
+pub fn algo(name: &str) -> Result<&'static AlgoSpec> {
+    ALGOS.iter().find(|a| a.name == name).ok_or_else(|| {
+        let mut by_distance: Vec<(usize, &'static str)> = ALGOS
+            .iter()
+            .map(|a| (edit_distance(name, a.name), a.name))
+            .collect();
+        by_distance.sort();
+        let suggestions = by_distance
+            .iter()
+            .filter(|(d, _)| *d <= 3)
+            .take(3)
+            .map(|(_, n)| *n)
+            .collect();
+        RlError::UnknownAlgo {
+            name: name.to_string(),
+            suggestions,
+        }
+    })
+}
+
+/// Levenshtein distance, for "did you mean" suggestions.
+pub fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut prev = row[0];
+        row[0] = i + 1;
+        for (j, &cb) in b.iter().enumerate() {
+            let cur = row[j + 1];
+            row[j + 1] = (prev + usize::from(ca != cb)).min(row[j] + 1).min(cur + 1);
+            prev = cur;
+        }
+    }
+    row[b.len()]
+}

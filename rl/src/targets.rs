@@ -1,0 +1,211 @@
+//! Bootstrap targets of the value-based agents.
+//!
+//! Every target masks the bootstrap with `terminated` alone: a transition cut
+//! by a time limit (`truncated`) still bootstraps from its next state, since
+//! that state is not terminal (Pardo et al. 2018, "Time Limits in
+//! Reinforcement Learning").
+
+/// DQN (Mnih et al. 2015): y = r + γ(1 − terminated)·maxₐ Q_target(s′, a),
+/// with `q_next_target` row-major `[B, A]` and γ per transition.
+pub fn dqn_targets(
+    rewards: &[f32],
+    terminated: &[f32],
+    discounts: &[f32],
+    q_next_target: &[f32],
+    out: &mut [f32],
+) {
+    let actions = q_next_target.len() / rewards.len().max(1);
+    for (b, y) in out.iter_mut().enumerate() {
+        let row = &q_next_target[b * actions..(b + 1) * actions];
+        let best = row.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        *y = rewards[b] + discounts[b] * (1.0 - terminated[b]) * best;
+    }
+}
+
+/// Double DQN (van Hasselt, Guez & Silver 2016): the online net picks the
+/// action, the target net values it:
+/// y = r + γ(1 − terminated)·Q_target(s′, argmaxₐ Q_online(s′, a)).
+pub fn double_dqn_targets(
+    rewards: &[f32],
+    terminated: &[f32],
+    discounts: &[f32],
+    q_next_target: &[f32],
+    q_next_online: &[f32],
+    out: &mut [f32],
+) {
+    let actions = q_next_target.len() / rewards.len().max(1);
+    for (b, y) in out.iter_mut().enumerate() {
+        let online = &q_next_online[b * actions..(b + 1) * actions];
+        let mut pick = 0;
+        for (a, &q) in online.iter().enumerate() {
+            if q > online[pick] {
+                pick = a;
+            }
+        }
+        *y = rewards[b] + discounts[b] * (1.0 - terminated[b]) * q_next_target[b * actions + pick];
+    }
+}
+
+/// n-step targets over one trajectory: for each t, the discounted sum of up
+/// to n rewards r_t … r_m (stopping after a terminal step or at the end of
+/// the data), plus γ^(m−t+1)·(1 − terminated_m)·V(s_{m+1}) from
+/// `next_values[m]`.
+pub fn nstep_targets(
+    rewards: &[f64],
+    terminated: &[bool],
+    next_values: &[f64],
+    n: usize,
+    gamma: f64,
+    out: &mut [f64],
+) {
+    let len = rewards.len();
+    for (t, y) in out.iter_mut().enumerate() {
+        let mut g = 0.0;
+        let mut discount = 1.0;
+        let mut m = t;
+        for j in t..(t + n).min(len) {
+            g += discount * rewards[j];
+            discount *= gamma;
+            m = j;
+            if terminated[j] {
+                break;
+            }
+        }
+        let bootstrap = if terminated[m] { 0.0 } else { next_values[m] };
+        *y = g + discount * bootstrap;
+    }
+}
+
+/// Turns a stream of one-step transitions of one env into n-step ones:
+/// push each step, and complete transitions (first observation, first
+/// action, discounted reward sum, the observation n steps later, whether a
+/// terminal state was reached, and the bootstrap discount γᵏ) come out as
+/// the window fills or the episode ends.
+#[derive(Debug, Clone)]
+pub struct NStepWindow {
+    n: usize,
+    gamma: f64,
+    obs_dim: usize,
+    action_dim: usize,
+    obs: std::collections::VecDeque<Vec<f32>>,
+    actions: std::collections::VecDeque<Vec<f32>>,
+    rewards: std::collections::VecDeque<f64>,
+}
+
+/// One n-step transition from [`NStepWindow`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct NStepTransition {
+    /// The observation the window starts at.
+    pub obs: Vec<f32>,
+    /// The action taken there.
+    pub action: Vec<f32>,
+    /// Σ_{j<k} γʲ r_{t+j}.
+    pub reward: f64,
+    /// The observation after the k-th step.
+    pub next_obs: Vec<f32>,
+    /// Whether the k-th step reached a terminal state.
+    pub terminated: bool,
+    /// Whether the k-th step was cut by a time limit.
+    pub truncated: bool,
+    /// γᵏ, the factor on the bootstrap value.
+    pub discount: f64,
+}
+
+impl NStepWindow {
+    /// A window of `n ≥ 1` steps for discount γ.
+    pub fn new(n: usize, gamma: f64, obs_dim: usize, action_dim: usize) -> NStepWindow {
+        NStepWindow {
+            n: n.max(1),
+            gamma,
+            obs_dim,
+            action_dim,
+            obs: Default::default(),
+            actions: Default::default(),
+            rewards: Default::default(),
+        }
+    }
+
+    /// Adds one step and appends the transitions it completes to `out`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn push(
+        &mut self,
+        obs: &[f32],
+        action: &[f32],
+        reward: f64,
+        next_obs: &[f32],
+        terminated: bool,
+        truncated: bool,
+        out: &mut Vec<NStepTransition>,
+    ) {
+        debug_assert_eq!(obs.len(), self.obs_dim);
+        debug_assert_eq!(action.len(), self.action_dim);
+        self.obs.push_back(obs.to_vec());
+        self.actions.push_back(action.to_vec());
+        self.rewards.push_back(reward);
+        let done = terminated || truncated;
+        while self.rewards.len() >= self.n || (done && !self.rewards.is_empty()) {
+            let k = self.rewards.len().min(self.n);
+            let mut g = 0.0;
+            let mut discount = 1.0;
+            for r in self.rewards.iter().take(k) {
+                g += discount * r;
+                discount *= self.gamma;
+            }
+            out.push(NStepTransition {
+                obs: self.obs.pop_front().unwrap_or_default(),
+                action: self.actions.pop_front().unwrap_or_default(),
+                reward: g,
+                next_obs: next_obs.to_vec(),
+                terminated: terminated && k == self.rewards.len(),
+                truncated: truncated && k == self.rewards.len(),
+                discount,
+            });
+            self.rewards.pop_front();
+            if !done {
+                break;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn double_dqn_equals_dqn_when_the_nets_agree() {
+        let q = [1.0, 3.0, 2.0, -1.0, -2.0, 0.5];
+        let (r, t, d) = ([1.0, 0.5], [0.0, 1.0], [0.99, 0.99]);
+        let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
+        dqn_targets(&r, &t, &d, &q, &mut a);
+        double_dqn_targets(&r, &t, &d, &q, &q, &mut b);
+        assert_eq!(a, b);
+        assert_eq!(a, [1.0 + 0.99 * 3.0, 0.5]);
+    }
+
+    #[test]
+    fn the_n_step_window_discounts_and_stops_at_the_episode_end() {
+        let mut w = NStepWindow::new(3, 0.5, 1, 1);
+        let mut out = Vec::new();
+        w.push(&[0.0], &[0.0], 1.0, &[1.0], false, false, &mut out);
+        w.push(&[1.0], &[0.0], 1.0, &[2.0], false, false, &mut out);
+        assert!(out.is_empty());
+        w.push(&[2.0], &[0.0], 1.0, &[3.0], false, false, &mut out);
+        assert_eq!(out.len(), 1);
+        assert_eq!(
+            (out[0].reward, out[0].discount, out[0].next_obs[0]),
+            (1.75, 0.125, 3.0)
+        );
+        w.push(&[3.0], &[0.0], 4.0, &[4.0], true, false, &mut out);
+        // The episode ends: the windows starting at 1, 2 and 3 all close at the terminal obs 4.
+        assert_eq!(out.len(), 4);
+        assert_eq!(out[1].obs[0], 1.0);
+        assert_eq!(out[1].reward, 1.0 + 0.5 + 0.25 * 4.0);
+        assert!(out
+            .iter()
+            .skip(1)
+            .all(|t| t.terminated && t.next_obs[0] == 4.0));
+        assert_eq!(out[3].reward, 4.0);
+        assert_eq!(out[3].discount, 0.5);
+    }
+}

@@ -193,8 +193,13 @@ pub struct Dqn {
 impl Dqn {
     /// A fresh agent for `env_id` (discrete actions, flat observations).
     pub fn new(config: DqnConfig, env_id: &str, seed: u64) -> Result<Dqn> {
+        Self::with_env(config, drl_envs::make(env_id)?, env_id, seed)
+    }
+
+    /// A fresh agent on an env built by the caller (`env_id` names it in
+    /// reports and for evaluation).
+    pub fn with_env(config: DqnConfig, env: Box<dyn Env>, env_id: &str, seed: u64) -> Result<Dqn> {
         config.check()?;
-        let env = drl_envs::make(env_id)?;
         let num_actions = match env.action_space() {
             Space::Discrete { n } => *n,
             other => {
@@ -378,6 +383,21 @@ impl Dqn {
             buffer.update_priorities(&self.batch.indices, &self.td_errors);
         }
         Ok((loss_value, mean_q))
+    }
+
+    /// The mean of maxₐ Q_θ(s, a) over `observations` (row-major `[n, obs_dim]`).
+    pub fn mean_max_q(&mut self, observations: &[f32]) -> Result<f64> {
+        let mut total = 0.0;
+        let rows = observations.len() / self.obs_dim.max(1);
+        for row in observations.chunks_exact(self.obs_dim) {
+            total += f64::from(
+                self.q_values(row)?
+                    .iter()
+                    .copied()
+                    .fold(f32::NEG_INFINITY, f32::max),
+            );
+        }
+        Ok(total / rows.max(1) as f64)
     }
 
     fn epsilon(&self) -> f64 {

@@ -33,6 +33,24 @@ impl AlgoSpec {
         (self.make)(env_id, seed, overrides)
     }
 
+    /// Like [`AlgoSpec::make`] for a run of `total_steps` env steps: algorithms
+    /// whose schedules span the run (a `total_timesteps` hyperparameter) get
+    /// it set first, so an explicit override still wins.
+    pub fn make_for_steps(
+        &self,
+        env_id: &str,
+        seed: u64,
+        total_steps: u64,
+        overrides: &[(String, String)],
+    ) -> Result<Box<dyn Agent>> {
+        let mut all = Vec::with_capacity(overrides.len() + 1);
+        if self.defaults().iter().any(|h| h.name == "total_timesteps") {
+            all.push(("total_timesteps".to_string(), total_steps.to_string()));
+        }
+        all.extend_from_slice(overrides);
+        self.make(env_id, seed, &all)
+    }
+
     /// The default hyperparameters.
     pub fn defaults(&self) -> Vec<Hyperparameter> {
         (self.defaults)()

@@ -5,33 +5,35 @@
 //! that state is not terminal (Pardo et al. 2018, "Time Limits in
 //! Reinforcement Learning").
 
+use drl_autograd::Scalar;
+
 /// DQN (Mnih et al. 2015): y = r + γ(1 − terminated)·maxₐ Q_target(s′, a),
 /// with `q_next_target` row-major `[B, A]` and γ per transition.
-pub fn dqn_targets(
-    rewards: &[f32],
-    terminated: &[f32],
-    discounts: &[f32],
-    q_next_target: &[f32],
-    out: &mut [f32],
+pub fn dqn_targets<S: Scalar>(
+    rewards: &[S],
+    terminated: &[S],
+    discounts: &[S],
+    q_next_target: &[S],
+    out: &mut [S],
 ) {
     let actions = q_next_target.len() / rewards.len().max(1);
     for (b, y) in out.iter_mut().enumerate() {
         let row = &q_next_target[b * actions..(b + 1) * actions];
-        let best = row.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-        *y = rewards[b] + discounts[b] * (1.0 - terminated[b]) * best;
+        let best = row[1..].iter().fold(row[0], |m, &v| m.max(v));
+        *y = rewards[b] + discounts[b] * (S::ONE - terminated[b]) * best;
     }
 }
 
 /// Double DQN (van Hasselt, Guez & Silver 2016): the online net picks the
 /// action, the target net values it:
 /// y = r + γ(1 − terminated)·Q_target(s′, argmaxₐ Q_online(s′, a)).
-pub fn double_dqn_targets(
-    rewards: &[f32],
-    terminated: &[f32],
-    discounts: &[f32],
-    q_next_target: &[f32],
-    q_next_online: &[f32],
-    out: &mut [f32],
+pub fn double_dqn_targets<S: Scalar>(
+    rewards: &[S],
+    terminated: &[S],
+    discounts: &[S],
+    q_next_target: &[S],
+    q_next_online: &[S],
+    out: &mut [S],
 ) {
     let actions = q_next_target.len() / rewards.len().max(1);
     for (b, y) in out.iter_mut().enumerate() {
@@ -42,7 +44,8 @@ pub fn double_dqn_targets(
                 pick = a;
             }
         }
-        *y = rewards[b] + discounts[b] * (1.0 - terminated[b]) * q_next_target[b * actions + pick];
+        *y = rewards[b]
+            + discounts[b] * (S::ONE - terminated[b]) * q_next_target[b * actions + pick];
     }
 }
 

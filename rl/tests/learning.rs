@@ -71,3 +71,107 @@ fn dqn_balances_cartpole() {
         log.recent_mean(20)
     );
 }
+
+/// An env that pays 1 every step and is only ever cut by a time limit.
+struct ConstantReward {
+    t: usize,
+    obs_space: drl_envs::Space,
+    action_space: drl_envs::Space,
+}
+
+impl drl_envs::Env for ConstantReward {
+    fn observation_space(&self) -> &drl_envs::Space {
+        &self.obs_space
+    }
+    fn action_space(&self) -> &drl_envs::Space {
+        &self.action_space
+    }
+    fn reset(&mut self, _seed: Option<u64>, obs: &mut [f32]) -> Result<(), drl_envs::EnvError> {
+        self.t = 0;
+        obs[0] = 1.0;
+        Ok(())
+    }
+    fn step(
+        &mut self,
+        _action: drl_envs::Action<'_>,
+        obs: &mut [f32],
+    ) -> Result<drl_envs::Step, drl_envs::EnvError> {
+        self.t += 1;
+        obs[0] = 1.0;
+        Ok(drl_envs::Step {
+            reward: 1.0,
+            terminated: false,
+            truncated: self.t == 10,
+        })
+    }
+    fn observe(&self, obs: &mut [f32]) -> Result<(), drl_envs::EnvError> {
+        obs[0] = 1.0;
+        Ok(())
+    }
+}
+
+/// SB3's Bellman check: with reward 1 forever and only time-limit cuts, the
+/// value of the (single) state is 1/(1 − γ) = 10 for γ = 0.9, because a
+/// truncation bootstraps. Treating the cut as termination would give
+/// 1/(1 − γ²·…) ≈ 5.3 instead.
+#[test]
+fn dqn_bootstraps_through_truncation() {
+    let env = ConstantReward {
+        t: 0,
+        obs_space: drl_envs::Space::bounded(vec![0.0], vec![1.0]),
+        action_space: drl_envs::Space::Discrete { n: 2 },
+    };
+    let config = DqnConfig {
+        gamma: 0.9,
+        learning_starts: 100,
+        train_freq: 4,
+        gradient_steps: 4,
+        target_update_interval: 100,
+        net_arch: vec![16],
+        learning_rate: 1e-2,
+        total_timesteps: 6000,
+        ..DqnConfig::default()
+    };
+    let mut agent = Dqn::with_env(config, Box::new(env), "ConstantReward", 0).unwrap();
+    agent.train(6000, &mut EpisodeLog::default()).unwrap();
+    let q = agent.mean_max_q(&[1.0]).unwrap();
+    assert!((q - 10.0).abs() < 1.0, "Q = {q}, expected about 10");
+}
+
+#[test]
+fn the_same_seed_gives_the_same_run() {
+    let run = |seed| {
+        let mut agent = Tabular::new(
+            TdRule::Sarsa,
+            TabularConfig {
+                episodes: 50,
+                ..TabularConfig::default()
+            },
+            "GridWorld-5x5",
+            seed,
+        )
+        .unwrap();
+        let mut log = EpisodeLog::default();
+        agent.train(u64::MAX, &mut log).unwrap();
+        log.episodes
+    };
+    assert_eq!(run(7), run(7));
+    assert_ne!(run(7), run(8));
+    let dqn = |seed| {
+        let config = DqnConfig {
+            learning_starts: 200,
+            train_freq: 16,
+            gradient_steps: 4,
+            total_timesteps: 1500,
+            ..DqnConfig::default()
+        };
+        let mut agent = Dqn::new(config, "CartPole-v1", seed).unwrap();
+        let mut log = EpisodeLog::default();
+        agent.train(1500, &mut log).unwrap();
+        (
+            log.episodes,
+            agent.mean_max_q(&[0.0, 0.1, 0.0, -0.1]).unwrap(),
+        )
+    };
+    assert_eq!(dqn(3), dqn(3));
+}

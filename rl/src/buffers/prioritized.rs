@@ -115,10 +115,15 @@ impl PrioritizedReplayBuffer {
             batch.indices.push(i);
         }
         self.buffer.gather(batch);
-        let min = self.tree.min();
         for (w, &i) in batch.weights.data_mut().iter_mut().zip(&batch.indices) {
-            *w = (self.tree.get(i) / min).powf(-beta) as f32;
+            *w = self.importance_weight(i, beta) as f32;
         }
+    }
+
+    /// The importance weight of slot `i`, (N·P(i))^(−β) divided by the
+    /// largest over the buffer: (p_iᵅ / min_j p_jᵅ)^(−β).
+    pub fn importance_weight(&self, i: usize, beta: f64) -> f64 {
+        (self.tree.get(i) / self.tree.min()).powf(-beta)
     }
 
     /// Sets the priorities of sampled slots from their new TD errors:

@@ -8,7 +8,9 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use drl::autograd::{Tape, Tensor};
-use drl::nn::{init, Activation, Adam, Bound, Cnn, Mlp, Optimizer, ParamStore, Sequential};
+use drl::nn::{
+    init, Activation, Adam, Bound, Cnn, Mlp, Optimizer, ParamStore, RmsProp, Sequential,
+};
 use std::hint::black_box;
 use std::time::Duration;
 
@@ -276,5 +278,34 @@ fn cnn_benches(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, mlp_benches, dqn_benches, cnn_benches);
+/// The optimizer steps alone on the MinAtar CNN's 132,598 parameters.
+fn optimizer_benches(c: &mut Criterion) {
+    let mut g = c.benchmark_group("nn");
+    let mut store = ParamStore::<f32>::new();
+    Cnn::minatar([4, 10, 10])
+        .head(6)
+        .build(&mut store, "", &mut init::rng(0))
+        .unwrap();
+    for p in store.iter_mut() {
+        let n = p.grad().len();
+        p.grad_mut().copy_from_slice(filled(&[n], 15).data());
+    }
+    let mut adam = Adam::new(1e-3);
+    g.bench_function("optim_adam_132k_params", |b| {
+        b.iter(|| adam.step(&mut store).unwrap())
+    });
+    let mut rms = RmsProp::new(2.5e-4).alpha(0.95).eps(0.01).centered(true);
+    g.bench_function("optim_rmsprop_centered_132k_params", |b| {
+        b.iter(|| rms.step(&mut store).unwrap())
+    });
+    g.finish();
+}
+
+criterion_group!(
+    benches,
+    mlp_benches,
+    dqn_benches,
+    cnn_benches,
+    optimizer_benches
+);
 criterion_main!(benches);

@@ -448,12 +448,12 @@ fn polyak_matches_torch() {
     }
 }
 
+/// Builds a network from the checkpoint's (name, shape) list and the input shape.
+type BuildNet = dyn Fn(&[(String, Vec<usize>)], &[usize], &mut ParamStore<f32>) -> Sequential;
+
 /// Loads a PyTorch-written f32 state_dict into `net`'s store and checks the
 /// f32 and upcast f64 outputs.
-fn check_interop(
-    io_path: &Path,
-    build: &dyn Fn(&[(String, Vec<usize>)], &[usize], &mut ParamStore<f32>) -> Sequential,
-) {
+fn check_interop(io_path: &Path, build: &BuildNet) {
     let io = read_json(io_path);
     let what = io_path.display().to_string();
     let weights = io_path

@@ -142,7 +142,7 @@ impl Init {
         let n: usize = dims.iter().product();
         let data: Vec<f64> = match *self {
             Init::Uniform { low, high } => {
-                if !(low <= high) {
+                if low.is_nan() || high.is_nan() || low > high {
                     return Err(invalid(
                         "Init::Uniform",
                         format!("low {low} is above high {high}"),
@@ -151,7 +151,7 @@ impl Init {
                 uniform(n, low, high, rng)
             }
             Init::Normal { mean, std } => {
-                if !(std >= 0.0) {
+                if std.is_nan() || std < 0.0 {
                     return Err(invalid(
                         "Init::Normal",
                         format!("std must be ≥ 0, got {std}"),

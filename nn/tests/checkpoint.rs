@@ -49,6 +49,9 @@ fn bits<S: Scalar>(store: &ParamStore<S>) -> Vec<u64> {
         .collect()
 }
 
+/// Makes a fresh optimizer of one kind.
+type MakeOptimizer = Box<dyn Fn() -> Box<dyn Optimizer<f64>>>;
+
 fn temp_dir(tag: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("drl-nn-checkpoint-{tag}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -110,7 +113,7 @@ fn checkpoint_uses_state_dict_names_shapes_and_dtypes() {
 #[test]
 fn optimizer_state_round_trip_resumes_the_same_trajectory() {
     let dir = temp_dir("optim");
-    let optimizers: Vec<(&str, Box<dyn Fn() -> Box<dyn Optimizer<f64>>>)> = vec![
+    let optimizers: Vec<(&str, MakeOptimizer)> = vec![
         ("adam", Box::new(|| Box::new(Adam::new(1e-2)))),
         ("adamw", Box::new(|| Box::new(Adam::adamw(1e-2)))),
         ("sgd", Box::new(|| Box::new(Sgd::new(1e-2).momentum(0.9)))),

@@ -169,3 +169,44 @@ fn clip_grad_norm_scales_to_max_norm_and_returns_the_norm_before() {
     assert_eq!(s.iter().next().unwrap().grad(), &[3.0 * c, 0.0]);
     assert_eq!(s.iter().nth(1).unwrap().grad(), &[4.0 * c]);
 }
+
+#[test]
+fn subnormal_optimizer_state_is_flushed_to_zero() {
+    // A parameter whose gradient vanished, with second moments already
+    // subnormal: after one step with g = 0 they are exactly 0, and the
+    // parameter is unchanged.
+    let tiny = f32::MIN_POSITIVE / 4.0;
+    let mut s = ParamStore::<f32>::new();
+    s.add("p", Tensor::from_vec(&[1], vec![0.5]).unwrap())
+        .unwrap();
+    let mut adam = Adam::<f32>::new(1e-3);
+    adam.load_state(drl_nn::OptimizerState {
+        step: 10,
+        buffers: vec![
+            ("exp_avg".into(), vec![vec![tiny]]),
+            ("exp_avg_sq".into(), vec![vec![tiny]]),
+        ],
+    })
+    .unwrap();
+    adam.step(&mut s).unwrap();
+    assert_eq!(
+        adam.state().buffers,
+        [
+            ("exp_avg".to_string(), vec![vec![0.0]]),
+            ("exp_avg_sq".to_string(), vec![vec![0.0]])
+        ]
+    );
+    assert_eq!(s.iter().next().unwrap().value().data(), &[0.5]);
+
+    let mut rms = RmsProp::<f32>::new(1e-2).centered(true);
+    rms.load_state(drl_nn::OptimizerState {
+        step: 10,
+        buffers: vec![
+            ("square_avg".into(), vec![vec![tiny]]),
+            ("grad_avg".into(), vec![vec![tiny]]),
+        ],
+    })
+    .unwrap();
+    rms.step(&mut s).unwrap();
+    assert!(rms.state().buffers.iter().all(|(_, b)| b[0][0] == 0.0));
+}

@@ -1,8 +1,6 @@
 //! Adam and AdamW.
 
-use super::{
-    check_lr, check_nonneg, check_range, lerp, take_buffers, Optimizer, OptimizerState, Slots,
-};
+use super::{check_lr, check_nonneg, check_range, take_buffers, Optimizer, OptimizerState, Slots};
 use crate::error::Result;
 use crate::params::ParamStore;
 use drl_autograd::Scalar;
@@ -22,6 +20,13 @@ use drl_autograd::Scalar;
 ///
 /// Defaults are PyTorch's: lr 1e-3, β = (0.9, 0.999), ε = 1e-8, λ = 0 for
 /// Adam and 0.01 for AdamW. CleanRL's PPO uses `Adam::new(2.5e-4).eps(1e-5)`.
+///
+/// One deliberate difference: m and v values that fall below the smallest
+/// normal number of `S` (1.2e-38 in f32) are set to zero. The second moment
+/// of a parameter whose gradient has become 0 (a dead ReLU unit) otherwise
+/// decays through the subnormal range for thousands of steps, where x86
+/// arithmetic is 10–100× slower; such a state moves its parameter by less
+/// than lr·1.2e-38/ε, which rounds away.
 #[derive(Clone, Debug)]
 pub struct Adam<S> {
     lr: f64,
@@ -106,10 +111,20 @@ impl<S: Scalar> Optimizer<S> for Adam<S> {
             S::from_f64(self.beta2),
             S::from_f64(1.0 - self.beta2),
         );
-        let (eps, wd) = (S::from_f64(self.eps), S::from_f64(self.weight_decay));
+        let c = Consts {
+            b1w,
+            b2,
+            b2w,
+            eps: S::from_f64(self.eps),
+            wd: S::from_f64(self.weight_decay),
+            step_size,
+            bc2_sqrt,
+            tiny: super::smallest_normal::<S>(),
+        };
         let decay = S::from_f64(1.0 - self.lr * self.weight_decay);
-        let half = S::from_f64(0.5);
         let coupled = !self.decoupled && self.weight_decay != 0.0;
+        // lerp's two forms (see `optim::lerp`), chosen once per step.
+        let low_weight = 1.0 - self.beta1 < 0.5;
         for ((p, m), v) in store
             .iter_mut()
             .zip(&mut self.exp_avg.data)
@@ -121,17 +136,11 @@ impl<S: Scalar> Optimizer<S> for Adam<S> {
                     *x *= decay;
                 }
             }
-            for (((x, &g), m), v) in value
-                .iter_mut()
-                .zip(grad)
-                .zip(m.iter_mut())
-                .zip(v.iter_mut())
-            {
-                let g = if coupled { g + wd * *x } else { g };
-                *m = lerp(*m, g, b1w, half);
-                *v = *v * b2 + b2w * g * g;
-                let denom = v.sqrt() / bc2_sqrt + eps;
-                *x += -step_size * (*m / denom);
+            match (coupled, low_weight) {
+                (false, true) => dispatch::<S, false, true>(value, grad, m, v, &c),
+                (false, false) => dispatch::<S, false, false>(value, grad, m, v, &c),
+                (true, true) => dispatch::<S, true, true>(value, grad, m, v, &c),
+                (true, false) => dispatch::<S, true, false>(value, grad, m, v, &c),
             }
         }
         Ok(())
@@ -180,5 +189,83 @@ impl<S: Scalar> Optimizer<S> for Adam<S> {
         self.exp_avg.data = bufs.pop().unwrap_or_default();
         self.step = step;
         Ok(())
+    }
+}
+
+/// The per-step constants of the Adam update.
+struct Consts<S> {
+    b1w: S,
+    b2: S,
+    b2w: S,
+    eps: S,
+    wd: S,
+    step_size: S,
+    bc2_sqrt: S,
+    tiny: S,
+}
+
+/// [`update`], compiled with AVX2 where the CPU has it (x86-64 builds
+/// otherwise target SSE2 only). The kernel is plain IEEE arithmetic without
+/// fused multiply-adds, so both versions give the same bits.
+#[inline]
+fn dispatch<S: Scalar, const COUPLED: bool, const LOW_WEIGHT: bool>(
+    value: &mut [S],
+    grad: &[S],
+    m: &mut [S],
+    v: &mut [S],
+    c: &Consts<S>,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, as checked on the line above.
+        unsafe { update_avx2::<S, COUPLED, LOW_WEIGHT>(value, grad, m, v, c) };
+        return;
+    }
+    update::<S, COUPLED, LOW_WEIGHT>(value, grad, m, v, c)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn update_avx2<S: Scalar, const COUPLED: bool, const LOW_WEIGHT: bool>(
+    value: &mut [S],
+    grad: &[S],
+    m: &mut [S],
+    v: &mut [S],
+    c: &Consts<S>,
+) {
+    update::<S, COUPLED, LOW_WEIGHT>(value, grad, m, v, c)
+}
+
+/// The Adam update of one parameter, element by element, with the branches
+/// (L2 weight decay; which form of lerp) fixed at compile time so that the
+/// loop vectorizes.
+#[inline(always)]
+fn update<S: Scalar, const COUPLED: bool, const LOW_WEIGHT: bool>(
+    value: &mut [S],
+    grad: &[S],
+    m: &mut [S],
+    v: &mut [S],
+    c: &Consts<S>,
+) {
+    let n = value.len();
+    let (grad, m, v) = (&grad[..n], &mut m[..n], &mut v[..n]);
+    for i in 0..n {
+        let x = value[i];
+        let g = if COUPLED { grad[i] + c.wd * x } else { grad[i] };
+        let mi = m[i];
+        // exp_avg.lerp_(g, 1 − β₁), in PyTorch's two-branch form.
+        let mi = if LOW_WEIGHT {
+            mi + c.b1w * (g - mi)
+        } else {
+            g - (g - mi) * (S::ONE - c.b1w)
+        };
+        let vi = v[i] * c.b2 + c.b2w * g * g;
+        // Flush subnormal state to zero (see the type's docs).
+        let mi = if mi.abs() < c.tiny { S::ZERO } else { mi };
+        let vi = if vi < c.tiny { S::ZERO } else { vi };
+        m[i] = mi;
+        v[i] = vi;
+        let denom = vi.sqrt() / c.bc2_sqrt + c.eps;
+        value[i] = x + -c.step_size * (mi / denom);
     }
 }

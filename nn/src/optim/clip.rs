@@ -12,7 +12,7 @@ use drl_autograd::Scalar;
 /// (PyTorch's `error_if_nonfinite=False`), scaling the gradients by NaN as
 /// PyTorch does.
 pub fn clip_grad_norm<S: Scalar>(store: &mut ParamStore<S>, max_norm: f64) -> Result<S> {
-    if !(max_norm >= 0.0) {
+    if max_norm.is_nan() || max_norm < 0.0 {
         return Err(invalid(
             "clip_grad_norm",
             format!("max_norm must be ≥ 0, got {max_norm}"),
@@ -33,7 +33,7 @@ pub fn clip_grad_norm<S: Scalar>(store: &mut ParamStore<S>, max_norm: f64) -> Re
     }
     let total = S::from_f64(total_sq.sqrt());
     let coef = max_norm / (total.to_f64() + 1e-6);
-    if !(coef >= 1.0) {
+    if coef.is_nan() || coef < 1.0 {
         let c = S::from_f64(coef);
         for p in store.iter_mut() {
             for g in p.grad_mut() {

@@ -102,13 +102,17 @@ impl<S: Scalar> Slots<S> {
     }
 }
 
-/// PyTorch's `lerp(start, end, weight)`, in its two-branch form for accuracy.
-#[inline]
-pub(crate) fn lerp<S: Scalar>(start: S, end: S, weight: S, half: S) -> S {
-    if weight < half {
-        start + weight * (end - start)
+/// The smallest positive normal number of `S`: optimizer state below it is
+/// flushed to zero, because arithmetic on subnormal numbers runs 10–100×
+/// slower on x86 and a parameter whose gradient has become 0 (a dead ReLU
+/// unit) would otherwise keep its second moment subnormal for thousands of
+/// steps. A state of such magnitude moves its parameter by less than
+/// lr·1.2e-38/ε, which rounds away.
+pub(crate) fn smallest_normal<S: Scalar>() -> S {
+    if S::NAME == "f32" {
+        S::from_f64(f32::MIN_POSITIVE as f64)
     } else {
-        end - (end - start) * (S::ONE - weight)
+        S::from_f64(f64::MIN_POSITIVE)
     }
 }
 

@@ -1,6 +1,6 @@
 //! RMSprop, plain and centered.
 
-use super::{check_lr, check_nonneg, lerp, take_buffers, Optimizer, OptimizerState, Slots};
+use super::{check_lr, check_nonneg, take_buffers, Optimizer, OptimizerState, Slots};
 use crate::error::Result;
 use crate::params::ParamStore;
 use drl_autograd::Scalar;
@@ -22,6 +22,10 @@ use drl_autograd::Scalar;
 /// Defaults are PyTorch's: α = 0.99, ε = 1e-8, no weight decay, no momentum,
 /// not centered. MinAtar's DQN (Young & Tian 2019) uses
 /// `RmsProp::new(2.5e-4).alpha(0.95).eps(0.01).centered(true)`.
+///
+/// As in [`Adam`](super::Adam), `square_avg` and `grad_avg` values below the
+/// smallest normal number of `S` are set to zero, so that parameters with
+/// vanished gradients do not slow every step with subnormal arithmetic.
 #[derive(Clone, Debug)]
 pub struct RmsProp<S> {
     lr: f64,
@@ -110,43 +114,47 @@ impl<S: Scalar> Optimizer<S> for RmsProp<S> {
             self.momentum_buffer.ensure(store, "RmsProp::step")?;
         }
         self.step += 1;
-        let (lr, alpha, aw) = (
-            S::from_f64(self.lr),
-            S::from_f64(self.alpha),
-            S::from_f64(1.0 - self.alpha),
-        );
-        let (eps, wd, mu) = (
-            S::from_f64(self.eps),
-            S::from_f64(self.weight_decay),
-            S::from_f64(self.momentum),
-        );
-        let half = S::from_f64(0.5);
+        let c = Consts {
+            lr: S::from_f64(self.lr),
+            alpha: S::from_f64(self.alpha),
+            aw: S::from_f64(1.0 - self.alpha),
+            eps: S::from_f64(self.eps),
+            wd: S::from_f64(self.weight_decay),
+            mu: S::from_f64(self.momentum),
+            tiny: super::smallest_normal::<S>(),
+        };
         let has_wd = self.weight_decay != 0.0;
+        let low_weight = 1.0 - self.alpha < 0.5;
         let (centered, has_momentum) = (self.centered, self.momentum > 0.0);
+        let mut empty_ga: [S; 0] = [];
+        let mut empty_mb: [S; 0] = [];
         for (i, p) in store.iter_mut().enumerate() {
             let (value, grad) = p.value_and_grad_mut();
             let sq = &mut self.square_avg.data[i];
-            let mut ga = self.grad_avg.data.get_mut(i);
-            let mut mb = self.momentum_buffer.data.get_mut(i);
-            for (j, (x, &g)) in value.iter_mut().zip(grad).enumerate() {
-                let g = if has_wd { g + wd * *x } else { g };
-                let v = sq[j] * alpha + aw * g * g;
-                sq[j] = v;
-                let d = match (centered, ga.as_deref_mut()) {
-                    (true, Some(ga)) => {
-                        let m = lerp(ga[j], g, aw, half);
-                        ga[j] = m;
-                        (v - m * m).sqrt() + eps
-                    }
-                    _ => v.sqrt() + eps,
-                };
-                match (has_momentum, mb.as_deref_mut()) {
-                    (true, Some(mb)) => {
-                        let b = mb[j] * mu + g / d;
-                        mb[j] = b;
-                        *x += -lr * b;
-                    }
-                    _ => *x += -lr * (g / d),
+            let ga = match self.grad_avg.data.get_mut(i) {
+                Some(b) if centered => b.as_mut_slice(),
+                _ => &mut empty_ga[..],
+            };
+            let mb = match self.momentum_buffer.data.get_mut(i) {
+                Some(b) if has_momentum => b.as_mut_slice(),
+                _ => &mut empty_mb[..],
+            };
+            let bufs = Buffers { sq, ga, mb };
+            match (has_wd, centered, has_momentum, low_weight) {
+                (false, false, false, _) => {
+                    dispatch::<S, false, false, false, true>(value, grad, bufs, &c)
+                }
+                (false, true, false, true) => {
+                    dispatch::<S, false, true, false, true>(value, grad, bufs, &c)
+                }
+                (false, true, true, true) => {
+                    dispatch::<S, false, true, true, true>(value, grad, bufs, &c)
+                }
+                (false, false, true, _) => {
+                    dispatch::<S, false, false, true, true>(value, grad, bufs, &c)
+                }
+                (wd, centered, momentum, lw) => {
+                    generic(value, grad, bufs, &c, [wd, centered, momentum, lw])
                 }
             }
         }
@@ -208,5 +216,163 @@ impl<S: Scalar> Optimizer<S> for RmsProp<S> {
         };
         self.step = step;
         Ok(())
+    }
+}
+
+/// The per-step constants of the RMSprop update.
+struct Consts<S> {
+    lr: S,
+    alpha: S,
+    aw: S,
+    eps: S,
+    wd: S,
+    mu: S,
+    tiny: S,
+}
+
+/// One parameter's buffers; `ga` and `mb` are empty when unused.
+struct Buffers<'a, S> {
+    sq: &'a mut [S],
+    ga: &'a mut [S],
+    mb: &'a mut [S],
+}
+
+/// One element of the RMSprop update (see [`RmsProp`] for the equations).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn element<S: Scalar>(
+    x: &mut S,
+    g: S,
+    sq: &mut S,
+    ga: Option<&mut S>,
+    mb: Option<&mut S>,
+    c: &Consts<S>,
+    wd: bool,
+    low_weight: bool,
+) {
+    let g = if wd { g + c.wd * *x } else { g };
+    let v = *sq * c.alpha + c.aw * g * g;
+    let v = if v < c.tiny { S::ZERO } else { v };
+    *sq = v;
+    let d = match ga {
+        Some(ga) => {
+            // grad_avg.lerp_(g, 1 − α), in PyTorch's two-branch form.
+            let m = if low_weight {
+                *ga + c.aw * (g - *ga)
+            } else {
+                g - (g - *ga) * (S::ONE - c.aw)
+            };
+            let m = if m.abs() < c.tiny { S::ZERO } else { m };
+            *ga = m;
+            (v - m * m).sqrt() + c.eps
+        }
+        None => v.sqrt() + c.eps,
+    };
+    match mb {
+        Some(b) => {
+            *b = *b * c.mu + g / d;
+            *x += -c.lr * *b;
+        }
+        None => *x += -c.lr * (g / d),
+    }
+}
+
+/// [`update`], compiled with AVX2 where the CPU has it (x86-64 builds
+/// otherwise target SSE2 only); plain IEEE arithmetic without fused
+/// multiply-adds, so both versions give the same bits.
+#[inline]
+fn dispatch<
+    S: Scalar,
+    const WD: bool,
+    const CENTERED: bool,
+    const MOMENTUM: bool,
+    const LOW_WEIGHT: bool,
+>(
+    value: &mut [S],
+    grad: &[S],
+    b: Buffers<'_, S>,
+    c: &Consts<S>,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, as checked on the line above.
+        unsafe { update_avx2::<S, WD, CENTERED, MOMENTUM, LOW_WEIGHT>(value, grad, b, c) };
+        return;
+    }
+    update::<S, WD, CENTERED, MOMENTUM, LOW_WEIGHT>(value, grad, b, c)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn update_avx2<
+    S: Scalar,
+    const WD: bool,
+    const CENTERED: bool,
+    const MOMENTUM: bool,
+    const LOW_WEIGHT: bool,
+>(
+    value: &mut [S],
+    grad: &[S],
+    b: Buffers<'_, S>,
+    c: &Consts<S>,
+) {
+    update::<S, WD, CENTERED, MOMENTUM, LOW_WEIGHT>(value, grad, b, c)
+}
+
+/// The update with its branches fixed at compile time, so that the loop vectorizes.
+#[inline(always)]
+fn update<
+    S: Scalar,
+    const WD: bool,
+    const CENTERED: bool,
+    const MOMENTUM: bool,
+    const LOW_WEIGHT: bool,
+>(
+    value: &mut [S],
+    grad: &[S],
+    b: Buffers<'_, S>,
+    c: &Consts<S>,
+) {
+    let n = value.len();
+    let (grad, sq) = (&grad[..n], &mut b.sq[..n]);
+    let ga = if CENTERED {
+        &mut b.ga[..n]
+    } else {
+        &mut b.ga[..0]
+    };
+    let mb = if MOMENTUM {
+        &mut b.mb[..n]
+    } else {
+        &mut b.mb[..0]
+    };
+    for i in 0..n {
+        let gai = if CENTERED { Some(&mut ga[i]) } else { None };
+        let mbi = if MOMENTUM { Some(&mut mb[i]) } else { None };
+        element(
+            &mut value[i],
+            grad[i],
+            &mut sq[i],
+            gai,
+            mbi,
+            c,
+            WD,
+            LOW_WEIGHT,
+        );
+    }
+}
+
+/// Any combination of settings, with run-time branches.
+fn generic<S: Scalar>(
+    value: &mut [S],
+    grad: &[S],
+    b: Buffers<'_, S>,
+    c: &Consts<S>,
+    flags: [bool; 4],
+) {
+    let [wd, centered, momentum, low_weight] = flags;
+    for (i, (x, &g)) in value.iter_mut().zip(grad).enumerate() {
+        let gai = if centered { b.ga.get_mut(i) } else { None };
+        let mbi = if momentum { b.mb.get_mut(i) } else { None };
+        element(x, g, &mut b.sq[i], gai, mbi, c, wd, low_weight);
     }
 }

@@ -449,7 +449,8 @@ fn polyak_matches_torch() {
 }
 
 /// Builds a network from the checkpoint's (name, shape) list and the input shape.
-type BuildNet = dyn Fn(&[(String, Vec<usize>)], &[usize], &mut ParamStore<f32>) -> Sequential;
+type BuildNet<'a> =
+    dyn Fn(&[(String, Vec<usize>)], &[usize], &mut ParamStore<f32>) -> Sequential + 'a;
 
 /// Loads a PyTorch-written f32 state_dict into `net`'s store and checks the
 /// f32 and upcast f64 outputs.

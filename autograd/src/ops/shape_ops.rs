@@ -163,11 +163,19 @@ impl<S: Scalar> Tape<S> {
                 format!("start_dim {start_dim} is after end_dim {end_dim}"),
             ));
         }
+        // The target shape on the stack: flattening runs every step of a CNN.
         let d = from.dims();
-        let mut target: Vec<isize> = d[..s].iter().map(|&v| v as isize).collect();
-        target.push(d[s..=e].iter().product::<usize>() as isize);
-        target.extend(d[e + 1..].iter().map(|&v| v as isize));
-        self.reshape(x, &target)
+        let mut target = [0isize; MAX_DIMS];
+        let mut n = 0;
+        for (k, &size) in d.iter().enumerate() {
+            if k <= s || k > e {
+                target[n] = size as isize;
+                n += 1;
+            } else {
+                target[n - 1] *= size as isize;
+            }
+        }
+        self.reshape(x, &target[..n])
     }
 
     /// Swaps two dims (`torch.transpose`); the output is stored row-major.

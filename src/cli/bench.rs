@@ -1,0 +1,471 @@
+//! `drl bench`: median-of-repeats timings of network steps and env steps,
+//! and seeded learning runs summarised as a markdown table row.
+//!
+//! The network cases are those of `benches/nn.rs` (and of PyTorch's
+//! `bench_torch.py`, for comparison in docs/benchmarks.md).
+
+use super::{names, BenchCaseArgs, CliError, LearningArgs};
+use drl::autograd::{Tape, Tensor};
+use drl::envs::{Action, VecAction, VecEnv};
+use drl::nn::{init, Activation, Adam, Bound, Cnn, Mlp, Optimizer, ParamStore, Sequential};
+use drl::stats::{self, Summary};
+use serde::Serialize;
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+/// Each repeat runs for about this long.
+const REPEAT_TIME: Duration = Duration::from_millis(20);
+/// Repeats of a fast case (the median is reported).
+const REPEATS: usize = 11;
+/// Repeats of a case slower than [`SLOW`] per call.
+const SLOW_REPEATS: usize = 3;
+/// What counts as a slow case.
+const SLOW: Duration = Duration::from_millis(100);
+
+/// One timed case.
+#[derive(Debug, Serialize)]
+struct Measurement {
+    case: String,
+    median_ns: f64,
+    iters: u64,
+}
+
+/// Times `f`, which performs `per_call` units of work per call: warm-up,
+/// calibration to [`REPEAT_TIME`] per repeat, then the median per unit.
+fn measure(case: &str, per_call: u64, mut f: impl FnMut()) -> Measurement {
+    let start = Instant::now();
+    f();
+    let first = start.elapsed().max(Duration::from_nanos(1));
+    f();
+    let once = start
+        .elapsed()
+        .saturating_sub(first)
+        .max(Duration::from_nanos(1));
+    let calls = (REPEAT_TIME.as_nanos() / once.as_nanos()).clamp(1, 1_000_000) as u64;
+    let repeats = if once > SLOW { SLOW_REPEATS } else { REPEATS };
+    let mut per_unit: Vec<f64> = (0..repeats)
+        .map(|_| {
+            let t = Instant::now();
+            for _ in 0..calls {
+                f();
+            }
+            t.elapsed().as_nanos() as f64 / (calls * per_call) as f64
+        })
+        .collect();
+    per_unit.sort_by(f64::total_cmp);
+    Measurement {
+        case: case.to_string(),
+        median_ns: per_unit[per_unit.len() / 2],
+        iters: calls * per_call * repeats as u64,
+    }
+}
+
+/// Deterministic values in [−1, 1).
+fn filled(dims: &[usize], seed: u64) -> Result<Tensor<f32>, CliError> {
+    let n: usize = dims.iter().product();
+    let mut rng = init::rng(seed);
+    Tensor::from_vec(
+        dims,
+        (0..n)
+            .map(|_| 2.0 * init::uniform01(&mut rng) as f32 - 1.0)
+            .collect(),
+    )
+    .map_err(|e| CliError::failed(format!("bench setup: {e}")))
+}
+
+fn nn_err(e: drl::nn::Error) -> CliError {
+    CliError::failed(format!("bench: {e}"))
+}
+
+/// One supervised step: reset, bind, forward, MSE, backward, accumulate, Adam.
+struct TrainStep {
+    store: ParamStore<f32>,
+    net: Sequential,
+    opt: Adam<f32>,
+    tape: Tape<f32>,
+    bound: Bound,
+    x: Tensor<f32>,
+    y: Tensor<f32>,
+}
+
+impl TrainStep {
+    fn new(
+        build: impl FnOnce(&mut ParamStore<f32>) -> drl::nn::Result<Sequential>,
+        x: Tensor<f32>,
+        y: Tensor<f32>,
+    ) -> Result<TrainStep, CliError> {
+        let mut store = ParamStore::new();
+        let net = build(&mut store).map_err(nn_err)?;
+        Ok(TrainStep {
+            store,
+            net,
+            opt: Adam::new(1e-3),
+            tape: Tape::new(),
+            bound: Bound::new(),
+            x,
+            y,
+        })
+    }
+
+    fn run(&mut self) -> drl::nn::Result<()> {
+        self.tape.reset();
+        self.store.bind_into(&mut self.tape, &mut self.bound);
+        let x = self.tape.input(&self.x);
+        let y = self.tape.input(&self.y);
+        let out = self.net.forward(&mut self.tape, &self.bound, x)?;
+        let loss = self.tape.mse_loss(out, y)?;
+        self.tape.backward(loss)?;
+        self.store.zero_grad();
+        self.store.accumulate_grads(&self.tape, &self.bound)?;
+        self.opt.step(&mut self.store)?;
+        Ok(())
+    }
+}
+
+/// CleanRL's Double-DQN update on 4→128→64→2 relu nets: a* = argmax
+/// online(s′), y = r + γ(1−d)·target(s′)[a*], Huber(online(s)[a], y),
+/// backward, Adam.
+struct DdqnUpdate {
+    net: Sequential,
+    online: ParamStore<f32>,
+    target: ParamStore<f32>,
+    opt: Adam<f32>,
+    tape: Tape<f32>,
+    act: Tape<f32>,
+    bound: Bound,
+    obs: Tensor<f32>,
+    next_obs: Tensor<f32>,
+    actions: Vec<usize>,
+    rewards: Vec<f32>,
+    dones: Vec<f32>,
+    a_star: Vec<usize>,
+    y: Tensor<f32>,
+}
+
+impl DdqnUpdate {
+    fn new(batch: usize) -> Result<DdqnUpdate, CliError> {
+        let spec = Mlp::new(&[4, 128, 64, 2], Activation::Relu);
+        let (mut online, mut target) = (ParamStore::new(), ParamStore::new());
+        let net = spec
+            .build(&mut online, "", &mut init::rng(0))
+            .map_err(nn_err)?;
+        spec.build(&mut target, "", &mut init::rng(1))
+            .map_err(nn_err)?;
+        target.copy_from(&online).map_err(nn_err)?;
+        let u = filled(&[batch, 3], 9)?;
+        Ok(DdqnUpdate {
+            net,
+            online,
+            target,
+            opt: Adam::new(1e-3),
+            tape: Tape::new(),
+            act: Tape::inference(),
+            bound: Bound::new(),
+            obs: filled(&[batch, 4], 6)?,
+            next_obs: filled(&[batch, 4], 7)?,
+            actions: u.data().chunks(3).map(|r| (r[0] > 0.0) as usize).collect(),
+            rewards: u.data().chunks(3).map(|r| r[1]).collect(),
+            dones: u.data().chunks(3).map(|r| f32::from(r[2] > 0.9)).collect(),
+            a_star: Vec::new(),
+            y: Tensor::zeros(&[batch, 1]).map_err(|e| CliError::failed(e.to_string()))?,
+        })
+    }
+
+    fn run(&mut self) -> drl::nn::Result<()> {
+        let gamma = 0.99f32;
+        let (act, bound, net) = (&mut self.act, &mut self.bound, &self.net);
+        act.reset();
+        self.online.bind_into(act, bound);
+        let nx = act.input(&self.next_obs);
+        let q = net.forward(act, bound, nx)?;
+        act.argmax_into(q, 1, &mut self.a_star)?;
+        act.reset();
+        self.target.bind_into(act, bound);
+        let nx = act.input(&self.next_obs);
+        let q = net.forward(act, bound, nx)?;
+        let q_next = act.value(q)?.data();
+        for (i, y) in self.y.data_mut().iter_mut().enumerate() {
+            *y = self.rewards[i] + gamma * (1.0 - self.dones[i]) * q_next[i * 2 + self.a_star[i]];
+        }
+        let tape = &mut self.tape;
+        tape.reset();
+        self.online.bind_into(tape, bound);
+        let x = tape.input(&self.obs);
+        let q = net.forward(tape, bound, x)?;
+        let qa = tape.gather(q, 1, &self.actions)?;
+        let y = tape.input(&self.y);
+        let loss = tape.smooth_l1_loss(qa, y, 1.0)?;
+        tape.backward(loss)?;
+        self.online.zero_grad();
+        self.online.accumulate_grads(tape, bound)?;
+        self.opt.step(&mut self.online)?;
+        Ok(())
+    }
+}
+
+/// Runs `step` once to surface errors, then times it.
+fn timed(
+    case: &str,
+    mut step: impl FnMut() -> drl::nn::Result<()>,
+) -> Result<Measurement, CliError> {
+    step().map_err(nn_err)?;
+    let mut failed = None;
+    let m = measure(case, 1, || {
+        if let Err(e) = step() {
+            failed.get_or_insert(e);
+        }
+    });
+    match failed {
+        Some(e) => Err(nn_err(e)),
+        None => Ok(m),
+    }
+}
+
+type Case = (&'static str, fn() -> Result<Measurement, CliError>);
+
+fn mlp(
+    sizes: &'static [usize],
+    act: Activation,
+) -> impl FnOnce(&mut ParamStore<f32>) -> drl::nn::Result<Sequential> {
+    move |s| Mlp::new(sizes, act).build(s, "", &mut init::rng(0))
+}
+
+const OPS: [Case; 6] = [
+    ("mlp_small_act", || {
+        let mut store = ParamStore::new();
+        let net = mlp(&[4, 64, 64, 2], Activation::Tanh)(&mut store).map_err(nn_err)?;
+        let (mut tape, mut bound, mut argmax) = (Tape::inference(), Bound::new(), Vec::new());
+        let x = filled(&[1, 4], 1)?;
+        timed("mlp_small_act", || {
+            tape.reset();
+            store.bind_into(&mut tape, &mut bound);
+            let xv = tape.input(black_box(&x));
+            let q = net.forward(&mut tape, &bound, xv)?;
+            tape.argmax_into(q, 1, &mut argmax)?;
+            black_box(argmax[0]);
+            Ok(())
+        })
+    }),
+    ("mlp_small_train", || {
+        let mut step = TrainStep::new(
+            mlp(&[4, 64, 64, 2], Activation::Tanh),
+            filled(&[64, 4], 2)?,
+            filled(&[64, 2], 3)?,
+        )?;
+        timed("mlp_small_train", || step.run())
+    }),
+    ("mlp_large_train", || {
+        let mut step = TrainStep::new(
+            mlp(&[8, 256, 256, 4], Activation::Relu),
+            filled(&[256, 8], 4)?,
+            filled(&[256, 4], 5)?,
+        )?;
+        timed("mlp_large_train", || step.run())
+    }),
+    ("dqn_update", || {
+        let mut update = DdqnUpdate::new(64)?;
+        timed("dqn_update", || update.run())
+    }),
+    ("minatar_cnn_train", || {
+        let build = |s: &mut ParamStore<f32>| {
+            Cnn::minatar([4, 10, 10])
+                .head(6)
+                .build(s, "", &mut init::rng(0))
+        };
+        let mut step = TrainStep::new(build, filled(&[32, 4, 10, 10], 10)?, filled(&[32, 6], 11)?)?;
+        timed("minatar_cnn_train", || step.run())
+    }),
+    ("nature_cnn_train", || {
+        let build = |s: &mut ParamStore<f32>| {
+            Cnn::nature([4, 84, 84])
+                .head(6)
+                .build(s, "", &mut init::rng(0))
+        };
+        let mut step = TrainStep::new(build, filled(&[32, 4, 84, 84], 13)?, filled(&[32, 6], 14)?)?;
+        timed("nature_cnn_train", || step.run())
+    }),
+];
+
+/// One env stepped with a fixed cycle of actions, reset when an episode ends.
+fn single_env(case: &str, id: &str) -> Result<Measurement, CliError> {
+    let mut env = drl::envs::make(id).map_err(CliError::from_env)?;
+    let mut obs = vec![0.0f32; env.obs_dim()];
+    env.reset(Some(0), &mut obs).map_err(CliError::from_env)?;
+    let (discrete, width) = match env.action_space() {
+        drl::envs::Space::Discrete { n } => (Some(*n), 0),
+        space => (None, space.flat_dim()),
+    };
+    let continuous = vec![0.5f32; width];
+    let mut t = 0usize;
+    let mut failed = None;
+    let m = measure(case, 1, || {
+        t += 1;
+        let action = match discrete {
+            Some(n) => Action::Discrete((t / 3) % n),
+            None => Action::Continuous(&continuous),
+        };
+        match env.step(action, &mut obs) {
+            Ok(step) if step.done() => {
+                if let Err(e) = env.reset(None, &mut obs) {
+                    failed.get_or_insert(e);
+                }
+            }
+            Ok(_) => {}
+            Err(e) => {
+                failed.get_or_insert(e);
+            }
+        }
+        black_box(&obs);
+    });
+    match failed {
+        Some(e) => Err(CliError::from_env(e)),
+        None => Ok(m),
+    }
+}
+
+const ENVS: [Case; 7] = [
+    ("cartpole_step", || {
+        single_env("cartpole_step", "CartPole-v1")
+    }),
+    ("cartpole_vec16_step", || {
+        let n = 16;
+        let mut vec = VecEnv::make("CartPole-v1", n).map_err(CliError::from_env)?;
+        vec.reset(Some(0)).map_err(CliError::from_env)?;
+        let mut actions = vec![0usize; n];
+        let mut t = 0usize;
+        let mut failed = None;
+        let m = measure("cartpole_vec16_step", n as u64, || {
+            t += 1;
+            for (i, a) in actions.iter_mut().enumerate() {
+                *a = ((t + i) / 3) % 2;
+            }
+            if let Err(e) = vec.step(VecAction::Discrete(&actions)) {
+                failed.get_or_insert(e);
+            }
+            black_box(vec.observations());
+        });
+        match failed {
+            Some(e) => Err(CliError::from_env(e)),
+            None => Ok(m),
+        }
+    }),
+    ("pendulum_step", || {
+        single_env("pendulum_step", "Pendulum-v1")
+    }),
+    ("mountaincar_step", || {
+        single_env("mountaincar_step", "MountainCar-v0")
+    }),
+    ("mountaincar_continuous_step", || {
+        single_env("mountaincar_continuous_step", "MountainCarContinuous-v0")
+    }),
+    ("acrobot_step", || single_env("acrobot_step", "Acrobot-v1")),
+    ("gridworld_step", || {
+        single_env("gridworld_step", "GridWorld-5x5")
+    }),
+];
+
+fn human_ns(ns: f64) -> String {
+    if ns >= 1e9 {
+        format!("{:.3} s", ns / 1e9)
+    } else if ns >= 1e6 {
+        format!("{:.3} ms", ns / 1e6)
+    } else if ns >= 1e3 {
+        format!("{:.3} µs", ns / 1e3)
+    } else {
+        format!("{ns:.1} ns")
+    }
+}
+
+fn run_cases(cases: &[Case], args: &BenchCaseArgs) -> Result<(), CliError> {
+    let chosen: Vec<&Case> = cases
+        .iter()
+        .filter(|(name, _)| args.filter.as_deref().is_none_or(|f| name.contains(f)))
+        .collect();
+    if chosen.is_empty() {
+        return Err(CliError::usage(format!(
+            "no case matches --filter {}; the cases: {}",
+            args.filter.as_deref().unwrap_or(""),
+            cases.iter().map(|c| c.0).collect::<Vec<_>>().join(", ")
+        )));
+    }
+    if !args.json {
+        println!("{:<30} {:>14} {:>12}", "case", "median", "iters");
+    }
+    for (_, case) in chosen {
+        let m = case()?;
+        if args.json {
+            let line = serde_json::to_string(&m)
+                .map_err(|e| CliError::failed(format!("cannot write JSON: {e}")))?;
+            println!("{line}");
+        } else {
+            println!(
+                "{:<30} {:>14} {:>12}",
+                m.case,
+                human_ns(m.median_ns),
+                m.iters
+            );
+        }
+    }
+    Ok(())
+}
+
+/// `drl bench ops`.
+pub fn ops(args: BenchCaseArgs) -> Result<(), CliError> {
+    run_cases(&OPS, &args)
+}
+
+/// `drl bench envs`.
+pub fn envs(args: BenchCaseArgs) -> Result<(), CliError> {
+    run_cases(&ENVS, &args)
+}
+
+/// `drl bench learning`.
+pub fn learning(args: LearningArgs) -> Result<(), CliError> {
+    let spec = names::algo(&args.algo)?;
+    let env = args
+        .env
+        .clone()
+        .unwrap_or_else(|| spec.default_env.to_string());
+    names::env(&env)?;
+    let steps = args.steps.unwrap_or(spec.default_steps);
+    if args.seeds == 0 || steps == 0 || args.eval_episodes == 0 {
+        return Err(CliError::usage(
+            "--seeds, --steps and --eval-episodes must be at least 1",
+        ));
+    }
+    // Build every agent first, so a bad --set fails before any training.
+    spec.make(&env, 1, &args.set)?;
+    let (mut returns, mut walls) = (Vec::new(), Vec::new());
+    for seed in 1..=args.seeds {
+        let mut agent = spec.make(&env, seed, &args.set)?;
+        let start = Instant::now();
+        agent
+            .train(steps, &mut drl_rl::Silent)
+            .map_err(|e| CliError::failed(format!("seed {seed}: {e}")))?;
+        let wall = start.elapsed().as_secs_f64();
+        let results = drl_rl::agent::evaluate(
+            agent.as_mut(),
+            args.eval_episodes,
+            super::eval::DEFAULT_SEED,
+        )
+        .map_err(|e| CliError::failed(format!("seed {seed}: evaluation failed: {e}")))?;
+        let mean = stats::mean(&results.iter().map(|r| r.0).collect::<Vec<_>>());
+        eprintln!(
+            "seed {seed}: final return {mean:.2} over {} episodes, trained {} steps in {wall:.1} s",
+            args.eval_episodes,
+            agent.global_step()
+        );
+        returns.push(mean);
+        walls.push(wall);
+    }
+    let (r, w) = (Summary::of(&returns), Summary::of(&walls));
+    println!(
+        "| algorithm | env | steps | seeds | final return (mean ± std) | wall time per run (s) |"
+    );
+    println!("| --- | --- | ---: | ---: | ---: | ---: |");
+    println!(
+        "| {} | {env} | {steps} | {} | {:.1} ± {:.1} | {:.1} ± {:.1} |",
+        spec.name, args.seeds, r.mean, r.std, w.mean, w.std
+    );
+    Ok(())
+}

@@ -1,0 +1,86 @@
+//! The command line's errors and their exit codes.
+
+use std::fmt;
+
+/// Why a command failed, which decides the exit code.
+#[derive(Debug)]
+pub enum CliError {
+    /// Bad input: an unknown name, a bad value, an unreadable config or
+    /// checkpoint. Exit code 2.
+    Usage(String),
+    /// The work itself failed (a diverged loss, a disk error). Exit code 1.
+    Failed(String),
+    /// Stopped by Ctrl-C after saving what there was to save. Exit code 130.
+    Interrupted,
+}
+
+impl CliError {
+    /// The process exit code.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            CliError::Usage(_) => 2,
+            CliError::Failed(_) => 1,
+            CliError::Interrupted => 130,
+        }
+    }
+
+    /// A usage error.
+    pub fn usage(message: impl fmt::Display) -> CliError {
+        CliError::Usage(message.to_string())
+    }
+
+    /// A failure.
+    pub fn failed(message: impl fmt::Display) -> CliError {
+        CliError::Failed(message.to_string())
+    }
+}
+
+impl fmt::Display for CliError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            CliError::Usage(m) | CliError::Failed(m) => write!(f, "{m}"),
+            CliError::Interrupted => write!(f, "interrupted"),
+        }
+    }
+}
+
+impl From<drl_rl::RlError> for CliError {
+    /// Unknown names, bad hyperparameters and spaces an algorithm cannot
+    /// handle are usage errors; a diverged loss and everything else fail.
+    fn from(e: drl_rl::RlError) -> CliError {
+        use drl_rl::RlError;
+        match &e {
+            RlError::UnknownAlgo { .. }
+            | RlError::Config { .. }
+            | RlError::UnsupportedSpace { .. }
+            | RlError::Env(drl_envs::EnvError::UnknownEnv { .. })
+            | RlError::Env(drl_envs::EnvError::InvalidConfig(_)) => CliError::Usage(e.to_string()),
+            _ => CliError::Failed(e.to_string()),
+        }
+    }
+}
+
+impl From<drl::run_dir::RunDirError> for CliError {
+    fn from(e: drl::run_dir::RunDirError) -> CliError {
+        CliError::Failed(e.to_string())
+    }
+}
+
+impl From<drl::plots::PlotError> for CliError {
+    fn from(e: drl::plots::PlotError) -> CliError {
+        CliError::Failed(e.to_string())
+    }
+}
+
+impl From<drl::draw::GifError> for CliError {
+    fn from(e: drl::draw::GifError) -> CliError {
+        CliError::Failed(e.to_string())
+    }
+}
+
+impl CliError {
+    /// An env error: an unknown id or bad config is a usage error, the rest fail.
+    pub fn from_env(e: drl_envs::EnvError) -> CliError {
+        CliError::from(drl_rl::RlError::Env(e))
+    }
+}

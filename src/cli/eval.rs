@@ -1,0 +1,148 @@
+//! `drl eval`: load a run's config and checkpoint, run the greedy policy,
+//! summarise the returns, optionally draw an episode to a GIF.
+
+use super::names;
+use super::train::load_checkpoint;
+use super::{CliError, EvalArgs};
+use drl::draw::{GifRecorder, Scene};
+use drl::run_dir::{RunConfig, RunDirError};
+use drl::stats::{self, Summary};
+use drl_rl::Agent;
+use serde::Serialize;
+use std::path::Path;
+
+/// Seed of the first evaluation episode when none is given: away from the
+/// seeds training runs use.
+pub const DEFAULT_SEED: u64 = 10_000;
+
+/// The most frames a GIF gets (an episode without a time limit stops there).
+const MAX_FRAMES: usize = 2_000;
+
+/// The `--json` line.
+#[derive(Debug, Serialize)]
+struct EvalJson<'a> {
+    algo: &'a str,
+    env: &'a str,
+    episodes: usize,
+    mean_return: f64,
+    std_return: f64,
+    min_return: f64,
+    max_return: f64,
+    mean_length: f64,
+}
+
+/// Reads a run directory's config; a missing or bad one is a usage error.
+pub fn read_run(dir: &Path) -> Result<RunConfig, CliError> {
+    if !dir.is_dir() {
+        return Err(CliError::usage(format!(
+            "{} is not a run directory (it does not exist)",
+            dir.display()
+        )));
+    }
+    RunConfig::read(dir).map_err(|e| match e {
+        RunDirError::Io { path, source } if source.kind() == std::io::ErrorKind::NotFound => {
+            CliError::usage(format!(
+                "{} is not a run directory: {} does not exist",
+                dir.display(),
+                path.display()
+            ))
+        }
+        other => CliError::usage(format!("cannot read the run's config: {other}")),
+    })
+}
+
+/// Builds a run's agent and loads its checkpoint.
+pub fn load_agent(dir: &Path, run: &RunConfig) -> Result<Box<dyn Agent>, CliError> {
+    let spec = names::algo(&run.algo)?;
+    names::env(&run.env)?;
+    let mut agent = spec
+        .make(&run.env, run.seed, &run.overrides())
+        .map_err(|e| CliError::usage(format!("cannot rebuild the run's agent: {e}")))?;
+    load_checkpoint(agent.as_mut(), dir)?;
+    Ok(agent)
+}
+
+/// Runs one greedy episode, seeded by `seed`, drawing each state.
+fn record_gif(
+    agent: &mut dyn Agent,
+    env_id: &str,
+    seed: u64,
+    path: &Path,
+) -> Result<usize, CliError> {
+    let scene = Scene::for_env(env_id).map_err(CliError::usage)?;
+    // The bare env: wrappers do not pass `state()` through; the time limit
+    // is applied here.
+    let mut env = drl_envs::make_unwrapped(env_id).map_err(CliError::from_env)?;
+    let limit = names::env(env_id)?
+        .max_episode_steps
+        .unwrap_or(MAX_FRAMES)
+        .min(MAX_FRAMES);
+    let mut recorder = GifRecorder::create(path, scene)
+        .map_err(|e| CliError::usage(format!("cannot write the GIF: {e}")))?;
+    let mut obs = vec![0.0f32; env.obs_dim()];
+    env.reset(Some(seed), &mut obs)
+        .map_err(CliError::from_env)?;
+    recorder.push(env.state(), Some(0.0))?;
+    for t in 1..=limit {
+        let action = agent.act(&obs).map_err(CliError::from)?;
+        let step = env
+            .step(action.as_env_action(), &mut obs)
+            .map_err(CliError::from_env)?;
+        recorder.push(env.state(), Some(t as f64 / limit as f64))?;
+        if step.terminated || step.truncated {
+            break;
+        }
+    }
+    let frames = recorder.frames();
+    recorder.finish()?;
+    Ok(frames)
+}
+
+/// `drl eval`.
+pub fn run(args: EvalArgs) -> Result<(), CliError> {
+    if args.episodes == 0 {
+        return Err(CliError::usage("--episodes must be at least 1"));
+    }
+    let run = read_run(&args.dir)?;
+    if args.gif.is_some() {
+        Scene::for_env(&run.env).map_err(CliError::usage)?;
+    }
+    let mut agent = load_agent(&args.dir, &run)?;
+    let results = drl_rl::agent::evaluate(agent.as_mut(), args.episodes, args.seed)
+        .map_err(|e| CliError::failed(format!("evaluation failed: {e}")))?;
+    let returns: Vec<f64> = results.iter().map(|r| r.0).collect();
+    let lengths: Vec<f64> = results.iter().map(|r| r.1 as f64).collect();
+    let summary = Summary::of(&returns);
+    let mean_length = stats::mean(&lengths);
+    if let Some(path) = &args.gif {
+        let frames = record_gif(agent.as_mut(), &run.env, args.seed, path)?;
+        println!("gif: {} ({frames} frames)", path.display());
+    }
+    println!(
+        "{} on {}: {} episodes, return {:.2} ± {:.2} (min {:.2}, max {:.2}), mean length {:.1}",
+        run.algo,
+        run.env,
+        args.episodes,
+        summary.mean,
+        summary.std,
+        summary.min,
+        summary.max,
+        mean_length
+    );
+    if args.json {
+        let line = EvalJson {
+            algo: &run.algo,
+            env: &run.env,
+            episodes: args.episodes,
+            mean_return: summary.mean,
+            std_return: summary.std,
+            min_return: summary.min,
+            max_return: summary.max,
+            mean_length,
+        };
+        let text = serde_json::to_string(&line)
+            .map_err(|e| CliError::failed(format!("cannot write JSON: {e}")))?;
+        println!("{text}");
+    }
+    Ok(())
+}

@@ -1,0 +1,192 @@
+//! The `drl` command line: argument parsing and one module per command.
+
+mod bench;
+mod error;
+mod eval;
+mod list;
+mod names;
+mod plot;
+mod progress;
+mod train;
+
+pub use error::CliError;
+
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+
+/// Deep reinforcement learning from scratch in Rust: train, evaluate, plot and benchmark agents.
+#[derive(Debug, Parser)]
+#[command(name = "drl", version, about, long_about = None, propagate_version = true)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The commands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Train an agent; writes a run directory (config, metrics, losses, plots, checkpoint).
+    Train(TrainArgs),
+    /// Evaluate a trained run's greedy policy.
+    Eval(EvalArgs),
+    /// List the environments (ids, spaces, time limits).
+    Envs,
+    /// List the algorithms, or print one's default config as TOML.
+    Algos(AlgosArgs),
+    /// Time operations, environments or whole learning runs.
+    Bench(BenchArgs),
+    /// Plot runs (e.g. several seeds) as a mean ± std band.
+    Plot(PlotArgs),
+}
+
+/// `drl train`.
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// The algorithm (see `drl algos`); optional with --resume or a --config that names it.
+    pub algo: Option<String>,
+    /// The env id (see `drl envs`); default: the algorithm's own.
+    #[arg(long)]
+    pub env: Option<String>,
+    /// Env steps in total (over all parallel envs); default: the algorithm's own.
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// The seed of every random generator of the run [default: 1].
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Parallel envs (the same as --set num_envs=N, for algorithms that have it).
+    #[arg(long)]
+    pub num_envs: Option<usize>,
+    /// A TOML config file: `algo`, `env`, `seed`, `steps`, `checkpoint_every` and hyperparameters (flat or under `[hyperparameters]`).
+    #[arg(long, value_name = "FILE.toml")]
+    pub config: Option<PathBuf>,
+    /// Override a hyperparameter, e.g. --set learning_rate=1e-3 (repeatable; after --config).
+    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_key_value)]
+    pub set: Vec<(String, String)>,
+    /// The run directory [default: runs/<algo>-<env>-<seed>-<unix time>].
+    #[arg(long, conflicts_with = "resume")]
+    pub out: Option<PathBuf>,
+    /// Threads of the compute pool [default: all cores].
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Env steps between checkpoints [default: a tenth of the run].
+    #[arg(long)]
+    pub checkpoint_every: Option<u64>,
+    /// Continue the run in DIR from its checkpoint (appends to its CSV files); --steps sets the new total.
+    #[arg(long, value_name = "DIR")]
+    pub resume: Option<PathBuf>,
+}
+
+/// `drl eval`.
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    /// The run directory (holds config.toml and checkpoint.safetensors).
+    pub dir: PathBuf,
+    /// Episodes to run.
+    #[arg(long, default_value_t = 10)]
+    pub episodes: usize,
+    /// Seed of the first episode's reset (later episodes continue its generator).
+    #[arg(long, default_value_t = eval::DEFAULT_SEED)]
+    pub seed: u64,
+    /// End with one JSON line: algo, env, episodes, mean/std/min/max return, mean length.
+    #[arg(long)]
+    pub json: bool,
+    /// Also draw one episode (seeded by --seed) to this GIF file.
+    #[arg(long, value_name = "FILE")]
+    pub gif: Option<PathBuf>,
+}
+
+/// `drl algos`.
+#[derive(Debug, Args)]
+pub struct AlgosArgs {
+    /// Print this algorithm's default config as TOML instead of the list.
+    #[arg(long, value_name = "ALGO")]
+    pub defaults: Option<String>,
+}
+
+/// `drl bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// What to time.
+    #[command(subcommand)]
+    pub what: BenchCommand,
+}
+
+/// The benchmarks.
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// Network steps: MLP inference and training, a Double-DQN update, CNN updates.
+    Ops(BenchCaseArgs),
+    /// Env steps: single envs and a VecEnv of 16.
+    Envs(BenchCaseArgs),
+    /// K seeded training runs, then a markdown row: final evaluation return (mean ± std) and wall time.
+    Learning(LearningArgs),
+}
+
+/// Options of `drl bench ops` and `drl bench envs`.
+#[derive(Debug, Args)]
+pub struct BenchCaseArgs {
+    /// One JSON line per case: {"case", "median_ns", "iters"}.
+    #[arg(long)]
+    pub json: bool,
+    /// Only the cases whose name contains this text.
+    #[arg(long)]
+    pub filter: Option<String>,
+}
+
+/// `drl bench learning`.
+#[derive(Debug, Args)]
+pub struct LearningArgs {
+    /// The algorithm.
+    pub algo: String,
+    /// The env id; default: the algorithm's own.
+    #[arg(long)]
+    pub env: Option<String>,
+    /// Env steps per run; default: the algorithm's own.
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// Runs, seeded 1..=K.
+    #[arg(long, default_value_t = 3)]
+    pub seeds: u64,
+    /// Evaluation episodes after each run.
+    #[arg(long, default_value_t = 10)]
+    pub eval_episodes: usize,
+    /// Override a hyperparameter (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_key_value)]
+    pub set: Vec<(String, String)>,
+}
+
+/// `drl plot`.
+#[derive(Debug, Args)]
+pub struct PlotArgs {
+    /// Run directories; runs of the same algorithm and env form one band.
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+    /// The PNG file to write.
+    #[arg(long, default_value = "plot.png")]
+    pub out: PathBuf,
+}
+
+/// Parses `key=value`.
+fn parse_key_value(text: &str) -> Result<(String, String), String> {
+    match text.split_once('=') {
+        Some((k, v)) if !k.trim().is_empty() => Ok((k.trim().to_string(), v.trim().to_string())),
+        _ => Err(format!("`{text}` is not KEY=VALUE")),
+    }
+}
+
+/// Runs the parsed command.
+pub fn run(cli: Cli) -> Result<(), CliError> {
+    match cli.command {
+        Command::Train(args) => train::run(args),
+        Command::Eval(args) => eval::run(args),
+        Command::Envs => list::envs(),
+        Command::Algos(args) => list::algos(args),
+        Command::Bench(args) => match args.what {
+            BenchCommand::Ops(a) => bench::ops(a),
+            BenchCommand::Envs(a) => bench::envs(a),
+            BenchCommand::Learning(a) => bench::learning(a),
+        },
+        Command::Plot(args) => plot::run(args),
+    }
+}

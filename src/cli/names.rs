@@ -1,0 +1,98 @@
+//! Looking up algorithms and envs by name, with "did you mean" suggestions.
+
+use super::CliError;
+use drl_rl::registry::edit_distance;
+
+/// The names among `known` closest to `name` (case-insensitive edit
+/// distance, prefixes first), at most three.
+pub fn nearest<'a>(name: &str, known: impl IntoIterator<Item = &'a str>) -> Vec<&'a str> {
+    let lower = name.to_lowercase();
+    let mut scored: Vec<(usize, &str)> = known
+        .into_iter()
+        .map(|k| {
+            let kl = k.to_lowercase();
+            let base = kl.split('-').next().unwrap_or(&kl).to_string();
+            let d = if !lower.is_empty() && (kl.starts_with(&lower) || lower.starts_with(&base)) {
+                0
+            } else {
+                edit_distance(&lower, &kl).min(edit_distance(&lower, &base))
+            };
+            (d, k)
+        })
+        .collect();
+    scored.sort();
+    let limit = (lower.chars().count() / 2).clamp(2, 4);
+    scored
+        .into_iter()
+        .filter(|(d, _)| *d <= limit)
+        .take(3)
+        .map(|(_, k)| k)
+        .collect()
+}
+
+/// The registered env `id`, or a usage error suggesting the nearest ids.
+pub fn env(id: &str) -> Result<&'static drl_envs::EnvSpec, CliError> {
+    let registry = drl_envs::registry();
+    if let Some(spec) = registry.iter().find(|s| s.id == id) {
+        return Ok(spec);
+    }
+    let suggestions = nearest(id, registry.iter().map(|s| s.id));
+    let hint = if suggestions.is_empty() {
+        format!(
+            "known envs: {}",
+            registry.iter().map(|s| s.id).collect::<Vec<_>>().join(", ")
+        )
+    } else {
+        format!("did you mean {}?", suggestions.join(", "))
+    };
+    Err(CliError::usage(format!(
+        "unknown env `{id}`; {hint} (see `drl envs`)"
+    )))
+}
+
+/// The registered algorithm `name`, or a usage error suggesting the nearest names.
+pub fn algo(name: &str) -> Result<&'static drl_rl::AlgoSpec, CliError> {
+    drl_rl::algo(name).map_err(|e| match e {
+        drl_rl::RlError::UnknownAlgo { .. } => {
+            let algos = drl_rl::algos();
+            let suggestions = nearest(name, algos.iter().map(|a| a.name));
+            let hint = if suggestions.is_empty() {
+                format!(
+                    "known algorithms: {}",
+                    algos.iter().map(|a| a.name).collect::<Vec<_>>().join(", ")
+                )
+            } else {
+                format!("did you mean {}?", suggestions.join(", "))
+            };
+            CliError::usage(format!(
+                "unknown algorithm `{name}`; {hint} (see `drl algos`)"
+            ))
+        }
+        other => other.into(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn suggestions() {
+        let envs = [
+            "CartPole-v1",
+            "Pendulum-v1",
+            "MountainCar-v0",
+            "MountainCarContinuous-v0",
+            "Acrobot-v1",
+        ];
+        assert_eq!(nearest("CartPole-v0", envs)[0], "CartPole-v1");
+        assert_eq!(nearest("cartpole", envs)[0], "CartPole-v1");
+        assert_eq!(nearest("Pendulum", envs)[0], "Pendulum-v1");
+        assert!(nearest("zzzzzzzzzz", envs).is_empty());
+        assert_eq!(nearest("dqm", ["dqn", "q-learning", "sarsa"]), vec!["dqn"]);
+        assert_eq!(
+            nearest("qlearning", ["dqn", "q-learning", "sarsa"])[0],
+            "q-learning"
+        );
+    }
+}

@@ -1,0 +1,168 @@
+//! Training progress: an indicatif bar on a terminal, plain periodic lines
+//! otherwise (a pipe, a file, CI).
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::io::IsTerminal;
+use std::time::{Duration, Instant};
+
+/// Lines are printed at least this often when stdout is not a terminal.
+const LINE_INTERVAL: Duration = Duration::from_secs(15);
+/// And at every tenth of the run.
+const LINE_FRACTION: u64 = 10;
+
+enum Display {
+    Bar(ProgressBar),
+    Lines { last: Instant, next_mark: u64 },
+}
+
+/// Shows a run's progress: steps, steps/s, episodes, recent mean return, ETA.
+pub struct Progress {
+    display: Display,
+    total: u64,
+    start_step: u64,
+    started: Instant,
+    stride: u64,
+    shown_step: u64,
+    step: u64,
+    episodes: u64,
+    recent: Option<f64>,
+    last_message: Instant,
+}
+
+impl Progress {
+    /// Progress of a run going from `start_step` to `total` env steps.
+    pub fn new(total: u64, start_step: u64) -> Progress {
+        let display = if std::io::stdout().is_terminal() {
+            let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stdout());
+            let style = ProgressStyle::with_template(
+                "{bar:30.cyan/blue} {pos:>8}/{len} steps | {msg} | {elapsed} ETA {eta}",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> ");
+            bar.set_style(style);
+            bar.set_position(start_step);
+            Display::Bar(bar)
+        } else {
+            Display::Lines {
+                last: Instant::now(),
+                next_mark: next_mark_after(start_step, total),
+            }
+        };
+        Progress {
+            display,
+            total,
+            start_step,
+            started: Instant::now(),
+            stride: (total / 2000).max(1),
+            shown_step: start_step,
+            step: start_step,
+            episodes: 0,
+            recent: None,
+            last_message: Instant::now(),
+        }
+    }
+
+    fn rate(&self) -> f64 {
+        let secs = self.started.elapsed().as_secs_f64();
+        if secs > 0.0 {
+            (self.step.saturating_sub(self.start_step)) as f64 / secs
+        } else {
+            0.0
+        }
+    }
+
+    fn message(&self) -> String {
+        let recent = match self.recent {
+            Some(r) => format!("{r:.2}"),
+            None => "-".to_string(),
+        };
+        format!(
+            "{:.0} steps/s | {} episodes | mean return (last {}) {recent}",
+            self.rate(),
+            self.episodes,
+            super::train::RECENT
+        )
+    }
+
+    /// The run is at `step`.
+    pub fn step(&mut self, step: u64) {
+        self.step = step;
+        if step < self.shown_step + self.stride && step < self.total {
+            return;
+        }
+        self.shown_step = step;
+        match &mut self.display {
+            Display::Bar(bar) => {
+                bar.set_position(step);
+            }
+            Display::Lines { last, next_mark } => {
+                if step >= *next_mark || last.elapsed() >= LINE_INTERVAL {
+                    *last = Instant::now();
+                    *next_mark = next_mark_after(step, self.total);
+                } else {
+                    return;
+                }
+            }
+        }
+        match &self.display {
+            Display::Bar(bar) => {
+                if self.last_message.elapsed() > Duration::from_millis(200) {
+                    self.last_message = Instant::now();
+                    bar.set_message(self.message());
+                }
+            }
+            Display::Lines { .. } => self.print_line(),
+        }
+    }
+
+    /// An episode ended; `recent` is the mean return of the latest episodes.
+    pub fn episode(&mut self, episodes: u64, recent: Option<f64>) {
+        self.episodes = episodes;
+        self.recent = recent;
+    }
+
+    fn print_line(&self) {
+        let eta = if self.rate() > 0.0 {
+            format!(
+                "{:.0}s",
+                self.total.saturating_sub(self.step) as f64 / self.rate()
+            )
+        } else {
+            "-".to_string()
+        };
+        println!(
+            "step {}/{} ({:.0}%) | {} | ETA {eta}",
+            self.step,
+            self.total,
+            100.0 * self.step as f64 / self.total.max(1) as f64,
+            self.message()
+        );
+    }
+
+    /// Prints a line above the bar (or as a plain line).
+    pub fn println(&self, line: &str) {
+        match &self.display {
+            Display::Bar(bar) => bar.println(line),
+            Display::Lines { .. } => println!("{line}"),
+        }
+    }
+
+    /// Ends the display with a last update.
+    pub fn finish(&mut self) {
+        let m = self.message();
+        match &self.display {
+            Display::Bar(bar) => {
+                bar.set_position(self.step);
+                bar.set_message(m);
+                bar.abandon();
+            }
+            Display::Lines { .. } => self.print_line(),
+        }
+    }
+}
+
+/// The first multiple of a tenth of `total` above `step`.
+fn next_mark_after(step: u64, total: u64) -> u64 {
+    let tenth = (total / LINE_FRACTION).max(1);
+    (step / tenth + 1) * tenth
+}

@@ -1,0 +1,467 @@
+//! `drl train`: resolve the config, build the agent, train it in chunks
+//! between checkpoints while logging episodes and updates, and finish with
+//! the reward curve.
+
+use super::names;
+use super::progress::Progress;
+use super::{CliError, TrainArgs};
+use drl::plots;
+use drl::run_dir::{
+    self, EpisodeRow, LossLog, MetricsLog, PartialConfig, RunConfig, RunDirError, Setting,
+};
+use drl_rl::{Agent, AlgoSpec, Reporter, RlError};
+use std::collections::VecDeque;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Episodes in the "recent mean return" of the progress display and summary.
+pub const RECENT: usize = 20;
+
+/// The seed when none is given (CleanRL's default).
+pub const DEFAULT_SEED: u64 = 1;
+
+/// Everything a run needs, resolved from the command line, a config file
+/// or a run being resumed.
+struct Plan {
+    spec: &'static AlgoSpec,
+    env: String,
+    seed: u64,
+    steps: u64,
+    checkpoint_every: u64,
+    overrides: Vec<(String, String)>,
+    dir: PathBuf,
+    resume: bool,
+}
+
+fn read_error(what: &str, e: RunDirError) -> CliError {
+    match e {
+        RunDirError::Io { path, source } if source.kind() == std::io::ErrorKind::NotFound => {
+            CliError::usage(format!("{what}: {} does not exist", path.display()))
+        }
+        other => CliError::usage(format!("{what}: {other}")),
+    }
+}
+
+impl Plan {
+    fn resolve(args: &TrainArgs) -> Result<Plan, CliError> {
+        let mut extra: Vec<(String, String)> = Vec::new();
+        if let Some(n) = args.num_envs {
+            extra.push(("num_envs".to_string(), n.to_string()));
+        }
+        extra.extend(args.set.iter().cloned());
+        let plan = if let Some(dir) = &args.resume {
+            if args.config.is_some() {
+                return Err(CliError::usage(
+                    "--config cannot be combined with --resume (the run's config.toml is used)",
+                ));
+            }
+            let run = RunConfig::read(dir).map_err(|e| read_error("cannot resume", e))?;
+            let same = |flag: &str, given: Option<String>, stored: String| match given {
+                Some(g) if g != stored => Err(CliError::usage(format!(
+                    "--resume: the run in {} has {flag} {stored}, not {g}",
+                    dir.display()
+                ))),
+                _ => Ok(()),
+            };
+            same("algorithm", args.algo.clone(), run.algo.clone())?;
+            same("env", args.env.clone(), run.env.clone())?;
+            same(
+                "seed",
+                args.seed.map(|s| s.to_string()),
+                run.seed.to_string(),
+            )?;
+            let mut overrides = run.overrides();
+            overrides.extend(extra);
+            Plan {
+                spec: names::algo(&run.algo)?,
+                env: run.env,
+                seed: run.seed,
+                steps: args.steps.unwrap_or(run.steps),
+                checkpoint_every: args.checkpoint_every.unwrap_or(run.checkpoint_every),
+                overrides,
+                dir: dir.clone(),
+                resume: true,
+            }
+        } else {
+            let file = match &args.config {
+                Some(path) => PartialConfig::read(path)
+                    .map_err(|e| read_error("cannot read the config file", e))?,
+                None => PartialConfig::default(),
+            };
+            let name = args.algo.clone().or(file.algo.clone()).ok_or_else(|| {
+                CliError::usage("name an algorithm: drl train ALGO (see `drl algos`)")
+            })?;
+            let spec = names::algo(&name)?;
+            let env = args
+                .env
+                .clone()
+                .or(file.env.clone())
+                .unwrap_or_else(|| spec.default_env.to_string());
+            let seed = args.seed.or(file.seed).unwrap_or(DEFAULT_SEED);
+            let steps = args.steps.or(file.steps).unwrap_or(spec.default_steps);
+            let checkpoint_every = args
+                .checkpoint_every
+                .or(file.checkpoint_every)
+                .unwrap_or((steps / 10).max(1));
+            let mut overrides = file.hyperparameters;
+            overrides.extend(extra);
+            let dir = match &args.out {
+                Some(dir) => dir.clone(),
+                None => default_dir(spec.name, &env, seed),
+            };
+            Plan {
+                spec,
+                env,
+                seed,
+                steps,
+                checkpoint_every,
+                overrides,
+                dir,
+                resume: false,
+            }
+        };
+        names::env(&plan.env)?;
+        if plan.steps == 0 {
+            return Err(CliError::usage("--steps must be at least 1"));
+        }
+        if plan.checkpoint_every == 0 {
+            return Err(CliError::usage("--checkpoint-every must be at least 1"));
+        }
+        Ok(plan)
+    }
+}
+
+/// `runs/<algo>-<env>-<seed>-<unix time>`, with a suffix if that exists.
+fn default_dir(algo: &str, env: &str, seed: u64) -> PathBuf {
+    let time = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
+    let base = format!("{algo}-{env}-{seed}-{time}");
+    let mut dir = Path::new("runs").join(&base);
+    let mut n = 2;
+    while dir.exists() {
+        dir = Path::new("runs").join(format!("{base}-{n}"));
+        n += 1;
+    }
+    dir
+}
+
+/// Turns what a training run reports into CSV rows and progress.
+struct RunReporter {
+    metrics: MetricsLog,
+    losses: LossLog,
+    rows: Vec<EpisodeRow>,
+    recent: VecDeque<f64>,
+    episodes: u64,
+    wall_offset: f64,
+    started: Instant,
+    progress: Progress,
+    stop: Arc<AtomicBool>,
+    error: Option<RunDirError>,
+}
+
+impl RunReporter {
+    fn recent_mean(&self) -> Option<f64> {
+        (!self.recent.is_empty())
+            .then(|| self.recent.iter().sum::<f64>() / self.recent.len() as f64)
+    }
+
+    fn flush(&mut self) -> Result<(), CliError> {
+        if let Some(e) = self.error.take() {
+            return Err(CliError::failed(format!(
+                "cannot write the run's logs: {e}"
+            )));
+        }
+        self.metrics.flush()?;
+        self.losses.flush()?;
+        Ok(())
+    }
+
+    fn keep(&mut self, result: run_dir::Result<()>) {
+        if let Err(e) = result {
+            self.error.get_or_insert(e);
+        }
+    }
+}
+
+impl Reporter for RunReporter {
+    fn episode(&mut self, global_step: u64, episode_return: f64, length: usize) {
+        self.episodes += 1;
+        let row = EpisodeRow {
+            global_step,
+            wall_time_s: ((self.wall_offset + self.started.elapsed().as_secs_f64()) * 1000.0)
+                .round()
+                / 1000.0,
+            episode: self.episodes,
+            episode_return,
+            episode_length: length as u64,
+        };
+        let result = self.metrics.push(&row);
+        self.keep(result);
+        self.rows.push(row);
+        if self.recent.len() == RECENT {
+            self.recent.pop_front();
+        }
+        self.recent.push_back(episode_return);
+        let recent = self.recent_mean();
+        self.progress.episode(self.episodes, recent);
+        self.progress.step(global_step);
+    }
+
+    fn update(&mut self, global_step: u64, metrics: &[(&'static str, f64)]) {
+        let result = self.losses.push(global_step, metrics);
+        self.keep(result);
+    }
+
+    fn progress(&mut self, global_step: u64) {
+        self.progress.step(global_step);
+    }
+
+    fn should_stop(&self) -> bool {
+        self.error.is_some() || self.stop.load(Ordering::Relaxed)
+    }
+}
+
+/// Sets a flag on the first Ctrl-C; exits at once on the second.
+fn install_ctrl_c() -> Arc<AtomicBool> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    let result = ctrlc::set_handler(move || {
+        if flag.swap(true, Ordering::SeqCst) {
+            eprintln!("\nsecond Ctrl-C: exiting without a final checkpoint");
+            std::process::exit(130);
+        }
+        eprintln!("\nCtrl-C: stopping after a final checkpoint (press again to quit at once)");
+    });
+    if let Err(e) = result {
+        eprintln!("warning: Ctrl-C will not stop cleanly: {e}");
+    }
+    stop
+}
+
+/// Sets the size of the global compute pool.
+pub fn set_threads(threads: Option<usize>) -> Result<(), CliError> {
+    if let Some(n) = threads {
+        if n == 0 {
+            return Err(CliError::usage("--threads must be at least 1"));
+        }
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .map_err(|e| CliError::failed(format!("cannot start {n} threads: {e}")))?;
+    }
+    Ok(())
+}
+
+/// Builds the agent of a plan; a bad hyperparameter or space is a usage error.
+fn build_agent(plan: &Plan) -> Result<Box<dyn Agent>, CliError> {
+    plan.spec
+        .make(&plan.env, plan.seed, &plan.overrides)
+        .map_err(CliError::from)
+}
+
+/// Loads `dir`'s checkpoint into `agent`; a missing or corrupt one is a usage error.
+pub fn load_checkpoint(agent: &mut dyn Agent, dir: &Path) -> Result<(), CliError> {
+    let path = dir.join(run_dir::CHECKPOINT);
+    if !path.is_file() {
+        return Err(CliError::usage(format!(
+            "no checkpoint in {}: {} does not exist",
+            dir.display(),
+            path.display()
+        )));
+    }
+    agent.load(&path).map_err(|e| {
+        CliError::usage(format!(
+            "cannot load the checkpoint {}: {}",
+            path.display(),
+            one_line(&e.to_string())
+        ))
+    })
+}
+
+fn one_line(text: &str) -> String {
+    text.lines().next().unwrap_or("").to_string()
+}
+
+/// Draws the reward curve (and the policy map of a tabular agent); a
+/// failure is only a warning, the run itself is fine.
+fn draw_plots(dir: &Path, rows: &[EpisodeRow], agent: &dyn Agent, progress: Option<&Progress>) {
+    let title = format!("{} on {}", agent.algo(), agent.env_id());
+    let warn = |what: &str, e: &dyn std::fmt::Display| {
+        let line = format!("warning: cannot draw {what}: {e}");
+        match progress {
+            Some(p) => p.println(&line),
+            None => eprintln!("{line}"),
+        }
+    };
+    if let Err(e) = plots::reward_curve(&dir.join(run_dir::REWARD_CURVE), rows, &title) {
+        warn("the reward curve", &e);
+    }
+    if let Some(policy) = agent.grid_policy() {
+        if let Err(e) = plots::policy_map(&dir.join(run_dir::POLICY), &policy, &title) {
+            warn("the policy", &e);
+        }
+    }
+}
+
+/// `drl train`.
+pub fn run(args: TrainArgs) -> Result<(), CliError> {
+    let plan = Plan::resolve(&args)?;
+    set_threads(args.threads)?;
+    let mut agent = build_agent(&plan)?;
+    let checkpoint = plan.dir.join(run_dir::CHECKPOINT);
+    if plan.resume {
+        load_checkpoint(agent.as_mut(), &plan.dir)?;
+    } else {
+        if plan.dir.join(run_dir::CONFIG).exists() || checkpoint.exists() {
+            return Err(CliError::usage(format!(
+                "{} already holds a run; continue it with --resume {0} or choose another --out",
+                plan.dir.display()
+            )));
+        }
+        std::fs::create_dir_all(&plan.dir)
+            .map_err(|e| CliError::usage(format!("cannot create {}: {e}", plan.dir.display())))?;
+    }
+    let config = RunConfig {
+        algo: plan.spec.name.to_string(),
+        env: plan.env.clone(),
+        seed: plan.seed,
+        steps: plan.steps,
+        checkpoint_every: plan.checkpoint_every,
+        hyperparameters: agent
+            .hyperparameters()
+            .iter()
+            .map(Setting::from_hyperparameter)
+            .collect(),
+    };
+    config.write(&plan.dir)?;
+
+    let metrics_path = plan.dir.join(run_dir::METRICS);
+    let losses_path = plan.dir.join(run_dir::LOSSES);
+    let start_step = agent.global_step();
+    let (metrics, losses, rows) = if plan.resume {
+        run_dir::truncate_after(&metrics_path, start_step)?;
+        run_dir::truncate_after(&losses_path, start_step)?;
+        let rows = if metrics_path.exists() {
+            run_dir::read_metrics(&metrics_path).map_err(|e| read_error("cannot resume", e))?
+        } else {
+            Vec::new()
+        };
+        (
+            MetricsLog::append(&metrics_path)?,
+            LossLog::append(&losses_path)?,
+            rows,
+        )
+    } else {
+        (
+            MetricsLog::create(&metrics_path)?,
+            LossLog::create(&losses_path)?,
+            Vec::new(),
+        )
+    };
+
+    let verb = if plan.resume { "resuming" } else { "training" };
+    println!(
+        "{verb} {} on {} (seed {}) from step {start_step} to {} -> {}",
+        plan.spec.name,
+        plan.env,
+        plan.seed,
+        plan.steps,
+        plan.dir.display()
+    );
+    let stop = install_ctrl_c();
+    let mut reporter = RunReporter {
+        metrics,
+        losses,
+        recent: rows
+            .iter()
+            .rev()
+            .take(RECENT)
+            .rev()
+            .map(|r| r.episode_return)
+            .collect(),
+        episodes: rows.last().map_or(0, |r| r.episode),
+        wall_offset: rows.last().map_or(0.0, |r| r.wall_time_s),
+        rows,
+        started: Instant::now(),
+        progress: Progress::new(plan.steps, start_step),
+        stop: stop.clone(),
+        error: None,
+    };
+    let mut saved_at = plan.resume.then_some(start_step);
+    loop {
+        let step = agent.global_step();
+        if step >= plan.steps || reporter.should_stop() {
+            break;
+        }
+        let boundary = ((step / plan.checkpoint_every + 1) * plan.checkpoint_every).min(plan.steps);
+        let result = agent.train(boundary, &mut reporter);
+        reporter.flush()?;
+        if let Err(e) = result {
+            reporter.progress.finish();
+            draw_plots(&plan.dir, &reporter.rows, agent.as_ref(), None);
+            return Err(match e {
+                RlError::NonFinite { .. } => CliError::failed(format!(
+                    "{e}; {}",
+                    match saved_at {
+                        Some(s) => format!(
+                            "the last good checkpoint (step {s}) is kept in {}",
+                            checkpoint.display()
+                        ),
+                        None => "no checkpoint had been written yet".to_string(),
+                    }
+                )),
+                other => CliError::failed(format!("training failed: {other}")),
+            });
+        }
+        agent
+            .save(&checkpoint)
+            .map_err(|e| CliError::failed(format!("cannot save the checkpoint: {e}")))?;
+        saved_at = Some(agent.global_step());
+        draw_plots(
+            &plan.dir,
+            &reporter.rows,
+            agent.as_ref(),
+            Some(&reporter.progress),
+        );
+        if agent.global_step() < boundary && !reporter.should_stop() {
+            // The agent ended by its own budget (e.g. an episode count).
+            break;
+        }
+    }
+    reporter.progress.finish();
+    reporter.flush()?;
+    if saved_at.is_none() {
+        agent
+            .save(&checkpoint)
+            .map_err(|e| CliError::failed(format!("cannot save the checkpoint: {e}")))?;
+    }
+    draw_plots(&plan.dir, &reporter.rows, agent.as_ref(), None);
+    let curve = plan.dir.join(run_dir::REWARD_CURVE);
+    match reporter.recent_mean() {
+        Some(mean) => println!(
+            "{} episodes, {} env steps; mean return of the last {} episodes: {mean:.2}",
+            reporter.episodes,
+            agent.global_step(),
+            reporter.recent.len()
+        ),
+        None => println!("no episode finished in {} env steps", agent.global_step()),
+    }
+    if agent.grid_policy().is_some() {
+        println!("policy: {}", plan.dir.join(run_dir::POLICY).display());
+    }
+    if stop.load(Ordering::SeqCst) {
+        println!(
+            "stopped by Ctrl-C at step {}; checkpoint saved; continue with: drl train --resume {}",
+            agent.global_step(),
+            plan.dir.display()
+        );
+        println!("reward curve: {}", curve.display());
+        return Err(CliError::Interrupted);
+    }
+    println!("reward curve: {}", curve.display());
+    Ok(())
+}

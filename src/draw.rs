@@ -1,0 +1,582 @@
+//! Pictures of env states and GIF animations of episodes.
+//!
+//! The env crate stays free of drawing code: a [`Scene`] draws an env's
+//! physical state (what `Env::state()` returns, Gymnasium's
+//! `env.unwrapped.state`) onto a small paletted [`Canvas`], after the
+//! pictures of Gymnasium's `render_mode="rgb_array"`, and a [`GifRecorder`]
+//! writes the frames of an episode to an animated GIF (fixed palette, no
+//! colour quantisation, so encoding is cheap). Drawable: CartPole,
+//! Pendulum, MountainCar, MountainCarContinuous, Acrobot and the grid world.
+
+use std::borrow::Cow;
+use std::f64::consts::PI;
+use std::fmt;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::Path;
+
+/// The colours of every picture, indexed by the canvas's pixels.
+pub const PALETTE: [[u8; 3]; 16] = [
+    [255, 255, 255], // 0 background
+    [0, 0, 0],       // 1 black
+    [90, 90, 90],    // 2 dark grey
+    [200, 200, 200], // 3 light grey
+    [202, 152, 101], // 4 pole
+    [129, 132, 203], // 5 axle
+    [204, 77, 77],   // 6 red
+    [40, 160, 60],   // 7 green
+    [40, 90, 200],   // 8 blue
+    [230, 200, 40],  // 9 yellow
+    [0, 204, 204],   // 10 cyan
+    [204, 204, 0],   // 11 olive
+    [235, 235, 245], // 12 pale
+    [120, 80, 40],   // 13 brown
+    [160, 220, 160], // 14 pale green
+    [245, 245, 245], // 15 near white
+];
+
+/// Palette index of the background.
+pub const BACKGROUND: u8 = 0;
+const BLACK: u8 = 1;
+const DARK: u8 = 2;
+const LIGHT: u8 = 3;
+const POLE: u8 = 4;
+const AXLE: u8 = 5;
+const RED: u8 = 6;
+const GREEN: u8 = 7;
+const BLUE: u8 = 8;
+const YELLOW: u8 = 9;
+const CYAN: u8 = 10;
+const OLIVE: u8 = 11;
+const PALE: u8 = 12;
+const PALE_GREEN: u8 = 14;
+
+/// A picture of palette indices, row-major, y pointing down.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Canvas {
+    width: usize,
+    height: usize,
+    pixels: Vec<u8>,
+}
+
+impl Canvas {
+    /// A canvas filled with the background colour.
+    pub fn new(width: usize, height: usize) -> Canvas {
+        Canvas {
+            width,
+            height,
+            pixels: vec![BACKGROUND; width * height],
+        }
+    }
+
+    /// Its width in pixels.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Its height in pixels.
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// The palette index of every pixel, row-major.
+    pub fn pixels(&self) -> &[u8] {
+        &self.pixels
+    }
+
+    /// Fills the canvas with one colour.
+    pub fn clear(&mut self, color: u8) {
+        self.pixels.fill(color);
+    }
+
+    /// The pixel rows and columns whose centres lie in `[lo, hi]`, clipped.
+    fn span(&self, lo: f64, hi: f64, len: usize) -> std::ops::Range<usize> {
+        let a = (lo - 0.5).ceil().max(0.0);
+        let b = ((hi - 0.5).floor() + 1.0).min(len as f64);
+        if !(a.is_finite() && b.is_finite()) || b <= a {
+            return 0..0;
+        }
+        a as usize..b as usize
+    }
+
+    fn paint_where(&mut self, bbox: [f64; 4], color: u8, inside: impl Fn(f64, f64) -> bool) {
+        let ys = self.span(bbox[1], bbox[3], self.height);
+        let xs = self.span(bbox[0], bbox[2], self.width);
+        for y in ys {
+            for x in xs.clone() {
+                if inside(x as f64 + 0.5, y as f64 + 0.5) {
+                    self.pixels[y * self.width + x] = color;
+                }
+            }
+        }
+    }
+
+    /// Fills the axis-aligned rectangle between two corners.
+    pub fn rect(&mut self, (x0, y0): (f64, f64), (x1, y1): (f64, f64), color: u8) {
+        let bbox = [x0.min(x1), y0.min(y1), x0.max(x1), y0.max(y1)];
+        self.paint_where(bbox, color, |_, _| true);
+    }
+
+    /// Fills a disc.
+    pub fn disc(&mut self, (cx, cy): (f64, f64), radius: f64, color: u8) {
+        let bbox = [cx - radius, cy - radius, cx + radius, cy + radius];
+        let r2 = radius * radius;
+        self.paint_where(bbox, color, |x, y| {
+            (x - cx).powi(2) + (y - cy).powi(2) <= r2
+        });
+    }
+
+    /// Draws a segment `width` pixels thick, with round ends.
+    pub fn line(&mut self, a: (f64, f64), b: (f64, f64), width: f64, color: u8) {
+        let h = (width / 2.0).max(0.5);
+        let bbox = [
+            a.0.min(b.0) - h,
+            a.1.min(b.1) - h,
+            a.0.max(b.0) + h,
+            a.1.max(b.1) + h,
+        ];
+        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+        let len2 = dx * dx + dy * dy;
+        self.paint_where(bbox, color, |x, y| {
+            let t = if len2 > 0.0 {
+                (((x - a.0) * dx + (y - a.1) * dy) / len2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let (px, py) = (a.0 + t * dx - x, a.1 + t * dy - y);
+            px * px + py * py <= h * h
+        });
+    }
+
+    /// Draws consecutive segments through `points`.
+    pub fn polyline(&mut self, points: &[(f64, f64)], width: f64, color: u8) {
+        for pair in points.windows(2) {
+            self.line(pair[0], pair[1], width, color);
+        }
+    }
+
+    /// Fills a polygon (even-odd rule).
+    pub fn polygon(&mut self, points: &[(f64, f64)], color: u8) {
+        if points.len() < 3 {
+            return;
+        }
+        let bbox = points.iter().fold(
+            [
+                f64::INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::NEG_INFINITY,
+            ],
+            |b, p| [b[0].min(p.0), b[1].min(p.1), b[2].max(p.0), b[3].max(p.1)],
+        );
+        self.paint_where(bbox, color, |x, y| {
+            let mut inside = false;
+            let mut j = points.len() - 1;
+            for i in 0..points.len() {
+                let (pi, pj) = (points[i], points[j]);
+                if (pi.1 > y) != (pj.1 > y) && x < (pj.0 - pi.0) * (y - pi.1) / (pj.1 - pi.1) + pi.0
+                {
+                    inside = !inside;
+                }
+                j = i;
+            }
+            inside
+        });
+    }
+}
+
+/// How to draw one env.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Scene {
+    /// `CartPole-v1`: a cart on a track and its pole.
+    CartPole,
+    /// `Pendulum-v1`: a rod around a pivot.
+    Pendulum,
+    /// `MountainCar-v0` / `MountainCarContinuous-v0`: a car in a valley and
+    /// the goal flag at `goal`.
+    MountainCar {
+        /// The goal position.
+        goal: f64,
+    },
+    /// `Acrobot-v1`: two links hanging from a pivot, and the target height.
+    Acrobot,
+    /// `GridWorld-NxN`: the grid, the goal cell and the agent.
+    GridWorld {
+        /// The side of the grid.
+        size: usize,
+        /// The goal cell (row, column).
+        goal: (usize, usize),
+    },
+}
+
+/// An env has no picture.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NotDrawable(pub String);
+
+impl fmt::Display for NotDrawable {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "cannot draw {}: only CartPole, Pendulum, MountainCar(Continuous), Acrobot and GridWorld envs can be drawn",
+            self.0
+        )
+    }
+}
+
+impl std::error::Error for NotDrawable {}
+
+impl Scene {
+    /// The scene of a registered env id (`GridWorld-NxN` with its goal in
+    /// the bottom-right corner, as registered).
+    pub fn for_env(env_id: &str) -> Result<Scene, NotDrawable> {
+        let base = env_id.split('-').next().unwrap_or("");
+        Ok(match base {
+            "CartPole" => Scene::CartPole,
+            "Pendulum" => Scene::Pendulum,
+            "MountainCar" => Scene::MountainCar { goal: 0.5 },
+            "MountainCarContinuous" => Scene::MountainCar { goal: 0.45 },
+            "Acrobot" => Scene::Acrobot,
+            "GridWorld" => {
+                let size = env_id
+                    .rsplit('-')
+                    .next()
+                    .and_then(|dims| dims.split('x').next())
+                    .and_then(|n| n.parse::<usize>().ok())
+                    .filter(|&n| (1..=64).contains(&n))
+                    .ok_or_else(|| NotDrawable(env_id.to_string()))?;
+                Scene::GridWorld {
+                    size,
+                    goal: (size - 1, size - 1),
+                }
+            }
+            _ => return Err(NotDrawable(env_id.to_string())),
+        })
+    }
+
+    /// The picture's size in pixels (width, height).
+    pub fn size(&self) -> (usize, usize) {
+        match self {
+            Scene::CartPole | Scene::MountainCar { .. } => (480, 320),
+            Scene::Pendulum | Scene::Acrobot => (320, 320),
+            Scene::GridWorld { size, .. } => {
+                let side = 48 * size + 16;
+                (side, side + 8)
+            }
+        }
+    }
+
+    /// The delay between frames in hundredths of a second (the env's time
+    /// step where it has one, as Gymnasium's `render_fps`).
+    pub fn frame_delay(&self) -> u16 {
+        match self {
+            Scene::CartPole => 2,
+            Scene::Pendulum => 3,
+            Scene::MountainCar { .. } => 3,
+            Scene::Acrobot => 7,
+            Scene::GridWorld { .. } => 25,
+        }
+    }
+
+    /// Draws `state` (the env's `state()`); `progress` in `[0, 1]`, if
+    /// given, is drawn as a thin bar along the top edge.
+    pub fn draw(&self, state: &[f64], progress: Option<f64>, canvas: &mut Canvas) {
+        canvas.clear(BACKGROUND);
+        let at = |i: usize| state.get(i).copied().unwrap_or(0.0);
+        let (w, h) = (canvas.width() as f64, canvas.height() as f64);
+        match *self {
+            Scene::CartPole => {
+                let scale = w / 4.8;
+                let (x, theta) = (at(0), at(2));
+                let track = h - 90.0;
+                canvas.line((0.0, track), (w, track), 1.0, BLACK);
+                let cx = w / 2.0 + x * scale;
+                let (cw, ch) = (0.4 * scale, 0.24 * scale);
+                canvas.rect(
+                    (cx - cw / 2.0, track - ch / 2.0),
+                    (cx + cw / 2.0, track + ch / 2.0),
+                    BLACK,
+                );
+                let pivot = (cx, track - ch / 4.0);
+                let len = scale;
+                let tip = (pivot.0 + len * theta.sin(), pivot.1 - len * theta.cos());
+                canvas.line(pivot, tip, 0.08 * scale, POLE);
+                canvas.disc(pivot, 0.04 * scale, AXLE);
+            }
+            Scene::Pendulum => {
+                let centre = (w / 2.0, h / 2.0);
+                let len = 0.36 * w;
+                let theta = at(0);
+                let tip = (centre.0 - len * theta.sin(), centre.1 - len * theta.cos());
+                canvas.line(centre, tip, 0.07 * w, RED);
+                canvas.disc(centre, 0.02 * w, BLACK);
+            }
+            Scene::MountainCar { goal } => {
+                let (min_x, max_x) = (-1.2, 0.6);
+                let scale = w / (max_x - min_x);
+                let height = |p: f64| (3.0 * p).sin() * 0.45 + 0.55;
+                let to_px = |p: f64, y: f64| ((p - min_x) * scale, h - 20.0 - y * scale);
+                let curve: Vec<(f64, f64)> = (0..=100)
+                    .map(|i| min_x + (max_x - min_x) * i as f64 / 100.0)
+                    .map(|p| to_px(p, height(p)))
+                    .collect();
+                canvas.polyline(&curve, 2.0, BLACK);
+                let base = to_px(goal, height(goal));
+                canvas.line(base, (base.0, base.1 - 50.0), 2.0, BLACK);
+                canvas.polygon(
+                    &[
+                        (base.0, base.1 - 50.0),
+                        (base.0, base.1 - 38.0),
+                        (base.0 + 25.0, base.1 - 44.0),
+                    ],
+                    YELLOW,
+                );
+                let pos = at(0);
+                let angle = (1.35 * (3.0 * pos).cos()).atan();
+                let (ux, uy) = (angle.cos(), -angle.sin());
+                let (nx, ny) = (uy, -ux);
+                let ground = to_px(pos, height(pos));
+                let clearance = 10.0;
+                let (half, tall) = (20.0, 20.0);
+                let corner = |along: f64, up: f64| {
+                    (
+                        ground.0 + ux * along + nx * (up + clearance),
+                        ground.1 + uy * along + ny * (up + clearance),
+                    )
+                };
+                canvas.polygon(
+                    &[
+                        corner(-half, 0.0),
+                        corner(half, 0.0),
+                        corner(half, tall),
+                        corner(-half, tall),
+                    ],
+                    BLACK,
+                );
+                for along in [-half * 0.6, half * 0.6] {
+                    canvas.disc(corner(along, 0.0), 5.0, DARK);
+                }
+            }
+            Scene::Acrobot => {
+                let scale = w / 4.4;
+                let centre = (w / 2.0, h / 2.0);
+                let (t1, t2) = (at(0), at(1));
+                let p1 = (centre.0 + scale * t1.sin(), centre.1 + scale * t1.cos());
+                let p2 = (
+                    p1.0 + scale * (t1 + t2).sin(),
+                    p1.1 + scale * (t1 + t2).cos(),
+                );
+                let target = centre.1 - scale;
+                canvas.line((0.1 * w, target), (0.9 * w, target), 1.0, BLACK);
+                canvas.line(centre, p1, 0.1 * scale, CYAN);
+                canvas.line(p1, p2, 0.1 * scale, CYAN);
+                for p in [centre, p1] {
+                    canvas.disc(p, 0.1 * scale, OLIVE);
+                }
+            }
+            Scene::GridWorld { size, goal } => {
+                let (cell, margin) = (48.0, 8.0);
+                let top = margin + 8.0;
+                for r in 0..size {
+                    for c in 0..size {
+                        let (x0, y0) = (margin + c as f64 * cell, top + r as f64 * cell);
+                        let fill = if (r, c) == goal { PALE_GREEN } else { PALE };
+                        canvas.rect(
+                            (x0 + 1.0, y0 + 1.0),
+                            (x0 + cell - 1.0, y0 + cell - 1.0),
+                            fill,
+                        );
+                    }
+                }
+                for i in 0..=size {
+                    let v = i as f64 * cell;
+                    canvas.line(
+                        (margin + v, top),
+                        (margin + v, top + size as f64 * cell),
+                        1.0,
+                        LIGHT,
+                    );
+                    canvas.line(
+                        (margin, top + v),
+                        (margin + size as f64 * cell, top + v),
+                        1.0,
+                        LIGHT,
+                    );
+                }
+                let g = (
+                    margin + (goal.1 as f64 + 0.5) * cell,
+                    top + (goal.0 as f64 + 0.5) * cell,
+                );
+                canvas.rect((g.0 - 10.0, g.1 - 10.0), (g.0 + 10.0, g.1 + 10.0), GREEN);
+                let (row, col) = (at(0), at(1));
+                let agent = (margin + (col + 0.5) * cell, top + (row + 0.5) * cell);
+                canvas.disc(agent, cell * 0.3, BLUE);
+            }
+        }
+        if let Some(p) = progress {
+            let p = if p.is_finite() {
+                p.clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            canvas.rect((0.0, 0.0), (w, 4.0), LIGHT);
+            canvas.rect((0.0, 0.0), (w * p, 4.0), DARK);
+        }
+    }
+}
+
+/// Angle in `[-π, π)`, for tests and captions.
+pub fn wrap_angle(theta: f64) -> f64 {
+    (theta + PI).rem_euclid(2.0 * PI) - PI
+}
+
+/// Writing a GIF failed.
+#[derive(Debug)]
+pub struct GifError(pub String);
+
+impl fmt::Display for GifError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "gif: {}", self.0)
+    }
+}
+
+impl std::error::Error for GifError {}
+
+/// Writes an episode, one env state per frame, to an animated GIF that loops.
+pub struct GifRecorder {
+    scene: Scene,
+    canvas: Canvas,
+    encoder: gif::Encoder<BufWriter<File>>,
+    frames: usize,
+}
+
+impl GifRecorder {
+    /// Creates the file and writes the GIF header.
+    pub fn create(path: &Path, scene: Scene) -> Result<GifRecorder, GifError> {
+        let (w, h) = scene.size();
+        let file = File::create(path).map_err(|e| GifError(format!("{}: {e}", path.display())))?;
+        let palette: Vec<u8> = PALETTE.iter().flatten().copied().collect();
+        let mut encoder = gif::Encoder::new(BufWriter::new(file), w as u16, h as u16, &palette)
+            .map_err(|e| GifError(e.to_string()))?;
+        encoder
+            .set_repeat(gif::Repeat::Infinite)
+            .map_err(|e| GifError(e.to_string()))?;
+        Ok(GifRecorder {
+            scene,
+            canvas: Canvas::new(w, h),
+            encoder,
+            frames: 0,
+        })
+    }
+
+    /// Draws `state` and appends it as a frame (see [`Scene::draw`] for `progress`).
+    pub fn push(&mut self, state: &[f64], progress: Option<f64>) -> Result<(), GifError> {
+        self.scene.draw(state, progress, &mut self.canvas);
+        let frame = gif::Frame {
+            width: self.canvas.width() as u16,
+            height: self.canvas.height() as u16,
+            delay: self.scene.frame_delay(),
+            buffer: Cow::Borrowed(self.canvas.pixels()),
+            ..gif::Frame::default()
+        };
+        self.encoder
+            .write_frame(&frame)
+            .map_err(|e| GifError(e.to_string()))?;
+        self.frames += 1;
+        Ok(())
+    }
+
+    /// Frames written so far.
+    pub fn frames(&self) -> usize {
+        self.frames
+    }
+
+    /// Writes the trailer and closes the file.
+    pub fn finish(self) -> Result<(), GifError> {
+        let writer = self
+            .encoder
+            .into_inner()
+            .map_err(|e| GifError(e.to_string()))?;
+        writer
+            .into_inner()
+            .map_err(|e| GifError(e.to_string()))?
+            .sync_all()
+            .map_err(|e| GifError(e.to_string()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn count(canvas: &Canvas, color: u8) -> usize {
+        canvas.pixels().iter().filter(|&&p| p == color).count()
+    }
+
+    #[test]
+    fn primitives_paint_about_their_area() {
+        let mut c = Canvas::new(100, 100);
+        c.rect((10.0, 10.0), (20.0, 30.0), RED);
+        assert_eq!(count(&c, RED), 200);
+        c.clear(BACKGROUND);
+        c.disc((50.0, 50.0), 10.0, RED);
+        let area = count(&c, RED) as f64;
+        assert!((area - PI * 100.0).abs() < 20.0, "{area}");
+        c.clear(BACKGROUND);
+        c.polygon(&[(0.0, 0.0), (40.0, 0.0), (0.0, 40.0)], RED);
+        assert!((count(&c, RED) as f64 - 800.0).abs() < 30.0);
+        c.rect((-50.0, -50.0), (500.0, 500.0), BLUE);
+        assert_eq!(count(&c, BLUE), 10_000);
+    }
+
+    #[test]
+    fn scenes_for_registered_envs() {
+        for id in [
+            "CartPole-v1",
+            "Pendulum-v1",
+            "MountainCar-v0",
+            "MountainCarContinuous-v0",
+            "Acrobot-v1",
+            "GridWorld-5x5",
+        ] {
+            let scene = Scene::for_env(id).unwrap();
+            let (w, h) = scene.size();
+            let mut c = Canvas::new(w, h);
+            scene.draw(&[0.1, 0.2, 0.3, 0.4], Some(0.5), &mut c);
+            assert!(count(&c, BACKGROUND) < w * h, "{id} drew nothing");
+        }
+        assert_eq!(
+            Scene::for_env("GridWorld-5x5").unwrap(),
+            Scene::GridWorld {
+                size: 5,
+                goal: (4, 4)
+            }
+        );
+        assert!(Scene::for_env("LunarLander-v3").is_err());
+    }
+
+    #[test]
+    fn the_pole_leans_with_theta() {
+        let mut c = Canvas::new(480, 320);
+        Scene::CartPole.draw(&[0.0, 0.0, 0.5, 0.0], None, &mut c);
+        let right = (0..320).flat_map(|y| (260..480).map(move |x| (x, y)));
+        let pole_right = right
+            .filter(|&(x, y)| c.pixels()[y * 480 + x] == POLE)
+            .count();
+        assert!(pole_right > 100, "{pole_right}");
+    }
+
+    #[test]
+    fn gif_is_written() {
+        let path = std::env::temp_dir().join(format!("drl-draw-{}.gif", std::process::id()));
+        let mut rec = GifRecorder::create(&path, Scene::Acrobot).unwrap();
+        for i in 0..5 {
+            rec.push(&[i as f64 * 0.3, 0.1, 0.0, 0.0], Some(i as f64 / 5.0))
+                .unwrap();
+        }
+        assert_eq!(rec.frames(), 5);
+        rec.finish().unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        assert_eq!(&bytes[..6], b"GIF89a");
+        assert_eq!(wrap_angle(3.0 * PI), -PI);
+    }
+}

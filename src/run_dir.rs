@@ -1,0 +1,723 @@
+//! A run directory and its files, as `drl train` writes them and `drl eval`,
+//! `drl plot` and `drl train --resume` read them:
+//!
+//! | file | what it holds |
+//! | --- | --- |
+//! | [`CONFIG`] | the fully resolved config: algo, env, seed, steps, checkpoint interval and every hyperparameter ([`RunConfig`]) |
+//! | [`METRICS`] | one row per finished episode: `global_step,wall_time_s,episode,episode_return,episode_length` ([`EpisodeRow`]) |
+//! | [`LOSSES`] | one row per update: `global_step` and the agent's named metrics ([`LossLog`]) |
+//! | [`CHECKPOINT`] | the agent's networks, optimizer state and counters (written by the agent) |
+//! | [`REWARD_CURVE`] | episode return and its moving average against env steps |
+//! | [`POLICY`] | for tabular agents on the grid world: the greedy policy, coloured by value |
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::fs::{File, OpenOptions};
+use std::path::{Path, PathBuf};
+
+/// The resolved config of a run.
+pub const CONFIG: &str = "config.toml";
+/// One row per episode.
+pub const METRICS: &str = "metrics.csv";
+/// One row per update.
+pub const LOSSES: &str = "losses.csv";
+/// The agent's checkpoint.
+pub const CHECKPOINT: &str = "checkpoint.safetensors";
+/// The reward curve.
+pub const REWARD_CURVE: &str = "reward_curve.png";
+/// The policy map of a tabular agent.
+pub const POLICY: &str = "policy.png";
+
+/// What went wrong reading or writing a run directory's files.
+#[derive(Debug)]
+pub enum RunDirError {
+    /// A file could not be read or written.
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// A file's content is not what it should be.
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+impl fmt::Display for RunDirError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            RunDirError::Io { path, source } => write!(f, "{}: {source}", path.display()),
+            RunDirError::Invalid { path, message } => write!(f, "{}: {message}", path.display()),
+        }
+    }
+}
+
+impl std::error::Error for RunDirError {}
+
+/// Shorthand for results of this module.
+pub type Result<T> = std::result::Result<T, RunDirError>;
+
+fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> RunDirError + '_ {
+    move |source| RunDirError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+fn invalid(path: &Path, message: impl Into<String>) -> RunDirError {
+    RunDirError::Invalid {
+        path: path.to_path_buf(),
+        message: message.into(),
+    }
+}
+
+fn csv_error(path: &Path) -> impl FnOnce(csv::Error) -> RunDirError + '_ {
+    move |e| invalid(path, e.to_string())
+}
+
+/// One hyperparameter of a run: its name, its value and what it means.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Setting {
+    /// The hyperparameter's name, e.g. `learning_rate`.
+    pub name: String,
+    /// Its value.
+    pub value: toml::Value,
+    /// Its doc line (empty when read back from a file).
+    pub doc: String,
+}
+
+impl Setting {
+    /// A setting from an agent's hyperparameter (`value` as the agent formats it).
+    pub fn from_hyperparameter(h: &drl_rl::Hyperparameter) -> Setting {
+        Setting {
+            name: h.name.to_string(),
+            value: value_from_text(&h.value),
+            doc: h.doc.to_string(),
+        }
+    }
+}
+
+/// A value as an agent formats it (`0.001`, `true`, `[64, 64]`, `linear`)
+/// turned into a TOML value: what parses as TOML stays that, anything else
+/// becomes a string.
+pub fn value_from_text(text: &str) -> toml::Value {
+    let parsed: std::result::Result<toml::Table, _> = format!("v = {text}").parse();
+    match parsed.ok().and_then(|mut t| t.remove("v")) {
+        Some(toml::Value::Table(_)) | Some(toml::Value::Datetime(_)) | None => {
+            toml::Value::String(text.to_string())
+        }
+        Some(value) => value,
+    }
+}
+
+/// A TOML value as the text an agent's `--set key=value` parser takes: a
+/// string without quotes, numbers and booleans as written, arrays as
+/// `[a, b]`. Tables and dates have no such form.
+pub fn value_to_text(value: &toml::Value) -> std::result::Result<String, String> {
+    Ok(match value {
+        toml::Value::String(s) => s.clone(),
+        toml::Value::Integer(i) => i.to_string(),
+        toml::Value::Float(f) => format!("{f}"),
+        toml::Value::Boolean(b) => b.to_string(),
+        toml::Value::Array(items) => {
+            let parts: std::result::Result<Vec<String>, String> =
+                items.iter().map(value_to_text).collect();
+            format!("[{}]", parts?.join(", "))
+        }
+        toml::Value::Table(_) => return Err("a table is not a hyperparameter value".into()),
+        toml::Value::Datetime(_) => return Err("a date is not a hyperparameter value".into()),
+    })
+}
+
+/// The keys of a config file that describe the run rather than the agent.
+pub const RUN_KEYS: [&str; 5] = ["algo", "env", "seed", "steps", "checkpoint_every"];
+
+/// A config file as `drl train --config` reads it: every run key optional,
+/// hyperparameters in a `[hyperparameters]` table or at the top level.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PartialConfig {
+    /// The algorithm's name.
+    pub algo: Option<String>,
+    /// The env id.
+    pub env: Option<String>,
+    /// The seed.
+    pub seed: Option<u64>,
+    /// The env-step budget.
+    pub steps: Option<u64>,
+    /// Env steps between checkpoints.
+    pub checkpoint_every: Option<u64>,
+    /// Hyperparameter overrides, as `(key, value)` text pairs, in file order.
+    pub hyperparameters: Vec<(String, String)>,
+}
+
+impl PartialConfig {
+    /// Parses a config file's text; `path` names the file in errors.
+    pub fn parse(text: &str, path: &Path) -> Result<PartialConfig> {
+        let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+            invalid(
+                path,
+                format!("not valid TOML: {}", one_line(&e.to_string())),
+            )
+        })?;
+        let mut config = PartialConfig::default();
+        let string = |key: &str, v: &toml::Value| -> Result<String> {
+            v.as_str()
+                .map(str::to_string)
+                .ok_or_else(|| invalid(path, format!("`{key}` must be a string")))
+        };
+        let count = |key: &str, v: &toml::Value| -> Result<u64> {
+            v.as_integer()
+                .and_then(|i| u64::try_from(i).ok())
+                .ok_or_else(|| invalid(path, format!("`{key}` must be a non-negative integer")))
+        };
+        let push = |config: &mut PartialConfig, key: &str, v: &toml::Value| -> Result<()> {
+            let text = value_to_text(v).map_err(|m| invalid(path, format!("`{key}`: {m}")))?;
+            config.hyperparameters.push((key.to_string(), text));
+            Ok(())
+        };
+        for (key, value) in &table {
+            match key.as_str() {
+                "algo" => config.algo = Some(string(key, value)?),
+                "env" => config.env = Some(string(key, value)?),
+                "seed" => config.seed = Some(count(key, value)?),
+                "steps" => config.steps = Some(count(key, value)?),
+                "checkpoint_every" => config.checkpoint_every = Some(count(key, value)?),
+                "hyperparameters" => {
+                    let inner = value
+                        .as_table()
+                        .ok_or_else(|| invalid(path, "`hyperparameters` must be a table"))?;
+                    for (k, v) in inner {
+                        push(&mut config, k, v)?;
+                    }
+                }
+                _ => push(&mut config, key, value)?,
+            }
+        }
+        Ok(config)
+    }
+
+    /// Reads and parses a config file.
+    pub fn read(path: &Path) -> Result<PartialConfig> {
+        let text = std::fs::read_to_string(path).map_err(io_error(path))?;
+        PartialConfig::parse(&text, path)
+    }
+}
+
+/// The first line of a (possibly multi-line) message.
+fn one_line(message: &str) -> String {
+    let mut parts = message.lines().map(str::trim).filter(|l| !l.is_empty());
+    let first = parts.next().unwrap_or("").to_string();
+    match parts.find(|l| !l.starts_with('|') && !l.starts_with('^')) {
+        Some(more) if first.starts_with("TOML parse error") => format!("{first}: {more}"),
+        _ => first,
+    }
+}
+
+/// The fully resolved config of a run, as `config.toml` holds it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunConfig {
+    /// The algorithm's name.
+    pub algo: String,
+    /// The env id.
+    pub env: String,
+    /// The seed.
+    pub seed: u64,
+    /// The env-step budget.
+    pub steps: u64,
+    /// Env steps between checkpoints.
+    pub checkpoint_every: u64,
+    /// Every hyperparameter of the agent.
+    pub hyperparameters: Vec<Setting>,
+}
+
+impl RunConfig {
+    /// The config as TOML, each hyperparameter preceded by its doc line.
+    pub fn to_toml(&self) -> String {
+        let mut out = String::new();
+        out.push_str("# The resolved config of a drl run; `drl train --config` takes this file.\n");
+        out.push_str(&format!(
+            "algo = {}\n",
+            toml::Value::from(self.algo.as_str())
+        ));
+        out.push_str(&format!("env = {}\n", toml::Value::from(self.env.as_str())));
+        out.push_str(&format!("seed = {}\n", self.seed));
+        out.push_str(&format!("steps = {}\n", self.steps));
+        out.push_str(&format!("checkpoint_every = {}\n", self.checkpoint_every));
+        out.push_str("\n[hyperparameters]\n");
+        out.push_str(&hyperparameters_toml(&self.hyperparameters));
+        out
+    }
+
+    /// Parses what [`RunConfig::to_toml`] wrote; every run key is required.
+    pub fn parse(text: &str, path: &Path) -> Result<RunConfig> {
+        let partial = PartialConfig::parse(text, path)?;
+        let missing = |key: &str| invalid(path, format!("`{key}` is missing"));
+        Ok(RunConfig {
+            algo: partial.algo.ok_or_else(|| missing("algo"))?,
+            env: partial.env.ok_or_else(|| missing("env"))?,
+            seed: partial.seed.ok_or_else(|| missing("seed"))?,
+            steps: partial.steps.ok_or_else(|| missing("steps"))?,
+            checkpoint_every: partial
+                .checkpoint_every
+                .unwrap_or(partial.steps.unwrap_or(1)),
+            hyperparameters: partial
+                .hyperparameters
+                .into_iter()
+                .map(|(name, text)| Setting {
+                    name,
+                    value: value_from_text(&text),
+                    doc: String::new(),
+                })
+                .collect(),
+        })
+    }
+
+    /// Reads `dir/config.toml`.
+    pub fn read(dir: &Path) -> Result<RunConfig> {
+        let path = dir.join(CONFIG);
+        let text = std::fs::read_to_string(&path).map_err(io_error(&path))?;
+        RunConfig::parse(&text, &path)
+    }
+
+    /// Writes `dir/config.toml` atomically.
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        write_atomic(&dir.join(CONFIG), self.to_toml().as_bytes())
+    }
+
+    /// The hyperparameters as `(key, value)` overrides for `AlgoSpec::make`.
+    pub fn overrides(&self) -> Vec<(String, String)> {
+        self.hyperparameters
+            .iter()
+            .map(|s| {
+                let text = value_to_text(&s.value).unwrap_or_else(|_| s.value.to_string());
+                (s.name.clone(), text)
+            })
+            .collect()
+    }
+}
+
+/// Hyperparameters as TOML lines, each preceded by its doc as a comment.
+pub fn hyperparameters_toml(settings: &[Setting]) -> String {
+    let mut out = String::new();
+    for s in settings {
+        if !s.doc.is_empty() {
+            for line in s.doc.lines() {
+                out.push_str(&format!("# {}\n", line.trim()));
+            }
+        }
+        out.push_str(&format!("{} = {}\n", toml_key(&s.name), s.value));
+    }
+    out
+}
+
+fn toml_key(name: &str) -> String {
+    if !name.is_empty()
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+    {
+        name.to_string()
+    } else {
+        toml::Value::from(name).to_string()
+    }
+}
+
+/// Writes `bytes` to `path` through a temporary file and a rename, so a
+/// reader never sees half a file.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let tmp = PathBuf::from(tmp);
+    std::fs::write(&tmp, bytes).map_err(io_error(&tmp))?;
+    std::fs::rename(&tmp, path).map_err(io_error(path))
+}
+
+/// One finished episode, a row of `metrics.csv`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeRow {
+    /// Env steps so far (over all parallel envs) when it ended.
+    pub global_step: u64,
+    /// Seconds since the run started (summed over resumed sessions).
+    pub wall_time_s: f64,
+    /// The episode's number, from 1.
+    pub episode: u64,
+    /// The sum of its rewards.
+    pub episode_return: f64,
+    /// Its number of steps.
+    pub episode_length: u64,
+}
+
+/// Appends rows to `metrics.csv`.
+pub struct MetricsLog {
+    path: PathBuf,
+    writer: csv::Writer<File>,
+}
+
+impl MetricsLog {
+    /// Creates (or truncates) the file and writes its header.
+    pub fn create(path: &Path) -> Result<MetricsLog> {
+        let file = File::create(path).map_err(io_error(path))?;
+        let mut writer = csv::WriterBuilder::new()
+            .has_headers(false)
+            .from_writer(file);
+        writer
+            .write_record([
+                "global_step",
+                "wall_time_s",
+                "episode",
+                "episode_return",
+                "episode_length",
+            ])
+            .map_err(csv_error(path))?;
+        Ok(MetricsLog {
+            path: path.to_path_buf(),
+            writer,
+        })
+    }
+
+    /// Opens an existing file to append rows (creating it with a header if
+    /// it does not exist).
+    pub fn append(path: &Path) -> Result<MetricsLog> {
+        if !path.exists() {
+            return MetricsLog::create(path);
+        }
+        let file = OpenOptions::new()
+            .append(true)
+            .open(path)
+            .map_err(io_error(path))?;
+        let writer = csv::WriterBuilder::new()
+            .has_headers(false)
+            .from_writer(file);
+        Ok(MetricsLog {
+            path: path.to_path_buf(),
+            writer,
+        })
+    }
+
+    /// Appends one row.
+    pub fn push(&mut self, row: &EpisodeRow) -> Result<()> {
+        self.writer.serialize(row).map_err(csv_error(&self.path))
+    }
+
+    /// Flushes buffered rows to the file.
+    pub fn flush(&mut self) -> Result<()> {
+        self.writer.flush().map_err(io_error(&self.path))
+    }
+}
+
+/// Reads every row of a `metrics.csv`.
+pub fn read_metrics(path: &Path) -> Result<Vec<EpisodeRow>> {
+    let mut reader = csv::Reader::from_path(path).map_err(|e| match e.into_kind() {
+        csv::ErrorKind::Io(source) => RunDirError::Io {
+            path: path.to_path_buf(),
+            source,
+        },
+        other => invalid(path, format!("{other:?}")),
+    })?;
+    reader
+        .deserialize()
+        .collect::<std::result::Result<Vec<EpisodeRow>, _>>()
+        .map_err(csv_error(path))
+}
+
+/// Appends rows to `losses.csv`: `global_step` and one column per metric
+/// name. A name that first appears after rows were written widens the file
+/// (earlier rows get an empty cell).
+pub struct LossLog {
+    path: PathBuf,
+    columns: Vec<String>,
+    writer: Option<csv::Writer<File>>,
+}
+
+impl LossLog {
+    /// A log that creates (or truncates) the file at its first row.
+    pub fn create(path: &Path) -> Result<LossLog> {
+        File::create(path).map_err(io_error(path))?;
+        Ok(LossLog {
+            path: path.to_path_buf(),
+            columns: Vec::new(),
+            writer: None,
+        })
+    }
+
+    /// A log that appends to an existing file, keeping its columns.
+    pub fn append(path: &Path) -> Result<LossLog> {
+        let (columns, rows) = match read_table(path) {
+            Ok(table) => table,
+            Err(RunDirError::Io { source, .. })
+                if source.kind() == std::io::ErrorKind::NotFound =>
+            {
+                return LossLog::create(path)
+            }
+            Err(e) => return Err(e),
+        };
+        let metrics: Vec<String> = columns.into_iter().skip(1).collect();
+        let mut log = LossLog {
+            path: path.to_path_buf(),
+            columns: metrics,
+            writer: None,
+        };
+        if !log.columns.is_empty() || !rows.is_empty() {
+            let file = OpenOptions::new()
+                .append(true)
+                .open(path)
+                .map_err(io_error(path))?;
+            log.writer = Some(
+                csv::WriterBuilder::new()
+                    .has_headers(false)
+                    .from_writer(file),
+            );
+        }
+        Ok(log)
+    }
+
+    /// The metric names, in column order (without `global_step`).
+    pub fn columns(&self) -> &[String] {
+        &self.columns
+    }
+
+    /// Appends one update's metrics.
+    pub fn push(&mut self, global_step: u64, metrics: &[(&str, f64)]) -> Result<()> {
+        let new: Vec<&str> = metrics
+            .iter()
+            .map(|(name, _)| *name)
+            .filter(|name| !self.columns.iter().any(|c| c == name))
+            .collect();
+        if self.writer.is_none() || !new.is_empty() {
+            self.widen(&new)?;
+        }
+        let mut record = Vec::with_capacity(self.columns.len() + 1);
+        record.push(global_step.to_string());
+        for column in &self.columns {
+            record.push(
+                metrics
+                    .iter()
+                    .find(|(name, _)| name == column)
+                    .map(|(_, v)| format!("{v}"))
+                    .unwrap_or_default(),
+            );
+        }
+        let path = &self.path;
+        match self.writer.as_mut() {
+            Some(w) => w.write_record(&record).map_err(csv_error(path)),
+            None => Ok(()),
+        }
+    }
+
+    /// Rewrites the file with the extra columns `new`, keeping its rows.
+    fn widen(&mut self, new: &[&str]) -> Result<()> {
+        if let Some(w) = self.writer.as_mut() {
+            w.flush().map_err(io_error(&self.path))?;
+        }
+        self.writer = None;
+        let rows = if self.path.exists() {
+            read_table(&self.path)?.1
+        } else {
+            Vec::new()
+        };
+        self.columns.extend(new.iter().map(|s| s.to_string()));
+        let mut header = vec!["global_step".to_string()];
+        header.extend(self.columns.iter().cloned());
+        let file = File::create(&self.path).map_err(io_error(&self.path))?;
+        let mut writer = csv::WriterBuilder::new()
+            .has_headers(false)
+            .flexible(true)
+            .from_writer(file);
+        writer
+            .write_record(&header)
+            .map_err(csv_error(&self.path))?;
+        for mut row in rows {
+            row.resize(header.len(), String::new());
+            writer.write_record(&row).map_err(csv_error(&self.path))?;
+        }
+        self.writer = Some(writer);
+        Ok(())
+    }
+
+    /// Flushes buffered rows to the file.
+    pub fn flush(&mut self) -> Result<()> {
+        match self.writer.as_mut() {
+            Some(w) => w.flush().map_err(io_error(&self.path)),
+            None => Ok(()),
+        }
+    }
+}
+
+/// Reads a CSV file as its header and its rows of text cells.
+pub fn read_table(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>)> {
+    let text = std::fs::read_to_string(path).map_err(io_error(path))?;
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .from_reader(text.as_bytes());
+    let mut records = reader.records();
+    let header = match records.next() {
+        Some(r) => r
+            .map_err(csv_error(path))?
+            .iter()
+            .map(str::to_string)
+            .collect(),
+        None => Vec::new(),
+    };
+    let rows = records
+        .map(|r| r.map(|r| r.iter().map(str::to_string).collect()))
+        .collect::<std::result::Result<Vec<Vec<String>>, _>>()
+        .map_err(csv_error(path))?;
+    Ok((header, rows))
+}
+
+/// Drops the rows of a CSV file whose first column (`global_step`) is
+/// above `step`: what a resumed run does to what the interrupted session
+/// logged after its last checkpoint. A missing file is left missing.
+pub fn truncate_after(path: &Path, step: u64) -> Result<()> {
+    if !path.exists() {
+        return Ok(());
+    }
+    let (header, rows) = read_table(path)?;
+    let kept: Vec<&Vec<String>> = rows
+        .iter()
+        .filter(|r| {
+            r.first()
+                .and_then(|s| s.parse::<u64>().ok())
+                .is_some_and(|s| s <= step)
+        })
+        .collect();
+    if kept.len() == rows.len() {
+        return Ok(());
+    }
+    let mut writer = csv::WriterBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .from_writer(Vec::new());
+    if !header.is_empty() {
+        writer.write_record(&header).map_err(csv_error(path))?;
+    }
+    for row in kept {
+        writer.write_record(row).map_err(csv_error(path))?;
+    }
+    let bytes = writer
+        .into_inner()
+        .map_err(|e| invalid(path, e.to_string()))?;
+    write_atomic(path, &bytes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tmp(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("drl-run-dir-{}-{name}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    #[test]
+    fn values_round_trip_through_text() {
+        for text in ["0.00025", "10000", "true", "[64, 64]", "linear", "1e-5"] {
+            let value = value_from_text(text);
+            let back = value_to_text(&value).unwrap();
+            assert_eq!(value_from_text(&back), value, "{text}");
+        }
+        assert_eq!(
+            value_from_text("epsilon-greedy"),
+            toml::Value::from("epsilon-greedy")
+        );
+        assert_eq!(value_from_text("0.5"), toml::Value::Float(0.5));
+    }
+
+    #[test]
+    fn run_config_round_trips() {
+        let config = RunConfig {
+            algo: "dqn".into(),
+            env: "CartPole-v1".into(),
+            seed: 3,
+            steps: 1000,
+            checkpoint_every: 100,
+            hyperparameters: vec![
+                Setting {
+                    name: "learning_rate".into(),
+                    value: toml::Value::Float(2.5e-4),
+                    doc: "Adam's step size.".into(),
+                },
+                Setting {
+                    name: "exploration".into(),
+                    value: toml::Value::from("linear"),
+                    doc: String::new(),
+                },
+            ],
+        };
+        let text = config.to_toml();
+        let back = RunConfig::parse(&text, Path::new("config.toml")).unwrap();
+        assert_eq!(back.algo, "dqn");
+        assert_eq!(back.overrides(), config.overrides());
+        assert_eq!(
+            config.overrides(),
+            vec![
+                ("learning_rate".to_string(), "0.00025".to_string()),
+                ("exploration".to_string(), "linear".to_string())
+            ]
+        );
+    }
+
+    #[test]
+    fn partial_config_takes_flat_and_table_hyperparameters() {
+        let text = "algo = \"dqn\"\nbuffer_size = 100\n[hyperparameters]\ngamma = 0.9\n";
+        let c = PartialConfig::parse(text, Path::new("c.toml")).unwrap();
+        assert_eq!(c.algo.as_deref(), Some("dqn"));
+        assert_eq!(c.hyperparameters.len(), 2);
+        let err = PartialConfig::parse("algo = [", Path::new("c.toml")).unwrap_err();
+        assert!(err.to_string().contains("not valid TOML"), "{err}");
+        assert!(!err.to_string().contains('\n'), "{err}");
+    }
+
+    #[test]
+    fn loss_log_widens_and_truncates() {
+        let dir = tmp("losses");
+        let path = dir.join(LOSSES);
+        let mut log = LossLog::create(&path).unwrap();
+        log.push(10, &[("epsilon", 0.5)]).unwrap();
+        log.push(20, &[("epsilon", 0.4), ("td_loss", 1.5)]).unwrap();
+        log.flush().unwrap();
+        let (header, rows) = read_table(&path).unwrap();
+        assert_eq!(header, ["global_step", "epsilon", "td_loss"]);
+        assert_eq!(rows[0], ["10", "0.5", ""]);
+        assert_eq!(rows[1], ["20", "0.4", "1.5"]);
+        drop(log);
+        truncate_after(&path, 15).unwrap();
+        let mut log = LossLog::append(&path).unwrap();
+        assert_eq!(log.columns(), ["epsilon", "td_loss"]);
+        log.push(30, &[("td_loss", 2.0)]).unwrap();
+        log.flush().unwrap();
+        let (_, rows) = read_table(&path).unwrap();
+        assert_eq!(rows, vec![vec!["10", "0.5", ""], vec!["30", "", "2"]]);
+    }
+
+    #[test]
+    fn metrics_log_appends() {
+        let dir = tmp("metrics");
+        let path = dir.join(METRICS);
+        let row = EpisodeRow {
+            global_step: 5,
+            wall_time_s: 0.25,
+            episode: 1,
+            episode_return: -3.0,
+            episode_length: 5,
+        };
+        let mut log = MetricsLog::create(&path).unwrap();
+        log.push(&row).unwrap();
+        log.flush().unwrap();
+        drop(log);
+        let mut log = MetricsLog::append(&path).unwrap();
+        log.push(&EpisodeRow { episode: 2, ..row }).unwrap();
+        log.flush().unwrap();
+        let rows = read_metrics(&path).unwrap();
+        assert_eq!(rows.len(), 2);
+        assert_eq!(rows[1].episode, 2);
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(text.starts_with("global_step,wall_time_s,episode,episode_return,episode_length\n"));
+    }
+}

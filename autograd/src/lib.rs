@@ -42,5 +42,5 @@ pub use gradcheck::{gradcheck, gradcheck_directional, GradcheckOptions, Gradchec
 pub use ops::Unary;
 pub use scalar::{tanh_f32, MatMut, MatRef, Scalar, PARALLEL_MIN_FLOPS};
 pub use shape::{Shape, MAX_DIMS};
-pub use tape::{Tape, Var};
+pub use tape::{Tape, TapeMark, Var};
 pub use tensor::Tensor;

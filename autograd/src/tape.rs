@@ -25,11 +25,20 @@ pub struct Var {
     generation: u32,
 }
 
+/// A point in a recording to [`Tape::rewind`] to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TapeMark {
+    len: usize,
+    lists: usize,
+}
+
 /// One recorded operation: what it was, its output, and what its backward
 /// rule needs beyond the input values.
 #[derive(Default)]
 pub(crate) struct Node<S> {
     pub op: ops::Op<S>,
+    /// The recording this node belongs to; a var is valid while it matches.
+    pub generation: u32,
     pub value: Tensor<S>,
     pub requires_grad: bool,
     /// Integer data saved by the forward pass (argmax positions, gather indices).
@@ -131,6 +140,26 @@ impl<S: Scalar> Tape<S> {
         self.len = 0;
         self.lists.clear();
         self.generation = self.generation.wrapping_add(1);
+    }
+
+    /// A mark of everything recorded so far, for [`Tape::rewind`].
+    pub fn mark(&self) -> TapeMark {
+        TapeMark {
+            len: self.len,
+            lists: self.lists.len(),
+        }
+    }
+
+    /// Forgets the ops recorded after `mark`, keeping those before it (and
+    /// their vars) valid. An agent that acts many times between parameter
+    /// updates binds its parameters once, marks, and rewinds before each
+    /// action instead of copying the parameters onto the tape again.
+    pub fn rewind(&mut self, mark: TapeMark) {
+        if mark.len <= self.len {
+            self.len = mark.len;
+            self.lists.truncate(mark.lists);
+            self.generation = self.generation.wrapping_add(1);
+        }
     }
 
     /// The number of nodes recorded since the last reset.
@@ -286,7 +315,7 @@ impl<S: Scalar> Tape<S> {
     /// The arena index of a var, or an error if it is stale.
     pub(crate) fn index(&self, var: Var) -> Result<usize> {
         let i = var.index as usize;
-        if var.generation != self.generation || i >= self.len {
+        if i >= self.len || var.generation != self.nodes[i].generation {
             return Err(Error::StaleVar { index: i });
         }
         Ok(i)
@@ -340,6 +369,7 @@ impl<S: Scalar> Tape<S> {
     }
 
     fn finish(&mut self, index: usize) -> Var {
+        self.nodes[index].generation = self.generation;
         self.len += 1;
         Var {
             index: index as u32,

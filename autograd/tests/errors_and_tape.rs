@@ -117,3 +117,19 @@ fn argmax_picks_the_first_of_ties() {
     assert_eq!(x.argmax(1).unwrap(), vec![1, 2]);
     assert_eq!(x.argmax(0).unwrap(), vec![0, 0, 0]);
 }
+
+#[test]
+fn rewind_keeps_what_came_before_the_mark() {
+    let mut tape = Tape::new();
+    let p = tape.param(&Tensor::from_vec(&[1], vec![3.0f32]).unwrap());
+    let mark = tape.mark();
+    let first = tape.mul(p, p).unwrap();
+    tape.rewind(mark);
+    assert!(matches!(tape.value(first), Err(Error::StaleVar { .. })));
+    let again = tape.add(p, p).unwrap();
+    assert_eq!(tape.value(again).unwrap().data(), &[6.0]);
+    // The slot `first` used is taken again, yet `first` stays stale.
+    assert!(tape.value(first).is_err());
+    tape.backward(again).unwrap();
+    assert_eq!(tape.grad(p).unwrap(), &[2.0]);
+}

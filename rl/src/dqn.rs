@@ -26,7 +26,7 @@ use crate::error::{Result, RlError};
 use crate::exploration::{argmax, LinearSchedule};
 use crate::report::Reporter;
 use crate::targets::{double_dqn_targets, dqn_targets, NStepTransition, NStepWindow};
-use drl_autograd::{Tape, Tensor, Var};
+use drl_autograd::{Tape, TapeMark, Tensor, Var};
 use drl_envs::{Action, Env, Space};
 use drl_nn::init::{uniform01, Rng};
 use drl_nn::{clip_grad_norm, Activation, Adam, Bound, Mlp, Optimizer, ParamStore, Sequential};
@@ -178,6 +178,11 @@ pub struct Dqn {
     episode_length: usize,
     // Reused buffers: tapes, batch, targets.
     act_tape: Tape<f32>,
+    /// The online parameters stay bound on `act_tape` up to this mark until
+    /// they change, so acting does not copy them for every step.
+    act_mark: Option<TapeMark>,
+    act_bound: Bound,
+    target_tape: Tape<f32>,
     train_tape: Tape<f32>,
     bound: Bound,
     obs_tensor: Tensor<f32>,
@@ -259,6 +264,9 @@ impl Dqn {
             episode_return: 0.0,
             episode_length: 0,
             act_tape: Tape::inference(),
+            act_mark: None,
+            act_bound: Bound::new(),
+            target_tape: Tape::inference(),
             train_tape: Tape::new(),
             bound: Bound::new(),
             batch: Batch::default(),
@@ -272,31 +280,35 @@ impl Dqn {
 
     /// Q_θ(s, ·) for one observation, on the inference tape.
     fn q_values(&mut self, obs: &[f32]) -> Result<&[f32]> {
-        self.act_tape.reset();
-        self.online.bind_into(&mut self.act_tape, &mut self.bound);
+        let tape = &mut self.act_tape;
+        match self.act_mark {
+            Some(mark) => tape.rewind(mark),
+            None => {
+                tape.reset();
+                self.online.bind_into(tape, &mut self.act_bound);
+                self.act_mark = Some(tape.mark());
+            }
+        }
         self.obs_tensor.data_mut().copy_from_slice(obs);
-        let x = self.act_tape.input(&self.obs_tensor);
-        let q = self.net.forward(&mut self.act_tape, &self.bound, x)?;
-        Ok(self.act_tape.value(q)?.data())
+        let x = tape.input(&self.obs_tensor);
+        let q = self.net.forward(tape, &self.act_bound, x)?;
+        Ok(tape.value(q)?.data())
     }
 
-    /// Q values of a whole batch of observations under `store`, copied into `out`.
-    fn batch_q(&mut self, which: Net, out_is_online: bool) -> Result<()> {
-        self.act_tape.reset();
-        let store = match which {
-            Net::Online => &self.online,
-            Net::Target => &self.target,
+    /// Q values of the batch's next observations under one net, into
+    /// `q_next_online` or `q_next_target`.
+    fn batch_q(&mut self, which: Net) -> Result<()> {
+        let tape = &mut self.target_tape;
+        tape.reset();
+        let (store, out) = match which {
+            Net::Online => (&self.online, &mut self.q_next_online),
+            Net::Target => (&self.target, &mut self.q_next_target),
         };
-        store.bind_into(&mut self.act_tape, &mut self.bound);
-        let x = self.act_tape.input(&self.batch.next_obs);
-        let q = self.net.forward(&mut self.act_tape, &self.bound, x)?;
-        let out = if out_is_online {
-            &mut self.q_next_online
-        } else {
-            &mut self.q_next_target
-        };
+        store.bind_into(tape, &mut self.bound);
+        let x = tape.input(&self.batch.next_obs);
+        let q = self.net.forward(tape, &self.bound, x)?;
         out.clear();
-        out.extend_from_slice(self.act_tape.value(q)?.data());
+        out.extend_from_slice(tape.value(q)?.data());
         Ok(())
     }
 
@@ -312,9 +324,9 @@ impl Dqn {
             }
         }
         // The target y, a constant of the update: computed without a graph.
-        self.batch_q(Net::Target, false)?;
+        self.batch_q(Net::Target)?;
         if double_q {
-            self.batch_q(Net::Online, true)?;
+            self.batch_q(Net::Online)?;
         }
         let b = &self.batch;
         let y = self.targets.data_mut();
@@ -373,6 +385,7 @@ impl Dqn {
         self.online.accumulate_grads(tape, &self.bound)?;
         clip_grad_norm(&mut self.online, self.config.max_grad_norm)?;
         self.optimizer.step(&mut self.online)?;
+        self.act_mark = None;
 
         let q_taken = tape.value(q_taken)?.data();
         let mean_q = q_taken.iter().map(|&v| f64::from(v)).sum::<f64>() / batch_size as f64;
@@ -545,6 +558,7 @@ impl Agent for Dqn {
     fn load(&mut self, path: &Path) -> Result<()> {
         drl_nn::checkpoint::load_with_optimizer(path, &mut self.online, &mut self.optimizer)?;
         self.target.copy_from(&self.online)?;
+        self.act_mark = None;
         let (step, episodes) = load_progress(path)?;
         self.global_step = step;
         self.episodes = episodes;

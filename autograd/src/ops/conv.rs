@@ -218,21 +218,7 @@ impl<S: Scalar> Tape<S> {
                 reason: "the weight's input channels must equal the input's channels",
             });
         }
-        let ib = match bias {
-            Some(b) => {
-                let sb = self.shape(b)?;
-                if sb.dims() != [o] {
-                    return Err(Error::ShapeMismatch {
-                        op: "conv2d",
-                        lhs: sw,
-                        rhs: sb,
-                        reason: "the bias must be [O]",
-                    });
-                }
-                Some(self.index(b)?)
-            }
-            None => None,
-        };
+        let ib = self.bias_index("conv2d", bias, sw, o)?;
         let ho = out_size("conv2d", h, kh, stride[0], padding[0])?;
         let wo = out_size("conv2d", w, kw, stride[1], padding[1])?;
         let g = ConvGeometry {

@@ -95,6 +95,28 @@ pub(crate) fn linear_backward<S: Scalar>(
 }
 
 impl<S: Scalar> Tape<S> {
+    /// The arena index of an optional bias, checked to be `[outputs]` (the
+    /// weight's shape names the layer in the error).
+    pub(crate) fn bias_index(
+        &self,
+        op: &'static str,
+        bias: Option<Var>,
+        weight: Shape,
+        outputs: usize,
+    ) -> Result<Option<usize>> {
+        let Some(b) = bias else { return Ok(None) };
+        let sb = self.shape(b)?;
+        if sb.dims() != [outputs] {
+            return Err(Error::ShapeMismatch {
+                op,
+                lhs: weight,
+                rhs: sb,
+                reason: "the bias must have one entry per output (channel)",
+            });
+        }
+        Ok(Some(self.index(b)?))
+    }
+
     /// The matrix product of `a` `[M, K]` and `b` `[K, N]`, giving `[M, N]`.
     /// Gradients: dA = dC·Bᵀ, dB = Aᵀ·dC.
     pub fn matmul(&mut self, a: Var, b: Var) -> Result<Var> {
@@ -143,21 +165,7 @@ impl<S: Scalar> Tape<S> {
                 })
             }
         };
-        let ib = match bias {
-            Some(b) => {
-                let sb = self.shape(b)?;
-                if sb.dims() != [fan_out] {
-                    return Err(Error::ShapeMismatch {
-                        op: "linear",
-                        lhs: sw,
-                        rhs: sb,
-                        reason: "the bias must be [out]",
-                    });
-                }
-                Some(self.index(b)?)
-            }
-            None => None,
-        };
+        let ib = self.bias_index("linear", bias, sw, fan_out)?;
         let shape = Shape::new(&[rows, fan_out])?;
         let deps = [ix, iw, ib.unwrap_or(ix)];
         Ok(self.record(

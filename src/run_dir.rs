@@ -211,7 +211,7 @@ impl PartialConfig {
 fn one_line(message: &str) -> String {
     let mut parts = message.lines().map(str::trim).filter(|l| !l.is_empty());
     let first = parts.next().unwrap_or("").to_string();
-    match parts.find(|l| !l.starts_with('|') && !l.starts_with('^')) {
+    match parts.find(|l| !l.contains('|') && !l.starts_with('^')) {
         Some(more) if first.starts_with("TOML parse error") => format!("{first}: {more}"),
         _ => first,
     }

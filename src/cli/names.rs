@@ -11,7 +11,11 @@ pub fn nearest<'a>(name: &str, known: impl IntoIterator<Item = &'a str>) -> Vec<
         .into_iter()
         .map(|k| {
             let kl = k.to_lowercase();
-            let base = kl.split('-').next().unwrap_or(&kl).to_string();
+            // An env id's name without its version (`cartpole` of `CartPole-v1`).
+            let base = match kl.rsplit_once('-') {
+                Some((b, v)) if v.starts_with('v') || v.contains('x') => b.to_string(),
+                _ => kl.clone(),
+            };
             let d = if !lower.is_empty() && (kl.starts_with(&lower) || lower.starts_with(&base)) {
                 0
             } else {

@@ -27,6 +27,7 @@ pub struct Progress {
     episodes: u64,
     recent: Option<f64>,
     last_message: Instant,
+    printed_step: Option<u64>,
 }
 
 impl Progress {
@@ -59,6 +60,7 @@ impl Progress {
             episodes: 0,
             recent: None,
             last_message: Instant::now(),
+            printed_step: None,
         }
     }
 
@@ -104,14 +106,14 @@ impl Progress {
                 }
             }
         }
-        match &self.display {
-            Display::Bar(bar) => {
-                if self.last_message.elapsed() > Duration::from_millis(200) {
-                    self.last_message = Instant::now();
-                    bar.set_message(self.message());
-                }
+        if matches!(self.display, Display::Lines { .. }) {
+            self.print_line();
+        } else if self.last_message.elapsed() > Duration::from_millis(200) {
+            self.last_message = Instant::now();
+            let message = self.message();
+            if let Display::Bar(bar) = &self.display {
+                bar.set_message(message);
             }
-            Display::Lines { .. } => self.print_line(),
         }
     }
 
@@ -121,7 +123,8 @@ impl Progress {
         self.recent = recent;
     }
 
-    fn print_line(&self) {
+    fn print_line(&mut self) {
+        self.printed_step = Some(self.step);
         let eta = if self.rate() > 0.0 {
             format!(
                 "{:.0}s",
@@ -156,7 +159,11 @@ impl Progress {
                 bar.set_message(m);
                 bar.abandon();
             }
-            Display::Lines { .. } => self.print_line(),
+            Display::Lines { .. } => {
+                if self.printed_step != Some(self.step) {
+                    self.print_line();
+                }
+            }
         }
     }
 }

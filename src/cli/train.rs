@@ -19,6 +19,12 @@ use std::time::Instant;
 /// Episodes in the "recent mean return" of the progress display and summary.
 pub const RECENT: usize = 20;
 
+/// The reward curve is redrawn at a checkpoint when it is older than this.
+const PLOT_INTERVAL: std::time::Duration = std::time::Duration::from_secs(10);
+
+/// The hyperparameter through which an agent knows the run's length.
+const TOTAL_TIMESTEPS: &str = "total_timesteps";
+
 /// The seed when none is given (CleanRL's default).
 pub const DEFAULT_SEED: u64 = 1;
 
@@ -105,7 +111,13 @@ impl Plan {
                 .checkpoint_every
                 .or(file.checkpoint_every)
                 .unwrap_or((steps / 10).max(1));
-            let mut overrides = file.hyperparameters;
+            // An agent whose schedules depend on the run's length learns it
+            // from `total_timesteps`, unless the user sets that themselves.
+            let mut overrides = Vec::new();
+            if spec.defaults().iter().any(|h| h.name == TOTAL_TIMESTEPS) {
+                overrides.push((TOTAL_TIMESTEPS.to_string(), steps.to_string()));
+            }
+            overrides.extend(file.hyperparameters);
             overrides.extend(extra);
             let dir = match &args.out {
                 Some(dir) => dir.clone(),
@@ -392,6 +404,7 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         error: None,
     };
     let mut saved_at = plan.resume.then_some(start_step);
+    let mut last_plot = Instant::now();
     loop {
         let step = agent.global_step();
         if step >= plan.steps || reporter.should_stop() {
@@ -421,12 +434,15 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
             .save(&checkpoint)
             .map_err(|e| CliError::failed(format!("cannot save the checkpoint: {e}")))?;
         saved_at = Some(agent.global_step());
-        draw_plots(
-            &plan.dir,
-            &reporter.rows,
-            agent.as_ref(),
-            Some(&reporter.progress),
-        );
+        if last_plot.elapsed() >= PLOT_INTERVAL {
+            draw_plots(
+                &plan.dir,
+                &reporter.rows,
+                agent.as_ref(),
+                Some(&reporter.progress),
+            );
+            last_plot = Instant::now();
+        }
         if agent.global_step() < boundary && !reporter.should_stop() {
             // The agent ended by its own budget (e.g. an episode count).
             break;

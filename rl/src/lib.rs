@@ -20,11 +20,15 @@
 pub mod agent;
 pub mod buffers;
 pub mod config;
+pub mod distributions;
 pub mod dqn;
 mod error;
 pub mod exploration;
+pub mod ppo;
 pub mod registry;
 pub mod report;
+pub mod returns;
+pub mod rollout;
 pub mod tabular;
 pub mod targets;
 

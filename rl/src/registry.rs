@@ -106,6 +106,15 @@ static ALGOS: &[AlgoSpec] = &[
         make: crate::dqn::make,
         defaults: defaults_of::<crate::dqn::DqnConfig>,
     },
+    AlgoSpec {
+        name: "ppo",
+        description: "PPO (Schulman et al. 2017): clipped surrogate, GAE, minibatch epochs (CleanRL ppo.py)",
+        default_env: "CartPole-v1",
+        default_steps: 100_000,
+        action_spaces: "discrete, continuous",
+        make: crate::ppo::make,
+        defaults: defaults_of::<crate::ppo::PpoConfig>,
+    },
 ];
 
 /// Every registered algorithm.

@@ -256,7 +256,8 @@ impl Scene {
     /// The picture's size in pixels (width, height).
     pub fn size(&self) -> (usize, usize) {
         match self {
-            Scene::CartPole | Scene::MountainCar { .. } => (480, 320),
+            Scene::CartPole => (480, 320),
+            Scene::MountainCar { .. } => (480, 400),
             Scene::Pendulum | Scene::Acrobot => (320, 320),
             Scene::GridWorld { size, .. } => {
                 let side = 48 * size + 16;
@@ -314,7 +315,7 @@ impl Scene {
                 let (min_x, max_x) = (-1.2, 0.6);
                 let scale = w / (max_x - min_x);
                 let height = |p: f64| (3.0 * p).sin() * 0.45 + 0.55;
-                let to_px = |p: f64, y: f64| ((p - min_x) * scale, h - 20.0 - y * scale);
+                let to_px = |p: f64, y: f64| ((p - min_x) * scale, h - 10.0 - y * scale);
                 let curve: Vec<(f64, f64)> = (0..=100)
                     .map(|i| min_x + (max_x - min_x) * i as f64 / 100.0)
                     .map(|p| to_px(p, height(p)))

@@ -5,13 +5,16 @@ use super::{CliError, PlotArgs};
 use drl::plots::{self, Band};
 use drl::run_dir::{self, EpisodeRow};
 
+/// The runs of one algorithm on one env, keyed by `(algo, env)`.
+type Group = ((String, String), Vec<Vec<EpisodeRow>>);
+
 /// Points of each band's step grid.
 const POINTS: usize = 200;
 
 /// `drl plot`.
 pub fn run(args: PlotArgs) -> Result<(), CliError> {
     // (algo, env) in order of first appearance, with their runs.
-    let mut groups: Vec<((String, String), Vec<Vec<EpisodeRow>>)> = Vec::new();
+    let mut groups: Vec<Group> = Vec::new();
     for dir in &args.dirs {
         let config = read_run(dir)?;
         let path = dir.join(run_dir::METRICS);

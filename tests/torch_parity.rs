@@ -127,7 +127,23 @@ fn run_case(case: &Value) {
     let name = case["name"].as_str().unwrap();
     let op = case["op"].as_str().unwrap();
     let inputs = case["inputs"].as_object().unwrap();
+    let ints = |n: &str| indices(&inputs[n]);
+    // Record the op once on NaN inputs and reset, so that every buffer the
+    // real recording reuses holds NaN: an output element that a kernel
+    // forgets to write shows up as a mismatch.
     let mut tape = Tape::<f64>::new();
+    let mut poisoned: Vec<(String, Var)> = Vec::new();
+    for (key, v) in inputs {
+        if v.get("dtype").is_none() {
+            let mut t = tensor(v);
+            t.data_mut().fill(f64::NAN);
+            poisoned.push((key.clone(), tape.param(&t)));
+        }
+    }
+    let lookup_poisoned = |n: &str| poisoned.iter().find(|(k, _)| k == n).unwrap().1;
+    apply(&mut tape, op, &case["attrs"], &lookup_poisoned, &ints)
+        .unwrap_or_else(|e| panic!("{name}: {e}"));
+    tape.reset();
     let mut vars: Vec<(String, Var)> = Vec::new();
     for (key, v) in inputs {
         if v.get("dtype").is_none() {
@@ -140,7 +156,6 @@ fn run_case(case: &Value) {
             .unwrap_or_else(|| panic!("{name}: no input {n}"))
             .1
     };
-    let ints = |n: &str| indices(&inputs[n]);
     let out = apply(&mut tape, op, &case["attrs"], &lookup, &ints)
         .unwrap_or_else(|e| panic!("{name}: {e}"));
     let want = tensor(&case["output"]);

@@ -60,8 +60,9 @@ impl<S: Scalar> Inputs<'_, S> {
     }
 }
 
-/// What an op's forward kernel writes: the output value (zeroed, already in
-/// the output shape) and the node's saved data (emptied, capacity kept).
+/// What an op's forward kernel writes: the output value (in the output shape,
+/// holding stale data that the kernel must overwrite entirely) and the
+/// node's saved data (emptied, capacity kept).
 pub(crate) struct Output<'a, S> {
     pub value: &'a mut [S],
     pub saved_indices: &'a mut Vec<usize>,
@@ -328,8 +329,8 @@ impl<S: Scalar> Tape<S> {
         start..self.lists.len()
     }
 
-    /// Records one op: `forward` fills the zeroed output of `shape` from the
-    /// input values. The output requires a gradient when gradients are
+    /// Records one op: `forward` writes every element of the output of
+    /// `shape` from the input values. The output requires a gradient when gradients are
     /// enabled and any of `inputs` requires one.
     pub(crate) fn record(
         &mut self,
@@ -343,7 +344,9 @@ impl<S: Scalar> Tape<S> {
         let index = self.slot();
         let (before, rest) = self.nodes.split_at_mut(index);
         let node = &mut rest[0];
-        node.value.reset_to(shape);
+        // Not zeroed: every forward kernel writes its whole output (the
+        // PyTorch parity test records each op over a tape full of NaNs).
+        node.value.resize_for_overwrite(shape);
         node.saved_indices.clear();
         node.saved_values.clear();
         let inputs = Inputs {

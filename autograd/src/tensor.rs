@@ -143,10 +143,9 @@ impl<S: Scalar> Tensor<S> {
     }
 
     /// Resizes to `shape` for reuse, keeping the allocation when it is large
-    /// enough. The contents are zero afterwards.
-    pub(crate) fn reset_to(&mut self, shape: Shape) {
+    /// enough. Old contents stay: the caller overwrites every element.
+    pub(crate) fn resize_for_overwrite(&mut self, shape: Shape) {
         self.shape = shape;
-        self.data.clear();
         self.data.resize(shape.numel(), S::ZERO);
     }
 

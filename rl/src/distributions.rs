@@ -276,7 +276,11 @@ mod tests {
             let mean = s[d] / n as f64;
             let var = s2[d] / n as f64 - mean * mean;
             assert!((mean - m).abs() < 0.03, "mean {d}");
-            assert!((var.sqrt() - sd).abs() < 0.03, "std {d}: {} vs {sd}", var.sqrt());
+            assert!(
+                (var.sqrt() - sd).abs() < 0.03,
+                "std {d}: {} vs {sd}",
+                var.sqrt()
+            );
         }
     }
 

@@ -36,12 +36,13 @@ impl Progress {
         let display = if std::io::stdout().is_terminal() {
             let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stdout());
             let style = ProgressStyle::with_template(
-                "{bar:30.cyan/blue} {pos:>8}/{len} steps | {msg} | {elapsed} ETA {eta}",
+                "{wide_bar:.cyan/blue} {pos}/{len} | {msg} | ETA {eta}",
             )
             .unwrap_or_else(|_| ProgressStyle::default_bar())
             .progress_chars("=> ");
             bar.set_style(style);
             bar.set_position(start_step);
+            bar.set_message("starting");
             Display::Bar(bar)
         } else {
             Display::Lines {
@@ -71,6 +72,19 @@ impl Progress {
         } else {
             0.0
         }
+    }
+
+    /// The short form, for the bar (the return is the recent mean).
+    fn short_message(&self) -> String {
+        let recent = match self.recent {
+            Some(r) => format!("{r:.2}"),
+            None => "-".to_string(),
+        };
+        format!(
+            "{:.0} steps/s | {} ep | return {recent}",
+            self.rate(),
+            self.episodes,
+        )
     }
 
     fn message(&self) -> String {
@@ -110,7 +124,7 @@ impl Progress {
             self.print_line();
         } else if self.last_message.elapsed() > Duration::from_millis(200) {
             self.last_message = Instant::now();
-            let message = self.message();
+            let message = self.short_message();
             if let Display::Bar(bar) = &self.display {
                 bar.set_message(message);
             }
@@ -150,20 +164,13 @@ impl Progress {
         }
     }
 
-    /// Ends the display with a last update.
+    /// Ends the display: the bar is cleared and one plain line stays.
     pub fn finish(&mut self) {
-        let m = self.message();
-        match &self.display {
-            Display::Bar(bar) => {
-                bar.set_position(self.step);
-                bar.set_message(m);
-                bar.abandon();
-            }
-            Display::Lines { .. } => {
-                if self.printed_step != Some(self.step) {
-                    self.print_line();
-                }
-            }
+        if let Display::Bar(bar) = &self.display {
+            bar.finish_and_clear();
+        }
+        if self.printed_step != Some(self.step) {
+            self.print_line();
         }
     }
 }

@@ -322,6 +322,7 @@ fn draw_plots(dir: &Path, rows: &[EpisodeRow], agent: &dyn Agent, progress: Opti
 /// `drl train`.
 pub fn run(args: TrainArgs) -> Result<(), CliError> {
     let plan = Plan::resolve(&args)?;
+    let stop = install_ctrl_c();
     set_threads(args.threads)?;
     let mut agent = build_agent(&plan)?;
     let checkpoint = plan.dir.join(run_dir::CHECKPOINT);
@@ -384,7 +385,6 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         plan.steps,
         plan.dir.display()
     );
-    let stop = install_ctrl_c();
     let mut reporter = RunReporter {
         metrics,
         losses,

@@ -9,7 +9,6 @@
 //! Pendulum, MountainCar, MountainCarContinuous, Acrobot and the grid world.
 
 use std::borrow::Cow;
-use std::f64::consts::PI;
 use std::fmt;
 use std::fs::File;
 use std::io::BufWriter;
@@ -425,11 +424,6 @@ impl Scene {
     }
 }
 
-/// Angle in `[-π, π)`, for tests and captions.
-pub fn wrap_angle(theta: f64) -> f64 {
-    (theta + PI).rem_euclid(2.0 * PI) - PI
-}
-
 /// Writing a GIF failed.
 #[derive(Debug)]
 pub struct GifError(pub String);
@@ -508,6 +502,7 @@ impl GifRecorder {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::PI;
 
     fn count(canvas: &Canvas, color: u8) -> usize {
         canvas.pixels().iter().filter(|&&p| p == color).count()
@@ -578,6 +573,5 @@ mod tests {
         rec.finish().unwrap();
         let bytes = std::fs::read(&path).unwrap();
         assert_eq!(&bytes[..6], b"GIF89a");
-        assert_eq!(wrap_angle(3.0 * PI), -PI);
     }
 }

@@ -133,9 +133,6 @@ pub fn value_to_text(value: &toml::Value) -> std::result::Result<String, String>
     })
 }
 
-/// The keys of a config file that describe the run rather than the agent.
-pub const RUN_KEYS: [&str; 5] = ["algo", "env", "seed", "steps", "checkpoint_every"];
-
 /// A config file as `drl train --config` reads it: every run key optional,
 /// hyperparameters in a `[hyperparameters]` table or at the top level.
 #[derive(Debug, Clone, Default, PartialEq)]

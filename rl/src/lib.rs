@@ -9,7 +9,9 @@
 //! * [`exploration`]: ε-greedy schedules (linear, exponential) and Boltzmann.
 //! * One module per algorithm, readable top to bottom: its config struct
 //!   (every hyperparameter with its default), its networks, its loop —
-//!   [`tabular`] (Q-learning, SARSA, Expected SARSA) and [`dqn`].
+//!   [`tabular`] (Q-learning, SARSA, Expected SARSA) and [`dqn`]; the
+//!   policy-gradient family [`reinforce`], [`actor_critic`], [`a2c`] and
+//!   [`ppo`] on the shared [`distributions`], [`returns`] and [`rollout`].
 //! * [`Agent`], [`Reporter`] and [`registry`]: how the command line drives them.
 //!
 //! Randomness comes only from explicitly seeded PCG-64 generators, so a seed
@@ -17,6 +19,8 @@
 
 #![warn(missing_docs)]
 
+pub mod a2c;
+pub mod actor_critic;
 pub mod agent;
 pub mod buffers;
 pub mod config;
@@ -26,6 +30,7 @@ mod error;
 pub mod exploration;
 pub mod ppo;
 pub mod registry;
+pub mod reinforce;
 pub mod report;
 pub mod returns;
 pub mod rollout;

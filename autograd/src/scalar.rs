@@ -90,7 +90,7 @@ pub struct MatMut<'a, S> {
 /// Below this many multiply-adds a product runs on one thread: thread
 /// hand-off costs more than it saves on the small matrices RL networks use
 /// (see `benches/autograd.rs`, group `matmul_parallel_threshold`).
-pub const PARALLEL_MIN_FLOPS: usize = 192 * 192 * 192;
+pub const PARALLEL_MIN_FLOPS: usize = 256 * 256 * 256;
 
 /// tanh for f32 as the ratio of an odd degree-13 and an even degree-6
 /// polynomial, on inputs clamped to ±7.905 (where tanh rounds to ±1 in

@@ -39,28 +39,37 @@ impl ConvGeometry {
         self.ho * self.wo
     }
 
-    /// For image `img`, calls `f(row of cols, column of cols, input index)`
-    /// for every receptive-field entry that falls inside the (unpadded) input.
+    /// For image `img`, calls `f(start in cols, start in the input, count,
+    /// input step)` for every run of receptive-field entries that share a
+    /// row of `cols` and an input row and fall inside the (unpadded) input:
+    /// entry k of the run is `cols[start + k]` and `x[input + k·step]`.
     #[inline]
-    fn for_each_tap(&self, img: usize, mut f: impl FnMut(usize, usize, usize)) {
+    fn for_each_run(&self, img: usize, mut f: impl FnMut(usize, usize, usize, usize)) {
         let [sh, sw] = self.stride;
         let [ph, pw] = self.padding;
+        let pos = self.positions();
         for c in 0..self.c {
             for u in 0..self.kh {
                 for v in 0..self.kw {
                     let row = (c * self.kh + u) * self.kw + v;
+                    // Output columns j whose tap x = j·sw + v − pw lies in 0..w.
+                    let first = pw.saturating_sub(v).div_ceil(sw);
+                    let end = if self.w + pw > v {
+                        (self.w + pw - v).div_ceil(sw).min(self.wo)
+                    } else {
+                        0
+                    };
+                    if first >= end {
+                        continue;
+                    }
                     for i in 0..self.ho {
-                        let y = (i * sh + u) as isize - ph as isize;
-                        if y < 0 || y as usize >= self.h {
+                        let y = i * sh + u;
+                        if y < ph || y - ph >= self.h {
                             continue;
                         }
-                        let base = ((img * self.c + c) * self.h + y as usize) * self.w;
-                        for j in 0..self.wo {
-                            let x = (j * sw + v) as isize - pw as isize;
-                            if x >= 0 && (x as usize) < self.w {
-                                f(row, i * self.wo + j, base + x as usize);
-                            }
-                        }
+                        let base = ((img * self.c + c) * self.h + (y - ph)) * self.w;
+                        let x0 = first * sw + v - pw;
+                        f(row * pos + i * self.wo + first, base + x0, end - first, sw);
                     }
                 }
             }
@@ -140,7 +149,11 @@ pub(crate) fn conv2d_backward<S: Scalar>(
                 dout,
                 false,
             );
-            g.for_each_tap(n, |row, col, at| gx[at] += dcols[row * pos + col]);
+            g.for_each_run(n, |at, from, count, step| {
+                for (k, &d) in dcols[at..at + count].iter().enumerate() {
+                    gx[from + k * step] += d;
+                }
+            });
         }
     }
 }
@@ -252,7 +265,16 @@ impl<S: Scalar> Tape<S> {
                 cols.resize(n * patch * pos, S::ZERO);
                 for img in 0..n {
                     let image_cols = &mut cols[img * patch * pos..(img + 1) * patch * pos];
-                    g.for_each_tap(img, |row, col, at| image_cols[row * pos + col] = xv[at]);
+                    g.for_each_run(img, |at, from, count, step| {
+                        let dst = &mut image_cols[at..at + count];
+                        if step == 1 {
+                            dst.copy_from_slice(&xv[from..from + count]);
+                        } else {
+                            for (k, d) in dst.iter_mut().enumerate() {
+                                *d = xv[from + k * step];
+                            }
+                        }
+                    });
                     let dst = &mut out.value[img * o * pos..(img + 1) * o * pos];
                     if let Some(ib) = ib {
                         for (plane, &bias) in dst.chunks_exact_mut(pos).zip(inp.value(ib)) {

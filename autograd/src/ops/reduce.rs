@@ -14,6 +14,27 @@ fn at(a: Axes, o: usize, j: usize, i: usize) -> usize {
     (o * a.dim + j) * a.inner + i
 }
 
+/// The sum of a contiguous slice in eight interleaved partial sums, which
+/// the compiler vectorizes (a single running sum cannot be, since float
+/// addition is not associative); the order of additions is therefore not
+/// left to right.
+fn sum_contiguous<S: Scalar>(x: &[S]) -> S {
+    let mut lanes = [S::ZERO; 8];
+    let chunks = x.chunks_exact(8);
+    let tail = chunks.remainder();
+    for c in chunks {
+        for (l, &v) in lanes.iter_mut().zip(c) {
+            *l += v;
+        }
+    }
+    let mut total = ((lanes[0] + lanes[4]) + (lanes[1] + lanes[5]))
+        + ((lanes[2] + lanes[6]) + (lanes[3] + lanes[7]));
+    for &v in tail {
+        total += v;
+    }
+    total
+}
+
 /// The index along the dim of each maximum, ties to the first.
 pub(crate) fn argmax<S: Scalar>(x: &[S], a: Axes, out: &mut Vec<usize>) {
     out.clear();
@@ -38,7 +59,13 @@ pub(crate) fn sum_backward<S: Scalar>(
     gy: &[S],
     ctx: &mut GradContext<'_, S>,
 ) {
-    if ctx.wants(x) {
+    if ctx.wants(x) && a.inner == 1 {
+        // Reduced dim last (or all elements): each row gets one value.
+        for (row, &g) in ctx.grads[x].chunks_exact_mut(a.dim.max(1)).zip(gy) {
+            let g = scale * g;
+            row.iter_mut().for_each(|v| *v += g);
+        }
+    } else if ctx.wants(x) {
         let gx = &mut ctx.grads[x];
         for o in 0..a.outer {
             for j in 0..a.dim {
@@ -225,7 +252,11 @@ impl<S: Scalar> Tape<S> {
                     };
                     for o in 0..a.outer {
                         for i in 0..a.inner {
-                            let s: S = (0..a.dim).map(|j| xv[at(a, o, j, i)]).sum();
+                            let s = if a.inner == 1 {
+                                sum_contiguous(&xv[o * a.dim..(o + 1) * a.dim])
+                            } else {
+                                (0..a.dim).map(|j| xv[at(a, o, j, i)]).sum()
+                            };
                             out.value[o * a.inner + i] = s * scale;
                         }
                     }

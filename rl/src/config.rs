@@ -96,7 +96,7 @@ impl FieldValue for Vec<usize> {
         if inner.trim().is_empty() {
             return Ok(Vec::new());
         }
-        inner.split(',').map(|p| usize::parse_field(p)).collect()
+        inner.split(',').map(usize::parse_field).collect()
     }
     fn format_field(&self) -> String {
         format!(

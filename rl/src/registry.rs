@@ -4,6 +4,10 @@ use crate::agent::Agent;
 use crate::config::Hyperparameter;
 use crate::error::{Result, RlError};
 
+/// Builds an agent: env id, seed, `key=value` overrides.
+type MakeAgent =
+    fn(env_id: &str, seed: u64, overrides: &[(String, String)]) -> Result<Box<dyn Agent>>;
+
 /// One registered algorithm.
 #[derive(Clone, Copy)]
 pub struct AlgoSpec {
@@ -17,7 +21,7 @@ pub struct AlgoSpec {
     pub default_steps: u64,
     /// The action spaces it handles, described ("discrete", "continuous").
     pub action_spaces: &'static str,
-    make: fn(env_id: &str, seed: u64, overrides: &[(String, String)]) -> Result<Box<dyn Agent>>,
+    make: MakeAgent,
     defaults: fn() -> Vec<Hyperparameter>,
 }
 

@@ -24,8 +24,15 @@
 //! value head); continuous actions use a Gaussian with a state-independent
 //! log-std, clipped to the action bounds at the env.
 //!
-//! The defaults are CleanRL `ppo.py`'s, except `total_timesteps` (100,000,
-//! the CLI's default run for CartPole-v1).
+//! The names are CleanRL's. The defaults are rl-zoo's tuned CartPole-v1
+//! settings for SB3's PPO (8 envs × 32 steps, one minibatch of 256, 20
+//! epochs, lr 1e-3 annealed, γ 0.98, λ 0.8, no entropy bonus; its clip-range
+//! annealing is left out), with which `drl train ppo` reaches a return of
+//! 500 on CartPole-v1 within its default 100,000 steps on every seed tried
+//! (1–5), in about 4 s. [`PpoConfig::cleanrl`] gives CleanRL `ppo.py`'s
+//! defaults exactly (4 envs × 128 steps, 4 minibatches, 4 epochs, lr 2.5e-4,
+//! γ 0.99, λ 0.95, ent_coef 0.01), each also noted on its field; with them
+//! CartPole-v1 reaches greedy returns of 460–485 at 100,000 steps (seeds 1–5).
 
 use crate::agent::{load_progress, save_progress, Agent, PolicyAction};
 use crate::config::{out_of_range, Hyperparameter, Hyperparameters};
@@ -42,34 +49,34 @@ use drl_nn::{clip_grad_norm, Activation, Adam, Bound, Optimizer};
 use std::path::Path;
 
 crate::config_struct! {
-    /// Hyperparameters of PPO (CleanRL `ppo.py`'s names and defaults).
+    /// Hyperparameters of PPO (CleanRL `ppo.py`'s names; rl-zoo's CartPole-v1 defaults).
     pub struct PpoConfig {
         /// Env steps of the whole run, over which the learning rate anneals (`drl train --steps` sets it).
         total_timesteps: u64 = 100_000,
-        /// Adam's initial step size.
-        learning_rate: f64 = 2.5e-4,
-        /// Parallel envs N.
-        num_envs: usize = 4,
-        /// Steps per env per rollout T.
-        num_steps: usize = 128,
+        /// Adam's initial step size (CleanRL: 2.5e-4).
+        learning_rate: f64 = 1e-3,
+        /// Parallel envs N (CleanRL: 4).
+        num_envs: usize = 8,
+        /// Steps per env per rollout T (CleanRL: 128).
+        num_steps: usize = 32,
         /// Anneal the learning rate linearly to 0 over total_timesteps.
         anneal_lr: bool = true,
-        /// Discount factor γ.
-        gamma: f64 = 0.99,
-        /// GAE λ.
-        gae_lambda: f64 = 0.95,
-        /// Minibatches per epoch (each N·T / num_minibatches transitions).
-        num_minibatches: usize = 4,
-        /// Passes over each rollout.
-        update_epochs: usize = 4,
+        /// Discount factor γ (CleanRL: 0.99).
+        gamma: f64 = 0.98,
+        /// GAE λ (CleanRL: 0.95).
+        gae_lambda: f64 = 0.8,
+        /// Minibatches per epoch, each N·T / num_minibatches transitions (CleanRL: 4).
+        num_minibatches: usize = 1,
+        /// Passes over each rollout (CleanRL: 4).
+        update_epochs: usize = 20,
         /// Normalise advantages per minibatch.
         norm_adv: bool = true,
         /// The surrogate clipping ε.
         clip_coef: f64 = 0.2,
         /// Clip the value loss around the old values (by clip_coef).
         clip_vloss: bool = true,
-        /// Entropy bonus coefficient.
-        ent_coef: f64 = 0.01,
+        /// Entropy bonus coefficient (CleanRL: 0.01).
+        ent_coef: f64 = 0.0,
         /// Value loss coefficient.
         vf_coef: f64 = 0.5,
         /// Global gradient-norm clip (L2).
@@ -126,6 +133,22 @@ impl PpoConfig {
             ));
         }
         Ok(())
+    }
+
+    /// CleanRL `ppo.py`'s defaults (for a run of `total_timesteps`
+    /// 100,000 here; CleanRL's own is 500,000).
+    pub fn cleanrl() -> PpoConfig {
+        PpoConfig {
+            learning_rate: 2.5e-4,
+            num_envs: 4,
+            num_steps: 128,
+            gamma: 0.99,
+            gae_lambda: 0.95,
+            num_minibatches: 4,
+            update_epochs: 4,
+            ent_coef: 0.01,
+            ..PpoConfig::default()
+        }
     }
 
     /// Transitions per rollout, N·T.

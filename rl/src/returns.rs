@@ -173,6 +173,7 @@ pub fn explained_variance<S: Scalar>(values: &[S], returns: &[S]) -> f64 {
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)] // several arrays indexed in step
 mod tests {
     use super::*;
     use proptest::prelude::*;

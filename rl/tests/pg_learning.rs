@@ -1,4 +1,6 @@
-//! Seeded learning tests of the policy-gradient agents on CartPole-v1.
+//! Seeded learning tests of the policy-gradient agents on CartPole-v1
+//! (each a few seconds in release), their determinism, continuous actions,
+//! checkpoints and errors.
 
 use drl_rl::a2c::{A2c, A2cConfig};
 use drl_rl::actor_critic::{ActorCriticConfig, OneStepActorCritic};
@@ -30,33 +32,176 @@ fn run(name: &str, agent: &mut dyn Agent, steps: u64) -> (EpisodeLog, f64) {
     (log, ret)
 }
 
+/// PPO with its defaults (rl-zoo's CartPole settings) solves CartPole-v1
+/// within 100,000 steps; the CI bar is 195.
 #[test]
 fn ppo_solves_cartpole() {
     let mut agent = Ppo::new(PpoConfig::default(), "CartPole-v1", 1).unwrap();
     let (_, ret) = run("ppo", &mut agent, 100_000);
-    assert!(ret >= 195.0);
+    assert!(ret >= 475.0, "ppo eval {ret}");
 }
 
+/// PPO with CleanRL ppo.py's defaults passes the bar of 195.
+#[test]
+fn ppo_with_cleanrl_defaults_learns_cartpole() {
+    let mut agent = Ppo::new(PpoConfig::cleanrl(), "CartPole-v1", 1).unwrap();
+    let (_, ret) = run("ppo-cleanrl", &mut agent, 100_000);
+    assert!(ret >= 195.0, "ppo (cleanrl) eval {ret}");
+}
+
+/// A2C, 16 envs × 5 steps, RMSprop: ≥ 150 after 200,000 steps.
 #[test]
 fn a2c_learns_cartpole() {
     let mut agent = A2c::new(A2cConfig::default(), "CartPole-v1", 1).unwrap();
     let (_, ret) = run("a2c", &mut agent, 200_000);
-    assert!(ret >= 150.0);
+    assert!(ret >= 150.0, "a2c eval {ret}");
 }
 
+/// REINFORCE with a learned baseline: the last 20 training episodes beat
+/// the first 20 by ≥ 100.
 #[test]
 fn reinforce_improves_cartpole() {
     let mut agent = Reinforce::new(ReinforceConfig::default(), "CartPole-v1", 1).unwrap();
-    let (log, _) = run("reinforce", &mut agent, 100_000);
+    let (log, _) = run("reinforce", &mut agent, 50_000);
     let first: f64 = log.episodes[..20].iter().map(|e| e.1).sum::<f64>() / 20.0;
     let last = log.recent_mean(20).unwrap();
-    eprintln!("reinforce first {first} last {last}");
-    assert!(last >= first + 100.0);
+    assert!(last >= first + 100.0, "reinforce first {first} last {last}");
 }
 
+/// The other two baselines run too (exercise 16.2 compares all three).
 #[test]
-fn one_step_actor_critic_runs() {
+fn reinforce_runs_with_every_baseline() {
+    for baseline in ["none", "mean"] {
+        let config = ReinforceConfig {
+            baseline: baseline.to_string(),
+            ..ReinforceConfig::default()
+        };
+        let mut agent = Reinforce::new(config, "CartPole-v1", 2).unwrap();
+        let mut log = EpisodeLog::default();
+        agent.train(5_000, &mut log).unwrap();
+        assert!(log.episodes.len() > 10, "{baseline}");
+    }
+}
+
+/// One-step actor-critic improves on CartPole-v1 (it is not stable enough
+/// to hold a solved policy, so only improvement is claimed).
+#[test]
+fn one_step_actor_critic_improves_cartpole() {
     let mut agent =
         OneStepActorCritic::new(ActorCriticConfig::default(), "CartPole-v1", 1).unwrap();
-    run("ac", &mut agent, 100_000);
+    let (log, _) = run("actor-critic", &mut agent, 40_000);
+    let first: f64 = log.episodes[..20].iter().map(|e| e.1).sum::<f64>() / 20.0;
+    let best = log
+        .episodes
+        .windows(20)
+        .map(|w| w.iter().map(|e| e.1).sum::<f64>() / 20.0)
+        .fold(0.0, f64::max);
+    assert!(
+        best >= first + 100.0,
+        "actor-critic first {first} best {best}"
+    );
+}
+
+/// The same seed gives the same episodes, agent by agent.
+#[test]
+fn runs_are_deterministic() {
+    for name in ["ppo", "a2c", "reinforce", "actor-critic"] {
+        let spec = drl_rl::algo(name).unwrap();
+        let episodes = |seed| {
+            let mut agent = spec
+                .make_for_steps("CartPole-v1", seed, 4_000, &[])
+                .unwrap();
+            let mut log = EpisodeLog::default();
+            agent.train(4_000, &mut log).unwrap();
+            (log.episodes, agent.act(&[0.01, 0.02, 0.03, 0.04]).unwrap())
+        };
+        assert_eq!(episodes(7), episodes(7), "{name}");
+    }
+}
+
+/// Gaussian policies on a box action space: every agent trains on
+/// Pendulum-v1 (4,000 steps) with finite losses and acts within the bounds.
+#[test]
+fn continuous_actions_on_pendulum() {
+    for name in ["ppo", "a2c", "reinforce", "actor-critic"] {
+        let spec = drl_rl::algo(name).unwrap();
+        let mut agent = spec.make_for_steps("Pendulum-v1", 0, 4_000, &[]).unwrap();
+        let mut log = EpisodeLog::default();
+        agent.train(4_000, &mut log).unwrap();
+        assert!(!log.episodes.is_empty(), "{name}");
+        assert!(log.episodes.iter().all(|e| e.1.is_finite()), "{name}");
+        match agent.act(&[1.0, 0.0, 0.0]).unwrap() {
+            drl_rl::PolicyAction::Continuous(a) => {
+                assert_eq!(a.len(), 1);
+                assert!((-2.0..=2.0).contains(&a[0]), "{name}: {a:?}");
+            }
+            other => panic!("{name}: {other:?}"),
+        }
+    }
+}
+
+/// Save and load give back the same greedy policy and step count; bad
+/// settings and observation lengths are errors, not panics.
+#[test]
+fn checkpoints_and_errors() {
+    let dir = std::env::temp_dir().join(format!("drl-pg-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for name in ["ppo", "a2c", "reinforce", "actor-critic"] {
+        let spec = drl_rl::algo(name).unwrap();
+        let mut agent = spec.make("CartPole-v1", 3, &[]).unwrap();
+        agent.train(3_000, &mut drl_rl::Silent).unwrap();
+        let path = dir.join(format!("{name}.safetensors"));
+        agent.save(&path).unwrap();
+        let mut fresh = spec.make("CartPole-v1", 4, &[]).unwrap();
+        fresh.load(&path).unwrap();
+        assert_eq!(fresh.global_step(), agent.global_step(), "{name}");
+        for obs in [[0.0, 0.1, -0.05, 0.2], [0.1, -0.3, 0.02, -0.4]] {
+            assert_eq!(fresh.act(&obs).unwrap(), agent.act(&obs).unwrap(), "{name}");
+        }
+        assert!(agent.act(&[0.0; 3]).is_err(), "{name}");
+        assert!(spec
+            .make("CartPole-v1", 0, &[("gamma".into(), "1.5".into())])
+            .is_err());
+        assert!(spec
+            .make("CartPole-v1", 0, &[("nope".into(), "1".into())])
+            .is_err());
+        assert!(spec.make("MountainCar-v0-nope", 0, &[]).is_err());
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Tuning aid: `PG_ALGO=ppo PG_SET=k=v,k=v PG_STEPS=100000 cargo test -- --ignored sweep`.
+#[test]
+#[ignore]
+fn sweep() {
+    use drl_rl::Hyperparameters;
+    let algo = std::env::var("PG_ALGO").unwrap_or("ppo".into());
+    let set = std::env::var("PG_SET").unwrap_or_default();
+    let steps: u64 = std::env::var("PG_STEPS")
+        .map(|s| s.parse().unwrap())
+        .unwrap_or(100_000);
+    let overrides: Vec<(String, String)> = set
+        .split(',')
+        .filter(|s| !s.is_empty())
+        .map(|kv| {
+            let (k, v) = kv.split_once('=').unwrap();
+            (k.to_string(), v.to_string())
+        })
+        .collect();
+    for seed in 1..=5 {
+        let spec = drl_rl::algo(&algo).unwrap();
+        let mut agent = spec
+            .make_for_steps("CartPole-v1", seed, steps, &overrides)
+            .unwrap();
+        let t0 = Instant::now();
+        let mut log = EpisodeLog::default();
+        agent.train(steps, &mut log).unwrap();
+        let ret = mean(&evaluate(agent.as_mut(), 10, 100).unwrap());
+        eprintln!(
+            "SWEEP {algo} {set} seed {seed}: train last20 {:.1} eval {ret:.1} in {:?}",
+            log.recent_mean(20).unwrap(),
+            t0.elapsed()
+        );
+    }
+    let _ = PpoConfig::default().hyperparameters();
 }

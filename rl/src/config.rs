@@ -144,6 +144,9 @@ pub fn out_of_range(key: &str, message: impl Into<String>) -> RlError {
 
 /// Declares a config struct: each field with its type, default and doc (say
 /// the unit there), and derives `Default`, `Hyperparameters` and `Clone`.
+/// The struct must have a method `fn check(&self) -> drl_rl::Result<()>`
+/// for the ranges its fields must respect (`Hyperparameters::validate`
+/// calls it).
 ///
 /// ```
 /// drl_rl::config_struct! {
@@ -153,6 +156,11 @@ pub fn out_of_range(key: &str, message: impl Into<String>) -> RlError {
 ///         learning_rate: f64 = 0.1,
 ///         /// Episodes to train.
 ///         episodes: usize = 10,
+///     }
+/// }
+/// impl ToyConfig {
+///     fn check(&self) -> drl_rl::Result<()> {
+///         Ok(())
 ///     }
 /// }
 /// use drl_rl::Hyperparameters;

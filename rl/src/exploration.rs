@@ -95,7 +95,7 @@ mod tests {
         };
         assert_eq!(lin.value(0), 1.0);
         assert!((lin.value(50) - 0.525).abs() < 1e-12);
-        assert_eq!(lin.value(1000), 0.05);
+        assert!((lin.value(1000) - 0.05).abs() < 1e-12);
         let exp = ExponentialSchedule {
             start: 1.0,
             end: 0.1,

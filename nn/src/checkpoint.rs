@@ -112,11 +112,25 @@ pub fn to_bytes<S: Scalar>(
     store: &ParamStore<S>,
     optimizer: Option<&dyn Optimizer<S>>,
 ) -> Result<Vec<u8>> {
+    to_bytes_with_metadata(store, optimizer, &[])
+}
+
+/// [`to_bytes`] with extra `(key, value)` pairs in the safetensors header's
+/// `__metadata__` (e.g. a training run's step counters), so that they are
+/// written in the same atomic file as the weights.
+pub fn to_bytes_with_metadata<S: Scalar>(
+    store: &ParamStore<S>,
+    optimizer: Option<&dyn Optimizer<S>>,
+    extra: &[(&str, String)],
+) -> Result<Vec<u8>> {
     let mut entries: Vec<(String, Entry)> = store
         .iter()
         .map(|p| (p.name().to_string(), entry(p.dims(), p.value().data())))
         .collect();
     let mut metadata = HashMap::from([("format".to_string(), "pt".to_string())]);
+    for (key, value) in extra {
+        metadata.insert(key.to_string(), value.clone());
+    }
     if let Some(opt) = optimizer {
         metadata.insert("optimizer".to_string(), opt.name().to_string());
         let state = opt.state();
@@ -162,6 +176,32 @@ pub fn to_bytes<S: Scalar>(
             message: e.to_string(),
         },
     )
+}
+
+/// Saves `store`, optionally `optimizer`'s state, and `extra` header
+/// metadata to `path` in one atomic write.
+pub fn save_with_metadata<S: Scalar>(
+    path: impl AsRef<Path>,
+    store: &ParamStore<S>,
+    optimizer: Option<&dyn Optimizer<S>>,
+    extra: &[(&str, String)],
+) -> Result<()> {
+    write_atomic(
+        path.as_ref(),
+        &to_bytes_with_metadata(store, optimizer, extra)?,
+    )
+}
+
+/// The `__metadata__` of the safetensors file at `path` (empty if it has
+/// none); an error if the file is missing or its header is corrupt.
+pub fn read_metadata(path: impl AsRef<Path>) -> Result<HashMap<String, String>> {
+    let path = path.as_ref();
+    let bytes = read(path)?;
+    let (_, header) = SafeTensors::read_metadata(&bytes).map_err(|e| Error::Corrupt {
+        origin: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    Ok(header.metadata().clone().unwrap_or_default())
 }
 
 /// Saves `store` to `path` atomically.

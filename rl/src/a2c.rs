@@ -16,7 +16,7 @@
 //! `A2C` except `num_envs` 16 (the chapter), `ent_coef` 0.01 (the paper's
 //! entropy bonus; SB3's default is 0) and `learning_rate` 1e-3.
 
-use crate::agent::{load_progress, save_progress, Agent, PolicyAction};
+use crate::agent::{load_checkpoint, save_checkpoint, Agent, PolicyAction};
 use crate::config::{out_of_range, Hyperparameter, Hyperparameters};
 use crate::error::{Result, RlError};
 use crate::report::Reporter;
@@ -260,19 +260,20 @@ impl Agent for A2c {
     }
 
     fn save(&self, path: &Path) -> Result<()> {
-        drl_nn::checkpoint::save_with_optimizer(path, &self.net.store, self.optimizer.as_ref())?;
-        save_progress(path, self.global_step, self.collector.episodes)
+        save_checkpoint(
+            path,
+            &self.net.store,
+            Some(self.optimizer.as_ref()),
+            self.global_step,
+            self.collector.episodes,
+        )
     }
 
     /// Restores the networks, optimizer and step count; the envs restart
     /// from fresh episodes.
     fn load(&mut self, path: &Path) -> Result<()> {
-        drl_nn::checkpoint::load_with_optimizer(
-            path,
-            &mut self.net.store,
-            self.optimizer.as_mut(),
-        )?;
-        let (step, episodes) = load_progress(path)?;
+        let (step, episodes) =
+            load_checkpoint(path, &mut self.net.store, Some(self.optimizer.as_mut()))?;
         self.global_step = step;
         self.collector.episodes = episodes;
         self.collector.acting.invalidate();

@@ -66,40 +66,55 @@ pub trait Agent {
     }
 }
 
-/// Where an agent's step counters live beside its checkpoint `path`.
-fn progress_path(path: &Path) -> std::path::PathBuf {
-    path.with_extension("progress")
-}
+const GLOBAL_STEP_KEY: &str = "drl.global_step";
+const EPISODES_KEY: &str = "drl.episodes";
 
-/// Writes the counters a resumed run needs (`global_step`, `episodes`)
-/// beside a checkpoint, atomically.
-pub fn save_progress(path: &Path, global_step: u64, episodes: u64) -> Result<()> {
-    let text = format!("global_step = {global_step}\nepisodes = {episodes}\n");
-    drl_nn::checkpoint::write_atomic(&progress_path(path), text.as_bytes())?;
+/// Writes an agent's checkpoint: the parameters of `store`, the optimizer's
+/// state if there is one, and the run's counters (`global_step`, `episodes`)
+/// in the safetensors header — one file, written atomically, so weights and
+/// counters can never come from different moments.
+pub fn save_checkpoint<S: drl_autograd::Scalar>(
+    path: &Path,
+    store: &drl_nn::ParamStore<S>,
+    optimizer: Option<&dyn drl_nn::Optimizer<S>>,
+    global_step: u64,
+    episodes: u64,
+) -> Result<()> {
+    let counters = [
+        (GLOBAL_STEP_KEY, global_step.to_string()),
+        (EPISODES_KEY, episodes.to_string()),
+    ];
+    drl_nn::checkpoint::save_with_metadata(path, store, optimizer, &counters)?;
     Ok(())
 }
 
-/// Reads what [`save_progress`] wrote: `(global_step, episodes)`.
-pub fn load_progress(path: &Path) -> Result<(u64, u64)> {
-    let file = progress_path(path);
-    let text = std::fs::read_to_string(&file).map_err(|source| drl_nn::Error::Io {
-        path: file.clone(),
-        source,
-    })?;
-    let field = |key: &str| -> Result<u64> {
-        text.lines()
-            .find_map(|l| {
-                l.strip_prefix(key)
-                    .and_then(|r| r.trim().strip_prefix('='))
-                    .map(|v| v.trim().parse::<u64>())
-            })
-            .and_then(|v| v.ok())
+/// Reads what [`save_checkpoint`] wrote into `store` (and `optimizer`) and
+/// returns `(global_step, episodes)`. Nothing changes unless the whole file
+/// checks out.
+pub fn load_checkpoint<S: drl_autograd::Scalar>(
+    path: &Path,
+    store: &mut drl_nn::ParamStore<S>,
+    optimizer: Option<&mut dyn drl_nn::Optimizer<S>>,
+) -> Result<(u64, u64)> {
+    let metadata = drl_nn::checkpoint::read_metadata(path)?;
+    let counter = |key: &str| -> Result<u64> {
+        metadata
+            .get(key)
+            .and_then(|v| v.parse().ok())
             .ok_or_else(|| crate::RlError::Config {
                 key: key.to_string(),
-                message: format!("missing or unreadable in {}", file.display()),
+                message: format!(
+                    "missing or unreadable in the header of {}: not a drl training checkpoint",
+                    path.display()
+                ),
             })
     };
-    Ok((field("global_step")?, field("episodes")?))
+    let counters = (counter(GLOBAL_STEP_KEY)?, counter(EPISODES_KEY)?);
+    match optimizer {
+        Some(opt) => drl_nn::checkpoint::load_with_optimizer(path, store, opt)?,
+        None => drl_nn::checkpoint::load(path, store)?,
+    }
+    Ok(counters)
 }
 
 /// Runs `episodes` episodes of the agent's greedy policy on a fresh copy of
@@ -124,4 +139,42 @@ pub fn evaluate(agent: &mut dyn Agent, episodes: usize, seed: u64) -> Result<Vec
         results.push((ret, len));
     }
     Ok(results)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use drl_autograd::Tensor;
+    use drl_nn::ParamStore;
+
+    fn store(v: f32) -> ParamStore<f32> {
+        let mut s = ParamStore::new();
+        s.add("w", Tensor::from_vec(&[2], vec![v, -v]).unwrap())
+            .unwrap();
+        s
+    }
+
+    #[test]
+    fn counters_travel_in_the_checkpoint_itself() {
+        let dir = std::env::temp_dir().join(format!("drl-agent-ckpt-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("checkpoint.safetensors");
+        save_checkpoint(&path, &store(1.5), None, 1234, 56).unwrap();
+        let mut loaded = store(0.0);
+        assert_eq!(
+            load_checkpoint(&path, &mut loaded, None).unwrap(),
+            (1234, 56)
+        );
+        assert_eq!(loaded.get("w").unwrap().value().data(), &[1.5, -1.5]);
+
+        // Plain weights without a run's counters are refused, untouched.
+        drl_nn::checkpoint::save(&path, &store(9.0)).unwrap();
+        let mut kept = store(2.0);
+        assert!(matches!(
+            load_checkpoint(&path, &mut kept, None),
+            Err(crate::RlError::Config { .. })
+        ));
+        assert_eq!(kept.get("w").unwrap().value().data(), &[2.0, -2.0]);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

@@ -17,7 +17,7 @@
 //! `exploration_fraction` of training. The defaults are rl-zoo's tuned
 //! CartPole-v1 settings for SB3's DQN; the names are SB3's.
 
-use crate::agent::{load_progress, save_progress, Agent, PolicyAction};
+use crate::agent::{load_checkpoint, save_checkpoint, Agent, PolicyAction};
 use crate::buffers::{
     annealed_beta, Batch, PrioritizedReplayBuffer, PrioritySettings, ReplayBuffer,
 };
@@ -549,17 +549,22 @@ impl Agent for Dqn {
     }
 
     fn save(&self, path: &Path) -> Result<()> {
-        drl_nn::checkpoint::save_with_optimizer(path, &self.online, &self.optimizer)?;
-        save_progress(path, self.global_step, self.episodes)
+        save_checkpoint(
+            path,
+            &self.online,
+            Some(&self.optimizer),
+            self.global_step,
+            self.episodes,
+        )
     }
 
     /// Restores the online net and optimizer; the target net restarts as a
     /// copy of the online one and the replay buffer refills from scratch.
     fn load(&mut self, path: &Path) -> Result<()> {
-        drl_nn::checkpoint::load_with_optimizer(path, &mut self.online, &mut self.optimizer)?;
+        let (step, episodes) = load_checkpoint(path, &mut self.online, Some(&mut self.optimizer))?;
         self.target.copy_from(&self.online)?;
         self.act_mark = None;
-        let (step, episodes) = load_progress(path)?;
+
         self.global_step = step;
         self.episodes = episodes;
         Ok(())

@@ -34,7 +34,7 @@
 //! γ 0.99, λ 0.95, ent_coef 0.01), each also noted on its field; with them
 //! CartPole-v1 reaches greedy returns of 460–485 at 100,000 steps (seeds 1–5).
 
-use crate::agent::{load_progress, save_progress, Agent, PolicyAction};
+use crate::agent::{load_checkpoint, save_checkpoint, Agent, PolicyAction};
 use crate::config::{out_of_range, Hyperparameter, Hyperparameters};
 use crate::error::{Result, RlError};
 use crate::report::Reporter;
@@ -502,15 +502,20 @@ impl Agent for Ppo {
     }
 
     fn save(&self, path: &Path) -> Result<()> {
-        drl_nn::checkpoint::save_with_optimizer(path, &self.net.store, &self.optimizer)?;
-        save_progress(path, self.global_step, self.collector.episodes)
+        save_checkpoint(
+            path,
+            &self.net.store,
+            Some(&self.optimizer),
+            self.global_step,
+            self.collector.episodes,
+        )
     }
 
     /// Restores the networks, optimizer and step count; the envs restart
     /// from fresh episodes.
     fn load(&mut self, path: &Path) -> Result<()> {
-        drl_nn::checkpoint::load_with_optimizer(path, &mut self.net.store, &mut self.optimizer)?;
-        let (step, episodes) = load_progress(path)?;
+        let (step, episodes) =
+            load_checkpoint(path, &mut self.net.store, Some(&mut self.optimizer))?;
         self.global_step = step;
         self.iteration = step / self.config.batch_size() as u64;
         self.collector.episodes = episodes;

@@ -21,7 +21,7 @@
 //! 0. Policies are categorical (discrete actions) or diagonal Gaussian with
 //! a state-independent log-std (box actions, clipped at the env). Adam.
 
-use crate::agent::{load_progress, save_progress, Agent, PolicyAction};
+use crate::agent::{load_checkpoint, save_checkpoint, Agent, PolicyAction};
 use crate::config::{out_of_range, Hyperparameter, Hyperparameters};
 use crate::error::Result;
 use crate::report::Reporter;
@@ -345,15 +345,20 @@ impl Agent for Reinforce {
     }
 
     fn save(&self, path: &Path) -> Result<()> {
-        drl_nn::checkpoint::save_with_optimizer(path, &self.net.store, &self.optimizer)?;
-        save_progress(path, self.global_step, self.episodes)
+        save_checkpoint(
+            path,
+            &self.net.store,
+            Some(&self.optimizer),
+            self.global_step,
+            self.episodes,
+        )
     }
 
     /// Restores the networks, optimizer and step count; the episode in
     /// progress is dropped.
     fn load(&mut self, path: &Path) -> Result<()> {
-        drl_nn::checkpoint::load_with_optimizer(path, &mut self.net.store, &mut self.optimizer)?;
-        let (step, episodes) = load_progress(path)?;
+        let (step, episodes) =
+            load_checkpoint(path, &mut self.net.store, Some(&mut self.optimizer))?;
         self.global_step = step;
         self.episodes = episodes;
         self.acting.invalidate();

@@ -14,7 +14,7 @@
 //! Boltzmann with a temperature — exercise 16.1 compares them. Defaults are
 //! the chapter's: α 0.1, γ 0.9, ε 0.1, 1,000 episodes.
 
-use crate::agent::{load_progress, save_progress, Agent, GridPolicy, PolicyAction};
+use crate::agent::{load_checkpoint, save_checkpoint, Agent, GridPolicy, PolicyAction};
 use crate::config::{out_of_range, Hyperparameter, Hyperparameters};
 use crate::error::{Result, RlError};
 use crate::exploration::{ExponentialSchedule, LinearSchedule};
@@ -350,13 +350,11 @@ impl Agent for Tabular {
         )))
     }
     fn save(&self, path: &Path) -> Result<()> {
-        drl_nn::checkpoint::save(path, &self.store()?)?;
-        save_progress(path, self.global_step, self.episodes)
+        save_checkpoint(path, &self.store()?, None, self.global_step, self.episodes)
     }
     fn load(&mut self, path: &Path) -> Result<()> {
         let mut store = self.store()?;
-        drl_nn::checkpoint::load(path, &mut store)?;
-        let (step, episodes) = load_progress(path)?;
+        let (step, episodes) = load_checkpoint(path, &mut store, None)?;
         self.q
             .copy_from_slice(store.iter().next().map(|p| p.value().data()).unwrap_or(&[]));
         self.global_step = step;

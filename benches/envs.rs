@@ -22,6 +22,7 @@ use drl::envs::{make, registry, Action, Env, Space, VecAction, VecEnv};
 enum Actions {
     Discrete(Vec<usize>),
     Continuous { values: Vec<f32>, width: usize },
+    MultiDiscrete { values: Vec<usize>, width: usize },
 }
 
 impl Actions {
@@ -42,9 +43,16 @@ impl Actions {
                     .collect(),
                 width: low.len(),
             },
-            Space::MultiDiscrete { .. } => {
-                unimplemented!("no registered env has a multi-discrete action space")
-            }
+            Space::MultiDiscrete { nvec } => Actions::MultiDiscrete {
+                values: (0..count)
+                    .flat_map(|_| {
+                        nvec.iter()
+                            .map(|&n| rng.below(n as u64) as usize)
+                            .collect::<Vec<_>>()
+                    })
+                    .collect(),
+                width: nvec.len(),
+            },
         }
     }
 
@@ -53,6 +61,9 @@ impl Actions {
             Actions::Discrete(a) => Action::Discrete(a[i]),
             Actions::Continuous { values, width } => {
                 Action::Continuous(&values[i * width..(i + 1) * width])
+            }
+            Actions::MultiDiscrete { values, width } => {
+                Action::MultiDiscrete(&values[i * width..(i + 1) * width])
             }
         }
     }
@@ -63,6 +74,9 @@ impl Actions {
             Actions::Discrete(a) => VecAction::Discrete(&a[batch * n..(batch + 1) * n]),
             Actions::Continuous { values, width } => {
                 VecAction::Continuous(&values[batch * n * width..(batch + 1) * n * width])
+            }
+            Actions::MultiDiscrete { values, width } => {
+                VecAction::MultiDiscrete(&values[batch * n * width..(batch + 1) * n * width])
             }
         }
     }

@@ -10,6 +10,7 @@
 //!   and the policy map of a tabular agent on the grid world.
 //! * [`draw`]: pictures of env states, and GIF animations of episodes.
 //! * [`stats`]: means, standard deviations and moving averages.
+//! * [`bench_cases`]: the timed network steps, shared by `benches/nn.rs` and `drl bench`.
 
 #![warn(missing_docs)]
 
@@ -18,6 +19,7 @@ pub use drl_envs as envs;
 pub use drl_nn as nn;
 pub use drl_rl as rl;
 
+pub mod bench_cases;
 pub mod draw;
 pub mod plots;
 pub mod run_dir;

@@ -5,9 +5,9 @@
 //! `bench_torch.py`, for comparison in docs/benchmarks.md).
 
 use super::{names, BenchCaseArgs, CliError, LearningArgs};
-use drl::autograd::{Tape, Tensor};
+use drl::bench_cases::{self, mlp, DdqnUpdate, GreedyAct, TrainStep};
 use drl::envs::{Action, VecAction, VecEnv};
-use drl::nn::{init, Activation, Adam, Bound, Cnn, Mlp, Optimizer, ParamStore, Sequential};
+use drl::nn::{init, Activation, Cnn, ParamStore};
 use drl::stats::{self, Summary};
 use serde::Serialize;
 use std::hint::black_box;
@@ -60,147 +60,8 @@ fn measure(case: &str, per_call: u64, mut f: impl FnMut()) -> Measurement {
     }
 }
 
-/// Deterministic values in [−1, 1).
-fn filled(dims: &[usize], seed: u64) -> Result<Tensor<f32>, CliError> {
-    let n: usize = dims.iter().product();
-    let mut rng = init::rng(seed);
-    Tensor::from_vec(
-        dims,
-        (0..n)
-            .map(|_| 2.0 * init::uniform01(&mut rng) as f32 - 1.0)
-            .collect(),
-    )
-    .map_err(|e| CliError::failed(format!("bench setup: {e}")))
-}
-
 fn nn_err(e: drl::nn::Error) -> CliError {
     CliError::failed(format!("bench: {e}"))
-}
-
-/// One supervised step: reset, bind, forward, MSE, backward, accumulate, Adam.
-struct TrainStep {
-    store: ParamStore<f32>,
-    net: Sequential,
-    opt: Adam<f32>,
-    tape: Tape<f32>,
-    bound: Bound,
-    x: Tensor<f32>,
-    y: Tensor<f32>,
-}
-
-impl TrainStep {
-    fn new(
-        build: impl FnOnce(&mut ParamStore<f32>) -> drl::nn::Result<Sequential>,
-        x: Tensor<f32>,
-        y: Tensor<f32>,
-    ) -> Result<TrainStep, CliError> {
-        let mut store = ParamStore::new();
-        let net = build(&mut store).map_err(nn_err)?;
-        Ok(TrainStep {
-            store,
-            net,
-            opt: Adam::new(1e-3),
-            tape: Tape::new(),
-            bound: Bound::new(),
-            x,
-            y,
-        })
-    }
-
-    fn run(&mut self) -> drl::nn::Result<()> {
-        self.tape.reset();
-        self.store.bind_into(&mut self.tape, &mut self.bound);
-        let x = self.tape.input(&self.x);
-        let y = self.tape.input(&self.y);
-        let out = self.net.forward(&mut self.tape, &self.bound, x)?;
-        let loss = self.tape.mse_loss(out, y)?;
-        self.tape.backward(loss)?;
-        self.store.zero_grad();
-        self.store.accumulate_grads(&self.tape, &self.bound)?;
-        self.opt.step(&mut self.store)?;
-        Ok(())
-    }
-}
-
-/// CleanRL's Double-DQN update on 4→128→64→2 relu nets: a* = argmax
-/// online(s′), y = r + γ(1−d)·target(s′)[a*], Huber(online(s)[a], y),
-/// backward, Adam.
-struct DdqnUpdate {
-    net: Sequential,
-    online: ParamStore<f32>,
-    target: ParamStore<f32>,
-    opt: Adam<f32>,
-    tape: Tape<f32>,
-    act: Tape<f32>,
-    bound: Bound,
-    obs: Tensor<f32>,
-    next_obs: Tensor<f32>,
-    actions: Vec<usize>,
-    rewards: Vec<f32>,
-    dones: Vec<f32>,
-    a_star: Vec<usize>,
-    y: Tensor<f32>,
-}
-
-impl DdqnUpdate {
-    fn new(batch: usize) -> Result<DdqnUpdate, CliError> {
-        let spec = Mlp::new(&[4, 128, 64, 2], Activation::Relu);
-        let (mut online, mut target) = (ParamStore::new(), ParamStore::new());
-        let net = spec
-            .build(&mut online, "", &mut init::rng(0))
-            .map_err(nn_err)?;
-        spec.build(&mut target, "", &mut init::rng(1))
-            .map_err(nn_err)?;
-        target.copy_from(&online).map_err(nn_err)?;
-        let u = filled(&[batch, 3], 9)?;
-        Ok(DdqnUpdate {
-            net,
-            online,
-            target,
-            opt: Adam::new(1e-3),
-            tape: Tape::new(),
-            act: Tape::inference(),
-            bound: Bound::new(),
-            obs: filled(&[batch, 4], 6)?,
-            next_obs: filled(&[batch, 4], 7)?,
-            actions: u.data().chunks(3).map(|r| (r[0] > 0.0) as usize).collect(),
-            rewards: u.data().chunks(3).map(|r| r[1]).collect(),
-            dones: u.data().chunks(3).map(|r| f32::from(r[2] > 0.9)).collect(),
-            a_star: Vec::new(),
-            y: Tensor::zeros(&[batch, 1]).map_err(|e| CliError::failed(e.to_string()))?,
-        })
-    }
-
-    fn run(&mut self) -> drl::nn::Result<()> {
-        let gamma = 0.99f32;
-        let (act, bound, net) = (&mut self.act, &mut self.bound, &self.net);
-        act.reset();
-        self.online.bind_into(act, bound);
-        let nx = act.input(&self.next_obs);
-        let q = net.forward(act, bound, nx)?;
-        act.argmax_into(q, 1, &mut self.a_star)?;
-        act.reset();
-        self.target.bind_into(act, bound);
-        let nx = act.input(&self.next_obs);
-        let q = net.forward(act, bound, nx)?;
-        let q_next = act.value(q)?.data();
-        for (i, y) in self.y.data_mut().iter_mut().enumerate() {
-            *y = self.rewards[i] + gamma * (1.0 - self.dones[i]) * q_next[i * 2 + self.a_star[i]];
-        }
-        let tape = &mut self.tape;
-        tape.reset();
-        self.online.bind_into(tape, bound);
-        let x = tape.input(&self.obs);
-        let q = net.forward(tape, bound, x)?;
-        let qa = tape.gather(q, 1, &self.actions)?;
-        let y = tape.input(&self.y);
-        let loss = tape.smooth_l1_loss(qa, y, 1.0)?;
-        tape.backward(loss)?;
-        self.online.zero_grad();
-        self.online.accumulate_grads(tape, bound)?;
-        self.opt.step(&mut self.online)?;
-        Ok(())
-    }
 }
 
 /// Runs `step` once to surface errors, then times it.
@@ -223,26 +84,17 @@ fn timed(
 
 type Case = (&'static str, fn() -> Result<Measurement, CliError>);
 
-fn mlp(
-    sizes: &'static [usize],
-    act: Activation,
-) -> impl FnOnce(&mut ParamStore<f32>) -> drl::nn::Result<Sequential> {
-    move |s| Mlp::new(sizes, act).build(s, "", &mut init::rng(0))
+/// A bench input, with setup errors reported like the cases' own.
+fn filled(dims: &[usize], seed: u64) -> Result<drl::autograd::Tensor<f32>, CliError> {
+    bench_cases::filled(dims, seed).map_err(nn_err)
 }
 
 const OPS: [Case; 6] = [
     ("mlp_small_act", || {
-        let mut store = ParamStore::new();
-        let net = mlp(&[4, 64, 64, 2], Activation::Tanh)(&mut store).map_err(nn_err)?;
-        let (mut tape, mut bound, mut argmax) = (Tape::inference(), Bound::new(), Vec::new());
-        let x = filled(&[1, 4], 1)?;
+        let mut act = GreedyAct::new(mlp(&[4, 64, 64, 2], Activation::Tanh), filled(&[1, 4], 1)?)
+            .map_err(nn_err)?;
         timed("mlp_small_act", || {
-            tape.reset();
-            store.bind_into(&mut tape, &mut bound);
-            let xv = tape.input(black_box(&x));
-            let q = net.forward(&mut tape, &bound, xv)?;
-            tape.argmax_into(q, 1, &mut argmax)?;
-            black_box(argmax[0]);
+            black_box(act.run()?);
             Ok(())
         })
     }),
@@ -251,7 +103,8 @@ const OPS: [Case; 6] = [
             mlp(&[4, 64, 64, 2], Activation::Tanh),
             filled(&[64, 4], 2)?,
             filled(&[64, 2], 3)?,
-        )?;
+        )
+        .map_err(nn_err)?;
         timed("mlp_small_train", || step.run())
     }),
     ("mlp_large_train", || {
@@ -259,11 +112,12 @@ const OPS: [Case; 6] = [
             mlp(&[8, 256, 256, 4], Activation::Relu),
             filled(&[256, 8], 4)?,
             filled(&[256, 4], 5)?,
-        )?;
+        )
+        .map_err(nn_err)?;
         timed("mlp_large_train", || step.run())
     }),
     ("dqn_update", || {
-        let mut update = DdqnUpdate::new(64)?;
+        let mut update = DdqnUpdate::new(64).map_err(nn_err)?;
         timed("dqn_update", || update.run())
     }),
     ("minatar_cnn_train", || {
@@ -272,7 +126,8 @@ const OPS: [Case; 6] = [
                 .head(6)
                 .build(s, "", &mut init::rng(0))
         };
-        let mut step = TrainStep::new(build, filled(&[32, 4, 10, 10], 10)?, filled(&[32, 6], 11)?)?;
+        let mut step = TrainStep::new(build, filled(&[32, 4, 10, 10], 10)?, filled(&[32, 6], 11)?)
+            .map_err(nn_err)?;
         timed("minatar_cnn_train", || step.run())
     }),
     ("nature_cnn_train", || {
@@ -281,7 +136,8 @@ const OPS: [Case; 6] = [
                 .head(6)
                 .build(s, "", &mut init::rng(0))
         };
-        let mut step = TrainStep::new(build, filled(&[32, 4, 84, 84], 13)?, filled(&[32, 6], 14)?)?;
+        let mut step = TrainStep::new(build, filled(&[32, 4, 84, 84], 13)?, filled(&[32, 6], 14)?)
+            .map_err(nn_err)?;
         timed("nature_cnn_train", || step.run())
     }),
 ];

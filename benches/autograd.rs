@@ -48,6 +48,76 @@ fn matmul(c: &mut Criterion) {
     group.finish();
 }
 
+/// The three products of the MinAtar network's hidden layer (batch 32,
+/// 1024 → 128): forward X·Wᵀ, input gradient dY·W, weight gradient dYᵀ·X.
+/// Each is 4.2 M multiply-adds; together they are a third of the MinAtar
+/// update (case v of benches/nn.rs). `forward_t_w_xt` is the forward
+/// product computed transposed (Yᵀ = W·Xᵀ), which faer runs faster: a lead
+/// for later work on the layer's forward.
+fn minatar_hidden_layer_products(c: &mut Criterion) {
+    let mut group = c.benchmark_group("minatar_hidden_products");
+    let (rows, fan_in, fan_out) = (32usize, 1024usize, 128usize);
+    let (x, w, gy) = (
+        filled(&[rows, fan_in], 1),
+        filled(&[fan_out, fan_in], 2),
+        filled(&[rows, fan_out], 3),
+    );
+    let mut y = vec![0f32; rows * fan_out];
+    let mut gx = vec![0f32; rows * fan_in];
+    let mut gw = vec![0f32; fan_out * fan_in];
+    let mut run = |name: &str,
+                   out: &mut [f32],
+                   out_dims: (usize, usize),
+                   l: MatRef<'_, f32>,
+                   r: MatRef<'_, f32>| {
+        group.bench_function(name, |bench| {
+            bench.iter(|| {
+                f32::gemm(
+                    MatMut {
+                        data: &mut *out,
+                        rows: out_dims.0,
+                        cols: out_dims.1,
+                    },
+                    l,
+                    r,
+                    false,
+                );
+                black_box(&*out);
+            })
+        });
+    };
+    run(
+        "forward_x_wt",
+        &mut y,
+        (rows, fan_out),
+        MatRef::new(x.data(), rows, fan_in, false),
+        MatRef::new(w.data(), fan_out, fan_in, true),
+    );
+    let mut yt = vec![0f32; rows * fan_out];
+    run(
+        "forward_t_w_xt",
+        &mut yt,
+        (fan_out, rows),
+        MatRef::new(w.data(), fan_out, fan_in, false),
+        MatRef::new(x.data(), rows, fan_in, true),
+    );
+    run(
+        "input_grad_gy_w",
+        &mut gx,
+        (rows, fan_in),
+        MatRef::new(gy.data(), rows, fan_out, false),
+        MatRef::new(w.data(), fan_out, fan_in, false),
+    );
+    run(
+        "weight_grad_gyt_x",
+        &mut gw,
+        (fan_out, fan_in),
+        MatRef::new(gy.data(), rows, fan_out, true),
+        MatRef::new(x.data(), rows, fan_in, false),
+    );
+    group.finish();
+}
+
 /// Sequential against two-thread faer products, to place `PARALLEL_MIN_FLOPS`.
 fn matmul_parallel_threshold(c: &mut Criterion) {
     let mut group = c.benchmark_group("matmul_parallel_threshold");
@@ -207,6 +277,7 @@ criterion_group!(
     benches,
     matmul,
     matmul_parallel_threshold,
+    minatar_hidden_layer_products,
     mlp,
     conv,
     per_op_overhead

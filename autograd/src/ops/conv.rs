@@ -137,16 +137,20 @@ impl Runs {
 
     #[inline(always)]
     fn gather_runs<S: Scalar>(&self, cols: &mut [S], x: &[S]) {
+        let count = self.count;
         for m in 0..self.images {
-            let dst = cols[self.cols + m * self.cols_image_stride..].chunks_mut(self.cols_stride);
-            let src = x[self.input + m * self.image_len..].chunks(self.input_stride);
-            for (d, s) in dst.zip(src).take(self.runs) {
-                let d = &mut d[..self.count];
+            let (cols_m, x_m) = (
+                self.cols + m * self.cols_image_stride,
+                self.input + m * self.image_len,
+            );
+            for r in 0..self.runs {
+                let (d, s) = (cols_m + r * self.cols_stride, x_m + r * self.input_stride);
+                let dst = &mut cols[d..d + count];
                 if self.step == 1 {
-                    copy_run(d, &s[..self.count]);
+                    copy_run(dst, &x[s..s + count]);
                 } else {
-                    for (k, d) in d.iter_mut().enumerate() {
-                        *d = s[k * self.step];
+                    for (k, d) in dst.iter_mut().enumerate() {
+                        *d = x[s + k * self.step];
                     }
                 }
             }
@@ -177,8 +181,11 @@ fn copy_run<S: Scalar>(dst: &mut [S], src: &[S]) {
     for (d, s) in (&mut d).zip(&mut s) {
         d.copy_from_slice(s);
     }
-    for (d, &s) in d.into_remainder().iter_mut().zip(s.remainder()) {
-        *d = s;
+    // LLVM turns a copy of the rest into a call to memcpy: skip the call
+    // when nothing is left (the common case of runs of a multiple of 8).
+    let rest = d.into_remainder();
+    if !rest.is_empty() {
+        rest.copy_from_slice(&s.remainder()[..rest.len()]);
     }
 }
 
@@ -253,7 +260,7 @@ pub(crate) fn conv2d_backward<S: Scalar>(
     if let Some(b) = b.filter(|&b| ctx.wants(b)) {
         let gb = ctx.grad(b);
         for (k, plane) in gy.chunks_exact(pos).enumerate() {
-            gb[k % g.o] += plane.iter().copied().sum::<S>();
+            gb[k % g.o] += super::reduce::sum_contiguous(plane);
         }
     }
     if want_dx {

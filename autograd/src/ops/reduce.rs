@@ -18,7 +18,7 @@ fn at(a: Axes, o: usize, j: usize, i: usize) -> usize {
 /// the compiler vectorizes (a single running sum cannot be, since float
 /// addition is not associative); the order of additions is therefore not
 /// left to right.
-fn sum_contiguous<S: Scalar>(x: &[S]) -> S {
+pub(crate) fn sum_contiguous<S: Scalar>(x: &[S]) -> S {
     let mut lanes = [S::ZERO; 8];
     let chunks = x.chunks_exact(8);
     let tail = chunks.remainder();

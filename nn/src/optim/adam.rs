@@ -16,7 +16,15 @@ use drl_autograd::Scalar;
 ///   parameter itself: p ← p·(1 − lr·λ).
 /// * m ← m + (1 − β₁)(g − m)  (`exp_avg.lerp_(g, 1 − β₁)`)
 /// * v ← β₂·v + (1 − β₂)·g²  (`exp_avg_sq`)
-/// * p ← p − (lr / (1 − β₁ᵗ)) · m / (√v / √(1 − β₂ᵗ) + ε)
+/// * p ← p − (lr / (1 − β₁ᵗ)) · m / (√v / √(1 − β₂ᵗ) + ε), computed as
+///   p − (lr·√(1 − β₂ᵗ) / (1 − β₁ᵗ)) · m / (√v + ε·√(1 − β₂ᵗ)) (the same
+///   value, within rounding, with one division per element instead of two)
+///
+/// These are PyTorch's update rules, not its bits: PyTorch's CPU kernels
+/// compute the lerp and `addcmul` with fused multiply-adds, so no plain
+/// rounding of the formulas above reproduces its last bits (checked against
+/// torch 2.15). The float64 trajectories of `tests/data/fixtures/optim.json`
+/// are matched to 1e-8 relative over 15 steps.
 ///
 /// Defaults are PyTorch's: lr 1e-3, β = (0.9, 0.999), ε = 1e-8, λ = 0 for
 /// Adam and 0.01 for AdamW. CleanRL's PPO uses `Adam::new(2.5e-4).eps(1e-5)`.
@@ -104,8 +112,11 @@ impl<S: Scalar> Optimizer<S> for Adam<S> {
         let t = self.step as f64;
         let bias_correction1 = 1.0 - self.beta1.powf(t);
         let bias_correction2 = 1.0 - self.beta2.powf(t);
-        let step_size = S::from_f64(self.lr / bias_correction1);
-        let bc2_sqrt = S::from_f64(bias_correction2.sqrt());
+        // m/(√v/√bc₂ + ε) = √bc₂·m/(√v + ε·√bc₂): one division per element
+        // instead of two (the divider bounds this loop).
+        let bc2_sqrt = bias_correction2.sqrt();
+        let step_size = S::from_f64(self.lr / bias_correction1 * bc2_sqrt);
+        let eps = S::from_f64(self.eps * bc2_sqrt);
         let (b1w, b2, b2w) = (
             S::from_f64(1.0 - self.beta1),
             S::from_f64(self.beta2),
@@ -115,10 +126,9 @@ impl<S: Scalar> Optimizer<S> for Adam<S> {
             b1w,
             b2,
             b2w,
-            eps: S::from_f64(self.eps),
+            eps,
             wd: S::from_f64(self.weight_decay),
             step_size,
-            bc2_sqrt,
             tiny: super::smallest_normal::<S>(),
         };
         let decay = S::from_f64(1.0 - self.lr * self.weight_decay);
@@ -192,15 +202,17 @@ impl<S: Scalar> Optimizer<S> for Adam<S> {
     }
 }
 
-/// The per-step constants of the Adam update.
+/// The per-step constants of the Adam update, with the second moment's
+/// bias correction folded into the step size and ε.
 struct Consts<S> {
     b1w: S,
     b2: S,
     b2w: S,
+    /// ε·√(1 − β₂ᵗ).
     eps: S,
     wd: S,
+    /// lr·√(1 − β₂ᵗ)/(1 − β₁ᵗ).
     step_size: S,
-    bc2_sqrt: S,
     tiny: S,
 }
 
@@ -265,7 +277,6 @@ fn update<S: Scalar, const COUPLED: bool, const LOW_WEIGHT: bool>(
         let vi = if vi < c.tiny { S::ZERO } else { vi };
         m[i] = mi;
         v[i] = vi;
-        let denom = vi.sqrt() / c.bc2_sqrt + c.eps;
-        value[i] = x + -c.step_size * (mi / denom);
+        value[i] = x - c.step_size * (mi / (vi.sqrt() + c.eps));
     }
 }

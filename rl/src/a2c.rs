@@ -246,8 +246,7 @@ impl A2c {
         ];
         check_finite(metrics[0].1, "a2c loss", self.global_step)?;
         tape.backward(loss)?;
-        self.net.store.zero_grad();
-        self.net.store.accumulate_grads(tape, &self.bound)?;
+        self.net.store.take_grads(tape, &self.bound)?;
         clip_grad_norm(&mut self.net.store, self.config.max_grad_norm)?;
         self.optimizer.step(&mut self.net.store)?;
         self.collector.acting.invalidate();

@@ -225,8 +225,7 @@ impl OneStepActorCritic {
         let loss_value = f64::from(tape.value(loss)?.data()[0]);
         check_finite(loss_value, "actor-critic loss", self.global_step)?;
         tape.backward(loss)?;
-        self.net.store.zero_grad();
-        self.net.store.accumulate_grads(tape, &self.bound)?;
+        self.net.store.take_grads(tape, &self.bound)?;
         if self.config.max_grad_norm > 0.0 {
             clip_grad_norm(&mut self.net.store, self.config.max_grad_norm)?;
         }

@@ -478,8 +478,7 @@ impl Dqn {
             });
         }
         tape.backward(loss)?;
-        self.online.zero_grad();
-        self.online.accumulate_grads(tape, &self.bound)?;
+        self.online.take_grads(tape, &self.bound)?;
         if self.config.max_grad_norm > 0.0 {
             clip_grad_norm(&mut self.online, self.config.max_grad_norm)?;
         }

@@ -477,8 +477,7 @@ impl Critics {
         let value = finite_loss(tape, loss, "critic loss", step)?;
         let mean_q = mean_of(tape, q1)?;
         tape.backward(loss)?;
-        self.store.zero_grad();
-        self.store.accumulate_grads(tape, bound)?;
+        self.store.take_grads(tape, bound)?;
         optimizer.step(&mut self.store)?;
         Ok((value, mean_q))
     }

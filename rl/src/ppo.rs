@@ -428,8 +428,7 @@ impl Ppo {
         ];
         check_finite(out[0], "ppo loss", self.global_step)?;
         tape.backward(parts.loss)?;
-        self.net.store.zero_grad();
-        self.net.store.accumulate_grads(tape, &self.bound)?;
+        self.net.store.take_grads(tape, &self.bound)?;
         clip_grad_norm(&mut self.net.store, self.config.max_grad_norm)?;
         self.optimizer.step(&mut self.net.store)?;
         Ok(out)

@@ -235,8 +235,7 @@ impl Reinforce {
         let loss_value = f64::from(tape.value(loss)?.data()[0]);
         check_finite(loss_value, "reinforce loss", self.global_step)?;
         tape.backward(loss)?;
-        self.net.store.zero_grad();
-        self.net.store.accumulate_grads(tape, &self.bound)?;
+        self.net.store.take_grads(tape, &self.bound)?;
         if self.config.max_grad_norm > 0.0 {
             clip_grad_norm(&mut self.net.store, self.config.max_grad_norm)?;
         }

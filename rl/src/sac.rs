@@ -387,8 +387,7 @@ impl ContinuousLearner for Sac {
             let loss = tape.mean_all(diff)?;
             actor_loss = finite_loss(tape, loss, "actor loss", step)?;
             tape.backward(loss)?;
-            self.actor.zero_grad();
-            self.actor.accumulate_grads(tape, &self.actor_bound)?;
+            self.actor.take_grads(tape, &self.actor_bound)?;
             self.actor_optimizer.step(&mut self.actor)?;
             self.acting.invalidate();
         }

@@ -317,8 +317,7 @@ impl Td3 {
         let loss = tape.neg(mean_q)?;
         let value = finite_loss(tape, loss, "actor loss", step)?;
         tape.backward(loss)?;
-        self.actor.zero_grad();
-        self.actor.accumulate_grads(tape, &self.actor_bound)?;
+        self.actor.take_grads(tape, &self.actor_bound)?;
         self.actor_optimizer.step(&mut self.actor)?;
         self.acting.invalidate();
         Ok(value)

@@ -4,6 +4,7 @@
 use crate::config::Hyperparameter;
 use crate::error::Result;
 use crate::report::Reporter;
+use drl_envs::Env;
 use std::path::Path;
 
 /// An action chosen by a policy, owned.
@@ -151,17 +152,36 @@ fn read_counters(path: &Path) -> Result<(u64, u64)> {
     Ok((counter(GLOBAL_STEP_KEY)?, counter(EPISODES_KEY)?))
 }
 
+/// The longest evaluation episode, in env steps: the 108,000-frame (30
+/// minutes at 60 Hz) cap that Machado et al. (2018) set for Atari. Envs
+/// registered with a time limit end long before it; it keeps an evaluation
+/// of envs without one (the MinAtar games) finite when the policy never
+/// loses.
+pub const EVAL_MAX_STEPS: usize = 108_000;
+
 /// Runs `episodes` episodes of the agent's greedy policy on a fresh copy of
-/// its env, the first reset seeded by `seed`; returns each episode's
-/// (return, length).
+/// its env, the first reset seeded by `seed` (later resets continue the
+/// env's random stream, as in Gymnasium); returns each episode's
+/// (return, length). Episodes are cut at [`EVAL_MAX_STEPS`].
 pub fn evaluate(agent: &mut dyn Agent, episodes: usize, seed: u64) -> Result<Vec<(f64, usize)>> {
     let mut env = drl_envs::make(agent.env_id())?;
+    evaluate_on(agent, env.as_mut(), episodes, seed, EVAL_MAX_STEPS)
+}
+
+/// [`evaluate`] on a given env, each episode cut after `max_steps` steps.
+pub fn evaluate_on(
+    agent: &mut dyn Agent,
+    env: &mut dyn Env,
+    episodes: usize,
+    seed: u64,
+    max_steps: usize,
+) -> Result<Vec<(f64, usize)>> {
     let mut obs = vec![0.0; env.obs_dim()];
     let mut results = Vec::with_capacity(episodes);
     for e in 0..episodes {
         env.reset(if e == 0 { Some(seed) } else { None }, &mut obs)?;
         let (mut ret, mut len) = (0.0, 0);
-        loop {
+        while len < max_steps {
             let action = agent.act(&obs)?;
             let step = env.step(action.as_env_action(), &mut obs)?;
             ret += step.reward;

@@ -47,7 +47,7 @@ pub mod tabular;
 pub mod targets;
 pub mod td3;
 
-pub use agent::{evaluate, Agent, GridPolicy, PolicyAction};
+pub use agent::{evaluate, evaluate_on, Agent, GridPolicy, PolicyAction};
 pub use config::{Hyperparameter, Hyperparameters};
 pub use error::{Result, RlError};
 pub use registry::{algo, algos, AlgoSpec};

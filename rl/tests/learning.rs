@@ -5,7 +5,7 @@ use drl_envs::grid_world::{action_value, value_iteration};
 use drl_envs::GridWorld;
 use drl_rl::dqn::{Dqn, DqnConfig};
 use drl_rl::tabular::{Tabular, TabularConfig, TdRule};
-use drl_rl::{evaluate, Agent, EpisodeLog};
+use drl_rl::{evaluate, evaluate_on, Agent, EpisodeLog};
 
 fn mean(v: &[(f64, usize)]) -> f64 {
     v.iter().map(|e| e.0).sum::<f64>() / v.len() as f64
@@ -72,9 +72,11 @@ fn dqn_balances_cartpole() {
     );
 }
 
-/// An env that pays 1 every step and is only ever cut by a time limit.
+/// An env that pays 1 every step and is only ever cut by a time limit
+/// (never, when `limit` is `None`).
 struct ConstantReward {
     t: usize,
+    limit: Option<usize>,
     obs_space: drl_envs::Space,
     action_space: drl_envs::Space,
 }
@@ -101,7 +103,7 @@ impl drl_envs::Env for ConstantReward {
         Ok(drl_envs::Step {
             reward: 1.0,
             terminated: false,
-            truncated: self.t == 10,
+            truncated: Some(self.t) == self.limit,
         })
     }
     fn observe(&self, obs: &mut [f32]) -> Result<(), drl_envs::EnvError> {
@@ -118,6 +120,7 @@ impl drl_envs::Env for ConstantReward {
 fn dqn_bootstraps_through_truncation() {
     let env = ConstantReward {
         t: 0,
+        limit: Some(10),
         obs_space: drl_envs::Space::bounded(vec![0.0], vec![1.0]),
         action_space: drl_envs::Space::Discrete { n: 2 },
     };
@@ -136,6 +139,27 @@ fn dqn_bootstraps_through_truncation() {
     agent.train(6000, &mut EpisodeLog::default()).unwrap();
     let q = agent.mean_max_q(&[1.0]).unwrap();
     assert!((q - 10.0).abs() < 1.0, "Q = {q}, expected about 10");
+}
+
+/// An env that never ends cannot hang an evaluation: each episode is cut at
+/// the step cap.
+#[test]
+fn evaluation_cuts_endless_episodes_at_the_cap() {
+    let endless = || ConstantReward {
+        t: 0,
+        limit: None,
+        obs_space: drl_envs::Space::bounded(vec![0.0], vec![1.0]),
+        action_space: drl_envs::Space::Discrete { n: 2 },
+    };
+    let mut agent = Dqn::with_env(
+        DqnConfig::default(),
+        Box::new(endless()),
+        "ConstantReward",
+        0,
+    )
+    .unwrap();
+    let results = evaluate_on(&mut agent, &mut endless(), 3, 0, 250).unwrap();
+    assert_eq!(results, vec![(250.0, 250); 3]);
 }
 
 #[test]

@@ -81,12 +81,17 @@ pub fn save_checkpoint<S: drl_autograd::Scalar>(
     global_step: u64,
     episodes: u64,
 ) -> Result<()> {
-    let counters = [
-        (GLOBAL_STEP_KEY, global_step.to_string()),
-        (EPISODES_KEY, episodes.to_string()),
-    ];
+    let counters = counter_metadata(global_step, episodes);
     drl_nn::checkpoint::save_with_metadata(path, store, optimizer, &counters)?;
     Ok(())
+}
+
+/// The run's counters as the checkpoint header's metadata entries.
+fn counter_metadata(global_step: u64, episodes: u64) -> [(&'static str, String); 2] {
+    [
+        (GLOBAL_STEP_KEY, global_step.to_string()),
+        (EPISODES_KEY, episodes.to_string()),
+    ]
 }
 
 /// Reads what [`save_checkpoint`] wrote into `store` (and `optimizer`) and
@@ -115,10 +120,7 @@ pub fn save_checkpoint_parts(
     global_step: u64,
     episodes: u64,
 ) -> Result<()> {
-    let counters = [
-        (GLOBAL_STEP_KEY, global_step.to_string()),
-        (EPISODES_KEY, episodes.to_string()),
-    ];
+    let counters = counter_metadata(global_step, episodes);
     drl_nn::checkpoint::save_parts(path, parts, &counters)?;
     Ok(())
 }

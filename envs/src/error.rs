@@ -76,6 +76,30 @@ pub enum EnvError {
         /// The index of the first env whose spaces differ from env 0's.
         index: usize,
     },
+    /// [`register`](crate::register) was given an id that is built in or
+    /// already registered.
+    AlreadyRegistered {
+        /// The id that is taken.
+        id: String,
+    },
+    /// A NaN or infinite value where only finite ones make sense (e.g. an
+    /// observation batch given to [`VecNormalize`](crate::wrappers::VecNormalize)).
+    NonFinite {
+        /// What the value was part of, e.g. `"observation batch"`.
+        what: &'static str,
+        /// Its index in that slice.
+        index: usize,
+    },
+    /// A slice of the wrong length that is not an observation buffer (a
+    /// batch of rewards, a saved state's vector).
+    WrongLength {
+        /// What the slice is, e.g. `"dones"`.
+        what: &'static str,
+        /// The length wanted.
+        expected: usize,
+        /// The length given.
+        got: usize,
+    },
 }
 
 impl fmt::Display for EnvError {
@@ -116,6 +140,18 @@ impl fmt::Display for EnvError {
             EnvError::MismatchedSpaces { index } => {
                 write!(f, "env {index} of the batch has other spaces than env 0")
             }
+            EnvError::AlreadyRegistered { id } => write!(
+                f,
+                "env id {id:?} is already registered; register the env under another id"
+            ),
+            EnvError::NonFinite { what, index } => {
+                write!(f, "{what} value {index} is not finite (NaN or infinite)")
+            }
+            EnvError::WrongLength {
+                what,
+                expected,
+                got,
+            } => write!(f, "{what} has length {got}, expected {expected}"),
         }
     }
 }

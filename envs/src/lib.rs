@@ -8,6 +8,9 @@
 //!   `MountainCar-v0`, `MountainCarContinuous-v0`, `Acrobot-v1`,
 //!   `GridWorld-5x5`), with the registered time limit; [`registry`] lists
 //!   them.
+//! * [`register`]: add an env of your own under an id at run time;
+//!   [`make`], [`VecEnv::make`] and [`registered`] (built-ins and yours)
+//!   then find it.
 //! * `box2d` (cargo feature `box2d`): `LunarLander-v3` and
 //!   `LunarLanderContinuous-v3` on the `box2d-rs` physics engine.
 //! * [`classic`]: exact ports of Gymnasium's classic-control envs, seeded
@@ -20,7 +23,9 @@
 //!   iteration.
 //! * [`VecEnv`]: N copies stepped together with same-step auto-reset.
 //! * [`wrappers`]: TimeLimit, RecordEpisodeStatistics, NormalizeObservation,
-//!   NormalizeReward, FrameStack, ClipAction, RescaleAction.
+//!   NormalizeReward, FrameStack, ClipAction, RescaleAction; and
+//!   [`VecNormalize`], SB3's observation and reward normalisation for a
+//!   whole `VecEnv` batch with shared statistics.
 //!
 //! ```
 //! use drl_envs::{make, Action};
@@ -52,6 +57,10 @@ pub use env::{Action, Env, StateDtype, Step};
 pub use error::EnvError;
 pub use grid_world::GridWorld;
 pub use minatar::{Game, MinAtar, MinAtarConfig};
-pub use registry::{make, make_unwrapped, make_with, registry, EnvSpec};
+pub use registry::{
+    env_info, make, make_unwrapped, make_with, register, registered, registry, EnvInfo,
+    EnvRegistration, EnvSpec,
+};
 pub use space::Space;
 pub use vec_env::{EpisodeStats, VecAction, VecEnv};
+pub use wrappers::{NormalizeSettings, VecNormalize, VecNormalizeState};

@@ -12,6 +12,11 @@
 //! with Gymnasium (`minatar/gym.py`): `MinAtar/<Game>-v1` on the minimal
 //! action set, `-v0` on all six actions, sticky actions 0.1, ramping on, and
 //! no time limit.
+//!
+//! Users add their own envs at run time with [`register`] (or
+//! [`EnvRegistration`]); every function here then finds them after the
+//! built-ins, and [`registered`] lists both. [`registry`] stays the
+//! built-ins alone, as a `&'static` slice.
 
 use crate::classic::{Acrobot, CartPole, MountainCar, MountainCarContinuous, Pendulum};
 use crate::env::Env;
@@ -19,6 +24,10 @@ use crate::error::EnvError;
 use crate::grid_world::GridWorld;
 use crate::minatar::registered as minatar;
 use crate::wrappers::TimeLimit;
+
+mod user;
+
+pub use user::{register, EnvRegistration};
 
 /// One registered env.
 #[derive(Debug, Clone, Copy)]
@@ -169,23 +178,94 @@ static REGISTRY: &[EnvSpec] = &[
     },
 ];
 
-/// Every registered env, in a fixed order.
+/// Every built-in env, in a fixed order (envs added with [`register`] are
+/// listed by [`registered`]).
 pub fn registry() -> &'static [EnvSpec] {
     REGISTRY
 }
 
-fn spec(id: &str) -> Result<&'static EnvSpec, EnvError> {
-    REGISTRY
-        .iter()
-        .find(|spec| spec.id == id)
-        .ok_or_else(|| EnvError::UnknownEnv {
-            id: id.to_string(),
-            known: REGISTRY.iter().map(|spec| spec.id).collect(),
-        })
+/// The listing of one env, built in or registered at run time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EnvInfo {
+    /// The id [`make`] takes.
+    pub id: &'static str,
+    /// One line saying what the env is.
+    pub description: &'static str,
+    /// The time limit [`make`] applies, if any.
+    pub max_episode_steps: Option<usize>,
+    /// The return at which the task counts as solved, if one is named.
+    pub reward_threshold: Option<f64>,
+    /// Whether the env is one of [`registry`]'s rather than added with
+    /// [`register`].
+    pub builtin: bool,
 }
 
-fn with_time_limit(spec: &EnvSpec, env: Box<dyn Env>) -> Box<dyn Env> {
-    match spec.max_episode_steps {
+impl From<&EnvSpec> for EnvInfo {
+    fn from(spec: &EnvSpec) -> EnvInfo {
+        EnvInfo {
+            id: spec.id,
+            description: spec.description,
+            max_episode_steps: spec.max_episode_steps,
+            reward_threshold: spec.reward_threshold,
+            builtin: true,
+        }
+    }
+}
+
+/// Every env [`make`] knows: the built-ins in [`registry`]'s order, then the
+/// envs added with [`register`] in the order they were added.
+pub fn registered() -> Vec<EnvInfo> {
+    let mut infos: Vec<EnvInfo> = REGISTRY.iter().map(EnvInfo::from).collect();
+    user::with_table(|specs| infos.extend(specs.iter().map(|spec| spec.info)));
+    infos
+}
+
+/// The listing of the env `id`, built in or registered; an unknown id is
+/// [`make`]'s [`EnvError::UnknownEnv`].
+pub fn env_info(id: &str) -> Result<EnvInfo, EnvError> {
+    match find(id)? {
+        Found::Builtin(spec) => Ok(EnvInfo::from(spec)),
+        Found::User(info, _) => Ok(info),
+    }
+}
+
+/// Where an id was found.
+enum Found {
+    Builtin(&'static EnvSpec),
+    User(EnvInfo, std::sync::Arc<user::Factory>),
+}
+
+impl Found {
+    fn max_episode_steps(&self) -> Option<usize> {
+        match self {
+            Found::Builtin(spec) => spec.max_episode_steps,
+            Found::User(info, _) => info.max_episode_steps,
+        }
+    }
+
+    fn build(&self) -> Box<dyn Env> {
+        match self {
+            Found::Builtin(spec) => (spec.constructor)(),
+            Found::User(_, factory) => factory(),
+        }
+    }
+}
+
+fn find(id: &str) -> Result<Found, EnvError> {
+    if let Some(spec) = REGISTRY.iter().find(|spec| spec.id == id) {
+        return Ok(Found::Builtin(spec));
+    }
+    if let Some((info, factory)) = user::find(id) {
+        return Ok(Found::User(info, factory));
+    }
+    Err(EnvError::UnknownEnv {
+        id: id.to_string(),
+        known: registered().iter().map(|info| info.id).collect(),
+    })
+}
+
+fn with_time_limit(max_episode_steps: Option<usize>, env: Box<dyn Env>) -> Box<dyn Env> {
+    match max_episode_steps {
         Some(limit) => Box::new(TimeLimit::new(env, limit)),
         None => env,
     }
@@ -193,8 +273,8 @@ fn with_time_limit(spec: &EnvSpec, env: Box<dyn Env>) -> Box<dyn Env> {
 
 /// The env registered as `id`, with its time limit (`gymnasium.make(id)`).
 pub fn make(id: &str) -> Result<Box<dyn Env>, EnvError> {
-    let spec = spec(id)?;
-    Ok(with_time_limit(spec, (spec.constructor)()))
+    let found = find(id)?;
+    Ok(with_time_limit(found.max_episode_steps(), found.build()))
 }
 
 /// The env registered as `id` built with Gymnasium keyword arguments given
@@ -203,11 +283,14 @@ pub fn make(id: &str) -> Result<Box<dyn Env>, EnvError> {
 /// continuous=True)`. No options is [`make`]; an env that takes none, an
 /// unknown key or a bad value is an [`EnvError::InvalidConfig`].
 pub fn make_with(id: &str, options: &[(&str, &str)]) -> Result<Box<dyn Env>, EnvError> {
-    let spec = spec(id)?;
+    let found = find(id)?;
     if options.is_empty() {
-        return make(id);
+        return Ok(with_time_limit(found.max_episode_steps(), found.build()));
     }
-    Ok(with_time_limit(spec, configured(spec.id, options)?))
+    Ok(with_time_limit(
+        found.max_episode_steps(),
+        configured(id, options)?,
+    ))
 }
 
 /// The bare env `id` with keyword arguments, for the envs that take any.
@@ -238,7 +321,7 @@ fn configured(id: &str, options: &[(&str, &str)]) -> Result<Box<dyn Env>, EnvErr
 
 /// The env registered as `id`, without a time limit (`gymnasium.make(id).unwrapped`).
 pub fn make_unwrapped(id: &str) -> Result<Box<dyn Env>, EnvError> {
-    Ok((spec(id)?.constructor)())
+    Ok(find(id)?.build())
 }
 
 #[cfg(test)]

@@ -16,26 +16,30 @@
 //! `A2C` except `num_envs` 16 (the chapter), `ent_coef` 0.01 (the paper's
 //! entropy bonus; SB3's default is 0) and `learning_rate` 1e-3. On image
 //! observations both nets are the MinAtar CNN ([`crate::networks`]) and
-//! [`make`] starts from [`A2cConfig::minatar`].
+//! the registry starts from the MinAtar preset ([`crate::presets`]).
 
-use crate::agent::{load_checkpoint, save_checkpoint, Agent, PolicyAction};
-use crate::config::{out_of_range, Hyperparameter, Hyperparameters};
-use crate::error::{Result, RlError};
-use crate::report::Reporter;
-use crate::returns::normalize;
-use crate::rollout::{
-    check_finite, Acting, ActionSpec, ActorCritic, Collector, NetSpec, RolloutBuffer,
+use crate::agent::PolicyAction;
+use crate::config::{
+    config_struct, non_negative, positive, to_table, unit_interval, Horizon, OptimizerKind,
 };
+use crate::error::{Result, RlError};
+use crate::learner::{ActionBatch, Context, Learner, Metrics, Normalization, StepBatch};
+use crate::networks::ObsShape;
+use crate::policy::{ActionSpec, ActorCritic, NetSpec, PolicyActing};
+use crate::returns::normalize;
+use crate::rollout::Rollout;
+use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::Tape;
+use drl_envs::Space;
+use drl_nn::checkpoint::{Part, PartMut};
 use drl_nn::init::Rng;
 use drl_nn::{clip_grad_norm, Activation, Adam, Bound, Optimizer, RmsProp};
-use std::path::Path;
 
-crate::config_struct! {
+config_struct! {
     /// Hyperparameters of A2C (SB3's names).
     pub struct A2cConfig {
-        /// Env steps of the whole run (`drl train --steps` sets it; the learning rate anneals over it when asked).
-        total_timesteps: u64 = 200_000,
+        /// Env steps the learning rate anneals over, when asked ("auto": the run's length).
+        total_timesteps: Horizon = Horizon::Auto,
         /// The optimizer's step size.
         learning_rate: f64 = 1e-3,
         /// Anneal the learning rate linearly to 0 over total_timesteps.
@@ -55,7 +59,7 @@ crate::config_struct! {
         /// Global gradient-norm clip (L2).
         max_grad_norm: f64 = 0.5,
         /// "rmsprop" (α 0.99, ε = rms_prop_eps) or "adam".
-        optimizer: String = "rmsprop".to_string(),
+        optimizer: OptimizerKind = OptimizerKind::RmsProp,
         /// RMSprop's ε (added outside the square root).
         rms_prop_eps: f64 = 1e-5,
         /// Normalise the advantages of each update.
@@ -64,93 +68,67 @@ crate::config_struct! {
         net_arch: Vec<usize> = vec![64, 64],
         /// Initial log-std of a Gaussian policy (continuous actions).
         log_std_init: f64 = 0.0,
+        /// Normalise observations by running statistics (SB3's VecNormalize).
+        normalize_obs: bool = false,
+        /// Scale rewards by the running std of the discounted return (SB3's VecNormalize).
+        normalize_reward: bool = false,
     }
 }
 
 impl A2cConfig {
     fn check(&self) -> Result<()> {
-        for (key, v) in [
+        positive(&[
             ("learning_rate", self.learning_rate),
             ("num_envs", self.num_envs as f64),
             ("n_steps", self.n_steps as f64),
             ("max_grad_norm", self.max_grad_norm),
             ("rms_prop_eps", self.rms_prop_eps),
-        ] {
-            if v <= 0.0 {
-                return Err(out_of_range(key, format!("must be positive, got {v}")));
-            }
-        }
-        for (key, v) in [("gamma", self.gamma), ("gae_lambda", self.gae_lambda)] {
-            if !(0.0..=1.0).contains(&v) {
-                return Err(out_of_range(key, format!("must be in [0, 1], got {v}")));
-            }
-        }
-        for (key, v) in [("ent_coef", self.ent_coef), ("vf_coef", self.vf_coef)] {
-            if v < 0.0 {
-                return Err(out_of_range(key, format!("must be ≥ 0, got {v}")));
-            }
-        }
-        if self.optimizer != "rmsprop" && self.optimizer != "adam" {
-            return Err(out_of_range(
-                "optimizer",
-                format!("`{}` is not rmsprop or adam", self.optimizer),
-            ));
-        }
-        Ok(())
+        ])?;
+        unit_interval(&[("gamma", self.gamma), ("gae_lambda", self.gae_lambda)])?;
+        non_negative(&[("ent_coef", self.ent_coef), ("vf_coef", self.vf_coef)])
     }
 }
 
-impl A2cConfig {
-    /// rl-zoo's Atari settings for SB3's A2C (16 envs × 5 steps, RMSprop
-    /// lr 7e-4 with ε 1e-5, `ent_coef` 0.01, `vf_coef` 0.25, gradient clip
-    /// 0.5, γ 0.99) with the MinAtar CNN's 128-unit hidden layer, for the
-    /// MinAtar games.
-    pub fn minatar() -> A2cConfig {
-        A2cConfig {
-            total_timesteps: 5_000_000,
-            learning_rate: 7e-4,
-            num_envs: 16,
-            n_steps: 5,
-            gamma: 0.99,
-            gae_lambda: 1.0,
-            ent_coef: 0.01,
-            vf_coef: 0.25,
-            max_grad_norm: 0.5,
-            optimizer: "rmsprop".to_string(),
-            rms_prop_eps: 1e-5,
-            net_arch: vec![128],
-            ..A2cConfig::default()
-        }
+/// An A2C agent: the shared loop around [`A2cLearner`].
+pub type A2c = Trainer<A2cLearner>;
+
+impl A2c {
+    /// A fresh agent on `env` (discrete or box actions; flat or image observations).
+    pub fn new(config: A2cConfig, env: EnvSource, seed: u64) -> Result<A2c> {
+        let (obs_space, action_space) = env.spaces()?;
+        let learner = A2cLearner::new(config, &obs_space, &action_space, env.id(), seed)?;
+        Trainer::with_learner(learner, env, seed)
     }
 }
 
-/// An A2C agent on N copies of one env.
-pub struct A2c {
+/// The networks, rollout and update of A2C.
+pub struct A2cLearner {
     config: A2cConfig,
-    env_id: String,
     net: ActorCritic,
     optimizer: Box<dyn Optimizer<f32>>,
-    collector: Collector,
-    buffer: RolloutBuffer,
+    rollout: Rollout,
     rng: Rng,
-    global_step: u64,
+    greedy: PolicyActing,
     tape: Tape<f32>,
     bound: Bound,
     index: Vec<usize>,
-    next_value: Vec<f32>,
-    greedy: Acting,
 }
 
-impl A2c {
-    /// A fresh agent for `env_id` (discrete or box actions, flat observations).
-    pub fn new(config: A2cConfig, env_id: &str, seed: u64) -> Result<A2c> {
+impl A2cLearner {
+    /// The actor and critic for `obs_space` and `action_space` (discrete or
+    /// a box) of the env `env_id`.
+    pub fn new(
+        config: A2cConfig,
+        obs_space: &Space,
+        action_space: &Space,
+        env_id: &str,
+        seed: u64,
+    ) -> Result<A2cLearner> {
         config.check()?;
-        let collector = Collector::new(env_id, config.num_envs, seed)?;
-        let spec = ActionSpec::from_space("a2c", env_id, collector.envs.single_action_space())?;
-        let obs_dim = collector.envs.obs_dim();
+        let spec = ActionSpec::from_space("a2c", env_id, action_space)?;
         let mut rng = drl_nn::init::rng(seed);
         let net = ActorCritic::new(
-            crate::networks::ObsShape::of(collector.envs.single_observation_space()),
+            ObsShape::of(obs_space),
             spec,
             &NetSpec {
                 hidden: config.net_arch.clone(),
@@ -161,60 +139,75 @@ impl A2c {
             },
             &mut rng,
         )?;
-        let optimizer: Box<dyn Optimizer<f32>> = if config.optimizer == "adam" {
-            Box::new(Adam::new(config.learning_rate))
-        } else {
-            Box::new(
+        let optimizer: Box<dyn Optimizer<f32>> = match config.optimizer {
+            OptimizerKind::Adam => Box::new(Adam::new(config.learning_rate)),
+            OptimizerKind::RmsProp => Box::new(
                 RmsProp::new(config.learning_rate)
                     .alpha(0.99)
                     .eps(config.rms_prop_eps),
-            )
+            ),
         };
-        let buffer = RolloutBuffer::new(config.n_steps, config.num_envs, obs_dim, net.spec.width());
-        Ok(A2c {
-            env_id: env_id.to_string(),
+        Ok(A2cLearner {
+            rollout: Rollout::new(&net, config.n_steps, config.num_envs),
             net,
             optimizer,
-            collector,
-            buffer,
             rng,
-            global_step: 0,
+            greedy: PolicyActing::new(),
             tape: Tape::new(),
             bound: Bound::new(),
             index: Vec::new(),
-            next_value: Vec::new(),
-            greedy: Acting::new(),
             config,
         })
     }
+}
 
-    /// One update: collect n_steps from every env, one gradient step.
-    fn update(&mut self, reporter: &mut dyn Reporter) -> Result<()> {
+impl Learner for A2cLearner {
+    fn algo(&self) -> &'static str {
+        "a2c"
+    }
+    fn config(&self) -> Result<toml::Table> {
+        to_table(&self.config)
+    }
+    fn num_envs(&self) -> usize {
+        self.config.num_envs
+    }
+    fn normalization(&self) -> Normalization {
+        Normalization {
+            obs: self.config.normalize_obs,
+            reward: self.config.normalize_reward,
+            gamma: self.config.gamma,
+        }
+    }
+    fn steps_per_cycle(&self) -> u64 {
+        (self.config.num_envs * self.config.n_steps) as u64
+    }
+
+    fn act(&mut self, obs: &[f32], _ctx: &Context, actions: &mut ActionBatch) -> Result<()> {
+        self.rollout.act(&self.net, obs, &mut self.rng, actions)
+    }
+
+    fn observe(&mut self, step: &StepBatch<'_>, _ctx: &Context) -> Result<()> {
+        self.rollout.observe(&self.net, step, self.config.gamma)
+    }
+
+    /// After each rollout of n_steps: one gradient step on
+    /// L = −mean(Â·log π) − c_ent·mean H + c_v·mean (R − V)².
+    fn update(&mut self, ctx: &Context, metrics: &mut Metrics) -> Result<()> {
+        if !self.rollout.full() {
+            return Ok(());
+        }
         let c = &self.config;
         if c.anneal_lr {
-            let frac = 1.0 - self.global_step as f64 / c.total_timesteps.max(1) as f64;
+            // The fraction left at the start of this rollout.
+            let start = ctx.global_step - (c.num_envs * c.n_steps) as u64;
+            let frac = 1.0 - start as f64 / ctx.horizon(c.total_timesteps) as f64;
             self.optimizer.set_lr(frac.max(0.0) * c.learning_rate)?;
         }
-        self.collector.collect(
-            &self.net,
-            &mut self.buffer,
-            c.gamma,
-            &mut self.rng,
-            &mut self.global_step,
-            reporter,
-        )?;
-        self.collector
-            .next_values(&self.net, &mut self.next_value)?;
-        let next_done = self.collector.next_done.clone();
-        let (gamma, lambda) = (self.config.gamma, self.config.gae_lambda);
-        self.buffer
-            .compute_gae(&self.next_value, &next_done, gamma, lambda)?;
+        self.rollout.finish(&self.net, c.gamma, c.gae_lambda)?;
+        let b = &mut self.rollout.buffer;
         if self.config.normalize_advantage {
-            normalize(&mut self.buffer.advantages);
+            normalize(&mut b.advantages);
         }
-
-        // L = −mean(Â·log π) − c_ent·mean H + c_v·mean (R − V)².
-        let b = &self.buffer;
         let m = b.len();
         let tape = &mut self.tape;
         tape.reset();
@@ -222,7 +215,7 @@ impl A2c {
         let obs = tape.leaf(&[m, b.obs_dim], &b.obs, false)?;
         let f = self.net.forward(tape, &self.bound, obs)?;
         let (lp, ent) = ActorCritic::log_prob_entropy(tape, &f.dist, &b.actions, &mut self.index)?;
-        let value = f.value.ok_or(RlError::Config {
+        let value = f.value.ok_or_else(|| RlError::Config {
             key: "critic".into(),
             message: "A2C needs a value network".into(),
         })?;
@@ -238,83 +231,41 @@ impl A2c {
         let loss = tape.add(pg_loss, e_term)?;
         let loss = tape.add(loss, v_term)?;
         let scalar = |v| -> Result<f64> { Ok(f64::from(tape.value(v)?.data()[0])) };
-        let metrics = [
-            ("loss", scalar(loss)?),
-            ("policy_loss", scalar(pg_loss)?),
-            ("value_loss", scalar(v_loss)?),
-            ("entropy", scalar(entropy)?),
-        ];
-        check_finite(metrics[0].1, "a2c loss", self.global_step)?;
+        metrics.push("loss", scalar(loss)?);
+        metrics.push("policy_loss", scalar(pg_loss)?);
+        metrics.push("value_loss", scalar(v_loss)?);
+        metrics.push("entropy", scalar(entropy)?);
         tape.backward(loss)?;
         self.net.store.take_grads(tape, &self.bound)?;
         clip_grad_norm(&mut self.net.store, self.config.max_grad_norm)?;
         self.optimizer.step(&mut self.net.store)?;
-        self.collector.acting.invalidate();
-        self.greedy.invalidate();
-        if self.optimizer.steps() % 100 == 0 {
-            reporter.update(self.global_step, &metrics);
-        }
-        Ok(())
-    }
-}
-
-impl Agent for A2c {
-    fn algo(&self) -> &'static str {
-        "a2c"
-    }
-    fn env_id(&self) -> &str {
-        &self.env_id
-    }
-    fn hyperparameters(&self) -> Vec<Hyperparameter> {
-        self.config.hyperparameters()
-    }
-    fn global_step(&self) -> u64 {
-        self.global_step
-    }
-
-    fn train(&mut self, until_step: u64, reporter: &mut dyn Reporter) -> Result<()> {
-        while self.global_step < until_step && !reporter.should_stop() {
-            self.update(reporter)?;
-        }
-        reporter.progress(self.global_step);
-        Ok(())
-    }
-
-    fn act(&mut self, obs: &[f32]) -> Result<PolicyAction> {
-        crate::ppo::greedy_action(&mut self.greedy, &self.net, obs)
-    }
-
-    fn save(&self, path: &Path) -> Result<()> {
-        save_checkpoint(
-            path,
-            &self.net.store,
-            Some(self.optimizer.as_ref()),
-            self.global_step,
-            self.collector.episodes,
-        )
-    }
-
-    /// Restores the networks, optimizer and step count; the envs restart
-    /// from fresh episodes.
-    fn load(&mut self, path: &Path) -> Result<()> {
-        let (step, episodes) =
-            load_checkpoint(path, &mut self.net.store, Some(self.optimizer.as_mut()))?;
-        self.global_step = step;
-        self.collector.episodes = episodes;
-        self.collector.acting.invalidate();
+        self.rollout.acting.invalidate();
         self.greedy.invalidate();
         Ok(())
     }
-}
 
-/// Builds an A2C agent (for the registry): from [`A2cConfig::minatar`] on
-/// image observations, from the defaults otherwise, then the overrides.
-pub fn make(env_id: &str, seed: u64, overrides: &[(String, String)]) -> Result<Box<dyn Agent>> {
-    let mut config = if crate::networks::observes_images(env_id)? {
-        A2cConfig::minatar()
-    } else {
-        A2cConfig::default()
-    };
-    config.apply(overrides)?;
-    Ok(Box::new(A2c::new(config, env_id, seed)?))
+    fn greedy(&mut self, obs: &[f32]) -> Result<PolicyAction> {
+        self.greedy.greedy(&self.net, obs)
+    }
+
+    fn parts(&self) -> Vec<Part<'_, f32>> {
+        vec![Part {
+            prefix: "",
+            store: &self.net.store,
+            optimizer: Some(self.optimizer.as_ref()),
+        }]
+    }
+
+    fn parts_mut(&mut self) -> Vec<PartMut<'_, f32>> {
+        vec![PartMut {
+            prefix: "",
+            store: &mut self.net.store,
+            optimizer: Some(self.optimizer.as_mut()),
+        }]
+    }
+
+    fn loaded(&mut self, _ctx: &Context) {
+        self.rollout.restart();
+        self.greedy.invalidate();
+    }
 }

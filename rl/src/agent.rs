@@ -1,7 +1,6 @@
 //! The interface every algorithm offers to the command line and to programs
 //! that embed drl: train in chunks, act greedily, save and load.
 
-use crate::config::Hyperparameter;
 use crate::error::Result;
 use crate::report::Reporter;
 use drl_envs::Env;
@@ -41,23 +40,43 @@ pub struct GridPolicy {
     pub goal: (usize, usize),
 }
 
-/// A trainable agent bound to one env.
+/// A trainable agent bound to its envs: what the command line and
+/// programs that embed drl drive. [`crate::Trainer`] implements it for
+/// every algorithm.
 pub trait Agent {
     /// The algorithm's name, as `drl train` takes it.
     fn algo(&self) -> &'static str;
-    /// The env id it trains on.
+    /// The name of the envs it trains on.
     fn env_id(&self) -> &str;
-    /// Its fully resolved hyperparameters.
-    fn hyperparameters(&self) -> Vec<Hyperparameter>;
+    /// Its fully resolved config, as a TOML table (the typed struct
+    /// serialized).
+    fn config(&self) -> Result<toml::Table>;
     /// Env steps taken so far (over all parallel envs).
     fn global_step(&self) -> u64;
+    /// Episodes finished so far (over all parallel envs).
+    fn episodes(&self) -> u64;
+    /// The run's length in env steps, which schedules whose horizon is
+    /// `auto` span. Without a call, the first [`Agent::train`]'s target.
+    fn set_run_length(&mut self, steps: u64);
+    /// Env steps per update cycle (a whole rollout, or one vector step):
+    /// a run's length is best a multiple of it.
+    fn steps_per_cycle(&self) -> u64 {
+        1
+    }
+    /// Why it will not train further (a spent episode budget), if so.
+    fn budget_spent(&self) -> Option<String> {
+        None
+    }
     /// Trains until `until_step` env steps in total (or until the reporter
-    /// asks to stop), reporting episodes and updates. Returns early with
+    /// asks to stop, or the budget is spent), reporting episodes and
+    /// updates. Returns early with
     /// [`RlError::NonFinite`](crate::RlError::NonFinite) if a loss diverges.
     fn train(&mut self, until_step: u64, reporter: &mut dyn Reporter) -> Result<()>;
     /// The greedy (deterministic) action for one observation.
     fn act(&mut self, obs: &[f32]) -> Result<PolicyAction>;
-    /// Writes the networks, optimizer state and step count atomically.
+    /// A fresh env like the ones it trains on (for evaluation).
+    fn make_env(&self) -> Result<Box<dyn Env>>;
+    /// Writes the networks, optimizer state and counters atomically.
     fn save(&self, path: &Path) -> Result<()>;
     /// Restores what [`Agent::save`] wrote; errors on a mismatched or corrupt file.
     fn load(&mut self, path: &Path) -> Result<()>;
@@ -69,89 +88,62 @@ pub trait Agent {
 
 const GLOBAL_STEP_KEY: &str = "drl.global_step";
 const EPISODES_KEY: &str = "drl.episodes";
-
-/// Writes an agent's checkpoint: the parameters of `store`, the optimizer's
-/// state if there is one, and the run's counters (`global_step`, `episodes`)
-/// in the safetensors header — one file, written atomically, so weights and
-/// counters can never come from different moments.
-pub fn save_checkpoint<S: drl_autograd::Scalar>(
-    path: &Path,
-    store: &drl_nn::ParamStore<S>,
-    optimizer: Option<&dyn drl_nn::Optimizer<S>>,
-    global_step: u64,
-    episodes: u64,
-) -> Result<()> {
-    let counters = counter_metadata(global_step, episodes);
-    drl_nn::checkpoint::save_with_metadata(path, store, optimizer, &counters)?;
-    Ok(())
-}
+/// The checkpoint header entry of the observation and reward normalisation
+/// statistics.
+pub(crate) const NORMALIZER_KEY: &str = "drl.normalizer";
 
 /// The run's counters as the checkpoint header's metadata entries.
-fn counter_metadata(global_step: u64, episodes: u64) -> [(&'static str, String); 2] {
+pub(crate) fn counter_metadata(global_step: u64, episodes: u64) -> [(&'static str, String); 2] {
     [
         (GLOBAL_STEP_KEY, global_step.to_string()),
         (EPISODES_KEY, episodes.to_string()),
     ]
 }
 
-/// Reads what [`save_checkpoint`] wrote into `store` (and `optimizer`) and
-/// returns `(global_step, episodes)`. Nothing changes unless the whole file
-/// checks out.
-pub fn load_checkpoint<S: drl_autograd::Scalar>(
-    path: &Path,
-    store: &mut drl_nn::ParamStore<S>,
-    optimizer: Option<&mut dyn drl_nn::Optimizer<S>>,
-) -> Result<(u64, u64)> {
-    let counters = read_counters(path)?;
-    match optimizer {
-        Some(opt) => drl_nn::checkpoint::load_with_optimizer(path, store, opt)?,
-        None => drl_nn::checkpoint::load(path, store)?,
+fn not_a_checkpoint(key: &str, path: &Path) -> crate::RlError {
+    crate::RlError::Config {
+        key: key.to_string(),
+        message: format!(
+            "missing or unreadable in the header of {}: not a drl training checkpoint",
+            path.display()
+        ),
     }
-    Ok(counters)
 }
 
-/// [`save_checkpoint`] for an agent of several networks, each with its
-/// optimizer (actor, critics, targets, an entropy coefficient): every
-/// [`Part`](drl_nn::checkpoint::Part) under its prefix, and the counters, in
-/// one atomic file.
-pub fn save_checkpoint_parts(
+/// The run's counters `(global_step, episodes)` from a checkpoint's header.
+pub(crate) fn read_counters(
+    metadata: &std::collections::HashMap<String, String>,
     path: &Path,
-    parts: &[drl_nn::checkpoint::Part<'_, f32>],
-    global_step: u64,
-    episodes: u64,
-) -> Result<()> {
-    let counters = counter_metadata(global_step, episodes);
-    drl_nn::checkpoint::save_parts(path, parts, &counters)?;
-    Ok(())
-}
-
-/// Reads what [`save_checkpoint_parts`] wrote into `parts`; returns
-/// `(global_step, episodes)`. Nothing changes unless the whole file checks out.
-pub fn load_checkpoint_parts(
-    path: &Path,
-    parts: &mut [drl_nn::checkpoint::PartMut<'_, f32>],
 ) -> Result<(u64, u64)> {
-    let counters = read_counters(path)?;
-    drl_nn::checkpoint::load_parts(path, parts)?;
-    Ok(counters)
-}
-
-/// The run's counters from a checkpoint's header.
-fn read_counters(path: &Path) -> Result<(u64, u64)> {
-    let metadata = drl_nn::checkpoint::read_metadata(path)?;
     let counter = |key: &str| -> Result<u64> {
         metadata
             .get(key)
             .and_then(|v| v.parse().ok())
-            .ok_or_else(|| crate::RlError::Config {
-                key: key.to_string(),
-                message: format!(
-                    "missing or unreadable in the header of {}: not a drl training checkpoint",
-                    path.display()
-                ),
-            })
+            .ok_or_else(|| not_a_checkpoint(key, path))
     };
     Ok((counter(GLOBAL_STEP_KEY)?, counter(EPISODES_KEY)?))
+}
+
+/// Floats as header text that reads back bit for bit (Rust prints the
+/// shortest decimal that parses to the same f64).
+pub(crate) fn encode_floats(values: &[f64]) -> String {
+    values
+        .iter()
+        .map(|v| v.to_string())
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// What [`encode_floats`] wrote under `key`.
+pub(crate) fn decode_floats(
+    metadata: &std::collections::HashMap<String, String>,
+    key: &str,
+    path: &Path,
+) -> Result<Vec<f64>> {
+    let text = metadata.get(key).ok_or_else(|| not_a_checkpoint(key, path))?;
+    text.split_whitespace()
+        .map(|v| v.parse::<f64>().map_err(|_| not_a_checkpoint(key, path)))
+        .collect()
 }
 
 /// The longest evaluation episode, in env steps: the 108,000-frame (30
@@ -161,12 +153,12 @@ fn read_counters(path: &Path) -> Result<(u64, u64)> {
 /// loses.
 pub const EVAL_MAX_STEPS: usize = 108_000;
 
-/// Runs `episodes` episodes of the agent's greedy policy on a fresh copy of
-/// its env, the first reset seeded by `seed` (later resets continue the
+/// Runs `episodes` episodes of the agent's greedy policy on a fresh env
+/// like its own ([`Agent::make_env`]), the first reset seeded by `seed` (later resets continue the
 /// env's random stream, as in Gymnasium); returns each episode's
 /// (return, length). Episodes are cut at [`EVAL_MAX_STEPS`].
 pub fn evaluate(agent: &mut dyn Agent, episodes: usize, seed: u64) -> Result<Vec<(f64, usize)>> {
-    let mut env = drl_envs::make(agent.env_id())?;
+    let mut env = agent.make_env()?;
     evaluate_on(agent, env.as_mut(), episodes, seed, EVAL_MAX_STEPS)
 }
 
@@ -197,40 +189,3 @@ pub fn evaluate_on(
     Ok(results)
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use drl_autograd::Tensor;
-    use drl_nn::ParamStore;
-
-    fn store(v: f32) -> ParamStore<f32> {
-        let mut s = ParamStore::new();
-        s.add("w", Tensor::from_vec(&[2], vec![v, -v]).unwrap())
-            .unwrap();
-        s
-    }
-
-    #[test]
-    fn counters_travel_in_the_checkpoint_itself() {
-        let dir = std::env::temp_dir().join(format!("drl-agent-ckpt-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("checkpoint.safetensors");
-        save_checkpoint(&path, &store(1.5), None, 1234, 56).unwrap();
-        let mut loaded = store(0.0);
-        assert_eq!(
-            load_checkpoint(&path, &mut loaded, None).unwrap(),
-            (1234, 56)
-        );
-        assert_eq!(loaded.get("w").unwrap().value().data(), &[1.5, -1.5]);
-
-        // Plain weights without a run's counters are refused, untouched.
-        drl_nn::checkpoint::save(&path, &store(9.0)).unwrap();
-        let mut kept = store(2.0);
-        assert!(matches!(
-            load_checkpoint(&path, &mut kept, None),
-            Err(crate::RlError::Config { .. })
-        ));
-        assert_eq!(kept.get("w").unwrap().value().data(), &[2.0, -2.0]);
-        std::fs::remove_dir_all(&dir).unwrap();
-    }
-}

@@ -1,175 +1,228 @@
-//! Hyperparameters by name: every algorithm keeps its settings in one struct
-//! with a default, a unit and a line of doc per field, and the command line
-//! reads and overrides them by the same names (`--set learning_rate=1e-3`).
+//! Typed configs: every algorithm keeps its hyperparameters in one plain
+//! struct with serde derives, a default and a doc line (with its unit) per
+//! field. The layers a run is configured by — the defaults, a per-env
+//! preset, a `--config` file, `--set` overrides — are TOML tables merged
+//! once onto that struct ([`merge`]); what a run records is the struct
+//! serialized ([`to_table`]). No value crosses as text more than once: a
+//! `--set key=value` is read as a TOML value ([`value_from_text`]) and is
+//! from then on typed.
+//!
+//! Fields whose value follows the run length are [`Horizon`]s: `"auto"`
+//! (the default) spans the run's `--steps`, a number pins it. This is the
+//! one run-length rule; [`Horizon::resolve`] applies it.
 
 use crate::error::{Result, RlError};
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
-/// One hyperparameter as the command line shows it.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Hyperparameter {
-    /// Its name, as CleanRL / SB3 name it.
+/// The env steps a schedule spans (a learning-rate anneal, an ε decay).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Horizon {
+    /// The run's own length (`drl train --steps`), written `"auto"`.
+    #[default]
+    Auto,
+    /// This many env steps, whatever the run's length.
+    Steps(u64),
+}
+
+impl Horizon {
+    /// The span in env steps for a run of `run_length` steps.
+    pub fn resolve(self, run_length: u64) -> u64 {
+        match self {
+            Horizon::Auto => run_length,
+            Horizon::Steps(n) => n,
+        }
+    }
+}
+
+impl Serialize for Horizon {
+    fn serialize<S: Serializer>(&self, serializer: S) -> std::result::Result<S::Ok, S::Error> {
+        match self {
+            Horizon::Auto => serializer.serialize_str("auto"),
+            Horizon::Steps(n) => serializer.serialize_u64(*n),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Horizon {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> std::result::Result<Self, D::Error> {
+        struct Visitor;
+        impl serde::de::Visitor<'_> for Visitor {
+            type Value = Horizon;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("\"auto\" or a number of env steps")
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> std::result::Result<Horizon, E> {
+                match v {
+                    "auto" => Ok(Horizon::Auto),
+                    other => Err(E::custom(format!(
+                        "`{other}` is neither \"auto\" nor a number of env steps"
+                    ))),
+                }
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> std::result::Result<Horizon, E> {
+                Ok(Horizon::Steps(v))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> std::result::Result<Horizon, E> {
+                u64::try_from(v)
+                    .map(Horizon::Steps)
+                    .map_err(|_| E::custom(format!("{v} env steps is negative")))
+            }
+        }
+        deserializer.deserialize_any(Visitor)
+    }
+}
+
+/// One field's documentation, as `drl algos --defaults` prints it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FieldDoc {
+    /// The field's name, as CleanRL / SB3 name it.
     pub name: &'static str,
-    /// Its current value, formatted.
-    pub value: String,
     /// What it means, with its unit.
     pub doc: &'static str,
 }
 
-/// A config struct whose fields can be listed, read and set by name.
-pub trait Hyperparameters {
-    /// Every field with its current value.
-    fn hyperparameters(&self) -> Vec<Hyperparameter>;
-    /// Sets one field from text; an error names the key and the problem.
-    fn set(&mut self, key: &str, value: &str) -> Result<()>;
-    /// Checks ranges that a single field cannot (and each field's own).
-    fn validate(&self) -> Result<()> {
-        Ok(())
-    }
-    /// Applies `key=value` overrides in order, then validates.
-    fn apply(&mut self, overrides: &[(String, String)]) -> Result<()> {
-        for (k, v) in overrides {
-            self.set(k, v)?;
-        }
-        self.validate()
+/// An algorithm's config struct.
+pub trait AlgoConfig:
+    Serialize + DeserializeOwned + Default + Clone + std::fmt::Debug + Send + 'static
+{
+    /// Every field's doc line, in declaration order.
+    fn docs() -> &'static [FieldDoc];
+    /// Checks the ranges its fields must respect, each and together.
+    fn validate(&self) -> Result<()>;
+}
+
+/// A config serialized as a TOML table, in field order.
+pub fn to_table<C: Serialize>(config: &C) -> Result<toml::Table> {
+    match toml::Value::try_from(config) {
+        Ok(toml::Value::Table(table)) => Ok(table),
+        Ok(_) => Err(config_error("config", "does not serialize as a table")),
+        Err(e) => Err(config_error("config", e.to_string())),
     }
 }
 
-/// Parses a value of a hyperparameter field.
-pub trait FieldValue: Sized {
-    /// Parses `text`, or says why not.
-    fn parse_field(text: &str) -> std::result::Result<Self, String>;
-    /// Formats the value as TOML would write it.
-    fn format_field(&self) -> String;
+/// One layer of a run's configuration: where it comes from (for errors)
+/// and its keys.
+#[derive(Debug, Clone, Copy)]
+pub struct Layer<'a> {
+    /// `"the preset"`, `"the config file"`, `"--set"`, …
+    pub source: &'a str,
+    /// The keys it sets.
+    pub table: &'a toml::Table,
 }
 
-macro_rules! number_field {
-    ($($t:ty),*) => {$(
-        impl FieldValue for $t {
-            fn parse_field(text: &str) -> std::result::Result<Self, String> {
-                text.trim().replace('_', "").parse::<$t>().map_err(|e| format!("`{text}` is not a valid {}: {e}", stringify!($t)))
+/// `base` with every layer's keys laid over it in order, then validated.
+/// A key the config does not have is an error that suggests the nearest
+/// names; a value of the wrong type names its key.
+pub fn merge<C: AlgoConfig>(base: &C, layers: &[Layer<'_>]) -> Result<C> {
+    let defaults = to_table(base)?;
+    let mut merged = defaults.clone();
+    for layer in layers {
+        for (key, value) in layer.table {
+            if !defaults.contains_key(key) {
+                return Err(unknown_key(key, layer.source, defaults.keys()));
             }
-            fn format_field(&self) -> String {
-                self.to_string()
-            }
-        }
-    )*};
-}
-number_field!(usize, u64, u32);
-
-impl FieldValue for f64 {
-    fn parse_field(text: &str) -> std::result::Result<Self, String> {
-        let v: f64 = text
-            .trim()
-            .parse()
-            .map_err(|e| format!("`{text}` is not a number: {e}"))?;
-        if v.is_finite() {
-            Ok(v)
-        } else {
-            Err(format!("`{text}` is not finite"))
+            merged.insert(key.clone(), value.clone());
         }
     }
-    fn format_field(&self) -> String {
-        if self.fract() == 0.0 && self.abs() < 1e15 {
-            format!("{self:.1}")
-        } else {
-            format!("{self}")
+    let config: C = from_table(&merged).map_err(|message| {
+        // Find the key at fault: the first whose value alone breaks the defaults.
+        let culprit = merged.iter().find(|(key, value)| {
+            let mut one = defaults.clone();
+            one.insert((*key).clone(), (*value).clone());
+            from_table::<C>(&one).is_err()
+        });
+        match culprit {
+            Some((key, value)) => config_error(key, format!("{value} is not valid: {message}")),
+            None => config_error("config", message),
         }
-    }
+    })?;
+    config.validate()?;
+    Ok(config)
 }
 
-impl FieldValue for bool {
-    fn parse_field(text: &str) -> std::result::Result<Self, String> {
-        match text.trim() {
-            "true" | "1" | "yes" => Ok(true),
-            "false" | "0" | "no" => Ok(false),
-            _ => Err(format!("`{text}` is not true or false")),
+fn from_table<C: DeserializeOwned>(table: &toml::Table) -> std::result::Result<C, String> {
+    toml::Value::Table(table.clone())
+        .try_into()
+        .map_err(|e: toml::de::Error| e.message().to_string())
+}
+
+/// A `--set` value read as TOML (`1e-3`, `true`, `[64, 64]`, `"adam"`); text
+/// that is not a TOML value is a string (`adam`), and a bare list of
+/// numbers (`64,64`) an array.
+pub fn value_from_text(text: &str) -> toml::Value {
+    let text = text.trim();
+    let parse = |t: &str| -> Option<toml::Value> {
+        let table: toml::Table = format!("v = {t}").parse().ok()?;
+        match table.get("v")? {
+            toml::Value::Table(_) | toml::Value::Datetime(_) => None,
+            value => Some(value.clone()),
         }
-    }
-    fn format_field(&self) -> String {
-        self.to_string()
-    }
+    };
+    parse(text)
+        .or_else(|| text.contains(',').then(|| parse(&format!("[{text}]"))).flatten())
+        .unwrap_or_else(|| toml::Value::String(text.to_string()))
 }
 
-impl FieldValue for Vec<usize> {
-    fn parse_field(text: &str) -> std::result::Result<Self, String> {
-        let inner = text.trim().trim_start_matches('[').trim_end_matches(']');
-        if inner.trim().is_empty() {
-            return Ok(Vec::new());
-        }
-        inner.split(',').map(usize::parse_field).collect()
-    }
-    fn format_field(&self) -> String {
-        format!(
-            "[{}]",
-            self.iter()
-                .map(|v| v.to_string())
-                .collect::<Vec<_>>()
-                .join(", ")
-        )
-    }
+/// `key=value` pairs as one TOML table (later pairs win).
+pub fn overrides_table(pairs: &[(String, String)]) -> toml::Table {
+    pairs
+        .iter()
+        .map(|(k, v)| (k.clone(), value_from_text(v)))
+        .collect()
 }
 
-impl FieldValue for String {
-    fn parse_field(text: &str) -> std::result::Result<Self, String> {
-        Ok(text.trim().trim_matches('"').to_string())
-    }
-    fn format_field(&self) -> String {
-        format!("\"{self}\"")
-    }
-}
-
-/// Wraps a parse failure into the config error for `key`.
-pub fn parse<T: FieldValue>(key: &str, text: &str) -> Result<T> {
-    T::parse_field(text).map_err(|message| RlError::Config {
-        key: key.to_string(),
-        message,
-    })
-}
-
-/// An error for a key the config does not have, listing the ones it has.
-pub fn unknown_key(key: &str, known: &[&str]) -> RlError {
-    RlError::Config {
-        key: key.to_string(),
-        message: format!("no such hyperparameter; known: {}", known.join(", ")),
-    }
-}
-
-/// An error for a value outside its range.
-pub fn out_of_range(key: &str, message: impl Into<String>) -> RlError {
+fn config_error(key: &str, message: impl Into<String>) -> RlError {
     RlError::Config {
         key: key.to_string(),
         message: message.into(),
     }
 }
 
+fn unknown_key<'a>(key: &str, source: &str, known: impl Iterator<Item = &'a String>) -> RlError {
+    let known: Vec<&str> = known.map(String::as_str).collect();
+    let near = crate::registry::nearest(key, known.iter().copied());
+    let hint = if near.is_empty() {
+        format!("known: {}", known.join(", "))
+    } else {
+        format!("did you mean {}?", near.join(", "))
+    };
+    config_error(key, format!("no such hyperparameter (from {source}); {hint}"))
+}
+
+/// An error for a value outside its range.
+pub fn out_of_range(key: &str, message: impl Into<String>) -> RlError {
+    config_error(key, message)
+}
+
+/// Checks that every `(key, value)` is positive.
+pub fn positive(fields: &[(&str, f64)]) -> Result<()> {
+    match fields.iter().find(|(_, v)| !(*v > 0.0)) {
+        Some((key, v)) => Err(out_of_range(key, format!("must be positive, got {v}"))),
+        None => Ok(()),
+    }
+}
+
+/// Checks that every `(key, value)` is at least 0.
+pub fn non_negative(fields: &[(&str, f64)]) -> Result<()> {
+    match fields.iter().find(|(_, v)| !(*v >= 0.0)) {
+        Some((key, v)) => Err(out_of_range(key, format!("must be ≥ 0, got {v}"))),
+        None => Ok(()),
+    }
+}
+
+/// Checks that every `(key, value)` lies in [0, 1].
+pub fn unit_interval(fields: &[(&str, f64)]) -> Result<()> {
+    match fields.iter().find(|(_, v)| !(0.0..=1.0).contains(v)) {
+        Some((key, v)) => Err(out_of_range(key, format!("must be in [0, 1], got {v}"))),
+        None => Ok(()),
+    }
+}
+
 /// Declares a config struct: each field with its type, default and doc (say
-/// the unit there), and derives `Default`, `Hyperparameters` and `Clone`.
-/// The struct must have a method `fn check(&self) -> drl_rl::Result<()>`
-/// for the ranges its fields must respect (`Hyperparameters::validate`
-/// calls it).
-///
-/// ```
-/// drl_rl::config_struct! {
-///     /// Settings of a toy.
-///     pub struct ToyConfig {
-///         /// Step size (1).
-///         learning_rate: f64 = 0.1,
-///         /// Episodes to train.
-///         episodes: usize = 10,
-///     }
-/// }
-/// impl ToyConfig {
-///     fn check(&self) -> drl_rl::Result<()> {
-///         Ok(())
-///     }
-/// }
-/// use drl_rl::Hyperparameters;
-/// let mut c = ToyConfig::default();
-/// c.set("episodes", "20").unwrap();
-/// assert_eq!(c.episodes, 20);
-/// assert!(c.set("nope", "1").is_err());
-/// ```
-#[macro_export]
+/// the unit there); derives serde, `Default`, `Clone` and [`AlgoConfig`].
+/// The struct must have a method `fn check(&self) -> crate::Result<()>`
+/// for the ranges its fields must respect.
 macro_rules! config_struct {
     (
         $(#[$meta:meta])*
@@ -178,7 +231,8 @@ macro_rules! config_struct {
         }
     ) => {
         $(#[$meta])*
-        #[derive(Debug, Clone, PartialEq)]
+        #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+        #[serde(default)]
         pub struct $name {
             $( #[doc = $doc] pub $field: $t, )*
         }
@@ -189,27 +243,146 @@ macro_rules! config_struct {
             }
         }
 
-        impl $crate::config::Hyperparameters for $name {
-            fn hyperparameters(&self) -> Vec<$crate::config::Hyperparameter> {
-                use $crate::config::FieldValue;
-                vec![$( $crate::config::Hyperparameter {
-                    name: stringify!($field),
-                    value: self.$field.format_field(),
-                    doc: $doc.trim(),
-                }, )*]
+        impl $crate::config::AlgoConfig for $name {
+            fn docs() -> &'static [$crate::config::FieldDoc] {
+                &[$( $crate::config::FieldDoc { name: stringify!($field), doc: $doc }, )*]
             }
-
-            fn set(&mut self, key: &str, value: &str) -> $crate::Result<()> {
-                match key {
-                    $( stringify!($field) => self.$field = $crate::config::parse(key, value)?, )*
-                    _ => return Err($crate::config::unknown_key(key, &[$(stringify!($field)),*])),
-                }
-                Ok(())
-            }
-
             fn validate(&self) -> $crate::Result<()> {
                 self.check()
             }
         }
     };
+}
+pub(crate) use config_struct;
+
+/// Declares a closed set of values for a config field, serialized as the
+/// given lowercase names, with a `Display` that writes them.
+macro_rules! config_enum {
+    (
+        $(#[$meta:meta])*
+        pub enum $name:ident { $( #[doc = $doc:literal] $variant:ident = $text:literal ),* $(,)? }
+    ) => {
+        $(#[$meta])*
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+        pub enum $name {
+            $( #[doc = $doc] #[serde(rename = $text)] $variant, )*
+        }
+
+        impl std::fmt::Display for $name {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(match self { $( $name::$variant => $text, )* })
+            }
+        }
+    };
+}
+pub(crate) use config_enum;
+
+config_enum! {
+    /// The optimizer of an algorithm that offers a choice.
+    pub enum OptimizerKind {
+        /// Adam (Kingma & Ba 2015).
+        Adam = "adam",
+        /// RMSprop (Tieleman & Hinton 2012), PyTorch's form.
+        RmsProp = "rmsprop",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    config_struct! {
+        /// Settings of a toy.
+        pub struct Toy {
+            /// Step size (1).
+            learning_rate: f64 = 0.1,
+            /// Episodes to train.
+            episodes: usize = 10,
+            /// Steps the schedule spans.
+            total_timesteps: Horizon = Horizon::Auto,
+            /// Widths.
+            net_arch: Vec<usize> = vec![64, 64],
+        }
+    }
+    impl Toy {
+        fn check(&self) -> Result<()> {
+            positive(&[("learning_rate", self.learning_rate)])
+        }
+    }
+
+    fn set(pairs: &[(&str, &str)]) -> toml::Table {
+        let pairs: Vec<(String, String)> = pairs
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect();
+        overrides_table(&pairs)
+    }
+
+    #[test]
+    fn layers_merge_in_order_and_the_struct_round_trips() {
+        let file = set(&[("episodes", "20"), ("learning_rate", "0.5")]);
+        let cli = set(&[("learning_rate", "1e-3"), ("net_arch", "32,16")]);
+        let toy: Toy = merge(
+            &Toy::default(),
+            &[
+                Layer {
+                    source: "the file",
+                    table: &file,
+                },
+                Layer {
+                    source: "--set",
+                    table: &cli,
+                },
+            ],
+        )
+        .unwrap();
+        assert_eq!(toy.episodes, 20);
+        assert_eq!(toy.learning_rate, 1e-3);
+        assert_eq!(toy.net_arch, vec![32, 16]);
+        assert_eq!(toy.total_timesteps, Horizon::Auto);
+        let table = to_table(&toy).unwrap();
+        assert_eq!(table["total_timesteps"].as_str(), Some("auto"));
+        let back: Toy = merge(&Toy::default(), &[Layer { source: "x", table: &table }]).unwrap();
+        assert_eq!(back, toy);
+    }
+
+    #[test]
+    fn the_horizon_follows_the_run_unless_pinned() {
+        assert_eq!(Horizon::Auto.resolve(3000), 3000);
+        assert_eq!(Horizon::Steps(50_000).resolve(3000), 50_000);
+        let pinned = set(&[("total_timesteps", "50000")]);
+        let toy: Toy = merge(&Toy::default(), &[Layer { source: "x", table: &pinned }]).unwrap();
+        assert_eq!(toy.total_timesteps, Horizon::Steps(50_000));
+    }
+
+    #[test]
+    fn unknown_keys_suggest_and_bad_values_name_their_key() {
+        let typo = set(&[("learning_rat", "0.1")]);
+        let e = merge(&Toy::default(), &[Layer { source: "--set", table: &typo }])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("learning_rat") && e.contains("learning_rate"), "{e}");
+        let bad = set(&[("episodes", "many")]);
+        let e = merge(&Toy::default(), &[Layer { source: "--set", table: &bad }])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`episodes`"), "{e}");
+        let negative = set(&[("learning_rate", "-1")]);
+        let e = merge(&Toy::default(), &[Layer { source: "--set", table: &negative }])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("must be positive"), "{e}");
+    }
+
+    #[test]
+    fn values_read_as_toml() {
+        assert_eq!(value_from_text("1e-3"), toml::Value::Float(1e-3));
+        assert_eq!(value_from_text("true"), toml::Value::Boolean(true));
+        assert_eq!(value_from_text("adam"), toml::Value::String("adam".into()));
+        assert_eq!(value_from_text("\"adam\""), toml::Value::String("adam".into()));
+        assert_eq!(
+            value_from_text("[64, 64]"),
+            toml::Value::Array(vec![toml::Value::Integer(64), toml::Value::Integer(64)])
+        );
+    }
 }

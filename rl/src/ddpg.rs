@@ -27,12 +27,14 @@
 //! and CleanRL's 256-256 networks; the paper's (and the chapter's) 400-300
 //! are `--set net_arch=[400,300]`.
 
-use crate::config::{Hyperparameter, Hyperparameters};
+use crate::config::{config_struct, to_table};
 use crate::error::Result;
-use crate::offpolicy::{LoopSettings, OffPolicyAgent};
+use crate::exploration::NoiseType;
+use crate::offpolicy::{LoopSettings, OffPolicy};
 use crate::td3::{check_common, DeterministicSettings, Td3};
+use crate::trainer::{EnvSource, Trainer};
 
-crate::config_struct! {
+config_struct! {
     /// Hyperparameters of DDPG (CleanRL's names; rl-zoo's Pendulum-v1 defaults).
     pub struct DdpgConfig {
         /// Adam's step size for the actor and the critic (CleanRL: 3e-4).
@@ -54,7 +56,7 @@ crate::config_struct! {
         /// σ of the exploration noise, in [−1, 1] action units.
         exploration_noise: f64 = 0.1,
         /// The exploration noise: "normal" or "ornstein-uhlenbeck" (SB3's rl-zoo names).
-        noise_type: String = "normal".to_string(),
+        noise_type: NoiseType = NoiseType::Normal,
         /// Critic steps per actor and target update (CleanRL: 2).
         policy_frequency: u64 = 1,
         /// Hidden widths of the actor and of the critic (ReLU; the paper: [400, 300]).
@@ -68,7 +70,6 @@ impl DdpgConfig {
         check_common(
             self.learning_rate,
             self.exploration_noise,
-            &self.noise_type,
             self.policy_frequency,
         )
     }
@@ -89,14 +90,13 @@ impl DdpgConfig {
 pub struct Ddpg;
 
 impl Ddpg {
-    /// A DDPG agent for `env_id` (a bounded box action space).
-    pub fn agent(config: DdpgConfig, env_id: &str, seed: u64) -> Result<OffPolicyAgent<Td3>> {
+    /// A DDPG agent on `env` (a bounded box action space).
+    pub fn agent(config: DdpgConfig, env: EnvSource, seed: u64) -> Result<Trainer<OffPolicy<Td3>>> {
         config.check()?;
-        let hyperparameters: Vec<Hyperparameter> = config.hyperparameters();
         Td3::agent_with(
             DeterministicSettings {
                 algo: "ddpg",
-                hyperparameters,
+                config: to_table(&config)?,
                 loop_settings: config.settings(),
                 learning_rate: config.learning_rate,
                 tau: config.tau,
@@ -104,23 +104,12 @@ impl Ddpg {
                 policy_noise: 0.0,
                 noise_clip: 0.0,
                 exploration_noise: config.exploration_noise,
-                noise_type: config.noise_type.clone(),
+                noise_type: config.noise_type,
                 policy_frequency: config.policy_frequency,
                 net_arch: config.net_arch.clone(),
             },
-            env_id,
+            env,
             seed,
         )
     }
-}
-
-/// Builds a DDPG agent (for the registry).
-pub fn make(
-    env_id: &str,
-    seed: u64,
-    overrides: &[(String, String)],
-) -> Result<Box<dyn crate::Agent>> {
-    let mut config = DdpgConfig::default();
-    config.apply(overrides)?;
-    Ok(Box::new(Ddpg::agent(config, env_id, seed)?))
 }

@@ -26,40 +26,48 @@
 //! The network comes from [`crate::networks`]: an MLP with `net_arch`
 //! hidden layers on flat observations, the MinAtar CNN (conv 16 3×3, then
 //! `net_arch`) on image observations `[C, H, W]`. On image observations
-//! [`make`] starts from [`DqnConfig::minatar`], the settings of the MinAtar
+//! the registry starts from the settings of the MinAtar ([`crate::presets`])
 //! paper (Young & Tian 2019, `examples/dqn.py`): batch 32, replay 100k,
 //! replay start 5,000, one update per frame, target copy every 1,000
 //! frames, centered RMSprop (lr 2.5e-4, α 0.95, ε 0.01), Huber loss, ε
 //! from 1 to 0.1 over 100k frames, γ 0.99, no gradient clipping.
 
-use crate::agent::{load_checkpoint, save_checkpoint, Agent, PolicyAction};
+use crate::acting::ActingCache;
+use crate::agent::PolicyAction;
 use crate::buffers::{
     annealed_beta, Batch, PrioritizedReplayBuffer, PrioritySettings, ReplayBuffer,
 };
-use crate::config::{out_of_range, Hyperparameter, Hyperparameters};
+use crate::config::{
+    config_enum, config_struct, non_negative, out_of_range, positive, to_table, unit_interval,
+    Horizon, OptimizerKind,
+};
 use crate::error::{Result, RlError};
 use crate::exploration::{argmax, LinearSchedule};
+use crate::learner::{crossed, ActionBatch, Context, Learner, Metrics, StepBatch};
 use crate::networks::{Network, NetworkSpec, ObsShape};
-use crate::report::Reporter;
 use crate::targets::{double_dqn_targets, dqn_targets, NStepTransition, NStepWindow};
-use drl_autograd::{Tape, TapeMark, Tensor, Var};
-use drl_envs::{Action, Env, Space};
+use crate::trainer::{EnvSource, Trainer};
+use crate::losses::huber_terms;
+use drl_autograd::{Tape, Tensor};
+use drl_envs::Space;
+use drl_nn::checkpoint::{Part, PartMut};
 use drl_nn::init::{uniform01, Rng};
 use drl_nn::{clip_grad_norm, Activation, Adam, Bound, LayerInit, Optimizer, ParamStore, RmsProp};
 use rand::Rng as _;
-use std::path::Path;
 
-crate::config_struct! {
+config_struct! {
     /// Hyperparameters of DQN (rl-zoo's CartPole-v1 settings; SB3's names).
     pub struct DqnConfig {
-        /// Env steps the exploration and β schedules span (`drl train --steps` sets it).
-        total_timesteps: u64 = 50_000,
+        /// Env steps the exploration, β and learning-rate schedules span ("auto": the run's length).
+        total_timesteps: Horizon = Horizon::Auto,
+        /// Parallel envs, each step one transition of each (CleanRL: 1).
+        num_envs: usize = 1,
         /// The optimizer's step size.
         learning_rate: f64 = 2.3e-3,
         /// Anneal the learning rate linearly to 0 over total_timesteps (an addition to rl-zoo's settings).
         anneal_lr: bool = true,
         /// "adam" or "rmsprop".
-        optimizer: String = "adam".to_string(),
+        optimizer: OptimizerKind = OptimizerKind::Adam,
         /// The optimizer's ε (Adam: inside the bias-corrected denominator; RMSprop: added to √v).
         optimizer_eps: f64 = 1e-8,
         /// RMSprop's smoothing constant α.
@@ -107,150 +115,103 @@ crate::config_struct! {
         /// Steps per bootstrapped return (1: the one-step target).
         n_step: usize = 1,
         /// The regression loss on δ: "huber" (smooth L1, as SB3) or "mse" (as CleanRL).
-        loss: String = "huber".to_string(),
+        loss: Loss = Loss::Huber,
+    }
+}
+
+config_enum! {
+    /// The regression loss on the TD error δ.
+    pub enum Loss {
+        /// Smooth L1 with threshold 1 (SB3).
+        Huber = "huber",
+        /// δ² (CleanRL).
+        Mse = "mse",
     }
 }
 
 impl DqnConfig {
     fn check(&self) -> Result<()> {
-        let positive = [
+        positive(&[
             ("learning_rate", self.learning_rate),
+            ("num_envs", self.num_envs as f64),
             ("batch_size", self.batch_size as f64),
             ("buffer_size", self.buffer_size as f64),
             ("train_freq", self.train_freq as f64),
             ("target_update_interval", self.target_update_interval as f64),
             ("n_step", self.n_step as f64),
-        ];
-        for (key, v) in positive {
-            if v <= 0.0 {
-                return Err(out_of_range(key, format!("must be positive, got {v}")));
-            }
-        }
-        for (key, v) in [
+        ])?;
+        unit_interval(&[
             ("gamma", self.gamma),
             ("tau", self.tau),
             ("exploration_fraction", self.exploration_fraction),
             ("exploration_initial_eps", self.exploration_initial_eps),
             ("exploration_final_eps", self.exploration_final_eps),
             ("per_beta", self.per_beta),
-        ] {
-            if !(0.0..=1.0).contains(&v) {
-                return Err(out_of_range(key, format!("must be in [0, 1], got {v}")));
-            }
-        }
-        for (key, v) in [
+        ])?;
+        non_negative(&[
             ("max_grad_norm", self.max_grad_norm),
             ("optimizer_eps", self.optimizer_eps),
             ("rmsprop_alpha", self.rmsprop_alpha),
-        ] {
-            if v < 0.0 {
-                return Err(out_of_range(key, format!("must be ≥ 0, got {v}")));
-            }
-        }
-        if self.optimizer != "adam" && self.optimizer != "rmsprop" {
+        ])?;
+        if self.batch_size > self.buffer_size {
             return Err(out_of_range(
-                "optimizer",
-                format!("`{}` is not adam or rmsprop", self.optimizer),
-            ));
-        }
-        if self.loss != "huber" && self.loss != "mse" {
-            return Err(out_of_range(
-                "loss",
-                format!("`{}` is not huber or mse", self.loss),
+                "batch_size",
+                format!(
+                    "{} is more than the buffer holds (buffer_size {})",
+                    self.batch_size, self.buffer_size
+                ),
             ));
         }
         Ok(())
     }
-}
-
-impl DqnConfig {
-    /// The MinAtar paper's DQN settings (Young & Tian 2019, the `minatar`
-    /// package's `examples/dqn.py`: `BATCH_SIZE` 32, `REPLAY_BUFFER_SIZE`
-    /// 100,000, `TARGET_NETWORK_UPDATE_FREQ` 1,000, `TRAINING_FREQ` 1,
-    /// `FIRST_N_FRAMES` 100,000, `REPLAY_START_SIZE` 5,000, `END_EPSILON`
-    /// 0.1, `STEP_SIZE` 2.5e-4, `SQUARED_GRAD_MOMENTUM` 0.95,
-    /// `MIN_SQUARED_GRAD` 0.01, `GAMMA` 0.99, centered RMSprop, smooth-L1
-    /// loss, the 128-unit hidden layer). The paper decays ε over the 100k
-    /// frames after the replay start; here the decay starts at frame 0.
-    pub fn minatar() -> DqnConfig {
-        DqnConfig {
-            total_timesteps: 5_000_000,
-            learning_rate: 2.5e-4,
-            anneal_lr: false,
-            optimizer: "rmsprop".to_string(),
-            optimizer_eps: 0.01,
-            rmsprop_alpha: 0.95,
-            rmsprop_centered: true,
-            buffer_size: 100_000,
-            learning_starts: 5_000,
-            batch_size: 32,
-            gamma: 0.99,
-            tau: 1.0,
-            target_update_interval: 1_000,
-            train_freq: 1,
-            gradient_steps: 1,
-            exploration_steps: 100_000,
-            exploration_initial_eps: 1.0,
-            exploration_final_eps: 0.1,
-            max_grad_norm: 0.0,
-            net_arch: vec![128],
-            loss: "huber".to_string(),
-            ..DqnConfig::default()
-        }
-    }
 
     fn optimizer(&self) -> Box<dyn Optimizer<f32>> {
-        if self.optimizer == "rmsprop" {
-            Box::new(
+        match self.optimizer {
+            OptimizerKind::RmsProp => Box::new(
                 RmsProp::new(self.learning_rate)
                     .alpha(self.rmsprop_alpha)
                     .eps(self.optimizer_eps)
                     .centered(self.rmsprop_centered),
-            )
-        } else {
-            Box::new(Adam::new(self.learning_rate).eps(self.optimizer_eps))
+            ),
+            OptimizerKind::Adam => Box::new(Adam::new(self.learning_rate).eps(self.optimizer_eps)),
         }
     }
-}
 
-/// Either replay buffer behind one interface.
-enum Replay {
-    Uniform(ReplayBuffer),
-    Prioritized(PrioritizedReplayBuffer),
-}
-
-impl Replay {
-    fn len(&self) -> usize {
-        match self {
-            Replay::Uniform(b) => b.len(),
-            Replay::Prioritized(b) => b.len(),
+    /// ε at `step` of a run whose schedules span `horizon` steps.
+    fn epsilon(&self, step: u64, horizon: u64) -> f64 {
+        LinearSchedule {
+            start: self.exploration_initial_eps,
+            end: self.exploration_final_eps,
+            duration: if self.exploration_steps > 0 {
+                self.exploration_steps as f64
+            } else {
+                self.exploration_fraction * horizon as f64
+            },
         }
-    }
-    fn push(&mut self, t: &NStepTransition) {
-        let args = (
-            &t.obs[..],
-            &t.action[..],
-            t.reward as f32,
-            &t.next_obs[..],
-            t.terminated,
-            t.truncated,
-            t.discount as f32,
-        );
-        match self {
-            Replay::Uniform(b) => b.push(args.0, args.1, args.2, args.3, args.4, args.5, args.6),
-            Replay::Prioritized(b) => {
-                b.push(args.0, args.1, args.2, args.3, args.4, args.5, args.6)
-            }
-        };
+        .value(step)
     }
 }
 
-/// A DQN agent on one env.
-pub struct Dqn {
+/// A DQN agent: the shared loop around [`DqnLearner`].
+pub type Dqn = Trainer<DqnLearner>;
+
+impl Dqn {
+    /// A fresh agent on `env` (discrete actions; flat or image observations).
+    pub fn new(config: DqnConfig, env: EnvSource, seed: u64) -> Result<Dqn> {
+        let (obs_space, action_space) = env.spaces()?;
+        let learner = DqnLearner::new(config, &obs_space, &action_space, env.id(), seed)?;
+        Trainer::with_learner(learner, env, seed)
+    }
+
+    /// The mean of maxₐ Q_θ(s, a) over `observations` (row-major `[n, obs_dim]`).
+    pub fn mean_max_q(&mut self, observations: &[f32]) -> Result<f64> {
+        self.learner_mut().mean_max_q(observations)
+    }
+}
+
+/// The networks, replay and update of DQN.
+pub struct DqnLearner {
     config: DqnConfig,
-    env_id: String,
-    env: Box<dyn Env>,
-    seed: u64,
     num_actions: usize,
     obs_dim: usize,
     net: Network,
@@ -258,26 +219,15 @@ pub struct Dqn {
     target: ParamStore<f32>,
     optimizer: Box<dyn Optimizer<f32>>,
     replay: Replay,
-    window: NStepWindow,
+    windows: Vec<NStepWindow>,
     rng: Rng,
-    global_step: u64,
-    episodes: u64,
-    // Episode in progress.
-    obs: Vec<f32>,
-    next_obs: Vec<f32>,
-    started: bool,
-    episode_return: f64,
-    episode_length: usize,
+    chosen: Vec<usize>,
+    epsilon: f64,
     // Reused buffers: tapes, batch, targets.
-    act_tape: Tape<f32>,
-    /// The online parameters stay bound on `act_tape` up to this mark until
-    /// they change, so acting does not copy them for every step.
-    act_mark: Option<TapeMark>,
-    act_bound: Bound,
+    acting: ActingCache,
     target_tape: Tape<f32>,
     train_tape: Tape<f32>,
     bound: Bound,
-    obs_tensor: Tensor<f32>,
     batch: Batch,
     action_index: Vec<usize>,
     targets: Tensor<f32>,
@@ -287,18 +237,19 @@ pub struct Dqn {
     completed: Vec<NStepTransition>,
 }
 
-impl Dqn {
-    /// A fresh agent for `env_id` (discrete actions; flat or image observations).
-    pub fn new(config: DqnConfig, env_id: &str, seed: u64) -> Result<Dqn> {
-        Self::with_env(config, drl_envs::make(env_id)?, env_id, seed)
-    }
-
-    /// A fresh agent on an env built by the caller (`env_id` names it in
-    /// reports and for evaluation).
-    pub fn with_env(config: DqnConfig, env: Box<dyn Env>, env_id: &str, seed: u64) -> Result<Dqn> {
+impl DqnLearner {
+    /// The networks and buffers for observations of `obs_space` and the
+    /// discrete `action_space` of the env `env_id`.
+    pub fn new(
+        config: DqnConfig,
+        obs_space: &Space,
+        action_space: &Space,
+        env_id: &str,
+        seed: u64,
+    ) -> Result<DqnLearner> {
         config.check()?;
-        let num_actions = match env.action_space() {
-            Space::Discrete { n } => *n,
+        let num_actions = match action_space {
+            Space::Discrete { n } if *n > 0 => *n,
             other => {
                 return Err(RlError::UnsupportedSpace {
                     algo: "dqn",
@@ -307,10 +258,10 @@ impl Dqn {
                 })
             }
         };
-        let obs_dim = env.obs_dim();
+        let obs_dim = obs_space.flat_dim();
         let mut rng = drl_nn::init::rng(seed);
         let spec = NetworkSpec {
-            obs: ObsShape::of(env.observation_space()),
+            obs: ObsShape::of(obs_space),
             hidden: &config.net_arch,
             outputs: num_actions,
             activation: Activation::Relu,
@@ -337,15 +288,13 @@ impl Dqn {
         } else {
             Replay::Uniform(ReplayBuffer::new(config.buffer_size, obs_dim, 1))
         };
-        Ok(Dqn {
-            window: NStepWindow::new(config.n_step, config.gamma, obs_dim, 1),
+        Ok(DqnLearner {
+            windows: (0..config.num_envs)
+                .map(|_| NStepWindow::new(config.n_step, config.gamma, obs_dim, 1))
+                .collect(),
             optimizer: config.optimizer(),
             targets: Tensor::zeros(&[config.batch_size, 1])?,
-            obs_tensor: Tensor::zeros(&[1, obs_dim])?,
             config,
-            env_id: env_id.to_string(),
-            env,
-            seed,
             num_actions,
             obs_dim,
             net,
@@ -353,16 +302,9 @@ impl Dqn {
             target,
             replay,
             rng,
-            global_step: 0,
-            episodes: 0,
-            obs: vec![0.0; obs_dim],
-            next_obs: vec![0.0; obs_dim],
-            started: false,
-            episode_return: 0.0,
-            episode_length: 0,
-            act_tape: Tape::inference(),
-            act_mark: None,
-            act_bound: Bound::new(),
+            chosen: Vec::new(),
+            epsilon: 1.0,
+            acting: ActingCache::new(),
             target_tape: Tape::inference(),
             train_tape: Tape::new(),
             bound: Bound::new(),
@@ -377,19 +319,25 @@ impl Dqn {
 
     /// Q_θ(s, ·) for one observation, on the inference tape.
     fn q_values(&mut self, obs: &[f32]) -> Result<&[f32]> {
-        let tape = &mut self.act_tape;
-        match self.act_mark {
-            Some(mark) => tape.rewind(mark),
-            None => {
-                tape.reset();
-                self.online.bind_into(tape, &mut self.act_bound);
-                self.act_mark = Some(tape.mark());
-            }
+        let (tape, bound) = self.acting.begin(&self.online);
+        let x = tape.leaf(&[1, obs.len()], obs, false)?;
+        let q = self.net.forward(tape, bound, x)?;
+        Ok(self.acting.tape().value(q)?.data())
+    }
+
+    /// The mean of maxₐ Q_θ(s, a) over `observations` (row-major `[n, obs_dim]`).
+    pub fn mean_max_q(&mut self, observations: &[f32]) -> Result<f64> {
+        let mut total = 0.0;
+        let rows = observations.len() / self.obs_dim.max(1);
+        for row in observations.chunks_exact(self.obs_dim) {
+            total += f64::from(
+                self.q_values(row)?
+                    .iter()
+                    .copied()
+                    .fold(f32::NEG_INFINITY, f32::max),
+            );
         }
-        self.obs_tensor.data_mut().copy_from_slice(obs);
-        let x = tape.input(&self.obs_tensor);
-        let q = self.net.forward(tape, &self.act_bound, x)?;
-        Ok(tape.value(q)?.data())
+        Ok(total / rows.max(1) as f64)
     }
 
     /// Q values of the batch's next observations under one net, into
@@ -410,13 +358,14 @@ impl Dqn {
     }
 
     /// One gradient step on a replayed minibatch; returns (loss, mean Q(s, a)).
-    fn gradient_step(&mut self) -> Result<(f64, f64)> {
+    fn gradient_step(&mut self, step: u64, horizon: u64) -> Result<(f64, f64)> {
         let c = &self.config;
-        let (batch_size, double_q, huber) = (c.batch_size, c.double_q, c.loss == "huber");
+        let (batch_size, double_q) = (c.batch_size, c.double_q);
+        let huber = c.loss == Loss::Huber;
         match &self.replay {
             Replay::Uniform(b) => b.sample(batch_size, &mut self.rng, &mut self.batch),
             Replay::Prioritized(b) => {
-                let beta = annealed_beta(c.per_beta, self.global_step, c.total_timesteps);
+                let beta = annealed_beta(c.per_beta, step, horizon);
                 b.sample(batch_size, beta, &mut self.rng, &mut self.batch)
             }
         }
@@ -471,19 +420,13 @@ impl Dqn {
             }
         };
         let loss_value = f64::from(tape.value(loss)?.data()[0]);
-        if !loss_value.is_finite() {
-            return Err(RlError::NonFinite {
-                what: "td loss",
-                step: self.global_step,
-            });
-        }
         tape.backward(loss)?;
         self.online.take_grads(tape, &self.bound)?;
         if self.config.max_grad_norm > 0.0 {
             clip_grad_norm(&mut self.online, self.config.max_grad_norm)?;
         }
         self.optimizer.step(&mut self.online)?;
-        self.act_mark = None;
+        self.acting.invalidate();
 
         let q_taken = tape.value(q_taken)?.data();
         let mean_q = q_taken.iter().map(|&v| f64::from(v)).sum::<f64>() / batch_size as f64;
@@ -495,35 +438,6 @@ impl Dqn {
         }
         Ok((loss_value, mean_q))
     }
-
-    /// The mean of maxₐ Q_θ(s, a) over `observations` (row-major `[n, obs_dim]`).
-    pub fn mean_max_q(&mut self, observations: &[f32]) -> Result<f64> {
-        let mut total = 0.0;
-        let rows = observations.len() / self.obs_dim.max(1);
-        for row in observations.chunks_exact(self.obs_dim) {
-            total += f64::from(
-                self.q_values(row)?
-                    .iter()
-                    .copied()
-                    .fold(f32::NEG_INFINITY, f32::max),
-            );
-        }
-        Ok(total / rows.max(1) as f64)
-    }
-
-    fn epsilon(&self) -> f64 {
-        let c = &self.config;
-        LinearSchedule {
-            start: c.exploration_initial_eps,
-            end: c.exploration_final_eps,
-            duration: if c.exploration_steps > 0 {
-                c.exploration_steps as f64
-            } else {
-                c.exploration_fraction * c.total_timesteps as f64
-            },
-        }
-        .value(self.global_step)
-    }
 }
 
 #[derive(Clone, Copy)]
@@ -532,161 +446,157 @@ enum Net {
     Target,
 }
 
-/// The Huber terms of δ (δ = 1) per element, from differentiable ops:
-/// with m = min(|δ|, 1), h = m²/2 + (|δ| − m), which is δ²/2 inside and
-/// |δ| − 1/2 outside.
-fn huber_terms(tape: &mut Tape<f32>, delta: Var) -> drl_autograd::Result<Var> {
-    let abs = tape.abs(delta)?;
-    let m = tape.clamp(abs, None, Some(1.0))?;
-    let quadratic = tape.square(m)?;
-    let quadratic = tape.mul_scalar(quadratic, 0.5)?;
-    let linear = tape.sub(abs, m)?;
-    tape.add(quadratic, linear)
-}
-
-impl Agent for Dqn {
+impl Learner for DqnLearner {
     fn algo(&self) -> &'static str {
         "dqn"
     }
-    fn env_id(&self) -> &str {
-        &self.env_id
+    fn config(&self) -> Result<toml::Table> {
+        to_table(&self.config)
     }
-    fn hyperparameters(&self) -> Vec<Hyperparameter> {
-        self.config.hyperparameters()
-    }
-    fn global_step(&self) -> u64 {
-        self.global_step
+    fn num_envs(&self) -> usize {
+        self.config.num_envs
     }
 
-    fn train(&mut self, until_step: u64, reporter: &mut dyn Reporter) -> Result<()> {
-        if !self.started {
-            self.env.reset(Some(self.seed), &mut self.obs)?;
-            self.started = true;
-        }
-        while self.global_step < until_step && !reporter.should_stop() {
-            // Act ε-greedily.
-            let epsilon = self.epsilon();
-            let action = if uniform01(&mut self.rng) < epsilon {
+    /// ε-greedy on Q_θ, one draw per env.
+    fn act(&mut self, obs: &[f32], ctx: &Context, actions: &mut ActionBatch) -> Result<()> {
+        self.epsilon = self
+            .config
+            .epsilon(ctx.global_step, ctx.horizon(self.config.total_timesteps));
+        actions.discrete.clear();
+        for row in obs.chunks_exact(self.obs_dim) {
+            let action = if uniform01(&mut self.rng) < self.epsilon {
                 self.rng.random_range(0..self.num_actions)
             } else {
-                let obs = std::mem::take(&mut self.obs);
-                let a = argmax(self.q_values(&obs)?);
-                self.obs = obs;
-                a
+                argmax(self.q_values(row)?)
             };
-            let step = self
-                .env
-                .step(Action::Discrete(action), &mut self.next_obs)?;
-            self.global_step += 1;
-            self.episode_return += step.reward;
-            self.episode_length += 1;
+            actions.discrete.push(action);
+        }
+        self.chosen.clone_from(&actions.discrete);
+        Ok(())
+    }
 
-            // Store the transition with its true next observation.
+    /// Every transition, with its true next observation, through its env's
+    /// n-step window into the replay buffer.
+    fn observe(&mut self, step: &StepBatch<'_>, _ctx: &Context) -> Result<()> {
+        let d = self.obs_dim;
+        for (e, window) in self.windows.iter_mut().enumerate() {
             self.completed.clear();
-            self.window.push(
-                &self.obs,
-                &[action as f32],
-                step.reward,
-                &self.next_obs,
-                step.terminated,
-                step.truncated,
+            window.push(
+                &step.obs[e * d..(e + 1) * d],
+                &[self.chosen[e] as f32],
+                step.rewards[e],
+                &step.real_next_obs[e * d..(e + 1) * d],
+                step.terminated[e],
+                step.truncated[e],
                 &mut self.completed,
             );
             for t in &self.completed {
                 self.replay.push(t);
             }
-            if step.done() {
-                reporter.episode(self.global_step, self.episode_return, self.episode_length);
-                self.episodes += 1;
-                self.episode_return = 0.0;
-                self.episode_length = 0;
-                self.env.reset(None, &mut self.obs)?;
-            } else {
-                self.obs.copy_from_slice(&self.next_obs);
-            }
-
-            // Learn.
-            let c = &self.config;
-            let ready = self.global_step > c.learning_starts && self.replay.len() >= c.batch_size;
-            if ready && self.global_step % c.train_freq == 0 {
-                if c.anneal_lr {
-                    let remaining = 1.0 - self.global_step as f64 / c.total_timesteps.max(1) as f64;
-                    self.optimizer
-                        .set_lr(remaining.max(0.0) * c.learning_rate)?;
-                }
-                let (mut loss_sum, mut q_sum) = (0.0, 0.0);
-                for _ in 0..self.config.gradient_steps {
-                    let (loss, q) = self.gradient_step()?;
-                    loss_sum += loss;
-                    q_sum += q;
-                }
-                let n = self.config.gradient_steps.max(1) as f64;
-                reporter.update(
-                    self.global_step,
-                    &[
-                        ("td_loss", loss_sum / n),
-                        ("q_values", q_sum / n),
-                        ("epsilon", epsilon),
-                    ],
-                );
-            }
-            if self.global_step % self.config.target_update_interval == 0 {
-                if self.config.tau >= 1.0 {
-                    self.target.copy_from(&self.online)?;
-                } else {
-                    self.target.polyak(&self.online, self.config.tau)?;
-                }
-            }
-            if self.global_step % 1000 == 0 {
-                reporter.progress(self.global_step);
-            }
         }
-        reporter.progress(self.global_step);
         Ok(())
     }
 
-    fn act(&mut self, obs: &[f32]) -> Result<PolicyAction> {
-        if obs.len() != self.obs_dim {
-            return Err(RlError::Env(drl_envs::EnvError::WrongObservationLength {
-                expected: self.obs_dim,
-                got: obs.len(),
-            }));
+    fn update(&mut self, ctx: &Context, metrics: &mut Metrics) -> Result<()> {
+        let c = &self.config;
+        let step = ctx.global_step;
+        let before = step.saturating_sub(c.num_envs as u64);
+        let horizon = ctx.horizon(c.total_timesteps);
+        let ready = step > c.learning_starts && self.replay.len() >= c.batch_size;
+        if ready && crossed(before, step, c.train_freq) {
+            if c.anneal_lr {
+                let remaining = 1.0 - step as f64 / horizon as f64;
+                self.optimizer
+                    .set_lr(remaining.max(0.0) * c.learning_rate)?;
+            }
+            let (mut loss_sum, mut q_sum) = (0.0, 0.0);
+            for _ in 0..self.config.gradient_steps {
+                let (loss, q) = self.gradient_step(step, horizon)?;
+                loss_sum += loss;
+                q_sum += q;
+            }
+            let n = self.config.gradient_steps.max(1) as f64;
+            metrics.push("td_loss", loss_sum / n);
+            metrics.push("q_values", q_sum / n);
+            metrics.push("epsilon", self.epsilon);
         }
+        if crossed(before, step, self.config.target_update_interval) {
+            if self.config.tau >= 1.0 {
+                self.target.copy_from(&self.online)?;
+            } else {
+                self.target.polyak(&self.online, self.config.tau)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn greedy(&mut self, obs: &[f32]) -> Result<PolicyAction> {
         Ok(PolicyAction::Discrete(argmax(self.q_values(obs)?)))
     }
 
-    fn save(&self, path: &Path) -> Result<()> {
-        save_checkpoint(
-            path,
-            &self.online,
-            Some(self.optimizer.as_ref()),
-            self.global_step,
-            self.episodes,
-        )
+    fn parts(&self) -> Vec<Part<'_, f32>> {
+        vec![
+            Part {
+                prefix: "q_network.",
+                store: &self.online,
+                optimizer: Some(self.optimizer.as_ref()),
+            },
+            Part {
+                prefix: "target_network.",
+                store: &self.target,
+                optimizer: None,
+            },
+        ]
     }
 
-    /// Restores the online net and optimizer; the target net restarts as a
-    /// copy of the online one and the replay buffer refills from scratch.
-    fn load(&mut self, path: &Path) -> Result<()> {
-        let (step, episodes) =
-            load_checkpoint(path, &mut self.online, Some(self.optimizer.as_mut()))?;
-        self.target.copy_from(&self.online)?;
-        self.act_mark = None;
+    fn parts_mut(&mut self) -> Vec<PartMut<'_, f32>> {
+        vec![
+            PartMut {
+                prefix: "q_network.",
+                store: &mut self.online,
+                optimizer: Some(self.optimizer.as_mut()),
+            },
+            PartMut {
+                prefix: "target_network.",
+                store: &mut self.target,
+                optimizer: None,
+            },
+        ]
+    }
 
-        self.global_step = step;
-        self.episodes = episodes;
-        Ok(())
+    fn loaded(&mut self, _ctx: &Context) {
+        self.acting.invalidate();
     }
 }
 
-/// Builds a DQN agent (for the registry): from [`DqnConfig::minatar`] on
-/// image observations, from the defaults otherwise, then the overrides.
-pub fn make(env_id: &str, seed: u64, overrides: &[(String, String)]) -> Result<Box<dyn Agent>> {
-    let env = drl_envs::make(env_id)?;
-    let mut config = match ObsShape::of(env.observation_space()) {
-        ObsShape::Image(_) => DqnConfig::minatar(),
-        ObsShape::Flat(_) => DqnConfig::default(),
-    };
-    config.apply(overrides)?;
-    Ok(Box::new(Dqn::with_env(config, env, env_id, seed)?))
+/// Either replay buffer behind one interface.
+enum Replay {
+    Uniform(ReplayBuffer),
+    Prioritized(PrioritizedReplayBuffer),
+}
+
+impl Replay {
+    fn len(&self) -> usize {
+        match self {
+            Replay::Uniform(b) => b.len(),
+            Replay::Prioritized(b) => b.len(),
+        }
+    }
+    fn push(&mut self, t: &NStepTransition) {
+        let args = (
+            &t.obs[..],
+            &t.action[..],
+            t.reward as f32,
+            &t.next_obs[..],
+            t.terminated,
+            t.truncated,
+            t.discount as f32,
+        );
+        match self {
+            Replay::Uniform(b) => b.push(args.0, args.1, args.2, args.3, args.4, args.5, args.6),
+            Replay::Prioritized(b) => {
+                b.push(args.0, args.1, args.2, args.3, args.4, args.5, args.6)
+            }
+        };
+    }
 }

@@ -83,6 +83,16 @@ pub fn boltzmann(q: &[f32], temperature: f64, rng: &mut Rng) -> usize {
     q.len() - 1
 }
 
+crate::config::config_enum! {
+    /// The kind of [`ActionNoise`], by SB3's rl-zoo names.
+    pub enum NoiseType {
+        /// Independent Gaussian draws.
+        Normal = "normal",
+        /// The Ornstein–Uhlenbeck process.
+        OrnsteinUhlenbeck = "ornstein-uhlenbeck",
+    }
+}
+
 /// Noise added to a deterministic policy's action (DDPG, TD3), per
 /// component, as SB3's `NormalActionNoise` and
 /// `OrnsteinUhlenbeckActionNoise`.
@@ -109,18 +119,16 @@ pub enum ActionNoise {
 }
 
 impl ActionNoise {
-    /// Noise by name: `"normal"` or `"ornstein-uhlenbeck"` (SB3's rl-zoo
-    /// names), σ = `sigma`, for `dim` components; `None` for another name.
-    pub fn by_name(name: &str, sigma: f64, dim: usize) -> Option<ActionNoise> {
-        match name {
-            "normal" => Some(ActionNoise::Normal { sigma }),
-            "ornstein-uhlenbeck" => Some(ActionNoise::OrnsteinUhlenbeck {
+    /// Noise of `kind` with σ = `sigma`, for `dim` components.
+    pub fn new(kind: NoiseType, sigma: f64, dim: usize) -> ActionNoise {
+        match kind {
+            NoiseType::Normal => ActionNoise::Normal { sigma },
+            NoiseType::OrnsteinUhlenbeck => ActionNoise::OrnsteinUhlenbeck {
                 sigma,
                 theta: 0.15,
                 dt: 1e-2,
                 state: vec![0.0; dim],
-            }),
-            _ => None,
+            },
         }
     }
 
@@ -216,7 +224,7 @@ mod tests {
     #[test]
     fn ornstein_uhlenbeck_noise_is_correlated_and_resets() {
         let mut rng = drl_nn::init::rng(5);
-        let mut ou = ActionNoise::by_name("ornstein-uhlenbeck", 0.5, 1).unwrap();
+        let mut ou = ActionNoise::new(NoiseType::OrnsteinUhlenbeck, 0.5, 1);
         let mut xs = Vec::new();
         for _ in 0..5000 {
             let mut a = [0.0f32];
@@ -231,8 +239,7 @@ mod tests {
         ou.reset();
         assert_eq!(
             ou,
-            ActionNoise::by_name("ornstein-uhlenbeck", 0.5, 1).unwrap()
+            ActionNoise::new(NoiseType::OrnsteinUhlenbeck, 0.5, 1)
         );
-        assert!(ActionNoise::by_name("pink", 0.1, 1).is_none());
     }
 }

@@ -1,30 +1,49 @@
 //! # drl-rl
 //!
-//! Reinforcement-learning agents on [`drl_nn`] and [`drl_envs`], and the math
-//! they share, one place each:
+//! Reinforcement-learning agents on [`drl_nn`] and [`drl_envs`]: one
+//! training loop, any env, typed configs, and the math the algorithms
+//! share, one place each.
 //!
-//! * [`buffers`]: the uniform replay buffer and prioritized replay (sum tree).
-//! * [`targets`]: DQN, Double-DQN and n-step bootstrap targets, masked by
-//!   `terminated` only (a time-limit cut bootstraps).
-//! * [`exploration`]: ε-greedy schedules (linear, exponential) and Boltzmann.
-//! * One module per algorithm, readable top to bottom: its config struct
-//!   (every hyperparameter with its default), its networks, its loop —
-//!   [`tabular`] (Q-learning, SARSA, Expected SARSA) and [`dqn`]; the
-//!   policy-gradient family [`reinforce`], [`actor_critic`], [`a2c`] and
-//!   [`ppo`] on the shared [`distributions`], [`returns`] and [`rollout`];
-//!   the continuous-control family [`ddpg`], [`td3`] and [`sac`] on the
-//!   shared [`offpolicy`] loop (action rescaling, replay, critics).
-//! * [`networks`]: the network of an agent from its observations — an MLP,
-//!   or the MinAtar CNN on image observations `[C, H, W]` — for DQN, A2C and
-//!   PPO alike.
-//! * [`Agent`], [`Reporter`] and [`registry`]: how the command line drives them.
+//! * The loop: [`Trainer`] owns the envs ([`EnvSource`]: a registered id
+//!   or the user's own env), seeding, the step and episode counters,
+//!   reporting, stop requests, the non-finite check, normalisation and the
+//!   checkpoint's counters; an algorithm is a [`Learner`] ([`learner`]: how
+//!   it acts, what it stores, its update, its checkpoint parts). Every
+//!   `Trainer` is an [`Agent`], which the command line drives.
+//! * Configs: one serde-typed struct per algorithm ([`config`]), merged
+//!   from the defaults, a per-env preset ([`presets`]: rl-baselines3-zoo's
+//!   tuned settings, MinAtar's), a config file and overrides; schedules
+//!   span the run unless pinned ([`config::Horizon`]).
+//! * One module per algorithm, readable top to bottom (config, networks,
+//!   update): [`tabular`] (Q-learning, SARSA, Expected SARSA) and [`dqn`];
+//!   the policy-gradient family [`reinforce`], [`actor_critic`], [`a2c`]
+//!   and [`ppo`] on [`policy`], [`rollout`], [`distributions`] and
+//!   [`returns`]; the continuous-control family [`ddpg`], [`td3`] and
+//!   [`sac`] on [`offpolicy`].
+//! * Shared math: [`buffers`] (uniform and prioritized replay), [`targets`]
+//!   (DQN, Double-DQN and n-step targets, masked by `terminated` only),
+//!   [`losses`], [`exploration`] (ε schedules, Boltzmann, action noise),
+//!   [`networks`] (an MLP, or the MinAtar CNN on image observations) and
+//!   [`acting`] (the one inference cache).
 //!
 //! Randomness comes only from explicitly seeded PCG-64 generators, so a seed
 //! means the same run across releases and thread counts.
+//!
+//! ```
+//! use drl_rl::ppo::{Ppo, PpoConfig};
+//! use drl_rl::{Agent, EnvSource, Silent};
+//!
+//! let config = PpoConfig { num_envs: 2, num_steps: 16, ..PpoConfig::default() };
+//! let mut agent = Ppo::new(config, EnvSource::registered("CartPole-v1")?, 1)?;
+//! agent.train(64, &mut Silent)?;
+//! assert_eq!(agent.global_step(), 64);
+//! # Ok::<(), drl_rl::RlError>(())
+//! ```
 
 #![warn(missing_docs)]
 
 pub mod a2c;
+pub mod acting;
 pub mod actor_critic;
 pub mod agent;
 pub mod buffers;
@@ -34,9 +53,13 @@ pub mod distributions;
 pub mod dqn;
 mod error;
 pub mod exploration;
+pub mod learner;
+pub mod losses;
 pub mod networks;
 pub mod offpolicy;
+pub mod policy;
 pub mod ppo;
+pub mod presets;
 pub mod registry;
 pub mod reinforce;
 pub mod report;
@@ -46,9 +69,12 @@ pub mod sac;
 pub mod tabular;
 pub mod targets;
 pub mod td3;
+pub mod trainer;
 
 pub use agent::{evaluate, evaluate_on, Agent, GridPolicy, PolicyAction};
-pub use config::{Hyperparameter, Hyperparameters};
+pub use config::{AlgoConfig, Horizon};
 pub use error::{Result, RlError};
+pub use learner::Learner;
 pub use registry::{algo, algos, AlgoSpec};
 pub use report::{EpisodeLog, Reporter, Silent};
+pub use trainer::{EnvSource, Trainer};

@@ -46,16 +46,6 @@ impl ObsShape {
     }
 }
 
-/// Whether the env registered as `env_id` has image observations (the
-/// agents then start from their MinAtar settings).
-pub fn observes_images(env_id: &str) -> Result<bool> {
-    let env = drl_envs::make(env_id)?;
-    Ok(matches!(
-        ObsShape::of(env.observation_space()),
-        ObsShape::Image(_)
-    ))
-}
-
 /// How to build a [`Network`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct NetworkSpec<'a> {

@@ -35,28 +35,33 @@
 //! CartPole-v1 reaches greedy returns of 460–485 at 100,000 steps (seeds 1–5).
 //!
 //! On image observations actor and critic are each the MinAtar CNN (conv 16
-//! 3×3, ReLU, `net_arch`; [`crate::networks`]) and [`make`] starts from
-//! [`PpoConfig::minatar`], CleanRL `ppo_atari.py`'s settings.
+//! 3×3, ReLU, `net_arch`; [`crate::networks`]) and the registry starts
+//! from CleanRL `ppo_atari.py`'s settings; on the
+//! envs rl-baselines3-zoo tunes, from its settings ([`crate::presets`]).
 
-use crate::agent::{load_checkpoint, save_checkpoint, Agent, PolicyAction};
-use crate::config::{out_of_range, Hyperparameter, Hyperparameters};
-use crate::error::{Result, RlError};
-use crate::report::Reporter;
-use crate::returns::normalize;
-use crate::rollout::{
-    check_finite, permutation, Acting, ActionSpec, ActorCritic, Collector, Minibatch, NetSpec,
-    RolloutBuffer,
+use crate::agent::PolicyAction;
+use crate::config::{
+    config_struct, non_negative, out_of_range, positive, to_table, unit_interval, Horizon,
 };
-use drl_autograd::{Scalar, Tape, Var};
+use crate::error::{Result, RlError};
+use crate::learner::{ActionBatch, Context, Learner, Metrics, Normalization, StepBatch};
+pub use crate::losses::{ppo_loss, PpoBatch, PpoLoss, PpoLossConfig};
+use crate::networks::ObsShape;
+use crate::policy::{ActionSpec, ActorCritic, NetSpec, PolicyActing};
+use crate::returns::explained_variance;
+use crate::rollout::{permutation, Minibatch, Rollout};
+use crate::trainer::{EnvSource, Trainer};
+use drl_autograd::{Tape, Var};
+use drl_envs::Space;
+use drl_nn::checkpoint::{Part, PartMut};
 use drl_nn::init::Rng;
 use drl_nn::{clip_grad_norm, Activation, Adam, Bound, Optimizer};
-use std::path::Path;
 
-crate::config_struct! {
+config_struct! {
     /// Hyperparameters of PPO (CleanRL `ppo.py`'s names; rl-zoo's CartPole-v1 defaults).
     pub struct PpoConfig {
-        /// Env steps of the whole run, over which the learning rate anneals (`drl train --steps` sets it).
-        total_timesteps: u64 = 100_000,
+        /// Env steps the learning rate anneals over ("auto": the run's length).
+        total_timesteps: Horizon = Horizon::Auto,
         /// Adam's initial step size (CleanRL: 2.5e-4).
         learning_rate: f64 = 1e-3,
         /// Parallel envs N (CleanRL: 4).
@@ -93,12 +98,16 @@ crate::config_struct! {
         log_std_init: f64 = 0.0,
         /// Adam's ε.
         adam_eps: f64 = 1e-5,
+        /// Normalise observations by running statistics (SB3's VecNormalize).
+        normalize_obs: bool = false,
+        /// Scale rewards by the running std of the discounted return (SB3's VecNormalize).
+        normalize_reward: bool = false,
     }
 }
 
 impl PpoConfig {
     fn check(&self) -> Result<()> {
-        for (key, v) in [
+        positive(&[
             ("learning_rate", self.learning_rate),
             ("num_envs", self.num_envs as f64),
             ("num_steps", self.num_steps as f64),
@@ -106,41 +115,28 @@ impl PpoConfig {
             ("update_epochs", self.update_epochs as f64),
             ("max_grad_norm", self.max_grad_norm),
             ("adam_eps", self.adam_eps),
-        ] {
-            if v <= 0.0 {
-                return Err(out_of_range(key, format!("must be positive, got {v}")));
-            }
-        }
-        for (key, v) in [("gamma", self.gamma), ("gae_lambda", self.gae_lambda)] {
-            if !(0.0..=1.0).contains(&v) {
-                return Err(out_of_range(key, format!("must be in [0, 1], got {v}")));
-            }
-        }
-        for (key, v) in [
+        ])?;
+        unit_interval(&[("gamma", self.gamma), ("gae_lambda", self.gae_lambda)])?;
+        non_negative(&[
             ("clip_coef", self.clip_coef),
             ("ent_coef", self.ent_coef),
             ("vf_coef", self.vf_coef),
             ("target_kl", self.target_kl),
-        ] {
-            if v < 0.0 {
-                return Err(out_of_range(key, format!("must be ≥ 0, got {v}")));
-            }
-        }
-        if self.num_minibatches > self.num_envs * self.num_steps {
+        ])?;
+        if self.num_minibatches > self.batch_size() {
             return Err(out_of_range(
                 "num_minibatches",
                 format!(
                     "{} minibatches cannot split a rollout of {} transitions",
                     self.num_minibatches,
-                    self.num_envs * self.num_steps
+                    self.batch_size()
                 ),
             ));
         }
         Ok(())
     }
 
-    /// CleanRL `ppo.py`'s defaults (for a run of `total_timesteps`
-    /// 100,000 here; CleanRL's own is 500,000).
+    /// CleanRL `ppo.py`'s defaults.
     pub fn cleanrl() -> PpoConfig {
         PpoConfig {
             learning_rate: 2.5e-4,
@@ -155,191 +151,56 @@ impl PpoConfig {
         }
     }
 
-    /// CleanRL `ppo_atari.py`'s settings (8 envs × 128 steps, 4 minibatches,
-    /// 4 epochs, Adam 2.5e-4 annealed, clip 0.1, `ent_coef` 0.01, γ 0.99,
-    /// λ 0.95) with the MinAtar CNN's 128-unit hidden layer, for the MinAtar
-    /// games.
-    pub fn minatar() -> PpoConfig {
-        PpoConfig {
-            total_timesteps: 5_000_000,
-            learning_rate: 2.5e-4,
-            num_envs: 8,
-            num_steps: 128,
-            anneal_lr: true,
-            gamma: 0.99,
-            gae_lambda: 0.95,
-            num_minibatches: 4,
-            update_epochs: 4,
-            clip_coef: 0.1,
-            ent_coef: 0.01,
-            vf_coef: 0.5,
-            max_grad_norm: 0.5,
-            net_arch: vec![128],
-            ..PpoConfig::default()
-        }
-    }
-
     /// Transitions per rollout, N·T.
     pub fn batch_size(&self) -> usize {
         self.num_envs * self.num_steps
     }
 }
 
-/// The coefficients and switches of [`ppo_loss`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PpoLossConfig {
-    /// Surrogate (and value) clipping ε.
-    pub clip_coef: f64,
-    /// Entropy coefficient.
-    pub ent_coef: f64,
-    /// Value loss coefficient.
-    pub vf_coef: f64,
-    /// Normalise the advantages (unbiased std + 1e-8).
-    pub norm_adv: bool,
-    /// Clip the value loss.
-    pub clip_vloss: bool,
-}
+/// A PPO agent: the shared loop around [`PpoLearner`].
+pub type Ppo = Trainer<PpoLearner>;
 
-/// The constants of one PPO minibatch (each of length M).
-#[derive(Debug, Clone, Copy)]
-pub struct PpoBatch<'a, S> {
-    /// log π_old(a|s).
-    pub old_log_probs: &'a [S],
-    /// Raw advantages Â (normalised by [`ppo_loss`] when asked).
-    pub advantages: &'a [S],
-    /// V_old(s).
-    pub old_values: &'a [S],
-    /// The returns R.
-    pub returns: &'a [S],
-}
-
-/// The recorded PPO loss and its diagnostics.
-#[derive(Debug, Clone, Copy)]
-pub struct PpoLoss {
-    /// L = L_pg − c_ent·L_ent + c_v·L_v (0-d).
-    pub loss: Var,
-    /// The clipped surrogate L_pg.
-    pub pg_loss: Var,
-    /// The value loss L_v (with its ½).
-    pub v_loss: Var,
-    /// The mean entropy.
-    pub entropy_loss: Var,
-    /// mean(−log ρ).
-    pub old_approx_kl: f64,
-    /// mean((ρ − 1) − log ρ).
-    pub approx_kl: f64,
-    /// The fraction of |ρ − 1| > ε.
-    pub clipfrac: f64,
-}
-
-/// Records CleanRL's PPO minibatch loss (see the module doc) from the new
-/// log-probabilities, values and entropies (`[M]` vars) and the batch's
-/// constants. `scratch` holds the advantages used.
-pub fn ppo_loss<S: Scalar>(
-    tape: &mut Tape<S>,
-    new_log_probs: Var,
-    new_values: Var,
-    entropy: Var,
-    batch: &PpoBatch<'_, S>,
-    config: &PpoLossConfig,
-    scratch: &mut Vec<S>,
-) -> Result<PpoLoss> {
-    let m = batch.advantages.len();
-    scratch.clear();
-    scratch.extend_from_slice(batch.advantages);
-    if config.norm_adv {
-        normalize(scratch);
+impl Ppo {
+    /// A fresh agent on `env` (discrete or box actions; flat or image observations).
+    pub fn new(config: PpoConfig, env: EnvSource, seed: u64) -> Result<Ppo> {
+        let (obs_space, action_space) = env.spaces()?;
+        let learner = PpoLearner::new(config, &obs_space, &action_space, env.id(), seed)?;
+        Trainer::with_learner(learner, env, seed)
     }
-    let eps = S::from_f64(config.clip_coef);
-    let old_lp = tape.leaf(&[m], batch.old_log_probs, false)?;
-    let adv = tape.leaf(&[m], scratch, false)?;
-    let log_ratio = tape.sub(new_log_probs, old_lp)?;
-    let ratio = tape.exp(log_ratio)?;
-    // Diagnostics from the values.
-    let (mut old_kl, mut kl, mut clipped) = (0.0, 0.0, 0usize);
-    {
-        let lr = tape.value(log_ratio)?.data();
-        let r = tape.value(ratio)?.data();
-        for (&l, &r) in lr.iter().zip(r) {
-            let (l, r) = (l.to_f64(), r.to_f64());
-            old_kl -= l;
-            kl += (r - 1.0) - l;
-            clipped += usize::from((r - 1.0).abs() > config.clip_coef);
-        }
-    }
-    let mf = m.max(1) as f64;
-    // Clipped surrogate.
-    let neg_adv = tape.neg(adv)?;
-    let pg1 = tape.mul(neg_adv, ratio)?;
-    let clipped_ratio = tape.clamp(ratio, Some(S::ONE - eps), Some(S::ONE + eps))?;
-    let pg2 = tape.mul(neg_adv, clipped_ratio)?;
-    let pg_max = tape.maximum(pg1, pg2)?;
-    let pg_loss = tape.mean_all(pg_max)?;
-    // Value loss.
-    let returns = tape.leaf(&[m], batch.returns, false)?;
-    let diff = tape.sub(new_values, returns)?;
-    let unclipped = tape.square(diff)?;
-    let per_sample = if config.clip_vloss {
-        let old_v = tape.leaf(&[m], batch.old_values, false)?;
-        let dv = tape.sub(new_values, old_v)?;
-        let dv = tape.clamp(dv, Some(-eps), Some(eps))?;
-        let v_clipped = tape.add(old_v, dv)?;
-        let dc = tape.sub(v_clipped, returns)?;
-        let sq = tape.square(dc)?;
-        tape.maximum(unclipped, sq)?
-    } else {
-        unclipped
-    };
-    let v_mean = tape.mean_all(per_sample)?;
-    let v_loss = tape.mul_scalar(v_mean, S::from_f64(0.5))?;
-    let entropy_loss = tape.mean_all(entropy)?;
-    let ent_term = tape.mul_scalar(entropy_loss, S::from_f64(config.ent_coef))?;
-    let v_term = tape.mul_scalar(v_loss, S::from_f64(config.vf_coef))?;
-    let loss = tape.sub(pg_loss, ent_term)?;
-    let loss = tape.add(loss, v_term)?;
-    Ok(PpoLoss {
-        loss,
-        pg_loss,
-        v_loss,
-        entropy_loss,
-        old_approx_kl: old_kl / mf,
-        approx_kl: kl / mf,
-        clipfrac: clipped as f64 / mf,
-    })
 }
 
-/// A PPO agent on N copies of one env.
-pub struct Ppo {
+/// The networks, rollout and update of PPO.
+pub struct PpoLearner {
     config: PpoConfig,
-    env_id: String,
     net: ActorCritic,
     optimizer: Adam<f32>,
-    collector: Collector,
-    buffer: RolloutBuffer,
+    rollout: Rollout,
     rng: Rng,
-    global_step: u64,
-    iteration: u64,
-    // Reused buffers.
+    greedy: PolicyActing,
+    // Reused buffers of the update.
     tape: Tape<f32>,
     bound: Bound,
     order: Vec<usize>,
     minibatch: Minibatch,
     index: Vec<usize>,
     scratch: Vec<f32>,
-    next_value: Vec<f32>,
-    greedy: Acting,
 }
 
-impl Ppo {
-    /// A fresh agent for `env_id` (discrete or box actions, flat observations).
-    pub fn new(config: PpoConfig, env_id: &str, seed: u64) -> Result<Ppo> {
+impl PpoLearner {
+    /// The actor and critic for `obs_space` and `action_space` (discrete or
+    /// a box) of the env `env_id`.
+    pub fn new(
+        config: PpoConfig,
+        obs_space: &Space,
+        action_space: &Space,
+        env_id: &str,
+        seed: u64,
+    ) -> Result<PpoLearner> {
         config.check()?;
-        let collector = Collector::new(env_id, config.num_envs, seed)?;
-        let spec = ActionSpec::from_space("ppo", env_id, collector.envs.single_action_space())?;
-        let obs_dim = collector.envs.obs_dim();
+        let spec = ActionSpec::from_space("ppo", env_id, action_space)?;
         let mut rng = drl_nn::init::rng(seed);
         let net = ActorCritic::new(
-            crate::networks::ObsShape::of(collector.envs.single_observation_space()),
+            ObsShape::of(obs_space),
             spec,
             &NetSpec {
                 hidden: config.net_arch.clone(),
@@ -350,25 +211,18 @@ impl Ppo {
             },
             &mut rng,
         )?;
-        let buffer =
-            RolloutBuffer::new(config.num_steps, config.num_envs, obs_dim, net.spec.width());
-        Ok(Ppo {
+        Ok(PpoLearner {
             optimizer: Adam::new(config.learning_rate).eps(config.adam_eps),
-            env_id: env_id.to_string(),
+            rollout: Rollout::new(&net, config.num_steps, config.num_envs),
             net,
-            collector,
-            buffer,
             rng,
-            global_step: 0,
-            iteration: 0,
+            greedy: PolicyActing::new(),
             tape: Tape::new(),
             bound: Bound::new(),
             order: Vec::new(),
             minibatch: Minibatch::default(),
             index: Vec::new(),
             scratch: Vec::new(),
-            next_value: Vec::new(),
-            greedy: Acting::new(),
             config,
         })
     }
@@ -389,8 +243,8 @@ impl Ppo {
         }
     }
 
-    /// One Adam step on one minibatch; returns (loss, pg, v, entropy, approx_kl, clipfrac).
-    fn minibatch_step(&mut self) -> Result<[f64; 6]> {
+    /// One Adam step on the gathered minibatch; returns its loss terms.
+    fn minibatch_step(&mut self) -> Result<MinibatchLoss> {
         let loss_config = self.loss_config();
         let tape = &mut self.tape;
         tape.reset();
@@ -399,7 +253,7 @@ impl Ppo {
         let obs = tape.leaf(&[mb.len, self.net.obs_dim], &mb.obs, false)?;
         let f = self.net.forward(tape, &self.bound, obs)?;
         let (lp, ent) = ActorCritic::log_prob_entropy(tape, &f.dist, &mb.actions, &mut self.index)?;
-        let value = f.value.ok_or(RlError::Config {
+        let value = f.value.ok_or_else(|| RlError::Config {
             key: "critic".into(),
             message: "PPO needs a value network".into(),
         })?;
@@ -418,172 +272,145 @@ impl Ppo {
             &mut self.scratch,
         )?;
         let scalar = |v: Var| -> Result<f64> { Ok(f64::from(tape.value(v)?.data()[0])) };
-        let out = [
-            scalar(parts.loss)?,
-            scalar(parts.pg_loss)?,
-            scalar(parts.v_loss)?,
-            scalar(parts.entropy_loss)?,
-            parts.approx_kl,
-            parts.clipfrac,
-        ];
-        check_finite(out[0], "ppo loss", self.global_step)?;
+        let out = MinibatchLoss {
+            loss: scalar(parts.loss)?,
+            policy_loss: scalar(parts.pg_loss)?,
+            value_loss: scalar(parts.v_loss)?,
+            entropy: scalar(parts.entropy_loss)?,
+            approx_kl: parts.approx_kl,
+            clipfrac: parts.clipfrac,
+        };
         tape.backward(parts.loss)?;
         self.net.store.take_grads(tape, &self.bound)?;
         clip_grad_norm(&mut self.net.store, self.config.max_grad_norm)?;
         self.optimizer.step(&mut self.net.store)?;
         Ok(out)
     }
+}
 
-    /// One iteration: collect a rollout, compute GAE, run the epochs.
-    fn iterate(&mut self, reporter: &mut dyn Reporter) -> Result<()> {
+/// The loss terms of one minibatch step, averaged over an update.
+#[derive(Debug, Clone, Copy, Default)]
+struct MinibatchLoss {
+    loss: f64,
+    policy_loss: f64,
+    value_loss: f64,
+    entropy: f64,
+    approx_kl: f64,
+    clipfrac: f64,
+}
+
+impl MinibatchLoss {
+    fn add(&mut self, other: &MinibatchLoss) {
+        self.loss += other.loss;
+        self.policy_loss += other.policy_loss;
+        self.value_loss += other.value_loss;
+        self.entropy += other.entropy;
+        self.approx_kl += other.approx_kl;
+        self.clipfrac += other.clipfrac;
+    }
+}
+
+impl Learner for PpoLearner {
+    fn algo(&self) -> &'static str {
+        "ppo"
+    }
+    fn config(&self) -> Result<toml::Table> {
+        to_table(&self.config)
+    }
+    fn num_envs(&self) -> usize {
+        self.config.num_envs
+    }
+    fn normalization(&self) -> Normalization {
+        Normalization {
+            obs: self.config.normalize_obs,
+            reward: self.config.normalize_reward,
+            gamma: self.config.gamma,
+        }
+    }
+    fn steps_per_cycle(&self) -> u64 {
+        self.config.batch_size() as u64
+    }
+
+    fn act(&mut self, obs: &[f32], _ctx: &Context, actions: &mut ActionBatch) -> Result<()> {
+        self.rollout.act(&self.net, obs, &mut self.rng, actions)
+    }
+
+    fn observe(&mut self, step: &StepBatch<'_>, _ctx: &Context) -> Result<()> {
+        self.rollout.observe(&self.net, step, self.config.gamma)
+    }
+
+    /// After each whole rollout: GAE, then the epochs of minibatch steps.
+    fn update(&mut self, ctx: &Context, metrics: &mut Metrics) -> Result<()> {
+        if !self.rollout.full() {
+            return Ok(());
+        }
         let c = &self.config;
-        self.iteration += 1;
         if c.anneal_lr {
-            let iterations = (c.total_timesteps / c.batch_size() as u64).max(1);
-            let frac = 1.0 - (self.iteration - 1) as f64 / iterations as f64;
+            let batch = c.batch_size() as u64;
+            let iterations = (ctx.horizon(c.total_timesteps) / batch).max(1);
+            let iteration = ctx.global_step / batch; // 1 for the first rollout
+            let frac = 1.0 - iteration.saturating_sub(1) as f64 / iterations as f64;
             self.optimizer.set_lr(frac.max(0.0) * c.learning_rate)?;
         }
-        // Rollout with π_old.
-        self.collector.collect(
-            &self.net,
-            &mut self.buffer,
-            c.gamma,
-            &mut self.rng,
-            &mut self.global_step,
-            reporter,
-        )?;
-        self.collector
-            .next_values(&self.net, &mut self.next_value)?;
-        let next_done = self.collector.next_done.clone();
-        let (gamma, lambda) = (self.config.gamma, self.config.gae_lambda);
-        self.buffer
-            .compute_gae(&self.next_value, &next_done, gamma, lambda)?;
+        self.rollout
+            .finish(&self.net, self.config.gamma, self.config.gae_lambda)?;
 
-        // Epochs of minibatch steps.
-        let batch = self.buffer.len();
+        let batch = self.rollout.buffer.len();
         let mb_size = batch / self.config.num_minibatches;
-        let mut sums = [0.0; 6];
+        let mut sums = MinibatchLoss::default();
         let mut count = 0usize;
-        'epochs: for _ in 0..self.config.update_epochs {
+        for _ in 0..self.config.update_epochs {
             permutation(batch, &mut self.rng, &mut self.order);
             let mut approx_kl = 0.0;
             for k in 0..self.config.num_minibatches {
                 let idx = &self.order[k * mb_size..(k + 1) * mb_size];
-                self.buffer.gather(idx, &mut self.minibatch);
+                self.rollout.buffer.gather(idx, &mut self.minibatch);
                 let out = self.minibatch_step()?;
-                for (s, v) in sums.iter_mut().zip(out) {
-                    *s += v;
-                }
+                sums.add(&out);
                 count += 1;
-                approx_kl = out[4];
+                approx_kl = out.approx_kl;
             }
             if self.config.target_kl > 0.0 && approx_kl > self.config.target_kl {
-                break 'epochs;
+                break;
             }
         }
-        self.collector.acting.invalidate();
+        self.rollout.acting.invalidate();
         self.greedy.invalidate();
         let n = count.max(1) as f64;
-        let ev = crate::returns::explained_variance(&self.buffer.values, &self.buffer.returns);
-        reporter.update(
-            self.global_step,
-            &[
-                ("loss", sums[0] / n),
-                ("policy_loss", sums[1] / n),
-                ("value_loss", sums[2] / n),
-                ("entropy", sums[3] / n),
-                ("approx_kl", sums[4] / n),
-                ("clipfrac", sums[5] / n),
-                ("explained_variance", ev),
-                ("learning_rate", self.optimizer.lr()),
-            ],
-        );
-        Ok(())
-    }
-}
-
-impl Agent for Ppo {
-    fn algo(&self) -> &'static str {
-        "ppo"
-    }
-    fn env_id(&self) -> &str {
-        &self.env_id
-    }
-    fn hyperparameters(&self) -> Vec<Hyperparameter> {
-        self.config.hyperparameters()
-    }
-    fn global_step(&self) -> u64 {
-        self.global_step
-    }
-
-    fn train(&mut self, until_step: u64, reporter: &mut dyn Reporter) -> Result<()> {
-        while self.global_step < until_step && !reporter.should_stop() {
-            self.iterate(reporter)?;
-        }
-        reporter.progress(self.global_step);
+        let b = &self.rollout.buffer;
+        metrics.push("loss", sums.loss / n);
+        metrics.push("policy_loss", sums.policy_loss / n);
+        metrics.push("value_loss", sums.value_loss / n);
+        metrics.push("entropy", sums.entropy / n);
+        metrics.push("approx_kl", sums.approx_kl / n);
+        metrics.push("clipfrac", sums.clipfrac / n);
+        metrics.push("explained_variance", explained_variance(&b.values, &b.returns));
+        metrics.push("learning_rate", self.optimizer.lr());
         Ok(())
     }
 
-    fn act(&mut self, obs: &[f32]) -> Result<PolicyAction> {
-        greedy_action(&mut self.greedy, &self.net, obs)
+    fn greedy(&mut self, obs: &[f32]) -> Result<PolicyAction> {
+        self.greedy.greedy(&self.net, obs)
     }
 
-    fn save(&self, path: &Path) -> Result<()> {
-        save_checkpoint(
-            path,
-            &self.net.store,
-            Some(&self.optimizer),
-            self.global_step,
-            self.collector.episodes,
-        )
+    fn parts(&self) -> Vec<Part<'_, f32>> {
+        vec![Part {
+            prefix: "",
+            store: &self.net.store,
+            optimizer: Some(&self.optimizer),
+        }]
     }
 
-    /// Restores the networks, optimizer and step count; the envs restart
-    /// from fresh episodes.
-    fn load(&mut self, path: &Path) -> Result<()> {
-        let (step, episodes) =
-            load_checkpoint(path, &mut self.net.store, Some(&mut self.optimizer))?;
-        self.global_step = step;
-        self.iteration = step / self.config.batch_size() as u64;
-        self.collector.episodes = episodes;
-        self.collector.acting.invalidate();
+    fn parts_mut(&mut self) -> Vec<PartMut<'_, f32>> {
+        vec![PartMut {
+            prefix: "",
+            store: &mut self.net.store,
+            optimizer: Some(&mut self.optimizer),
+        }]
+    }
+
+    fn loaded(&mut self, _ctx: &Context) {
+        self.rollout.restart();
         self.greedy.invalidate();
-        Ok(())
     }
-}
-
-/// The greedy action of an [`ActorCritic`] for one observation: the most
-/// probable action, or the Gaussian mean clipped to the bounds.
-pub(crate) fn greedy_action(
-    acting: &mut Acting,
-    net: &ActorCritic,
-    obs: &[f32],
-) -> Result<PolicyAction> {
-    if obs.len() != net.obs_dim {
-        return Err(RlError::Env(drl_envs::EnvError::WrongObservationLength {
-            expected: net.obs_dim,
-            got: obs.len(),
-        }));
-    }
-    acting.act(net, obs, None)?;
-    Ok(match &net.spec {
-        ActionSpec::Discrete(_) => PolicyAction::Discrete(acting.discrete[0]),
-        ActionSpec::Continuous { .. } => {
-            let mut a = acting.continuous.clone();
-            net.spec.clip(&mut a);
-            PolicyAction::Continuous(a)
-        }
-    })
-}
-
-/// Builds a PPO agent (for the registry): from [`PpoConfig::minatar`] on
-/// image observations, from the defaults otherwise, then the overrides.
-pub fn make(env_id: &str, seed: u64, overrides: &[(String, String)]) -> Result<Box<dyn Agent>> {
-    let mut config = if crate::networks::observes_images(env_id)? {
-        PpoConfig::minatar()
-    } else {
-        PpoConfig::default()
-    };
-    config.apply(overrides)?;
-    Ok(Box::new(Ppo::new(config, env_id, seed)?))
 }

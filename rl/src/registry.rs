@@ -1,12 +1,20 @@
-//! Algorithms by name, as `drl train NAME` takes them.
+//! Algorithms by name, as `drl train NAME` takes them, and how a run's
+//! config is resolved: the algorithm's defaults, then the env's preset
+//! ([`crate::presets`]), then any further layers (a config file, `--set`),
+//! merged once onto the typed config struct ([`crate::config::merge`]).
 
 use crate::agent::Agent;
-use crate::config::Hyperparameter;
+use crate::config::{merge, to_table, AlgoConfig, FieldDoc, Layer};
 use crate::error::{Result, RlError};
+use crate::presets::Preset;
+use crate::trainer::EnvSource;
 
-/// Builds an agent: env id, seed, `key=value` overrides.
-type MakeAgent =
-    fn(env_id: &str, seed: u64, overrides: &[(String, String)]) -> Result<Box<dyn Agent>>;
+/// Builds an agent from a resolved config table.
+type Build = fn(config: &toml::Table, env: EnvSource, seed: u64) -> Result<Box<dyn Agent>>;
+
+/// Resolves layers onto an algorithm's defaults; returns the typed struct
+/// serialized.
+type Resolve = fn(layers: &[Layer<'_>]) -> Result<toml::Table>;
 
 /// One registered algorithm.
 #[derive(Clone, Copy)]
@@ -17,47 +25,71 @@ pub struct AlgoSpec {
     pub description: &'static str,
     /// The env it trains on when none is given.
     pub default_env: &'static str,
-    /// The env-step budget when none is given.
+    /// The env-step budget when neither `--steps` nor a preset gives one.
     pub default_steps: u64,
     /// The action spaces it handles, described ("discrete", "continuous").
     pub action_spaces: &'static str,
-    make: MakeAgent,
-    defaults: fn() -> Vec<Hyperparameter>,
+    resolve: Resolve,
+    docs: fn() -> &'static [FieldDoc],
+    build: Build,
 }
 
 impl AlgoSpec {
-    /// Builds the agent for `env_id` with its default hyperparameters
-    /// overridden by `overrides` (`key`, `value` pairs), seeded by `seed`.
+    /// The preset this algorithm starts from on `env`, if one applies.
+    pub fn preset(&self, env: &EnvSource) -> Result<Option<Preset>> {
+        let (obs_space, _) = env.spaces()?;
+        crate::presets::preset(self.name, env.id(), &obs_space)
+    }
+
+    /// The config of a run: the defaults, then `preset`, then `layers` in
+    /// order, validated; the typed struct serialized.
+    pub fn resolve(&self, preset: Option<&Preset>, layers: &[Layer<'_>]) -> Result<toml::Table> {
+        let mut all = Vec::with_capacity(layers.len() + 1);
+        if let Some(p) = preset {
+            all.push(Layer {
+                source: "the preset",
+                table: &p.table,
+            });
+        }
+        all.extend_from_slice(layers);
+        (self.resolve)(&all)
+    }
+
+    /// The default config (no preset), the typed struct serialized.
+    pub fn defaults(&self) -> Result<toml::Table> {
+        (self.resolve)(&[])
+    }
+
+    /// Each config field's doc line.
+    pub fn docs(&self) -> &'static [FieldDoc] {
+        (self.docs)()
+    }
+
+    /// Builds the agent on `env` from a config that [`AlgoSpec::resolve`]
+    /// gave (or any table of its keys), seeded by `seed`.
+    pub fn build(&self, config: &toml::Table, env: EnvSource, seed: u64) -> Result<Box<dyn Agent>> {
+        (self.build)(config, env, seed)
+    }
+
+    /// Builds the agent for the registered env `env_id` from the env's
+    /// preset with `overrides` (`key`, `value` text pairs) on top.
     pub fn make(
         &self,
         env_id: &str,
         seed: u64,
         overrides: &[(String, String)],
     ) -> Result<Box<dyn Agent>> {
-        (self.make)(env_id, seed, overrides)
-    }
-
-    /// Like [`AlgoSpec::make`] for a run of `total_steps` env steps: algorithms
-    /// whose schedules span the run (a `total_timesteps` hyperparameter) get
-    /// it set first, so an explicit override still wins.
-    pub fn make_for_steps(
-        &self,
-        env_id: &str,
-        seed: u64,
-        total_steps: u64,
-        overrides: &[(String, String)],
-    ) -> Result<Box<dyn Agent>> {
-        let mut all = Vec::with_capacity(overrides.len() + 1);
-        if self.defaults().iter().any(|h| h.name == "total_timesteps") {
-            all.push(("total_timesteps".to_string(), total_steps.to_string()));
-        }
-        all.extend_from_slice(overrides);
-        self.make(env_id, seed, &all)
-    }
-
-    /// The default hyperparameters.
-    pub fn defaults(&self) -> Vec<Hyperparameter> {
-        (self.defaults)()
+        let env = EnvSource::registered(env_id)?;
+        let preset = self.preset(&env)?;
+        let set = crate::config::overrides_table(overrides);
+        let config = self.resolve(
+            preset.as_ref(),
+            &[Layer {
+                source: "--set",
+                table: &set,
+            }],
+        )?;
+        self.build(&config, env, seed)
     }
 }
 
@@ -69,46 +101,72 @@ impl std::fmt::Debug for AlgoSpec {
     }
 }
 
-fn defaults_of<C: crate::config::Hyperparameters + Default>() -> Vec<Hyperparameter> {
-    C::default().hyperparameters()
+fn resolve<C: AlgoConfig>(layers: &[Layer<'_>]) -> Result<toml::Table> {
+    to_table(&merge(&C::default(), layers)?)
+}
+
+/// The typed config of a resolved table.
+fn typed<C: AlgoConfig>(table: &toml::Table) -> Result<C> {
+    merge(
+        &C::default(),
+        &[Layer {
+            source: "the config",
+            table,
+        }],
+    )
+}
+
+fn boxed<A: Agent + 'static>(agent: Result<A>) -> Result<Box<dyn Agent>> {
+    Ok(Box::new(agent?))
+}
+
+macro_rules! tabular {
+    ($name:literal, $rule:ident, $description:literal) => {
+        AlgoSpec {
+            name: $name,
+            description: $description,
+            default_env: "GridWorld-5x5",
+            default_steps: 1_000_000,
+            action_spaces: "discrete (tabular observations)",
+            resolve: resolve::<crate::tabular::TabularConfig>,
+            docs: crate::tabular::TabularConfig::docs,
+            build: |t, env, seed| {
+                boxed(crate::tabular::TabularAgent::new(
+                    crate::tabular::TdRule::$rule,
+                    typed(t)?,
+                    env,
+                    seed,
+                ))
+            },
+        }
+    };
 }
 
 static ALGOS: &[AlgoSpec] = &[
-    AlgoSpec {
-        name: "q-learning",
-        description: "tabular Q-learning (Watkins 1989): off-policy TD control",
-        default_env: "GridWorld-5x5",
-        default_steps: 1_000_000,
-        action_spaces: "discrete (tabular observations)",
-        make: crate::tabular::make_q_learning,
-        defaults: defaults_of::<crate::tabular::TabularConfig>,
-    },
-    AlgoSpec {
-        name: "sarsa",
-        description: "tabular SARSA (Rummery & Niranjan 1994): on-policy TD control",
-        default_env: "GridWorld-5x5",
-        default_steps: 1_000_000,
-        action_spaces: "discrete (tabular observations)",
-        make: crate::tabular::make_sarsa,
-        defaults: defaults_of::<crate::tabular::TabularConfig>,
-    },
-    AlgoSpec {
-        name: "expected-sarsa",
-        description: "tabular Expected SARSA (van Seijen et al. 2009): TD control on the expected next value",
-        default_env: "GridWorld-5x5",
-        default_steps: 1_000_000,
-        action_spaces: "discrete (tabular observations)",
-        make: crate::tabular::make_expected_sarsa,
-        defaults: defaults_of::<crate::tabular::TabularConfig>,
-    },
+    tabular!(
+        "q-learning",
+        QLearning,
+        "tabular Q-learning (Watkins 1989): off-policy TD control"
+    ),
+    tabular!(
+        "sarsa",
+        Sarsa,
+        "tabular SARSA (Rummery & Niranjan 1994): on-policy TD control"
+    ),
+    tabular!(
+        "expected-sarsa",
+        ExpectedSarsa,
+        "tabular Expected SARSA (van Seijen et al. 2009): TD control on the expected next value"
+    ),
     AlgoSpec {
         name: "dqn",
         description: "DQN (Mnih et al. 2015) with Double-DQN (van Hasselt et al. 2016) and prioritized replay (Schaul et al. 2016) switches",
         default_env: "CartPole-v1",
         default_steps: 50_000,
         action_spaces: "discrete",
-        make: crate::dqn::make,
-        defaults: defaults_of::<crate::dqn::DqnConfig>,
+        resolve: resolve::<crate::dqn::DqnConfig>,
+        docs: crate::dqn::DqnConfig::docs,
+        build: |t, env, seed| boxed(crate::dqn::Dqn::new(typed(t)?, env, seed)),
     },
     AlgoSpec {
         name: "reinforce",
@@ -116,8 +174,9 @@ static ALGOS: &[AlgoSpec] = &[
         default_env: "CartPole-v1",
         default_steps: 200_000,
         action_spaces: "discrete, continuous",
-        make: crate::reinforce::make,
-        defaults: defaults_of::<crate::reinforce::ReinforceConfig>,
+        resolve: resolve::<crate::reinforce::ReinforceConfig>,
+        docs: crate::reinforce::ReinforceConfig::docs,
+        build: |t, env, seed| boxed(crate::reinforce::Reinforce::new(typed(t)?, env, seed)),
     },
     AlgoSpec {
         name: "actor-critic",
@@ -125,8 +184,15 @@ static ALGOS: &[AlgoSpec] = &[
         default_env: "CartPole-v1",
         default_steps: 200_000,
         action_spaces: "discrete, continuous",
-        make: crate::actor_critic::make,
-        defaults: defaults_of::<crate::actor_critic::ActorCriticConfig>,
+        resolve: resolve::<crate::actor_critic::ActorCriticConfig>,
+        docs: crate::actor_critic::ActorCriticConfig::docs,
+        build: |t, env, seed| {
+            boxed(crate::actor_critic::OneStepActorCritic::new(
+                typed(t)?,
+                env,
+                seed,
+            ))
+        },
     },
     AlgoSpec {
         name: "a2c",
@@ -134,8 +200,9 @@ static ALGOS: &[AlgoSpec] = &[
         default_env: "CartPole-v1",
         default_steps: 200_000,
         action_spaces: "discrete, continuous",
-        make: crate::a2c::make,
-        defaults: defaults_of::<crate::a2c::A2cConfig>,
+        resolve: resolve::<crate::a2c::A2cConfig>,
+        docs: crate::a2c::A2cConfig::docs,
+        build: |t, env, seed| boxed(crate::a2c::A2c::new(typed(t)?, env, seed)),
     },
     AlgoSpec {
         name: "ppo",
@@ -143,8 +210,9 @@ static ALGOS: &[AlgoSpec] = &[
         default_env: "CartPole-v1",
         default_steps: 100_000,
         action_spaces: "discrete, continuous",
-        make: crate::ppo::make,
-        defaults: defaults_of::<crate::ppo::PpoConfig>,
+        resolve: resolve::<crate::ppo::PpoConfig>,
+        docs: crate::ppo::PpoConfig::docs,
+        build: |t, env, seed| boxed(crate::ppo::Ppo::new(typed(t)?, env, seed)),
     },
     AlgoSpec {
         name: "ddpg",
@@ -152,8 +220,9 @@ static ALGOS: &[AlgoSpec] = &[
         default_env: "Pendulum-v1",
         default_steps: 20_000,
         action_spaces: "continuous",
-        make: crate::ddpg::make,
-        defaults: defaults_of::<crate::ddpg::DdpgConfig>,
+        resolve: resolve::<crate::ddpg::DdpgConfig>,
+        docs: crate::ddpg::DdpgConfig::docs,
+        build: |t, env, seed| boxed(crate::ddpg::Ddpg::agent(typed(t)?, env, seed)),
     },
     AlgoSpec {
         name: "td3",
@@ -161,8 +230,9 @@ static ALGOS: &[AlgoSpec] = &[
         default_env: "Pendulum-v1",
         default_steps: 20_000,
         action_spaces: "continuous",
-        make: crate::td3::make,
-        defaults: defaults_of::<crate::td3::Td3Config>,
+        resolve: resolve::<crate::td3::Td3Config>,
+        docs: crate::td3::Td3Config::docs,
+        build: |t, env, seed| boxed(crate::td3::Td3::agent(typed(t)?, env, seed)),
     },
     AlgoSpec {
         name: "sac",
@@ -170,8 +240,9 @@ static ALGOS: &[AlgoSpec] = &[
         default_env: "Pendulum-v1",
         default_steps: 20_000,
         action_spaces: "continuous",
-        make: crate::sac::make,
-        defaults: defaults_of::<crate::sac::SacConfig>,
+        resolve: resolve::<crate::sac::SacConfig>,
+        docs: crate::sac::SacConfig::docs,
+        build: |t, env, seed| boxed(crate::sac::Sac::agent(typed(t)?, env, seed)),
     },
 ];
 
@@ -182,23 +253,26 @@ pub fn algos() -> &'static [AlgoSpec] {
 
 /// The algorithm called `name`, or an error suggesting the closest names.
 pub fn algo(name: &str) -> Result<&'static AlgoSpec> {
-    ALGOS.iter().find(|a| a.name == name).ok_or_else(|| {
-        let mut by_distance: Vec<(usize, &'static str)> = ALGOS
-            .iter()
-            .map(|a| (edit_distance(name, a.name), a.name))
-            .collect();
-        by_distance.sort();
-        let suggestions = by_distance
-            .iter()
-            .filter(|(d, _)| *d <= 3)
-            .take(3)
-            .map(|(_, n)| *n)
-            .collect();
-        RlError::UnknownAlgo {
+    ALGOS
+        .iter()
+        .find(|a| a.name == name)
+        .ok_or_else(|| RlError::UnknownAlgo {
             name: name.to_string(),
-            suggestions,
-        }
-    })
+            suggestions: nearest(name, ALGOS.iter().map(|a| a.name)),
+        })
+}
+
+/// Up to three of `known` within edit distance 3 of `name`, nearest first.
+pub fn nearest<'a>(name: &str, known: impl Iterator<Item = &'a str>) -> Vec<&'a str> {
+    let mut by_distance: Vec<(usize, &str)> =
+        known.map(|k| (edit_distance(name, k), k)).collect();
+    by_distance.sort();
+    by_distance
+        .into_iter()
+        .filter(|(d, _)| *d <= 3)
+        .take(3)
+        .map(|(_, k)| k)
+        .collect()
 }
 
 /// Levenshtein distance, for "did you mean" suggestions.

@@ -21,19 +21,23 @@
 //! 0. Policies are categorical (discrete actions) or diagonal Gaussian with
 //! a state-independent log-std (box actions, clipped at the env). Adam.
 
-use crate::agent::{load_checkpoint, save_checkpoint, Agent, PolicyAction};
-use crate::config::{out_of_range, Hyperparameter, Hyperparameters};
+use crate::agent::PolicyAction;
+use crate::config::{
+    config_enum, config_struct, non_negative, positive, to_table, unit_interval,
+};
 use crate::error::Result;
-use crate::report::Reporter;
+use crate::learner::{ActionBatch, Context, Learner, Metrics, StepBatch};
+use crate::networks::ObsShape;
+use crate::policy::{ActionSpec, ActorCritic, NetSpec, PolicyActing};
 use crate::returns::{bootstrap_truncated, normalize, returns_to_go};
-use crate::rollout::{check_finite, Acting, ActionSpec, ActorCritic, NetSpec};
+use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::Tape;
-use drl_envs::{Action, Env};
+use drl_envs::Space;
+use drl_nn::checkpoint::{Part, PartMut};
 use drl_nn::init::Rng;
 use drl_nn::{clip_grad_norm, Activation, Adam, Bound, Optimizer};
-use std::path::Path;
 
-crate::config_struct! {
+config_struct! {
     /// Hyperparameters of REINFORCE.
     pub struct ReinforceConfig {
         /// Adam's step size (policy and value network).
@@ -41,7 +45,7 @@ crate::config_struct! {
         /// Discount factor γ.
         gamma: f64 = 0.99,
         /// The baseline: "none", "mean" (running mean of returns) or "value" (learned V).
-        baseline: String = "value".to_string(),
+        baseline: Baseline = Baseline::Value,
         /// Decay of the running-mean baseline's exponential average.
         baseline_decay: f64 = 0.9,
         /// Episodes per gradient step.
@@ -61,55 +65,54 @@ crate::config_struct! {
     }
 }
 
-impl ReinforceConfig {
-    fn check(&self) -> Result<()> {
-        for (key, v) in [
-            ("learning_rate", self.learning_rate),
-            ("episodes_per_update", self.episodes_per_update as f64),
-        ] {
-            if v <= 0.0 {
-                return Err(out_of_range(key, format!("must be positive, got {v}")));
-            }
-        }
-        for (key, v) in [
-            ("gamma", self.gamma),
-            ("baseline_decay", self.baseline_decay),
-        ] {
-            if !(0.0..=1.0).contains(&v) {
-                return Err(out_of_range(key, format!("must be in [0, 1], got {v}")));
-            }
-        }
-        for (key, v) in [
-            ("ent_coef", self.ent_coef),
-            ("vf_coef", self.vf_coef),
-            ("max_grad_norm", self.max_grad_norm),
-        ] {
-            if v < 0.0 {
-                return Err(out_of_range(key, format!("must be ≥ 0, got {v}")));
-            }
-        }
-        if !matches!(self.baseline.as_str(), "none" | "mean" | "value") {
-            return Err(out_of_range(
-                "baseline",
-                format!("`{}` is not none, mean or value", self.baseline),
-            ));
-        }
-        Ok(())
+config_enum! {
+    /// The baseline bₜ subtracted from the return-to-go.
+    pub enum Baseline {
+        /// bₜ = 0.
+        None = "none",
+        /// A running mean of past returns-to-go.
+        Mean = "mean",
+        /// A learned V_φ(sₜ).
+        Value = "value",
     }
 }
 
-/// A REINFORCE agent on one env.
-pub struct Reinforce {
+impl ReinforceConfig {
+    fn check(&self) -> Result<()> {
+        positive(&[
+            ("learning_rate", self.learning_rate),
+            ("episodes_per_update", self.episodes_per_update as f64),
+        ])?;
+        unit_interval(&[
+            ("gamma", self.gamma),
+            ("baseline_decay", self.baseline_decay),
+        ])?;
+        non_negative(&[
+            ("ent_coef", self.ent_coef),
+            ("vf_coef", self.vf_coef),
+            ("max_grad_norm", self.max_grad_norm),
+        ])
+    }
+}
+
+/// A REINFORCE agent: the shared loop around [`ReinforceLearner`] (one env).
+pub type Reinforce = Trainer<ReinforceLearner>;
+
+impl Reinforce {
+    /// A fresh agent on `env` (discrete or box actions; flat or image observations).
+    pub fn new(config: ReinforceConfig, env: EnvSource, seed: u64) -> Result<Reinforce> {
+        let (obs_space, action_space) = env.spaces()?;
+        let learner = ReinforceLearner::new(config, &obs_space, &action_space, env.id(), seed)?;
+        Trainer::with_learner(learner, env, seed)
+    }
+}
+
+/// The policy, the stored episodes and the update of REINFORCE.
+pub struct ReinforceLearner {
     config: ReinforceConfig,
-    env_id: String,
-    env: Box<dyn Env>,
-    seed: u64,
     net: ActorCritic,
     optimizer: Adam<f32>,
     rng: Rng,
-    global_step: u64,
-    episodes: u64,
-    started: bool,
     running_mean: Option<f64>,
     // The episodes since the last update.
     obs: Vec<f32>,
@@ -117,66 +120,57 @@ pub struct Reinforce {
     rewards: Vec<f32>,
     ends: Vec<f32>,
     pending: usize,
-    current: Vec<f32>,
-    episode_return: f64,
-    episode_length: usize,
     // Reused buffers.
-    env_action: Vec<f32>,
     returns: Vec<f32>,
     advantages: Vec<f32>,
     final_value: Vec<f32>,
-    acting: Acting,
-    greedy: Acting,
+    acting: PolicyActing,
+    greedy: PolicyActing,
     tape: Tape<f32>,
     bound: Bound,
     index: Vec<usize>,
 }
 
-impl Reinforce {
-    /// A fresh agent for `env_id` (discrete or box actions, flat observations).
-    pub fn new(config: ReinforceConfig, env_id: &str, seed: u64) -> Result<Reinforce> {
+impl ReinforceLearner {
+    /// The policy (and value network, with the learned baseline) for
+    /// `obs_space` and `action_space` of the env `env_id`.
+    pub fn new(
+        config: ReinforceConfig,
+        obs_space: &Space,
+        action_space: &Space,
+        env_id: &str,
+        seed: u64,
+    ) -> Result<ReinforceLearner> {
         config.check()?;
-        let env = drl_envs::make(env_id)?;
-        let spec = ActionSpec::from_space("reinforce", env_id, env.action_space())?;
-        let obs_dim = env.obs_dim();
+        let spec = ActionSpec::from_space("reinforce", env_id, action_space)?;
         let mut rng = drl_nn::init::rng(seed);
         let net = ActorCritic::new(
-            crate::networks::ObsShape::of(env.observation_space()),
+            ObsShape::of(obs_space),
             spec,
             &NetSpec {
                 hidden: config.net_arch.clone(),
                 activation: Activation::Tanh,
                 orthogonal: true,
-                critic: config.baseline == "value",
+                critic: config.baseline == Baseline::Value,
                 log_std_init: config.log_std_init,
             },
             &mut rng,
         )?;
-        Ok(Reinforce {
+        Ok(ReinforceLearner {
             optimizer: Adam::new(config.learning_rate),
-            env_id: env_id.to_string(),
-            env,
-            seed,
             net,
             rng,
-            global_step: 0,
-            episodes: 0,
-            started: false,
             running_mean: None,
             obs: Vec::new(),
             actions: Vec::new(),
             rewards: Vec::new(),
             ends: Vec::new(),
             pending: 0,
-            current: vec![0.0; obs_dim],
-            episode_return: 0.0,
-            episode_length: 0,
-            env_action: Vec::new(),
             returns: Vec::new(),
             advantages: Vec::new(),
             final_value: Vec::new(),
-            acting: Acting::new(),
-            greedy: Acting::new(),
+            acting: PolicyActing::new(),
+            greedy: PolicyActing::new(),
             tape: Tape::new(),
             bound: Bound::new(),
             index: Vec::new(),
@@ -185,7 +179,7 @@ impl Reinforce {
     }
 
     /// One gradient step on the stored episodes.
-    fn update(&mut self, reporter: &mut dyn Reporter) -> Result<()> {
+    fn gradient_step(&mut self, metrics: &mut Metrics) -> Result<()> {
         let m = self.rewards.len();
         let gamma = self.config.gamma as f32;
         self.returns.resize(m, 0.0);
@@ -202,13 +196,13 @@ impl Reinforce {
             ActorCritic::log_prob_entropy(tape, &f.dist, &self.actions, &mut self.index)?;
         // The baseline, constant in the policy term.
         self.advantages.clear();
-        match (self.config.baseline.as_str(), f.value) {
-            ("value", Some(v)) => {
+        match (self.config.baseline, f.value) {
+            (Baseline::Value, Some(v)) => {
                 let v = tape.value(v)?.data();
                 self.advantages
                     .extend(self.returns.iter().zip(v).map(|(g, v)| g - v));
             }
-            ("mean", _) => {
+            (Baseline::Mean, _) => {
                 let b = self.running_mean.unwrap_or(0.0) as f32;
                 self.advantages.extend(self.returns.iter().map(|g| g - b));
             }
@@ -233,7 +227,6 @@ impl Reinforce {
             loss = tape.add(loss, v_term)?;
         }
         let loss_value = f64::from(tape.value(loss)?.data()[0]);
-        check_finite(loss_value, "reinforce loss", self.global_step)?;
         tape.backward(loss)?;
         self.net.store.take_grads(tape, &self.bound)?;
         if self.config.max_grad_norm > 0.0 {
@@ -247,16 +240,11 @@ impl Reinforce {
             Some(b) => decay * b + (1.0 - decay) * mean_g,
             None => mean_g,
         });
-        reporter.update(
-            self.global_step,
-            &[
-                ("loss", loss_value),
-                ("policy_loss", f64::from(tape.value(pg_loss)?.data()[0])),
-                ("value_loss", v_loss_value),
-                ("entropy", f64::from(tape.value(entropy)?.data()[0])),
-                ("mean_return_to_go", mean_g),
-            ],
-        );
+        metrics.push("loss", loss_value);
+        metrics.push("policy_loss", f64::from(tape.value(pg_loss)?.data()[0]));
+        metrics.push("value_loss", v_loss_value);
+        metrics.push("entropy", f64::from(tape.value(entropy)?.data()[0]));
+        metrics.push("mean_return_to_go", mean_g);
         for v in [
             &mut self.obs,
             &mut self.actions,
@@ -270,105 +258,78 @@ impl Reinforce {
     }
 }
 
-impl Agent for Reinforce {
+impl Learner for ReinforceLearner {
     fn algo(&self) -> &'static str {
         "reinforce"
     }
-    fn env_id(&self) -> &str {
-        &self.env_id
-    }
-    fn hyperparameters(&self) -> Vec<Hyperparameter> {
-        self.config.hyperparameters()
-    }
-    fn global_step(&self) -> u64 {
-        self.global_step
+    fn config(&self) -> Result<toml::Table> {
+        to_table(&self.config)
     }
 
-    fn train(&mut self, until_step: u64, reporter: &mut dyn Reporter) -> Result<()> {
-        if !self.started {
-            self.env.reset(Some(self.seed), &mut self.current)?;
-            self.started = true;
-        }
-        while self.global_step < until_step && !reporter.should_stop() {
-            self.acting
-                .act(&self.net, &self.current, Some(&mut self.rng))?;
-            self.obs.extend_from_slice(&self.current);
-            self.actions.extend_from_slice(&self.acting.actions);
-            let step = match &self.net.spec {
-                ActionSpec::Discrete(_) => self
-                    .env
-                    .step(Action::Discrete(self.acting.discrete[0]), &mut self.current)?,
-                ActionSpec::Continuous { .. } => {
-                    self.env_action.clear();
-                    self.env_action.extend_from_slice(&self.acting.continuous);
-                    self.net.spec.clip(&mut self.env_action);
-                    self.env
-                        .step(Action::Continuous(&self.env_action), &mut self.current)?
-                }
-            };
-            self.global_step += 1;
-            self.episode_return += step.reward;
-            self.episode_length += 1;
-            let mut reward = step.reward as f32;
-            if step.truncated && !step.terminated && self.net.critic.is_some() {
-                // `current` holds the final observation until the reset.
-                let last = std::mem::take(&mut self.current);
-                self.acting
-                    .values_of(&self.net, &last, &mut self.final_value)?;
-                self.current = last;
-                reward = bootstrap_truncated(reward, self.config.gamma as f32, self.final_value[0]);
-            }
-            self.rewards.push(reward);
-            self.ends.push(f32::from(u8::from(step.done())));
-            if step.done() {
-                reporter.episode(self.global_step, self.episode_return, self.episode_length);
-                self.episodes += 1;
-                self.episode_return = 0.0;
-                self.episode_length = 0;
-                self.env.reset(None, &mut self.current)?;
-                self.pending += 1;
-                if self.pending >= self.config.episodes_per_update {
-                    self.update(reporter)?;
-                }
-            }
-            if self.global_step % 1000 == 0 {
-                reporter.progress(self.global_step);
-            }
-        }
-        reporter.progress(self.global_step);
+    fn act(&mut self, obs: &[f32], _ctx: &Context, actions: &mut ActionBatch) -> Result<()> {
+        self.acting.act(&self.net, obs, Some(&mut self.rng))?;
+        self.obs.extend_from_slice(obs);
+        self.actions.extend_from_slice(&self.acting.actions);
+        self.net.spec.to_env(&self.acting, actions);
         Ok(())
     }
 
-    fn act(&mut self, obs: &[f32]) -> Result<PolicyAction> {
-        crate::ppo::greedy_action(&mut self.greedy, &self.net, obs)
+    /// Stores the reward (a truncation bootstrapped under the learned
+    /// baseline) and counts finished episodes.
+    fn observe(&mut self, step: &StepBatch<'_>, _ctx: &Context) -> Result<()> {
+        let mut reward = step.rewards[0] as f32;
+        if step.truncated[0] && !step.terminated[0] && self.net.critic.is_some() {
+            self.acting
+                .values_of(&self.net, step.real_next_obs, &mut self.final_value)?;
+            reward = bootstrap_truncated(reward, self.config.gamma as f32, self.final_value[0]);
+        }
+        self.rewards.push(reward);
+        self.ends.push(f32::from(u8::from(step.done(0))));
+        if step.done(0) {
+            self.pending += 1;
+        }
+        Ok(())
     }
 
-    fn save(&self, path: &Path) -> Result<()> {
-        save_checkpoint(
-            path,
-            &self.net.store,
-            Some(&self.optimizer),
-            self.global_step,
-            self.episodes,
-        )
+    fn update(&mut self, _ctx: &Context, metrics: &mut Metrics) -> Result<()> {
+        if self.pending >= self.config.episodes_per_update {
+            self.gradient_step(metrics)?;
+        }
+        Ok(())
     }
 
-    /// Restores the networks, optimizer and step count; the episode in
-    /// progress is dropped.
-    fn load(&mut self, path: &Path) -> Result<()> {
-        let (step, episodes) =
-            load_checkpoint(path, &mut self.net.store, Some(&mut self.optimizer))?;
-        self.global_step = step;
-        self.episodes = episodes;
+    fn greedy(&mut self, obs: &[f32]) -> Result<PolicyAction> {
+        self.greedy.greedy(&self.net, obs)
+    }
+
+    fn parts(&self) -> Vec<Part<'_, f32>> {
+        vec![Part {
+            prefix: "",
+            store: &self.net.store,
+            optimizer: Some(&self.optimizer),
+        }]
+    }
+
+    fn parts_mut(&mut self) -> Vec<PartMut<'_, f32>> {
+        vec![PartMut {
+            prefix: "",
+            store: &mut self.net.store,
+            optimizer: Some(&mut self.optimizer),
+        }]
+    }
+
+    /// The episodes in progress are dropped.
+    fn loaded(&mut self, _ctx: &Context) {
+        for v in [
+            &mut self.obs,
+            &mut self.actions,
+            &mut self.rewards,
+            &mut self.ends,
+        ] {
+            v.clear();
+        }
+        self.pending = 0;
         self.acting.invalidate();
         self.greedy.invalidate();
-        Ok(())
     }
-}
-
-/// Builds a REINFORCE agent (for the registry).
-pub fn make(env_id: &str, seed: u64, overrides: &[(String, String)]) -> Result<Box<dyn Agent>> {
-    let mut config = ReinforceConfig::default();
-    config.apply(overrides)?;
-    Ok(Box::new(Reinforce::new(config, env_id, seed)?))
 }

@@ -36,21 +36,20 @@
 //! with lr 1e-3 (1M buffer, batch 256, 100 warm-up steps, γ 0.99, τ 0.005,
 //! α learned from 1, 256-256 networks, every step an update).
 
+use crate::acting::ActingCache;
 use crate::buffers::Batch;
-use crate::config::{out_of_range, Hyperparameter, Hyperparameters};
+use crate::config::{config_struct, positive, to_table};
 use crate::distributions::{sac_log_std, TanhGaussian};
 use crate::error::Result;
-use crate::offpolicy::{
-    finite_loss, mean_of, unit_box_env, ActingTape, ContinuousLearner, Critics, LoopSettings,
-    OffPolicyAgent,
-};
+use crate::offpolicy::{mean_of, scalar, ContinuousLearner, Critics, LoopSettings, OffPolicy};
 use crate::targets::bootstrap_targets;
+use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::{Tape, Tensor, Var};
 use drl_nn::checkpoint::{Part, PartMut};
 use drl_nn::init::{standard_normal, Rng};
 use drl_nn::{Activation, Adam, Bound, Mlp, Optimizer, ParamStore, Sequential};
 
-crate::config_struct! {
+config_struct! {
     /// Hyperparameters of SAC (CleanRL's names; rl-zoo's Pendulum-v1 defaults).
     pub struct SacConfig {
         /// Transitions the replay buffer holds.
@@ -87,7 +86,7 @@ crate::config_struct! {
 impl SacConfig {
     fn check(&self) -> Result<()> {
         self.settings().check(self.tau)?;
-        for (key, v) in [
+        positive(&[
             ("policy_lr", self.policy_lr),
             ("q_lr", self.q_lr),
             ("alpha", self.alpha),
@@ -96,12 +95,7 @@ impl SacConfig {
                 "target_network_frequency",
                 self.target_network_frequency as f64,
             ),
-        ] {
-            if v <= 0.0 {
-                return Err(out_of_range(key, format!("must be positive, got {v}")));
-            }
-        }
-        Ok(())
+        ])
     }
 
     fn settings(&self) -> LoopSettings {
@@ -133,7 +127,7 @@ pub struct Sac {
     critic_steps: u64,
     last: [f64; 3],
     // Reused buffers.
-    acting: ActingTape,
+    acting: ActingCache,
     actor_tape: Tape<f32>,
     critic_tape: Tape<f32>,
     target_tape: Tape<f32>,
@@ -151,12 +145,17 @@ struct PolicySample {
 }
 
 impl Sac {
-    /// A SAC agent for `env_id` (a bounded box action space).
-    pub fn agent(config: SacConfig, env_id: &str, seed: u64) -> Result<OffPolicyAgent<Sac>> {
+    /// A SAC agent on `env` (a bounded box action space).
+    pub fn agent(config: SacConfig, env: EnvSource, seed: u64) -> Result<Trainer<OffPolicy<Sac>>> {
         config.check()?;
-        let env = unit_box_env("sac", env_id)?;
-        let obs_dim = drl_envs::Env::obs_dim(&env);
-        let action_dim = drl_envs::Env::action_space(&env).flat_dim();
+        crate::offpolicy::agent(
+            |obs_dim, action_dim| Sac::new(config, obs_dim, action_dim, seed),
+            env,
+            seed,
+        )
+    }
+
+    fn new(config: SacConfig, obs_dim: usize, action_dim: usize, seed: u64) -> Result<Sac> {
         let mut rng = drl_nn::init::rng(seed);
         let mut sizes = vec![obs_dim];
         sizes.extend(&config.net_arch);
@@ -172,7 +171,7 @@ impl Sac {
         };
         log_alpha.add("log_alpha", Tensor::full(&[1], start)?)?;
         let batch = config.batch_size;
-        let learner = Sac {
+        Ok(Sac {
             action_dim,
             target_entropy: -(action_dim as f64),
             actor_net,
@@ -185,7 +184,7 @@ impl Sac {
             alpha_optimizer: Adam::new(config.q_lr),
             critic_steps: 0,
             last: [0.0; 3],
-            acting: ActingTape::new(obs_dim)?,
+            acting: ActingCache::new(),
             actor_tape: Tape::new(),
             critic_tape: Tape::new(),
             target_tape: Tape::inference(),
@@ -195,8 +194,7 @@ impl Sac {
             next_values: Vec::with_capacity(batch),
             targets: Tensor::zeros(&[batch])?,
             config,
-        };
-        OffPolicyAgent::new(learner, env, env_id, seed)
+        })
     }
 
     /// α = exp(log α).
@@ -208,6 +206,14 @@ impl Sac {
                 .map_or(0.0, |p| p.value().data()[0]),
         )
         .exp()
+    }
+
+    /// The actor's output `[2D]` (means, raw log-stds) for one observation.
+    fn actor_head(&mut self, obs: &[f32]) -> Result<&[f32]> {
+        let (tape, bound) = self.acting.begin(&self.actor);
+        let x = tape.leaf(&[1, obs.len()], obs, false)?;
+        let out = self.actor_net.forward(tape, bound, x)?;
+        Ok(self.acting.tape().value(out)?.data())
     }
 
     /// Records ã = tanh(u), u = μ + σ·ε, and log π(ã|s) `[B]` for `obs`
@@ -270,14 +276,13 @@ impl Sac {
     }
 
     /// One critic step; returns (loss, mean Q₁(s, a)).
-    fn critic_step(&mut self, batch: &Batch, step: u64) -> Result<(f64, f64)> {
+    fn critic_step(&mut self, batch: &Batch) -> Result<(f64, f64)> {
         self.critics.regress(
             &mut self.critic_tape,
             &mut self.critic_bound,
             batch,
             &self.targets,
             &mut self.q_optimizer,
-            step,
         )
     }
 }
@@ -286,8 +291,8 @@ impl ContinuousLearner for Sac {
     fn algo(&self) -> &'static str {
         "sac"
     }
-    fn hyperparameters(&self) -> Vec<Hyperparameter> {
-        self.config.hyperparameters()
+    fn config(&self) -> Result<toml::Table> {
+        to_table(&self.config)
     }
     fn settings(&self) -> LoopSettings {
         self.config.settings()
@@ -305,8 +310,9 @@ impl ContinuousLearner for Sac {
 
     /// tanh(μ_φ(s)).
     fn greedy(&mut self, obs: &[f32], out: &mut [f32]) -> Result<()> {
-        let head = self.acting.forward(&self.actor, &self.actor_net, obs)?;
-        for (a, &m) in out.iter_mut().zip(&head[..self.action_dim]) {
+        let d = self.action_dim;
+        let head = self.actor_head(obs)?;
+        for (a, &m) in out.iter_mut().zip(&head[..d]) {
             *a = m.tanh();
         }
         Ok(())
@@ -315,7 +321,7 @@ impl ContinuousLearner for Sac {
     /// tanh(μ + σ·ε), ε ~ N(0, I).
     fn explore(&mut self, obs: &[f32], rng: &mut Rng, out: &mut [f32]) -> Result<()> {
         let d = self.action_dim;
-        let head = self.acting.forward(&self.actor, &self.actor_net, obs)?;
+        let head = self.actor_head(obs)?;
         for (k, a) in out.iter_mut().enumerate() {
             let std = sac_log_std(f64::from(head[d + k])).exp();
             *a = (f64::from(head[k]) + std * standard_normal(rng)).tanh() as f32;
@@ -323,13 +329,7 @@ impl ContinuousLearner for Sac {
         Ok(())
     }
 
-    fn update(
-        &mut self,
-        batch: &Batch,
-        rng: &mut Rng,
-        step: u64,
-        metrics: &mut [f64],
-    ) -> Result<()> {
+    fn update(&mut self, batch: &Batch, rng: &mut Rng, metrics: &mut [f64]) -> Result<()> {
         let alpha = self.alpha();
         let actor_turn = (self.critic_steps + 1) % self.config.policy_frequency == 0;
         // 1–2: the policy's sample on s and the entropy step.
@@ -355,12 +355,6 @@ impl ContinuousLearner for Sac {
             if self.config.autotune {
                 // ∂L/∂log α = −mean(log π + H̄).
                 let grad = -(mean_log_prob + self.target_entropy);
-                if !grad.is_finite() {
-                    return Err(crate::RlError::NonFinite {
-                        what: "entropy coefficient loss",
-                        step,
-                    });
-                }
                 for p in self.log_alpha.iter_mut() {
                     p.grad_mut()[0] = grad as f32;
                 }
@@ -370,7 +364,7 @@ impl ContinuousLearner for Sac {
         }
         // 3–4: the soft target and the critic step.
         self.compute_targets(batch, alpha, rng)?;
-        let (qf_loss, q1) = self.critic_step(batch, step)?;
+        let (qf_loss, q1) = self.critic_step(batch)?;
         self.critic_steps += 1;
         // 5: the actor step through the updated critics.
         let mut actor_loss = self.last[0];
@@ -385,7 +379,7 @@ impl ContinuousLearner for Sac {
             let scaled = tape.mul_scalar(s.log_prob, alpha as f32)?;
             let diff = tape.sub(scaled, min_q)?;
             let loss = tape.mean_all(diff)?;
-            actor_loss = finite_loss(tape, loss, "actor loss", step)?;
+            actor_loss = scalar(tape, loss)?;
             tape.backward(loss)?;
             self.actor.take_grads(tape, &self.actor_bound)?;
             self.actor_optimizer.step(&mut self.actor)?;
@@ -456,15 +450,4 @@ impl ContinuousLearner for Sac {
         self.acting.invalidate();
         self.critic_steps = self.q_optimizer.steps();
     }
-}
-
-/// Builds a SAC agent (for the registry).
-pub fn make(
-    env_id: &str,
-    seed: u64,
-    overrides: &[(String, String)],
-) -> Result<Box<dyn crate::Agent>> {
-    let mut config = SacConfig::default();
-    config.apply(overrides)?;
-    Ok(Box::new(Sac::agent(config, env_id, seed)?))
 }

@@ -14,19 +14,21 @@
 //! Boltzmann with a temperature — exercise 16.1 compares them. Defaults are
 //! the chapter's: α 0.1, γ 0.9, ε 0.1, 1,000 episodes.
 
-use crate::agent::{load_checkpoint, save_checkpoint, Agent, GridPolicy, PolicyAction};
-use crate::config::{out_of_range, Hyperparameter, Hyperparameters};
+use crate::agent::{GridPolicy, PolicyAction};
+use crate::config::{config_enum, config_struct, positive, to_table, unit_interval};
 use crate::error::{Result, RlError};
 use crate::exploration::{ExponentialSchedule, LinearSchedule};
-use crate::report::Reporter;
+use crate::learner::{ActionBatch, Context, Learner, Metrics, StepBatch};
+use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::Tensor;
-use drl_envs::{Action, Env, Space};
+use drl_envs::Space;
+use drl_nn::checkpoint::{Part, PartMut};
 use drl_nn::init::{uniform01, Rng};
 use drl_nn::ParamStore;
 use rand::Rng as _;
 use std::path::Path;
 
-crate::config_struct! {
+config_struct! {
     /// Hyperparameters of the tabular agents (the chapter's defaults).
     pub struct TabularConfig {
         /// Step size α of the TD update.
@@ -36,7 +38,7 @@ crate::config_struct! {
         /// Episodes to train (training also stops at the step budget).
         episodes: u64 = 1000,
         /// Behaviour policy: "epsilon-greedy" (constant ε), "linear" or "exponential" (ε decayed over episodes), or "boltzmann".
-        exploration: String = "epsilon-greedy".to_string(),
+        exploration: Exploration = Exploration::EpsilonGreedy,
         /// ε of ε-greedy; the final ε of the decaying schedules.
         epsilon: f64 = 0.1,
         /// ε at the first episode, for the decaying schedules.
@@ -48,38 +50,29 @@ crate::config_struct! {
     }
 }
 
+config_enum! {
+    /// The behaviour policy of a tabular agent.
+    pub enum Exploration {
+        /// ε-greedy with a constant ε.
+        EpsilonGreedy = "epsilon-greedy",
+        /// ε-greedy with ε decayed linearly over episodes.
+        Linear = "linear",
+        /// ε-greedy with ε decayed exponentially over episodes.
+        Exponential = "exponential",
+        /// Softmax of Q / T.
+        Boltzmann = "boltzmann",
+    }
+}
+
 impl TabularConfig {
     fn check(&self) -> Result<()> {
-        if !(0.0..=1.0).contains(&self.alpha) {
-            return Err(out_of_range(
-                "alpha",
-                format!("must be in [0, 1], got {}", self.alpha),
-            ));
-        }
-        if !(0.0..=1.0).contains(&self.gamma) {
-            return Err(out_of_range(
-                "gamma",
-                format!("must be in [0, 1], got {}", self.gamma),
-            ));
-        }
-        for (key, v) in [
+        unit_interval(&[
+            ("alpha", self.alpha),
+            ("gamma", self.gamma),
             ("epsilon", self.epsilon),
             ("epsilon_start", self.epsilon_start),
-        ] {
-            if !(0.0..=1.0).contains(&v) {
-                return Err(out_of_range(key, format!("must be in [0, 1], got {v}")));
-            }
-        }
-        if self.temperature <= 0.0 {
-            return Err(out_of_range("temperature", "must be positive"));
-        }
-        match self.exploration.as_str() {
-            "epsilon-greedy" | "linear" | "exponential" | "boltzmann" => Ok(()),
-            other => Err(out_of_range(
-                "exploration",
-                format!("`{other}` is not one of epsilon-greedy, linear, exponential, boltzmann"),
-            )),
-        }
+        ])?;
+        positive(&[("temperature", self.temperature)])
     }
 }
 
@@ -95,7 +88,8 @@ pub enum TdRule {
 }
 
 impl TdRule {
-    fn name(self) -> &'static str {
+    /// The algorithm's name, as `drl train` takes it.
+    pub fn name(self) -> &'static str {
         match self {
             TdRule::QLearning => "q-learning",
             TdRule::Sarsa => "sarsa",
@@ -104,32 +98,59 @@ impl TdRule {
     }
 }
 
-/// A Q-table agent.
+/// A tabular agent: the shared loop around a [`Tabular`] Q table (one env).
+pub type TabularAgent = Trainer<Tabular>;
+
+impl TabularAgent {
+    /// A zero-initialised table for `env`, whose observations must be
+    /// one-hot states and whose actions discrete.
+    pub fn new(rule: TdRule, config: TabularConfig, env: EnvSource, seed: u64) -> Result<TabularAgent> {
+        let (obs_space, action_space) = env.spaces()?;
+        let learner = Tabular::new(rule, config, &obs_space, &action_space, env.id(), seed)?;
+        Trainer::with_learner(learner, env, seed)
+    }
+
+    /// The greedy action in every state.
+    pub fn greedy_actions(&self) -> Vec<usize> {
+        self.learner().greedy_actions()
+    }
+}
+
+/// A Q table and its TD rule.
 pub struct Tabular {
     rule: TdRule,
     config: TabularConfig,
     env_id: String,
-    env: Box<dyn Env>,
-    seed: u64,
     states: usize,
     actions: usize,
     /// Q(s, a), row-major `[states, actions]`.
     q: Vec<f64>,
     rng: Rng,
-    global_step: u64,
-    episodes: u64,
-    obs: Vec<f32>,
     probs: Vec<f64>,
+    /// ε of the episode in progress.
+    epsilon: f64,
+    /// The state and action of the step in progress.
+    current: (usize, usize),
+    /// The next action, chosen when the last step was learned from (SARSA's a′).
+    next_action: Option<usize>,
+    episode_ended: bool,
+    td_error: Option<f64>,
 }
 
 impl Tabular {
-    /// A zero-initialised table for `env_id`, whose observations must be
-    /// one-hot states and whose actions discrete.
-    pub fn new(rule: TdRule, config: TabularConfig, env_id: &str, seed: u64) -> Result<Tabular> {
+    /// A zero-initialised table for observations of `obs_space` (one-hot
+    /// states) and the discrete `action_space` of the env `env_id`.
+    pub fn new(
+        rule: TdRule,
+        config: TabularConfig,
+        obs_space: &Space,
+        action_space: &Space,
+        env_id: &str,
+        seed: u64,
+    ) -> Result<Tabular> {
         config.check()?;
-        let env = drl_envs::make(env_id)?;
-        let actions = match env.action_space() {
-            Space::Discrete { n } => *n,
+        let actions = match action_space {
+            Space::Discrete { n } if *n > 0 => *n,
             other => {
                 return Err(RlError::UnsupportedSpace {
                     algo: rule.name(),
@@ -138,8 +159,8 @@ impl Tabular {
                 })
             }
         };
-        let states = env.obs_dim();
-        let one_hot = matches!(env.observation_space(), Space::Box { low, high, .. }
+        let states = obs_space.flat_dim();
+        let one_hot = matches!(obs_space, Space::Box { low, high, .. }
             if low.iter().all(|&v| v == 0.0) && high.iter().all(|&v| v == 1.0));
         if !one_hot {
             return Err(RlError::UnsupportedSpace {
@@ -147,7 +168,7 @@ impl Tabular {
                 env: env_id.to_string(),
                 space: format!(
                     "observations {} (tabular agents need one-hot states)",
-                    env.observation_space().describe()
+                    obs_space.describe()
                 ),
             });
         }
@@ -155,16 +176,16 @@ impl Tabular {
             rule,
             config,
             env_id: env_id.to_string(),
-            env,
-            seed,
             states,
             actions,
             q: vec![0.0; states * actions],
             rng: drl_nn::init::rng(seed),
-            global_step: 0,
-            episodes: 0,
-            obs: vec![0.0; states],
             probs: vec![0.0; actions],
+            epsilon: 0.0,
+            current: (0, 0),
+            next_action: None,
+            episode_ended: false,
+            td_error: None,
         })
     }
 
@@ -182,30 +203,30 @@ impl Tabular {
         obs.iter().position(|&v| v == 1.0).unwrap_or(0)
     }
 
-    /// ε for the episode about to start.
-    fn epsilon(&self) -> f64 {
+    /// ε for an episode starting after `episodes` finished ones.
+    fn epsilon_at(&self, episodes: u64) -> f64 {
         let c = &self.config;
-        match c.exploration.as_str() {
-            "linear" => LinearSchedule {
+        match c.exploration {
+            Exploration::Linear => LinearSchedule {
                 start: c.epsilon_start,
                 end: c.epsilon,
                 duration: c.epsilon_decay_episodes,
             }
-            .value(self.episodes),
-            "exponential" => ExponentialSchedule {
+            .value(episodes),
+            Exploration::Exponential => ExponentialSchedule {
                 start: c.epsilon_start,
                 end: c.epsilon,
                 decay: c.epsilon_decay_episodes,
             }
-            .value(self.episodes),
-            _ => c.epsilon,
+            .value(episodes),
+            Exploration::EpsilonGreedy | Exploration::Boltzmann => c.epsilon,
         }
     }
 
     /// The behaviour policy π(·|s) into `self.probs`.
     fn policy(&mut self, state: usize, epsilon: f64) {
         let q = &self.q[state * self.actions..(state + 1) * self.actions];
-        if self.config.exploration == "boltzmann" {
+        if self.config.exploration == Exploration::Boltzmann {
             let max = q.iter().copied().fold(f64::NEG_INFINITY, f64::max);
             for (p, &v) in self.probs.iter_mut().zip(q) {
                 *p = ((v - max) / self.config.temperature).exp();
@@ -222,7 +243,7 @@ impl Tabular {
     }
 
     fn choose(&mut self, state: usize, epsilon: f64) -> usize {
-        if self.config.exploration != "boltzmann" {
+        if self.config.exploration != Exploration::Boltzmann {
             // ε-greedy without materialising π: one uniform draw decides.
             if uniform01(&mut self.rng) < epsilon {
                 return self.rng.random_range(0..self.actions);
@@ -238,61 +259,6 @@ impl Tabular {
             }
         }
         self.actions - 1
-    }
-
-    fn run_episode(&mut self, until_step: u64, reporter: &mut dyn Reporter) -> Result<()> {
-        let seed = (self.episodes == 0).then_some(self.seed);
-        let mut obs = std::mem::take(&mut self.obs);
-        self.env.reset(seed, &mut obs)?;
-        let epsilon = self.epsilon();
-        let mut s = self.state_of(&obs);
-        let mut a = self.choose(s, epsilon);
-        let (mut ret, mut len) = (0.0, 0usize);
-        loop {
-            let step = self.env.step(Action::Discrete(a), &mut obs)?;
-            self.global_step += 1;
-            ret += step.reward;
-            len += 1;
-            let s2 = self.state_of(&obs);
-            let a2 = self.choose(s2, epsilon);
-            let bootstrap = match self.rule {
-                TdRule::QLearning => self
-                    .q_values(s2)
-                    .iter()
-                    .copied()
-                    .fold(f64::NEG_INFINITY, f64::max),
-                TdRule::Sarsa => self.q_values(s2)[a2],
-                TdRule::ExpectedSarsa => {
-                    self.policy(s2, epsilon);
-                    self.probs
-                        .iter()
-                        .zip(self.q_values(s2))
-                        .map(|(p, q)| p * q)
-                        .sum()
-                }
-            };
-            let not_terminal = if step.terminated { 0.0 } else { 1.0 };
-            let target = step.reward + self.config.gamma * not_terminal * bootstrap;
-            let q = &mut self.q[s * self.actions + a];
-            *q += self.config.alpha * (target - *q);
-            if !q.is_finite() {
-                self.obs = obs;
-                return Err(RlError::NonFinite {
-                    what: "Q value",
-                    step: self.global_step,
-                });
-            }
-            reporter.progress(self.global_step);
-            if step.done() || self.global_step >= until_step {
-                break;
-            }
-            (s, a) = (s2, a2);
-        }
-        self.obs = obs;
-        self.episodes += 1;
-        reporter.episode(self.global_step, ret, len);
-        reporter.update(self.global_step, &[("epsilon", epsilon)]);
-        Ok(())
     }
 
     fn store(&self) -> Result<ParamStore<f64>> {
@@ -316,51 +282,110 @@ fn greedy(q: &[f64]) -> usize {
     best
 }
 
-impl Agent for Tabular {
+impl Learner for Tabular {
     fn algo(&self) -> &'static str {
         self.rule.name()
     }
-    fn env_id(&self) -> &str {
-        &self.env_id
+    fn config(&self) -> Result<toml::Table> {
+        to_table(&self.config)
     }
-    fn hyperparameters(&self) -> Vec<Hyperparameter> {
-        self.config.hyperparameters()
+
+    fn act(&mut self, obs: &[f32], ctx: &Context, actions: &mut ActionBatch) -> Result<()> {
+        let s = self.state_of(obs);
+        let a = match self.next_action.take() {
+            Some(a) => a,
+            None => {
+                // A new episode: its ε, and its first action.
+                self.epsilon = self.epsilon_at(ctx.episodes);
+                self.choose(s, self.epsilon)
+            }
+        };
+        self.current = (s, a);
+        actions.discrete.clear();
+        actions.discrete.push(a);
+        Ok(())
     }
-    fn global_step(&self) -> u64 {
-        self.global_step
+
+    /// Chooses a′ in s′, then Q(s, a) ← Q(s, a) + α·(y − Q(s, a)).
+    fn observe(&mut self, step: &StepBatch<'_>, _ctx: &Context) -> Result<()> {
+        let (s, a) = self.current;
+        let s2 = self.state_of(step.real_next_obs);
+        let a2 = self.choose(s2, self.epsilon);
+        let bootstrap = match self.rule {
+            TdRule::QLearning => self
+                .q_values(s2)
+                .iter()
+                .copied()
+                .fold(f64::NEG_INFINITY, f64::max),
+            TdRule::Sarsa => self.q_values(s2)[a2],
+            TdRule::ExpectedSarsa => {
+                self.policy(s2, self.epsilon);
+                self.probs
+                    .iter()
+                    .zip(self.q_values(s2))
+                    .map(|(p, q)| p * q)
+                    .sum()
+            }
+        };
+        let not_terminal = if step.terminated[0] { 0.0 } else { 1.0 };
+        let target = step.rewards[0] + self.config.gamma * not_terminal * bootstrap;
+        let q = &mut self.q[s * self.actions + a];
+        self.td_error = Some(target - *q);
+        *q += self.config.alpha * (target - *q);
+        self.episode_ended = step.done(0);
+        self.next_action = (!self.episode_ended).then_some(a2);
+        Ok(())
     }
-    fn train(&mut self, until_step: u64, reporter: &mut dyn Reporter) -> Result<()> {
-        while self.global_step < until_step
-            && self.episodes < self.config.episodes
-            && !reporter.should_stop()
-        {
-            self.run_episode(until_step, reporter)?;
+
+    fn update(&mut self, _ctx: &Context, metrics: &mut Metrics) -> Result<()> {
+        if let Some(delta) = self.td_error.take() {
+            metrics.push("td_error", delta);
+        }
+        if std::mem::take(&mut self.episode_ended) {
+            metrics.push("epsilon", self.epsilon);
         }
         Ok(())
     }
-    fn act(&mut self, obs: &[f32]) -> Result<PolicyAction> {
-        if obs.len() != self.states {
-            return Err(RlError::Env(drl_envs::EnvError::WrongObservationLength {
-                expected: self.states,
-                got: obs.len(),
-            }));
-        }
+
+    fn greedy(&mut self, obs: &[f32]) -> Result<PolicyAction> {
         Ok(PolicyAction::Discrete(greedy(
             self.q_values(self.state_of(obs)),
         )))
     }
-    fn save(&self, path: &Path) -> Result<()> {
-        save_checkpoint(path, &self.store()?, None, self.global_step, self.episodes)
+
+    fn budget_spent(&self, ctx: &Context) -> Option<String> {
+        (ctx.episodes >= self.config.episodes).then(|| {
+            format!(
+                "its episode budget is spent ({} of episodes = {})",
+                ctx.episodes, self.config.episodes
+            )
+        })
     }
-    fn load(&mut self, path: &Path) -> Result<()> {
-        let mut store = self.store()?;
-        let (step, episodes) = load_checkpoint(path, &mut store, None)?;
-        self.q
-            .copy_from_slice(store.iter().next().map(|p| p.value().data()).unwrap_or(&[]));
-        self.global_step = step;
-        self.episodes = episodes;
+
+    fn parts(&self) -> Vec<Part<'_, f32>> {
+        Vec::new()
+    }
+    fn parts_mut(&mut self) -> Vec<PartMut<'_, f32>> {
+        Vec::new()
+    }
+    fn loaded(&mut self, _ctx: &Context) {
+        self.next_action = None;
+    }
+
+    /// The table in f64, as it learns.
+    fn save(&self, path: &Path, metadata: &[(&str, String)]) -> Result<()> {
+        drl_nn::checkpoint::save_with_metadata(path, &self.store()?, None, metadata)?;
         Ok(())
     }
+
+    fn load(&mut self, path: &Path) -> Result<()> {
+        let mut store = self.store()?;
+        drl_nn::checkpoint::load(path, &mut store)?;
+        self.q
+            .copy_from_slice(store.iter().next().map(|p| p.value().data()).unwrap_or(&[]));
+        Ok(())
+    }
+
     fn grid_policy(&self) -> Option<GridPolicy> {
         let side = (self.states as f64).sqrt() as usize;
         if side * side != self.states || !self.env_id.starts_with("GridWorld") {
@@ -382,42 +407,4 @@ impl Agent for Tabular {
             goal: (goal / side, goal % side),
         })
     }
-}
-
-fn make(
-    rule: TdRule,
-    env_id: &str,
-    seed: u64,
-    overrides: &[(String, String)],
-) -> Result<Box<dyn Agent>> {
-    let mut config = TabularConfig::default();
-    config.apply(overrides)?;
-    Ok(Box::new(Tabular::new(rule, config, env_id, seed)?))
-}
-
-/// Builds a Q-learning agent (for the registry).
-pub fn make_q_learning(
-    env_id: &str,
-    seed: u64,
-    overrides: &[(String, String)],
-) -> Result<Box<dyn Agent>> {
-    make(TdRule::QLearning, env_id, seed, overrides)
-}
-
-/// Builds a SARSA agent (for the registry).
-pub fn make_sarsa(
-    env_id: &str,
-    seed: u64,
-    overrides: &[(String, String)],
-) -> Result<Box<dyn Agent>> {
-    make(TdRule::Sarsa, env_id, seed, overrides)
-}
-
-/// Builds an Expected SARSA agent (for the registry).
-pub fn make_expected_sarsa(
-    env_id: &str,
-    seed: u64,
-    overrides: &[(String, String)],
-) -> Result<Box<dyn Agent>> {
-    make(TdRule::ExpectedSarsa, env_id, seed, overrides)
 }

@@ -30,21 +30,22 @@
 //! CleanRL's 256-256 networks (rl-zoo: 400-300, `--set net_arch=[400,300]`).
 //! [`crate::ddpg`] is this update with one critic, no smoothing and no delay.
 
+use crate::acting::ActingCache;
 use crate::buffers::Batch;
-use crate::config::{out_of_range, Hyperparameter, Hyperparameters};
+use crate::config::{config_struct, non_negative, positive, to_table};
 use crate::error::Result;
-use crate::exploration::ActionNoise;
+use crate::exploration::{ActionNoise, NoiseType};
 use crate::offpolicy::{
-    deterministic_actor, finite_loss, unit_box_env, ActingTape, ContinuousLearner, Critics,
-    LoopSettings, OffPolicyAgent,
+    deterministic_actor, scalar, ContinuousLearner, Critics, LoopSettings, OffPolicy,
 };
 use crate::targets::bootstrap_targets;
+use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::{Tape, Tensor};
 use drl_nn::checkpoint::{Part, PartMut};
 use drl_nn::init::{standard_normal, Rng};
 use drl_nn::{Adam, Bound, Optimizer, ParamStore, Sequential};
 
-crate::config_struct! {
+config_struct! {
     /// Hyperparameters of TD3 (CleanRL's names; rl-zoo's Pendulum-v1 defaults).
     pub struct Td3Config {
         /// Adam's step size for the actor and the critics (CleanRL: 3e-4).
@@ -70,7 +71,7 @@ crate::config_struct! {
         /// σ of the exploration noise, in [−1, 1] action units.
         exploration_noise: f64 = 0.1,
         /// The exploration noise: "normal" or "ornstein-uhlenbeck" (SB3's rl-zoo names).
-        noise_type: String = "normal".to_string(),
+        noise_type: NoiseType = NoiseType::Normal,
         /// Critic steps per (delayed) actor and target update.
         policy_frequency: u64 = 2,
         /// Hidden widths of the actor and of each critic (ReLU; rl-zoo Pendulum: [400, 300]).
@@ -84,18 +85,12 @@ impl Td3Config {
         check_common(
             self.learning_rate,
             self.exploration_noise,
-            &self.noise_type,
             self.policy_frequency,
         )?;
-        for (key, v) in [
+        non_negative(&[
             ("policy_noise", self.policy_noise),
             ("noise_clip", self.noise_clip),
-        ] {
-            if v < 0.0 {
-                return Err(out_of_range(key, format!("must be ≥ 0, got {v}")));
-            }
-        }
-        Ok(())
+        ])
     }
 
     fn settings(&self) -> LoopSettings {
@@ -114,38 +109,20 @@ impl Td3Config {
 pub(crate) fn check_common(
     learning_rate: f64,
     exploration_noise: f64,
-    noise_type: &str,
     policy_frequency: u64,
 ) -> Result<()> {
-    if learning_rate <= 0.0 {
-        return Err(out_of_range(
-            "learning_rate",
-            format!("must be positive, got {learning_rate}"),
-        ));
-    }
-    if exploration_noise < 0.0 {
-        return Err(out_of_range(
-            "exploration_noise",
-            format!("must be ≥ 0, got {exploration_noise}"),
-        ));
-    }
-    if ActionNoise::by_name(noise_type, 0.0, 1).is_none() {
-        return Err(out_of_range(
-            "noise_type",
-            format!("`{noise_type}` is not normal or ornstein-uhlenbeck"),
-        ));
-    }
-    if policy_frequency == 0 {
-        return Err(out_of_range("policy_frequency", "must be positive, got 0"));
-    }
-    Ok(())
+    positive(&[
+        ("learning_rate", learning_rate),
+        ("policy_frequency", policy_frequency as f64),
+    ])?;
+    non_negative(&[("exploration_noise", exploration_noise)])
 }
 
 /// The switches that make the update TD3's or DDPG's.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct DeterministicSettings {
     pub algo: &'static str,
-    pub hyperparameters: Vec<Hyperparameter>,
+    pub config: toml::Table,
     pub loop_settings: LoopSettings,
     pub learning_rate: f64,
     pub tau: f64,
@@ -155,7 +132,7 @@ pub(crate) struct DeterministicSettings {
     pub policy_noise: f64,
     pub noise_clip: f64,
     pub exploration_noise: f64,
-    pub noise_type: String,
+    pub noise_type: NoiseType,
     pub policy_frequency: u64,
     pub net_arch: Vec<usize>,
 }
@@ -176,7 +153,7 @@ pub struct Td3 {
     critic_steps: u64,
     actor_loss: f64,
     // Reused buffers.
-    acting: ActingTape,
+    acting: ActingCache,
     target_tape: Tape<f32>,
     train_tape: Tape<f32>,
     actor_bound: Bound,
@@ -187,12 +164,12 @@ pub struct Td3 {
 }
 
 impl Td3 {
-    /// A TD3 agent for `env_id` (a bounded box action space).
-    pub fn agent(config: Td3Config, env_id: &str, seed: u64) -> Result<OffPolicyAgent<Td3>> {
+    /// A TD3 agent on `env` (a bounded box action space).
+    pub fn agent(config: Td3Config, env: EnvSource, seed: u64) -> Result<Trainer<OffPolicy<Td3>>> {
         config.check()?;
         let settings = DeterministicSettings {
             algo: "td3",
-            hyperparameters: config.hyperparameters(),
+            config: to_table(&config)?,
             loop_settings: config.settings(),
             learning_rate: config.learning_rate,
             tau: config.tau,
@@ -200,30 +177,30 @@ impl Td3 {
             policy_noise: config.policy_noise,
             noise_clip: config.noise_clip,
             exploration_noise: config.exploration_noise,
-            noise_type: config.noise_type.clone(),
+            noise_type: config.noise_type,
             policy_frequency: config.policy_frequency,
             net_arch: config.net_arch.clone(),
         };
-        Self::agent_with(settings, env_id, seed)
+        Self::agent_with(settings, env, seed)
     }
 
     pub(crate) fn agent_with(
         s: DeterministicSettings,
-        env_id: &str,
+        env: EnvSource,
         seed: u64,
-    ) -> Result<OffPolicyAgent<Td3>> {
-        let env = unit_box_env(s.algo, env_id)?;
-        let obs_dim = drl_envs::Env::obs_dim(&env);
-        let action_dim = drl_envs::Env::action_space(&env).flat_dim();
+    ) -> Result<Trainer<OffPolicy<Td3>>> {
+        crate::offpolicy::agent(|obs_dim, action_dim| Td3::new(s, obs_dim, action_dim, seed), env, seed)
+    }
+
+    fn new(s: DeterministicSettings, obs_dim: usize, action_dim: usize, seed: u64) -> Result<Td3> {
         let mut rng = drl_nn::init::rng(seed);
         let mut actor = ParamStore::new();
         let actor_net =
             deterministic_actor(obs_dim, action_dim, &s.net_arch, &mut actor, &mut rng)?;
         let critics = Critics::new(obs_dim, action_dim, &s.net_arch, s.n_critics, &mut rng)?;
-        let noise = ActionNoise::by_name(&s.noise_type, s.exploration_noise, action_dim)
-            .ok_or_else(|| out_of_range("noise_type", s.noise_type.clone()))?;
+        let noise = ActionNoise::new(s.noise_type, s.exploration_noise, action_dim);
         let batch = s.loop_settings.batch_size;
-        let learner = Td3 {
+        Ok(Td3 {
             action_dim,
             actor_net,
             actor_target: actor.clone(),
@@ -235,7 +212,7 @@ impl Td3 {
             noise,
             critic_steps: 0,
             actor_loss: 0.0,
-            acting: ActingTape::new(obs_dim)?,
+            acting: ActingCache::new(),
             target_tape: Tape::inference(),
             train_tape: Tape::new(),
             actor_bound: Bound::new(),
@@ -244,8 +221,7 @@ impl Td3 {
             next_values: Vec::with_capacity(batch),
             targets: Tensor::zeros(&[batch])?,
             s,
-        };
-        OffPolicyAgent::new(learner, env, env_id, seed)
+        })
     }
 
     /// The critic-side target y for the batch, into `self.targets`.
@@ -290,20 +266,19 @@ impl Td3 {
     }
 
     /// One critic step; returns (loss, mean Q₁(s, a)).
-    fn critic_step(&mut self, batch: &Batch, step: u64) -> Result<(f64, f64)> {
+    fn critic_step(&mut self, batch: &Batch) -> Result<(f64, f64)> {
         self.critics.regress(
             &mut self.train_tape,
             &mut self.critic_bound,
             batch,
             &self.targets,
             &mut self.q_optimizer,
-            step,
         )
     }
 
     /// One actor step on J(φ) = −mean Q₁(s, μ_φ(s)); the critics are
     /// constants of it (bound without gradients).
-    fn actor_step(&mut self, batch: &Batch, step: u64) -> Result<f64> {
+    fn actor_step(&mut self, batch: &Batch) -> Result<f64> {
         let tape = &mut self.train_tape;
         tape.reset();
         tape.set_grad_enabled(false);
@@ -315,7 +290,7 @@ impl Td3 {
         let (q1, _) = self.critics.forward(tape, &self.critic_bound, obs, mu)?;
         let mean_q = tape.mean_all(q1)?;
         let loss = tape.neg(mean_q)?;
-        let value = finite_loss(tape, loss, "actor loss", step)?;
+        let value = scalar(tape, loss)?;
         tape.backward(loss)?;
         self.actor.take_grads(tape, &self.actor_bound)?;
         self.actor_optimizer.step(&mut self.actor)?;
@@ -328,8 +303,8 @@ impl ContinuousLearner for Td3 {
     fn algo(&self) -> &'static str {
         self.s.algo
     }
-    fn hyperparameters(&self) -> Vec<Hyperparameter> {
-        self.s.hyperparameters.clone()
+    fn config(&self) -> Result<toml::Table> {
+        Ok(self.s.config.clone())
     }
     fn settings(&self) -> LoopSettings {
         self.s.loop_settings
@@ -339,8 +314,10 @@ impl ContinuousLearner for Td3 {
     }
 
     fn greedy(&mut self, obs: &[f32], out: &mut [f32]) -> Result<()> {
-        let mu = self.acting.forward(&self.actor, &self.actor_net, obs)?;
-        out.copy_from_slice(&mu[..self.action_dim]);
+        let (tape, bound) = self.acting.begin(&self.actor);
+        let x = tape.leaf(&[1, obs.len()], obs, false)?;
+        let mu = self.actor_net.forward(tape, bound, x)?;
+        out.copy_from_slice(&tape.value(mu)?.data()[..self.action_dim]);
         Ok(())
     }
 
@@ -357,18 +334,12 @@ impl ContinuousLearner for Td3 {
         self.noise.reset();
     }
 
-    fn update(
-        &mut self,
-        batch: &Batch,
-        rng: &mut Rng,
-        step: u64,
-        metrics: &mut [f64],
-    ) -> Result<()> {
+    fn update(&mut self, batch: &Batch, rng: &mut Rng, metrics: &mut [f64]) -> Result<()> {
         self.compute_targets(batch, rng)?;
-        let (qf_loss, q1) = self.critic_step(batch, step)?;
+        let (qf_loss, q1) = self.critic_step(batch)?;
         self.critic_steps += 1;
         if self.critic_steps % self.s.policy_frequency == 0 {
-            self.actor_loss = self.actor_step(batch, step)?;
+            self.actor_loss = self.actor_step(batch)?;
             self.actor_target.polyak(&self.actor, self.s.tau)?;
             self.critics_target
                 .store
@@ -432,15 +403,4 @@ impl ContinuousLearner for Td3 {
         self.acting.invalidate();
         self.critic_steps = self.q_optimizer.steps();
     }
-}
-
-/// Builds a TD3 agent (for the registry).
-pub fn make(
-    env_id: &str,
-    seed: u64,
-    overrides: &[(String, String)],
-) -> Result<Box<dyn crate::Agent>> {
-    let mut config = Td3Config::default();
-    config.apply(overrides)?;
-    Ok(Box::new(Td3::agent(config, env_id, seed)?))
 }

@@ -15,6 +15,11 @@
 //! | [`FrameStack`] | `FrameStackObservation` | the last `k` observations, oldest first |
 //! | [`ClipAction`] | `ClipAction` | continuous actions clipped to the env's bounds |
 //! | [`RescaleAction`] | `RescaleAction` | continuous actions mapped affinely from new bounds |
+//!
+//! [`VecNormalize`] (SB3's `VecNormalize`) is no wrapper but the arithmetic
+//! of one for a whole [`VecEnv`](crate::VecEnv) batch: observation and
+//! reward normalisation with one set of statistics, over slices the trainer
+//! passes in.
 
 mod action;
 mod frame_stack;
@@ -22,6 +27,7 @@ mod normalize;
 mod record_episode_statistics;
 mod running_mean_std;
 mod time_limit;
+mod vec_normalize;
 
 pub use action::{ClipAction, RescaleAction};
 pub use frame_stack::{FramePadding, FrameStack};
@@ -29,6 +35,7 @@ pub use normalize::{NormalizeObservation, NormalizeReward};
 pub use record_episode_statistics::{EpisodeRecord, RecordEpisodeStatistics};
 pub use running_mean_std::RunningMeanStd;
 pub use time_limit::TimeLimit;
+pub use vec_normalize::{NormalizeSettings, VecNormalize, VecNormalizeState};
 
 /// Implements `state`, `set_state` and `render` of [`Env`](crate::Env) by
 /// forwarding to the field `env`.

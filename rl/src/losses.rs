@@ -1,0 +1,148 @@
+//! The losses of the agents, each recorded on the tape from the values it
+//! needs, so a test can check it against PyTorch without an agent.
+//!
+//! * [`ppo_loss`]: PPO's clipped surrogate, clipped value loss and entropy
+//!   bonus (the equations are in [`crate::ppo`]'s module doc).
+//! * [`huber_terms`]: the per-element Huber terms that prioritized replay
+//!   weights.
+
+use crate::error::Result;
+use crate::returns::normalize;
+use drl_autograd::{Scalar, Tape, Var};
+
+/// The coefficients and switches of [`ppo_loss`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PpoLossConfig {
+    /// Surrogate (and value) clipping ε.
+    pub clip_coef: f64,
+    /// Entropy coefficient.
+    pub ent_coef: f64,
+    /// Value loss coefficient.
+    pub vf_coef: f64,
+    /// Normalise the advantages (unbiased std + 1e-8).
+    pub norm_adv: bool,
+    /// Clip the value loss.
+    pub clip_vloss: bool,
+}
+
+/// The constants of one PPO minibatch (each of length M).
+#[derive(Debug, Clone, Copy)]
+pub struct PpoBatch<'a, S> {
+    /// log π_old(a|s).
+    pub old_log_probs: &'a [S],
+    /// Raw advantages Â (normalised by [`ppo_loss`] when asked).
+    pub advantages: &'a [S],
+    /// V_old(s).
+    pub old_values: &'a [S],
+    /// The returns R.
+    pub returns: &'a [S],
+}
+
+/// The recorded PPO loss and its diagnostics.
+#[derive(Debug, Clone, Copy)]
+pub struct PpoLoss {
+    /// L = L_pg − c_ent·L_ent + c_v·L_v (0-d).
+    pub loss: Var,
+    /// The clipped surrogate L_pg.
+    pub pg_loss: Var,
+    /// The value loss L_v (with its ½).
+    pub v_loss: Var,
+    /// The mean entropy.
+    pub entropy_loss: Var,
+    /// mean(−log ρ).
+    pub old_approx_kl: f64,
+    /// mean((ρ − 1) − log ρ).
+    pub approx_kl: f64,
+    /// The fraction of |ρ − 1| > ε.
+    pub clipfrac: f64,
+}
+
+/// Records CleanRL's PPO minibatch loss (see the module doc) from the new
+/// log-probabilities, values and entropies (`[M]` vars) and the batch's
+/// constants. `scratch` holds the advantages used.
+pub fn ppo_loss<S: Scalar>(
+    tape: &mut Tape<S>,
+    new_log_probs: Var,
+    new_values: Var,
+    entropy: Var,
+    batch: &PpoBatch<'_, S>,
+    config: &PpoLossConfig,
+    scratch: &mut Vec<S>,
+) -> Result<PpoLoss> {
+    let m = batch.advantages.len();
+    scratch.clear();
+    scratch.extend_from_slice(batch.advantages);
+    if config.norm_adv {
+        normalize(scratch);
+    }
+    let eps = S::from_f64(config.clip_coef);
+    let old_lp = tape.leaf(&[m], batch.old_log_probs, false)?;
+    let adv = tape.leaf(&[m], scratch, false)?;
+    let log_ratio = tape.sub(new_log_probs, old_lp)?;
+    let ratio = tape.exp(log_ratio)?;
+    // Diagnostics from the values.
+    let (mut old_kl, mut kl, mut clipped) = (0.0, 0.0, 0usize);
+    {
+        let lr = tape.value(log_ratio)?.data();
+        let r = tape.value(ratio)?.data();
+        for (&l, &r) in lr.iter().zip(r) {
+            let (l, r) = (l.to_f64(), r.to_f64());
+            old_kl -= l;
+            kl += (r - 1.0) - l;
+            clipped += usize::from((r - 1.0).abs() > config.clip_coef);
+        }
+    }
+    let mf = m.max(1) as f64;
+    // Clipped surrogate.
+    let neg_adv = tape.neg(adv)?;
+    let pg1 = tape.mul(neg_adv, ratio)?;
+    let clipped_ratio = tape.clamp(ratio, Some(S::ONE - eps), Some(S::ONE + eps))?;
+    let pg2 = tape.mul(neg_adv, clipped_ratio)?;
+    let pg_max = tape.maximum(pg1, pg2)?;
+    let pg_loss = tape.mean_all(pg_max)?;
+    // Value loss.
+    let returns = tape.leaf(&[m], batch.returns, false)?;
+    let diff = tape.sub(new_values, returns)?;
+    let unclipped = tape.square(diff)?;
+    let per_sample = if config.clip_vloss {
+        let old_v = tape.leaf(&[m], batch.old_values, false)?;
+        let dv = tape.sub(new_values, old_v)?;
+        let dv = tape.clamp(dv, Some(-eps), Some(eps))?;
+        let v_clipped = tape.add(old_v, dv)?;
+        let dc = tape.sub(v_clipped, returns)?;
+        let sq = tape.square(dc)?;
+        tape.maximum(unclipped, sq)?
+    } else {
+        unclipped
+    };
+    let v_mean = tape.mean_all(per_sample)?;
+    let v_loss = tape.mul_scalar(v_mean, S::from_f64(0.5))?;
+    let entropy_loss = tape.mean_all(entropy)?;
+    let ent_term = tape.mul_scalar(entropy_loss, S::from_f64(config.ent_coef))?;
+    let v_term = tape.mul_scalar(v_loss, S::from_f64(config.vf_coef))?;
+    let loss = tape.sub(pg_loss, ent_term)?;
+    let loss = tape.add(loss, v_term)?;
+    Ok(PpoLoss {
+        loss,
+        pg_loss,
+        v_loss,
+        entropy_loss,
+        old_approx_kl: old_kl / mf,
+        approx_kl: kl / mf,
+        clipfrac: clipped as f64 / mf,
+    })
+}
+
+
+/// The Huber terms of δ (δ = 1) per element, from differentiable ops:
+/// with m = min(|δ|, 1), h = m²/2 + (|δ| − m), which is δ²/2 inside and
+/// |δ| − 1/2 outside.
+pub fn huber_terms(tape: &mut Tape<f32>, delta: Var) -> drl_autograd::Result<Var> {
+    let abs = tape.abs(delta)?;
+    let m = tape.clamp(abs, None, Some(1.0))?;
+    let quadratic = tape.square(m)?;
+    let quadratic = tape.mul_scalar(quadratic, 0.5)?;
+    let linear = tape.sub(abs, m)?;
+    tape.add(quadratic, linear)
+}
+

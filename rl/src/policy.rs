@@ -1,0 +1,326 @@
+//! The networks of the policy-gradient agents and how they act.
+//!
+//! * [`ActorCritic`]: a policy network (a categorical head for discrete
+//!   actions, a diagonal Gaussian mean with a state-independent log-std
+//!   parameter `actor_logstd` `[1, D]` for continuous ones) and optionally a
+//!   separate value network, as CleanRL's PPO `Agent` (`actor.*`,
+//!   `critic.*`, orthogonal init with gains √2 / 0.01 / 1). Each is an MLP,
+//!   or on image observations the MinAtar CNN ([`crate::networks`]).
+//! * [`PolicyActing`]: the inference path, through the one
+//!   [`ActingCache`]: actions, log-probabilities and values per batch of
+//!   observations, and the greedy action.
+
+use crate::acting::ActingCache;
+use crate::agent::PolicyAction;
+use crate::distributions::{ActionDist, Categorical, DiagGaussian};
+use crate::error::{Result, RlError};
+use crate::networks::{Network, NetworkSpec, ObsShape};
+use drl_autograd::{Tape, Tensor, Var};
+use drl_envs::Space;
+use drl_nn::init::Rng;
+use drl_nn::{Activation, Bound, LayerInit, ParamId, ParamStore};
+
+/// The action space of an on-policy agent.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ActionSpec {
+    /// `n` discrete actions.
+    Discrete(usize),
+    /// A box of `low.len()` components; actions are clipped to it before
+    /// they reach the env (CleanRL's `ClipAction`), stored unclipped.
+    Continuous {
+        /// Lower bounds.
+        low: Vec<f32>,
+        /// Upper bounds.
+        high: Vec<f32>,
+    },
+}
+
+impl ActionSpec {
+    /// The spec of an env's action space, or an error naming the algorithm.
+    pub fn from_space(algo: &'static str, env_id: &str, space: &Space) -> Result<ActionSpec> {
+        match space {
+            Space::Discrete { n } if *n > 0 => Ok(ActionSpec::Discrete(*n)),
+            Space::Box { low, high, .. } if !low.is_empty() => Ok(ActionSpec::Continuous {
+                low: low.clone(),
+                high: high.clone(),
+            }),
+            other => Err(RlError::UnsupportedSpace {
+                algo,
+                env: env_id.to_string(),
+                space: other.describe(),
+            }),
+        }
+    }
+
+    /// Values per action in a flat buffer (1 for discrete, D for continuous).
+    pub fn width(&self) -> usize {
+        match self {
+            ActionSpec::Discrete(_) => 1,
+            ActionSpec::Continuous { low, .. } => low.len(),
+        }
+    }
+
+    /// Clips continuous actions (`[B, D]` row-major) to the bounds in place.
+    pub fn clip(&self, actions: &mut [f32]) {
+        if let ActionSpec::Continuous { low, high } = self {
+            for row in actions.chunks_exact_mut(low.len()) {
+                for ((a, &lo), &hi) in row.iter_mut().zip(low).zip(high) {
+                    *a = a.max(lo).min(hi);
+                }
+            }
+        }
+    }
+}
+
+/// How to build an [`ActorCritic`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct NetSpec {
+    /// Hidden widths of both networks (after the convolution on image
+    /// observations).
+    pub hidden: Vec<usize>,
+    /// The hidden activation of an MLP (a CNN uses ReLU).
+    pub activation: Activation,
+    /// CleanRL's orthogonal init (gains √2 hidden, 0.01 policy head, 1
+    /// value head, zero biases) instead of PyTorch's default.
+    pub orthogonal: bool,
+    /// Whether to build the value network.
+    pub critic: bool,
+    /// The initial log-std of a Gaussian policy.
+    pub log_std_init: f64,
+}
+
+/// A policy network and an optional separate value network in one store.
+pub struct ActorCritic {
+    /// The action space.
+    pub spec: ActionSpec,
+    /// obs → logits `[B, A]` or Gaussian mean `[B, D]`.
+    pub actor: Network,
+    /// obs → V(s) `[B, 1]`, when built.
+    pub critic: Option<Network>,
+    /// The state-independent log-std `[1, D]` of a Gaussian policy.
+    pub log_std: Option<ParamId>,
+    /// Every parameter: `actor.*`, `critic.*`, `actor_logstd`.
+    pub store: ParamStore<f32>,
+    /// Observation width.
+    pub obs_dim: usize,
+}
+
+/// What one forward pass of an [`ActorCritic`] gives.
+#[derive(Clone, Copy, Debug)]
+pub struct Forward {
+    /// The action distribution of each row.
+    pub dist: ActionDist,
+    /// V(s) of each row, `[B]`, when there is a critic.
+    pub value: Option<Var>,
+}
+
+impl ActorCritic {
+    /// Builds the networks for `obs` observations and `spec` actions.
+    pub fn new(
+        obs: ObsShape,
+        spec: ActionSpec,
+        net: &NetSpec,
+        rng: &mut Rng,
+    ) -> Result<ActorCritic> {
+        let obs_dim = obs.flat_dim();
+        let outputs = match &spec {
+            ActionSpec::Discrete(n) => *n,
+            ActionSpec::Continuous { low, .. } => low.len(),
+        };
+        let network =
+            |outputs: usize, (hidden_init, head_init): (LayerInit, LayerInit)| NetworkSpec {
+                obs,
+                hidden: &net.hidden,
+                outputs,
+                activation: net.activation,
+                hidden_init,
+                head_init,
+            };
+        let inits = |head_gain: f64| {
+            if net.orthogonal {
+                (
+                    LayerInit::orthogonal(std::f64::consts::SQRT_2, 0.0),
+                    LayerInit::orthogonal(head_gain, 0.0),
+                )
+            } else {
+                (LayerInit::pytorch(), LayerInit::pytorch())
+            }
+        };
+        let mut store = ParamStore::new();
+        let critic = if net.critic {
+            Some(Network::build(
+                &network(1, inits(1.0)),
+                &mut store,
+                "critic.",
+                rng,
+            )?)
+        } else {
+            None
+        };
+        let actor = Network::build(&network(outputs, inits(0.01)), &mut store, "actor.", rng)?;
+        let log_std = match &spec {
+            ActionSpec::Continuous { low, .. } => Some(store.add(
+                "actor_logstd",
+                Tensor::full(&[1, low.len()], net.log_std_init as f32)?,
+            )?),
+            ActionSpec::Discrete(_) => None,
+        };
+        Ok(ActorCritic {
+            spec,
+            actor,
+            critic,
+            log_std,
+            store,
+            obs_dim,
+        })
+    }
+
+    /// The policy (and value, if any) of a batch of observations `[B, obs_dim]`.
+    pub fn forward(&self, tape: &mut Tape<f32>, bound: &Bound, obs: Var) -> Result<Forward> {
+        let head = self.actor.forward(tape, bound, obs)?;
+        let dist = match self.log_std {
+            None => ActionDist::Categorical(Categorical::new(tape, head)?),
+            Some(id) => {
+                let log_std = bound.var(id)?;
+                ActionDist::Gaussian(DiagGaussian::new(tape, head, log_std)?)
+            }
+        };
+        let value = self.value(tape, bound, obs)?;
+        Ok(Forward { dist, value })
+    }
+
+    /// V(s) `[B]` of a batch of observations, when there is a critic.
+    pub fn value(&self, tape: &mut Tape<f32>, bound: &Bound, obs: Var) -> Result<Option<Var>> {
+        match &self.critic {
+            Some(c) => {
+                let v = c.forward(tape, bound, obs)?;
+                Ok(Some(tape.reshape(v, &[-1])?))
+            }
+            None => Ok(None),
+        }
+    }
+
+    /// log π(a|s) `[B]` and the entropy `[B]` of stored actions (`[B·width]`
+    /// as f32; discrete ones are indices). `index` is scratch.
+    pub fn log_prob_entropy(
+        tape: &mut Tape<f32>,
+        dist: &ActionDist,
+        actions: &[f32],
+        index: &mut Vec<usize>,
+    ) -> Result<(Var, Var)> {
+        match dist {
+            ActionDist::Categorical(c) => {
+                index.clear();
+                index.extend(actions.iter().map(|&a| a as usize));
+                let lp = c.log_prob(tape, index)?;
+                Ok((lp, c.entropy(tape)?))
+            }
+            ActionDist::Gaussian(g) => {
+                let x = tape.leaf(&[g.batch(), g.dim()], actions, false)?;
+                let lp = g.log_prob(tape, x)?;
+                Ok((lp, g.entropy(tape)?))
+            }
+        }
+    }
+}
+
+/// The inference path of an [`ActorCritic`]: results of the last call.
+#[derive(Default)]
+pub struct PolicyActing {
+    cache: ActingCache,
+    index: Vec<usize>,
+    /// Discrete actions chosen, one per row.
+    pub discrete: Vec<usize>,
+    /// Continuous actions chosen (unclipped), `[B, D]`.
+    pub continuous: Vec<f32>,
+    /// The actions as f32 `[B·width]` (indices for discrete), for storage.
+    pub actions: Vec<f32>,
+    /// log π(a|s) of the chosen actions.
+    pub log_probs: Vec<f32>,
+    /// V(s) per row (empty without a critic).
+    pub values: Vec<f32>,
+}
+
+impl PolicyActing {
+    /// Fresh buffers on an inference tape.
+    pub fn new() -> PolicyActing {
+        PolicyActing::default()
+    }
+
+    /// Forgets the bound parameters: call after every parameter update.
+    pub fn invalidate(&mut self) {
+        self.cache.invalidate();
+    }
+
+    /// Acts on `obs` (`[rows, obs_dim]`): samples with `rng`, or takes the
+    /// mode (greedy) without one. Fills the action, log-prob and value fields.
+    pub fn act(&mut self, net: &ActorCritic, obs: &[f32], rng: Option<&mut Rng>) -> Result<()> {
+        let rows = obs.len() / net.obs_dim.max(1);
+        let (tape, bound) = self.cache.begin(&net.store);
+        let x = tape.leaf(&[rows, net.obs_dim], obs, false)?;
+        let f = net.forward(tape, bound, x)?;
+        match (&f.dist, rng) {
+            (ActionDist::Categorical(c), Some(rng)) => c.sample(tape, rng, &mut self.discrete)?,
+            (ActionDist::Categorical(c), None) => c.mode(tape, &mut self.discrete)?,
+            (ActionDist::Gaussian(g), Some(rng)) => g.sample(tape, rng, &mut self.continuous)?,
+            (ActionDist::Gaussian(g), None) => g.mode(tape, &mut self.continuous)?,
+        }
+        self.actions.clear();
+        match &f.dist {
+            ActionDist::Categorical(_) => {
+                self.actions.extend(self.discrete.iter().map(|&a| a as f32))
+            }
+            ActionDist::Gaussian(_) => self.actions.extend_from_slice(&self.continuous),
+        }
+        let (lp, _) = ActorCritic::log_prob_entropy(tape, &f.dist, &self.actions, &mut self.index)?;
+        self.log_probs.clear();
+        self.log_probs.extend_from_slice(tape.value(lp)?.data());
+        self.values.clear();
+        if let Some(v) = f.value {
+            self.values.extend_from_slice(tape.value(v)?.data());
+        }
+        Ok(())
+    }
+
+    /// V(s) of `obs` (`[rows, obs_dim]`) into `out`; zeros without a critic.
+    pub fn values_of(&mut self, net: &ActorCritic, obs: &[f32], out: &mut Vec<f32>) -> Result<()> {
+        let rows = obs.len() / net.obs_dim.max(1);
+        out.clear();
+        let (tape, bound) = self.cache.begin(&net.store);
+        let x = tape.leaf(&[rows, net.obs_dim], obs, false)?;
+        match net.value(tape, bound, x)? {
+            Some(v) => out.extend_from_slice(tape.value(v)?.data()),
+            None => out.resize(rows, 0.0),
+        }
+        Ok(())
+    }
+
+    /// The greedy action for one observation: the most probable action, or
+    /// the Gaussian mean clipped to the bounds.
+    pub fn greedy(&mut self, net: &ActorCritic, obs: &[f32]) -> Result<PolicyAction> {
+        self.act(net, obs, None)?;
+        Ok(match &net.spec {
+            ActionSpec::Discrete(_) => PolicyAction::Discrete(self.discrete[0]),
+            ActionSpec::Continuous { .. } => {
+                let mut a = self.continuous.clone();
+                net.spec.clip(&mut a);
+                PolicyAction::Continuous(a)
+            }
+        })
+    }
+}
+
+impl ActionSpec {
+    /// The actions the env receives for what `acting` chose: indices as
+    /// they are, Gaussian samples clipped to the bounds (CleanRL's
+    /// `ClipAction`; the unclipped sample is what is stored and scored).
+    pub fn to_env(&self, acting: &PolicyActing, out: &mut crate::learner::ActionBatch) {
+        match self {
+            ActionSpec::Discrete(_) => out.discrete.clone_from(&acting.discrete),
+            ActionSpec::Continuous { .. } => {
+                out.continuous.clone_from(&acting.continuous);
+                self.clip(&mut out.continuous);
+            }
+        }
+    }
+}

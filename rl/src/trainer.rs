@@ -1,0 +1,458 @@
+//! The one training loop. A [`Trainer`] owns what every algorithm shares —
+//! a [`VecEnv`] of at least one env made from an [`EnvSource`], seeding,
+//! the global step, episode statistics (from the vector env's own
+//! trackers), the reporting cadence, stop requests, the non-finite check,
+//! observation and reward normalisation, and the checkpoint's counters —
+//! and drives a [`Learner`], which supplies only what differs: how it
+//! acts, what it stores, its update and its checkpoint parts (see
+//! [`crate::learner`] for the order of calls).
+//!
+//! A `Trainer` is an [`Agent`], so the command line, evaluation, plots and
+//! logs work the same for every algorithm.
+
+use crate::agent::{self, Agent, GridPolicy, PolicyAction};
+use crate::error::{Result, RlError};
+use crate::learner::{ActionBatch, Context, Learner, Metrics, StepBatch};
+use crate::report::Reporter;
+use drl_envs::wrappers::{NormalizeSettings, VecNormalize, VecNormalizeState};
+use drl_envs::{Env, EnvError, Space, VecEnv};
+use std::path::Path;
+use std::sync::Arc;
+
+/// Env steps between two rows of update metrics (each row the mean of the
+/// updates since the last).
+pub const REPORT_EVERY: u64 = 100;
+
+/// Env steps between progress calls.
+const PROGRESS_EVERY: u64 = 1000;
+
+type Factory = dyn Fn() -> std::result::Result<Box<dyn Env>, EnvError> + Send + Sync;
+
+/// Where a trainer's envs come from: a name and a factory that makes one
+/// fresh env per call. The registry is one way to get one
+/// ([`EnvSource::registered`]); any env of the user's is as good
+/// ([`EnvSource::new`]).
+#[derive(Clone)]
+pub struct EnvSource {
+    id: String,
+    factory: Arc<Factory>,
+}
+
+impl std::fmt::Debug for EnvSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("EnvSource").field("id", &self.id).finish()
+    }
+}
+
+impl EnvSource {
+    /// Envs of the user's own: `make` builds one fresh env per call; `id`
+    /// names them in reports and run directories.
+    pub fn new<E, F>(id: &str, make: F) -> EnvSource
+    where
+        E: Env + 'static,
+        F: Fn() -> E + Send + Sync + 'static,
+    {
+        EnvSource {
+            id: id.to_string(),
+            factory: Arc::new(move || Ok(Box::new(make()) as Box<dyn Env>)),
+        }
+    }
+
+    /// The env registered as `id` (built in or registered at run time with
+    /// [`drl_envs::register`]), with its time limit.
+    pub fn registered(id: &str) -> Result<EnvSource> {
+        drl_envs::make(id)?;
+        let owned = id.to_string();
+        Ok(EnvSource {
+            id: id.to_string(),
+            factory: Arc::new(move || drl_envs::make(&owned)),
+        })
+    }
+
+    /// The name of the envs.
+    pub fn id(&self) -> &str {
+        &self.id
+    }
+
+    /// One fresh env.
+    pub fn make(&self) -> Result<Box<dyn Env>> {
+        Ok((self.factory)()?)
+    }
+
+    /// `n` fresh envs stepped together.
+    pub fn make_vec(&self, n: usize) -> Result<VecEnv> {
+        let envs = (0..n).map(|_| self.make()).collect::<Result<Vec<_>>>()?;
+        Ok(VecEnv::new(envs)?)
+    }
+
+    /// The observation and action spaces of the envs.
+    pub fn spaces(&self) -> Result<(Space, Space)> {
+        let env = self.make()?;
+        Ok((env.observation_space().clone(), env.action_space().clone()))
+    }
+}
+
+/// Sums of each metric since the last report.
+#[derive(Default)]
+struct MetricWindow {
+    sums: Vec<(&'static str, f64, usize)>,
+    last_report: u64,
+    report: Vec<(&'static str, f64)>,
+}
+
+impl MetricWindow {
+    fn add(&mut self, metrics: &Metrics) {
+        for &(name, value) in metrics.entries() {
+            match self.sums.iter_mut().find(|(n, _, _)| *n == name) {
+                Some(entry) => {
+                    entry.1 += value;
+                    entry.2 += 1;
+                }
+                None => self.sums.push((name, value, 1)),
+            }
+        }
+    }
+
+    fn flush(&mut self, global_step: u64, reporter: &mut dyn Reporter) {
+        self.last_report = global_step;
+        if self.sums.iter().all(|(_, _, count)| *count == 0) {
+            return;
+        }
+        self.report.clear();
+        for (name, sum, count) in &mut self.sums {
+            if *count > 0 {
+                self.report.push((name, *sum / *count as f64));
+            }
+            (*sum, *count) = (0.0, 0);
+        }
+        reporter.update(global_step, &self.report);
+    }
+}
+
+/// The shared loop around a learner (see the module doc).
+pub struct Trainer<L> {
+    learner: L,
+    source: EnvSource,
+    envs: VecEnv,
+    action_space: Space,
+    obs_dim: usize,
+    seed: u64,
+    run_length: Option<u64>,
+    global_step: u64,
+    episodes: u64,
+    started: bool,
+    normalizer: Option<VecNormalize>,
+    // Reused buffers of one vector step.
+    obs: Vec<f32>,
+    next_obs: Vec<f32>,
+    real_next_obs: Vec<f32>,
+    rewards: Vec<f64>,
+    real_rewards: Vec<f64>,
+    dones: Vec<bool>,
+    actions: ActionBatch,
+    metrics: Metrics,
+    window: MetricWindow,
+    greedy_obs: Vec<f32>,
+}
+
+impl<L: Learner> Trainer<L> {
+    /// Runs `learner` on `learner.num_envs()` envs from `source`; `seed`
+    /// seeds their first reset (env `i` with `seed + i`).
+    pub fn with_learner(learner: L, source: EnvSource, seed: u64) -> Result<Trainer<L>> {
+        let n = learner.num_envs().max(1);
+        let envs = source.make_vec(n)?;
+        let obs_dim = envs.obs_dim();
+        let norm = learner.normalization();
+        let normalizer = if norm.obs || norm.reward {
+            Some(VecNormalize::new(
+                obs_dim,
+                n,
+                NormalizeSettings {
+                    obs: norm.obs,
+                    reward: norm.reward,
+                    gamma: norm.gamma,
+                    ..NormalizeSettings::default()
+                },
+            )?)
+        } else {
+            None
+        };
+        Ok(Trainer {
+            action_space: envs.single_action_space().clone(),
+            obs_dim,
+            learner,
+            source,
+            envs,
+            seed,
+            run_length: None,
+            global_step: 0,
+            episodes: 0,
+            started: false,
+            normalizer,
+            obs: vec![0.0; n * obs_dim],
+            next_obs: vec![0.0; n * obs_dim],
+            real_next_obs: vec![0.0; n * obs_dim],
+            rewards: vec![0.0; n],
+            real_rewards: vec![0.0; n],
+            dones: vec![false; n],
+            actions: ActionBatch::default(),
+            metrics: Metrics::default(),
+            window: MetricWindow::default(),
+            greedy_obs: vec![0.0; obs_dim],
+        })
+    }
+
+    /// The learner (networks, optimizers, buffers), for inspection.
+    pub fn learner(&self) -> &L {
+        &self.learner
+    }
+
+    /// The learner, to change or query it between calls to train.
+    pub fn learner_mut(&mut self) -> &mut L {
+        &mut self.learner
+    }
+
+    fn context(&self) -> Context {
+        Context {
+            global_step: self.global_step,
+            run_length: self.run_length.unwrap_or(self.global_step),
+            episodes: self.episodes,
+        }
+    }
+
+    fn start(&mut self) -> Result<()> {
+        let first = self.envs.reset(Some(self.seed))?;
+        self.obs.copy_from_slice(first);
+        if let Some(norm) = &mut self.normalizer {
+            norm.reset_returns();
+            norm.observations(&mut self.obs, true)?;
+        }
+        self.started = true;
+        Ok(())
+    }
+
+    /// One vector step: act, step, report episodes, observe, update.
+    fn step(&mut self, reporter: &mut dyn Reporter) -> Result<()> {
+        let n = self.envs.num_envs();
+        let d = self.obs_dim;
+        self.learner
+            .act(&self.obs, &self.context(), &mut self.actions)?;
+        self.envs
+            .step(self.actions.as_vec_action(&self.action_space))?;
+        let before = self.global_step;
+        self.global_step += n as u64;
+
+        self.next_obs.copy_from_slice(self.envs.observations());
+        self.real_next_obs.copy_from_slice(&self.next_obs);
+        for e in 0..n {
+            self.rewards[e] = self.envs.rewards()[e];
+            self.real_rewards[e] = self.rewards[e];
+            self.dones[e] = self.envs.terminated()[e] || self.envs.truncated()[e];
+            if let Some(last) = self.envs.final_observation(e) {
+                self.real_next_obs[e * d..(e + 1) * d].copy_from_slice(last);
+            }
+            if let Some(episode) = self.envs.finished_episode(e) {
+                self.episodes += 1;
+                reporter.episode(self.global_step, episode.episode_return, episode.length);
+            }
+        }
+        if let Some(norm) = &mut self.normalizer {
+            // SB3's order: the stats learn the new observations first, and
+            // the final observations are normalised with those stats.
+            norm.observations(&mut self.next_obs, true)?;
+            for e in 0..n {
+                let row = e * d..(e + 1) * d;
+                if self.dones[e] {
+                    norm.observation_frozen(&mut self.real_next_obs[row])?;
+                } else {
+                    self.real_next_obs[row.clone()].copy_from_slice(&self.next_obs[row]);
+                }
+            }
+            let raw = std::mem::take(&mut self.real_rewards);
+            norm.rewards(&raw, &self.dones, &mut self.rewards, true)?;
+            self.real_rewards = raw;
+        }
+
+        let ctx = self.context();
+        self.learner.observe(
+            &StepBatch {
+                obs: &self.obs,
+                rewards: &self.rewards,
+                terminated: self.envs.terminated(),
+                truncated: self.envs.truncated(),
+                real_next_obs: &self.real_next_obs,
+                next_obs: &self.next_obs,
+            },
+            &ctx,
+        )?;
+        self.metrics.clear();
+        self.learner.update(&ctx, &mut self.metrics)?;
+        // The one non-finite check: a diverged loss stops the run here,
+        // before anything is saved from it.
+        if let Some(&(what, _)) = self.metrics.entries().iter().find(|(_, v)| !v.is_finite()) {
+            return Err(RlError::NonFinite {
+                what,
+                step: self.global_step,
+            });
+        }
+        self.window.add(&self.metrics);
+        if self.global_step - self.window.last_report >= REPORT_EVERY {
+            self.window.flush(self.global_step, reporter);
+        }
+        if crate::learner::crossed(before, self.global_step, PROGRESS_EVERY) {
+            reporter.progress(self.global_step);
+        }
+        std::mem::swap(&mut self.obs, &mut self.next_obs);
+        Ok(())
+    }
+}
+
+impl<L: Learner> Agent for Trainer<L> {
+    fn algo(&self) -> &'static str {
+        self.learner.algo()
+    }
+    fn env_id(&self) -> &str {
+        self.source.id()
+    }
+    fn config(&self) -> Result<toml::Table> {
+        self.learner.config()
+    }
+    fn global_step(&self) -> u64 {
+        self.global_step
+    }
+    fn episodes(&self) -> u64 {
+        self.episodes
+    }
+    fn set_run_length(&mut self, steps: u64) {
+        self.run_length = Some(steps);
+    }
+    fn steps_per_cycle(&self) -> u64 {
+        self.learner.steps_per_cycle().max(1)
+    }
+    fn budget_spent(&self) -> Option<String> {
+        self.learner.budget_spent(&self.context())
+    }
+
+    fn train(&mut self, until_step: u64, reporter: &mut dyn Reporter) -> Result<()> {
+        if self.run_length.is_none() {
+            self.run_length = Some(until_step);
+        }
+        if !self.started {
+            self.start()?;
+        }
+        while self.global_step < until_step
+            && !reporter.should_stop()
+            && self.learner.budget_spent(&self.context()).is_none()
+        {
+            self.step(reporter)?;
+        }
+        self.window.flush(self.global_step, reporter);
+        reporter.progress(self.global_step);
+        Ok(())
+    }
+
+    fn act(&mut self, obs: &[f32]) -> Result<PolicyAction> {
+        if obs.len() != self.obs_dim {
+            return Err(RlError::Env(EnvError::WrongObservationLength {
+                expected: self.obs_dim,
+                got: obs.len(),
+            }));
+        }
+        match &self.normalizer {
+            Some(norm) => {
+                self.greedy_obs.copy_from_slice(obs);
+                norm.observation_frozen(&mut self.greedy_obs)?;
+                let obs = std::mem::take(&mut self.greedy_obs);
+                let action = self.learner.greedy(&obs);
+                self.greedy_obs = obs;
+                action
+            }
+            None => self.learner.greedy(obs),
+        }
+    }
+
+    fn make_env(&self) -> Result<Box<dyn Env>> {
+        self.source.make()
+    }
+
+    fn save(&self, path: &Path) -> Result<()> {
+        let mut metadata = agent::counter_metadata(self.global_step, self.episodes).to_vec();
+        if let Some(norm) = &self.normalizer {
+            metadata.push((
+                agent::NORMALIZER_KEY,
+                agent::encode_floats(&encode_normalizer(&norm.state())),
+            ));
+        }
+        self.learner.save(path, &metadata)
+    }
+
+    /// Restores the learner's networks, optimizers and counters, and the
+    /// normalisation statistics; the envs start fresh episodes.
+    fn load(&mut self, path: &Path) -> Result<()> {
+        let metadata = drl_nn::checkpoint::read_metadata(path)?;
+        let (global_step, episodes) = agent::read_counters(&metadata, path)?;
+        let norm_state = match &self.normalizer {
+            Some(norm) => {
+                let floats = agent::decode_floats(&metadata, agent::NORMALIZER_KEY, path)?;
+                Some(decode_normalizer(&floats, norm.obs_dim(), norm.num_envs()).ok_or_else(
+                    || RlError::Config {
+                        key: agent::NORMALIZER_KEY.into(),
+                        message: format!(
+                            "the normalisation statistics in {} do not fit these envs",
+                            path.display()
+                        ),
+                    },
+                )?)
+            }
+            None => None,
+        };
+        if let (Some(norm), Some(state)) = (&self.normalizer, &norm_state) {
+            // Checked before anything changes.
+            norm.clone().set_state(state)?;
+        }
+        self.learner.load(path)?;
+        if let (Some(norm), Some(state)) = (&mut self.normalizer, norm_state) {
+            norm.set_state(&state)?;
+        }
+        self.global_step = global_step;
+        self.episodes = episodes;
+        self.window.last_report = global_step;
+        let ctx = self.context();
+        self.learner.loaded(&ctx);
+        Ok(())
+    }
+
+    fn grid_policy(&self) -> Option<GridPolicy> {
+        self.learner.grid_policy()
+    }
+}
+
+/// A normaliser's state as one flat list: observation means, variances and
+/// count, return mean, variance and count, the running returns.
+fn encode_normalizer(state: &VecNormalizeState) -> Vec<f64> {
+    let mut out = Vec::new();
+    out.extend_from_slice(&state.obs_mean);
+    out.extend_from_slice(&state.obs_var);
+    out.extend([state.obs_count, state.ret_mean, state.ret_var, state.ret_count]);
+    out.extend_from_slice(&state.returns);
+    out
+}
+
+/// What [`encode_normalizer`] wrote, for `obs_dim` and `num_envs`.
+fn decode_normalizer(floats: &[f64], obs_dim: usize, num_envs: usize) -> Option<VecNormalizeState> {
+    if floats.len() != 2 * obs_dim + 4 + num_envs {
+        return None;
+    }
+    let (mean, rest) = floats.split_at(obs_dim);
+    let (var, rest) = rest.split_at(obs_dim);
+    let (counts, returns) = rest.split_at(4);
+    Some(VecNormalizeState {
+        obs_mean: mean.to_vec(),
+        obs_var: var.to_vec(),
+        obs_count: counts[0],
+        ret_mean: counts[1],
+        ret_var: counts[2],
+        ret_count: counts[3],
+        returns: returns.to_vec(),
+    })
+}

@@ -69,7 +69,9 @@ pub trait Agent {
     }
     /// Trains until `until_step` env steps in total (or until the reporter
     /// asks to stop, or the budget is spent), reporting episodes and
-    /// updates. Returns early with
+    /// updates. A run trained in several calls says its whole length first
+    /// ([`Agent::set_run_length`]); otherwise the first call's target is
+    /// taken as the run's length. Returns early with
     /// [`RlError::NonFinite`](crate::RlError::NonFinite) if a loss diverges.
     fn train(&mut self, until_step: u64, reporter: &mut dyn Reporter) -> Result<()>;
     /// The greedy (deterministic) action for one observation.

@@ -2,7 +2,7 @@
 //! on Pendulum-v1, their determinism, checkpoints and errors.
 
 use drl_rl::sac::{Sac, SacConfig};
-use drl_rl::{evaluate, Agent, EpisodeLog};
+use drl_rl::{evaluate, Agent, EnvSource, EpisodeLog};
 use std::time::Instant;
 
 fn mean(v: &[(f64, usize)]) -> f64 {
@@ -31,7 +31,7 @@ fn sac_learns_pendulum_deterministically() {
     };
     let run = || {
         let t0 = Instant::now();
-        let mut agent = Sac::agent(config.clone(), "Pendulum-v1", 1).unwrap();
+        let mut agent = Sac::agent(config.clone(), EnvSource::registered("Pendulum-v1").unwrap(), 1).unwrap();
         let mut log = EpisodeLog::default();
         agent.train(6_000, &mut log).unwrap();
         let ret = mean(&evaluate(&mut agent, 10, 100).unwrap());
@@ -222,7 +222,8 @@ fn sweep() {
         .collect();
     for seed in 1..=seeds {
         let spec = drl_rl::algo(&algo).unwrap();
-        let mut agent = spec.make_for_steps(&env, seed, steps, &overrides).unwrap();
+        let mut agent = spec.make(&env, seed, &overrides).unwrap();
+        agent.set_run_length(steps);
         let t0 = Instant::now();
         let mut log = EpisodeLog::default();
         let chunk = (steps / 10).max(1);

@@ -4,8 +4,12 @@
 use drl_envs::grid_world::{action_value, value_iteration};
 use drl_envs::GridWorld;
 use drl_rl::dqn::{Dqn, DqnConfig};
-use drl_rl::tabular::{Tabular, TabularConfig, TdRule};
-use drl_rl::{evaluate, evaluate_on, Agent, EpisodeLog};
+use drl_rl::tabular::{TabularAgent, TabularConfig, TdRule};
+use drl_rl::{evaluate, evaluate_on, Agent, EnvSource, EpisodeLog, Horizon};
+
+fn env(id: &str) -> EnvSource {
+    EnvSource::registered(id).unwrap()
+}
 
 fn mean(v: &[(f64, usize)]) -> f64 {
     v.iter().map(|e| e.0).sum::<f64>() / v.len() as f64
@@ -19,10 +23,10 @@ fn mean(v: &[(f64, usize)]) -> f64 {
 #[test]
 fn q_learning_finds_the_optimal_grid_world_policy() {
     let gamma = 0.9;
-    let mut agent = Tabular::new(
+    let mut agent = TabularAgent::new(
         TdRule::QLearning,
         TabularConfig::default(),
-        "GridWorld-5x5",
+        env("GridWorld-5x5"),
         0,
     )
     .unwrap();
@@ -51,7 +55,7 @@ fn q_learning_finds_the_optimal_grid_world_policy() {
 #[test]
 fn sarsa_and_expected_sarsa_reach_the_goal_by_a_shortest_path() {
     for rule in [TdRule::Sarsa, TdRule::ExpectedSarsa] {
-        let mut agent = Tabular::new(rule, TabularConfig::default(), "GridWorld-5x5", 1).unwrap();
+        let mut agent = TabularAgent::new(rule, TabularConfig::default(), env("GridWorld-5x5"), 1).unwrap();
         agent.train(u64::MAX, &mut EpisodeLog::default()).unwrap();
         assert_eq!(evaluate(&mut agent, 1, 0).unwrap()[0].1, 8, "{rule:?}");
     }
@@ -60,7 +64,7 @@ fn sarsa_and_expected_sarsa_reach_the_goal_by_a_shortest_path() {
 #[test]
 fn dqn_balances_cartpole() {
     let config = DqnConfig::default();
-    let mut agent = Dqn::new(config, "CartPole-v1", 1).unwrap();
+    let mut agent = Dqn::new(config, env("CartPole-v1"), 1).unwrap();
     let mut log = EpisodeLog::default();
     agent.train(50_000, &mut log).unwrap();
     let eval = evaluate(&mut agent, 10, 100).unwrap();
@@ -118,12 +122,12 @@ impl drl_envs::Env for ConstantReward {
 /// 1/(1 − γ²·…) ≈ 5.3 instead.
 #[test]
 fn dqn_bootstraps_through_truncation() {
-    let env = ConstantReward {
+    let env = EnvSource::new("ConstantReward", || ConstantReward {
         t: 0,
         limit: Some(10),
         obs_space: drl_envs::Space::bounded(vec![0.0], vec![1.0]),
         action_space: drl_envs::Space::Discrete { n: 2 },
-    };
+    });
     let config = DqnConfig {
         gamma: 0.9,
         learning_starts: 100,
@@ -132,10 +136,10 @@ fn dqn_bootstraps_through_truncation() {
         target_update_interval: 100,
         net_arch: vec![16],
         learning_rate: 1e-2,
-        total_timesteps: 6000,
+        total_timesteps: Horizon::Steps(6000),
         ..DqnConfig::default()
     };
-    let mut agent = Dqn::with_env(config, Box::new(env), "ConstantReward", 0).unwrap();
+    let mut agent = Dqn::new(config, env, 0).unwrap();
     agent.train(6000, &mut EpisodeLog::default()).unwrap();
     let q = agent.mean_max_q(&[1.0]).unwrap();
     assert!((q - 10.0).abs() < 1.0, "Q = {q}, expected about 10");
@@ -151,10 +155,9 @@ fn evaluation_cuts_endless_episodes_at_the_cap() {
         obs_space: drl_envs::Space::bounded(vec![0.0], vec![1.0]),
         action_space: drl_envs::Space::Discrete { n: 2 },
     };
-    let mut agent = Dqn::with_env(
+    let mut agent = Dqn::new(
         DqnConfig::default(),
-        Box::new(endless()),
-        "ConstantReward",
+        EnvSource::new("ConstantReward", endless),
         0,
     )
     .unwrap();
@@ -165,13 +168,13 @@ fn evaluation_cuts_endless_episodes_at_the_cap() {
 #[test]
 fn the_same_seed_gives_the_same_run() {
     let run = |seed| {
-        let mut agent = Tabular::new(
+        let mut agent = TabularAgent::new(
             TdRule::Sarsa,
             TabularConfig {
                 episodes: 50,
                 ..TabularConfig::default()
             },
-            "GridWorld-5x5",
+            env("GridWorld-5x5"),
             seed,
         )
         .unwrap();
@@ -186,10 +189,10 @@ fn the_same_seed_gives_the_same_run() {
             learning_starts: 200,
             train_freq: 16,
             gradient_steps: 4,
-            total_timesteps: 1500,
+            total_timesteps: Horizon::Steps(1500),
             ..DqnConfig::default()
         };
-        let mut agent = Dqn::new(config, "CartPole-v1", seed).unwrap();
+        let mut agent = Dqn::new(config, env("CartPole-v1"), seed).unwrap();
         let mut log = EpisodeLog::default();
         agent.train(1500, &mut log).unwrap();
         (

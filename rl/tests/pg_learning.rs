@@ -5,8 +5,12 @@
 use drl_rl::a2c::{A2c, A2cConfig};
 use drl_rl::actor_critic::{ActorCriticConfig, OneStepActorCritic};
 use drl_rl::ppo::{Ppo, PpoConfig};
-use drl_rl::reinforce::{Reinforce, ReinforceConfig};
-use drl_rl::{evaluate, Agent, EpisodeLog};
+use drl_rl::reinforce::{Baseline, Reinforce, ReinforceConfig};
+use drl_rl::{evaluate, Agent, EnvSource, EpisodeLog};
+
+fn cartpole() -> EnvSource {
+    EnvSource::registered("CartPole-v1").unwrap()
+}
 use std::time::Instant;
 
 fn mean(v: &[(f64, usize)]) -> f64 {
@@ -16,6 +20,9 @@ fn mean(v: &[(f64, usize)]) -> f64 {
 fn run(name: &str, agent: &mut dyn Agent, steps: u64) -> (EpisodeLog, f64) {
     let t0 = Instant::now();
     let mut log = EpisodeLog::default();
+    // Trained in ten chunks: the run's length is said first, so the
+    // schedules span all of it rather than the first chunk.
+    agent.set_run_length(steps);
     let chunk = steps / 10;
     for k in 1..=10 {
         agent.train(k * chunk, &mut log).unwrap();
@@ -36,7 +43,7 @@ fn run(name: &str, agent: &mut dyn Agent, steps: u64) -> (EpisodeLog, f64) {
 /// within 100,000 steps; the CI bar is 195.
 #[test]
 fn ppo_solves_cartpole() {
-    let mut agent = Ppo::new(PpoConfig::default(), "CartPole-v1", 1).unwrap();
+    let mut agent = Ppo::new(PpoConfig::default(), cartpole(), 1).unwrap();
     let (_, ret) = run("ppo", &mut agent, 100_000);
     assert!(ret >= 475.0, "ppo eval {ret}");
 }
@@ -44,7 +51,7 @@ fn ppo_solves_cartpole() {
 /// PPO with CleanRL ppo.py's defaults passes the bar of 195.
 #[test]
 fn ppo_with_cleanrl_defaults_learns_cartpole() {
-    let mut agent = Ppo::new(PpoConfig::cleanrl(), "CartPole-v1", 1).unwrap();
+    let mut agent = Ppo::new(PpoConfig::cleanrl(), cartpole(), 1).unwrap();
     let (_, ret) = run("ppo-cleanrl", &mut agent, 100_000);
     assert!(ret >= 195.0, "ppo (cleanrl) eval {ret}");
 }
@@ -52,7 +59,7 @@ fn ppo_with_cleanrl_defaults_learns_cartpole() {
 /// A2C, 16 envs × 5 steps, RMSprop: ≥ 150 after 200,000 steps.
 #[test]
 fn a2c_learns_cartpole() {
-    let mut agent = A2c::new(A2cConfig::default(), "CartPole-v1", 1).unwrap();
+    let mut agent = A2c::new(A2cConfig::default(), cartpole(), 1).unwrap();
     let (_, ret) = run("a2c", &mut agent, 200_000);
     assert!(ret >= 150.0, "a2c eval {ret}");
 }
@@ -61,7 +68,7 @@ fn a2c_learns_cartpole() {
 /// the first 20 by ≥ 100.
 #[test]
 fn reinforce_improves_cartpole() {
-    let mut agent = Reinforce::new(ReinforceConfig::default(), "CartPole-v1", 1).unwrap();
+    let mut agent = Reinforce::new(ReinforceConfig::default(), cartpole(), 1).unwrap();
     let (log, _) = run("reinforce", &mut agent, 50_000);
     let first: f64 = log.episodes[..20].iter().map(|e| e.1).sum::<f64>() / 20.0;
     let last = log.recent_mean(20).unwrap();
@@ -71,12 +78,12 @@ fn reinforce_improves_cartpole() {
 /// The other two baselines run too (exercise 16.2 compares all three).
 #[test]
 fn reinforce_runs_with_every_baseline() {
-    for baseline in ["none", "mean"] {
+    for baseline in [Baseline::None, Baseline::Mean] {
         let config = ReinforceConfig {
-            baseline: baseline.to_string(),
+            baseline,
             ..ReinforceConfig::default()
         };
-        let mut agent = Reinforce::new(config, "CartPole-v1", 2).unwrap();
+        let mut agent = Reinforce::new(config, cartpole(), 2).unwrap();
         let mut log = EpisodeLog::default();
         agent.train(5_000, &mut log).unwrap();
         assert!(log.episodes.len() > 10, "{baseline}");
@@ -88,7 +95,7 @@ fn reinforce_runs_with_every_baseline() {
 #[test]
 fn one_step_actor_critic_improves_cartpole() {
     let mut agent =
-        OneStepActorCritic::new(ActorCriticConfig::default(), "CartPole-v1", 1).unwrap();
+        OneStepActorCritic::new(ActorCriticConfig::default(), cartpole(), 1).unwrap();
     let (log, _) = run("actor-critic", &mut agent, 40_000);
     let first: f64 = log.episodes[..20].iter().map(|e| e.1).sum::<f64>() / 20.0;
     let best = log
@@ -108,9 +115,7 @@ fn runs_are_deterministic() {
     for name in ["ppo", "a2c", "reinforce", "actor-critic"] {
         let spec = drl_rl::algo(name).unwrap();
         let episodes = |seed| {
-            let mut agent = spec
-                .make_for_steps("CartPole-v1", seed, 4_000, &[])
-                .unwrap();
+            let mut agent = spec.make("CartPole-v1", seed, &[]).unwrap();
             let mut log = EpisodeLog::default();
             agent.train(4_000, &mut log).unwrap();
             (log.episodes, agent.act(&[0.01, 0.02, 0.03, 0.04]).unwrap())
@@ -125,7 +130,7 @@ fn runs_are_deterministic() {
 fn continuous_actions_on_pendulum() {
     for name in ["ppo", "a2c", "reinforce", "actor-critic"] {
         let spec = drl_rl::algo(name).unwrap();
-        let mut agent = spec.make_for_steps("Pendulum-v1", 0, 4_000, &[]).unwrap();
+        let mut agent = spec.make("Pendulum-v1", 0, &[]).unwrap();
         let mut log = EpisodeLog::default();
         agent.train(4_000, &mut log).unwrap();
         assert!(!log.episodes.is_empty(), "{name}");
@@ -174,7 +179,6 @@ fn checkpoints_and_errors() {
 #[test]
 #[ignore]
 fn sweep() {
-    use drl_rl::Hyperparameters;
     let algo = std::env::var("PG_ALGO").unwrap_or("ppo".into());
     let set = std::env::var("PG_SET").unwrap_or_default();
     let steps: u64 = std::env::var("PG_STEPS")
@@ -190,9 +194,8 @@ fn sweep() {
         .collect();
     for seed in 1..=5 {
         let spec = drl_rl::algo(&algo).unwrap();
-        let mut agent = spec
-            .make_for_steps("CartPole-v1", seed, steps, &overrides)
-            .unwrap();
+        let mut agent = spec.make("CartPole-v1", seed, &overrides).unwrap();
+        agent.set_run_length(steps);
         let t0 = Instant::now();
         let mut log = EpisodeLog::default();
         agent.train(steps, &mut log).unwrap();
@@ -203,5 +206,4 @@ fn sweep() {
             t0.elapsed()
         );
     }
-    let _ = PpoConfig::default().hyperparameters();
 }

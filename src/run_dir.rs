@@ -3,7 +3,7 @@
 //!
 //! | file | what it holds |
 //! | --- | --- |
-//! | [`CONFIG`] | the fully resolved config: algo, env, seed, steps, checkpoint interval and every hyperparameter ([`RunConfig`]) |
+//! | [`CONFIG`] | the fully resolved config: algo, env, seed, steps, checkpoint interval, the preset and every hyperparameter ([`RunConfig`]) |
 //! | [`METRICS`] | one row per finished episode: `global_step,wall_time_s,episode,episode_return,episode_length` ([`EpisodeRow`]) |
 //! | [`LOSSES`] | one row per update: `global_step` and the agent's named metrics ([`LossLog`]) |
 //! | [`CHECKPOINT`] | the agent's networks, optimizer state and counters (written by the agent) |
@@ -79,62 +79,10 @@ fn csv_error(path: &Path) -> impl FnOnce(csv::Error) -> RunDirError + '_ {
     move |e| invalid(path, e.to_string())
 }
 
-/// One hyperparameter of a run: its name, its value and what it means.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Setting {
-    /// The hyperparameter's name, e.g. `learning_rate`.
-    pub name: String,
-    /// Its value.
-    pub value: toml::Value,
-    /// Its doc line (empty when read back from a file).
-    pub doc: String,
-}
-
-impl Setting {
-    /// A setting from an agent's hyperparameter (`value` as the agent formats it).
-    pub fn from_hyperparameter(h: &drl_rl::Hyperparameter) -> Setting {
-        Setting {
-            name: h.name.to_string(),
-            value: value_from_text(&h.value),
-            doc: h.doc.to_string(),
-        }
-    }
-}
-
-/// A value as an agent formats it (`0.001`, `true`, `[64, 64]`, `linear`)
-/// turned into a TOML value: what parses as TOML stays that, anything else
-/// becomes a string.
-pub fn value_from_text(text: &str) -> toml::Value {
-    let parsed: std::result::Result<toml::Table, _> = format!("v = {text}").parse();
-    match parsed.ok().and_then(|mut t| t.remove("v")) {
-        Some(toml::Value::Table(_)) | Some(toml::Value::Datetime(_)) | None => {
-            toml::Value::String(text.to_string())
-        }
-        Some(value) => value,
-    }
-}
-
-/// A TOML value as the text an agent's `--set key=value` parser takes: a
-/// string without quotes, numbers and booleans as written, arrays as
-/// `[a, b]`. Tables and dates have no such form.
-pub fn value_to_text(value: &toml::Value) -> std::result::Result<String, String> {
-    Ok(match value {
-        toml::Value::String(s) => s.clone(),
-        toml::Value::Integer(i) => i.to_string(),
-        toml::Value::Float(f) => format!("{f}"),
-        toml::Value::Boolean(b) => b.to_string(),
-        toml::Value::Array(items) => {
-            let parts: std::result::Result<Vec<String>, String> =
-                items.iter().map(value_to_text).collect();
-            format!("[{}]", parts?.join(", "))
-        }
-        toml::Value::Table(_) => return Err("a table is not a hyperparameter value".into()),
-        toml::Value::Datetime(_) => return Err("a date is not a hyperparameter value".into()),
-    })
-}
-
 /// A config file as `drl train --config` reads it: every run key optional,
-/// hyperparameters in a `[hyperparameters]` table or at the top level.
+/// hyperparameters in a `[hyperparameters]` table or at the top level, as
+/// TOML values (typed from here on: they are merged onto the algorithm's
+/// config struct, never turned back into text).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct PartialConfig {
     /// The algorithm's name.
@@ -147,8 +95,10 @@ pub struct PartialConfig {
     pub steps: Option<u64>,
     /// Env steps between checkpoints.
     pub checkpoint_every: Option<u64>,
-    /// Hyperparameter overrides, as `(key, value)` text pairs, in file order.
-    pub hyperparameters: Vec<(String, String)>,
+    /// The preset the run started from (`"none"`: no preset).
+    pub preset: Option<String>,
+    /// Hyperparameters, in file order.
+    pub hyperparameters: toml::Table,
 }
 
 impl PartialConfig {
@@ -171,27 +121,21 @@ impl PartialConfig {
                 .and_then(|i| u64::try_from(i).ok())
                 .ok_or_else(|| invalid(path, format!("`{key}` must be a non-negative integer")))
         };
-        let push = |config: &mut PartialConfig, key: &str, v: &toml::Value| -> Result<()> {
-            let text = value_to_text(v).map_err(|m| invalid(path, format!("`{key}`: {m}")))?;
-            config.hyperparameters.push((key.to_string(), text));
-            Ok(())
-        };
-        for (key, value) in &table {
+        for (key, value) in table {
             match key.as_str() {
-                "algo" => config.algo = Some(string(key, value)?),
-                "env" => config.env = Some(string(key, value)?),
-                "seed" => config.seed = Some(count(key, value)?),
-                "steps" => config.steps = Some(count(key, value)?),
-                "checkpoint_every" => config.checkpoint_every = Some(count(key, value)?),
-                "hyperparameters" => {
-                    let inner = value
-                        .as_table()
-                        .ok_or_else(|| invalid(path, "`hyperparameters` must be a table"))?;
-                    for (k, v) in inner {
-                        push(&mut config, k, v)?;
-                    }
+                "algo" => config.algo = Some(string(&key, &value)?),
+                "env" => config.env = Some(string(&key, &value)?),
+                "seed" => config.seed = Some(count(&key, &value)?),
+                "steps" => config.steps = Some(count(&key, &value)?),
+                "checkpoint_every" => config.checkpoint_every = Some(count(&key, &value)?),
+                "preset" => config.preset = Some(string(&key, &value)?),
+                "hyperparameters" => match value {
+                    toml::Value::Table(inner) => config.hyperparameters.extend(inner),
+                    _ => return Err(invalid(path, "`hyperparameters` must be a table")),
+                },
+                _ => {
+                    config.hyperparameters.insert(key, value);
                 }
-                _ => push(&mut config, key, value)?,
             }
         }
         Ok(config)
@@ -227,13 +171,19 @@ pub struct RunConfig {
     pub steps: u64,
     /// Env steps between checkpoints.
     pub checkpoint_every: u64,
-    /// Every hyperparameter of the agent.
-    pub hyperparameters: Vec<Setting>,
+    /// The preset the run started from, if any.
+    pub preset: Option<String>,
+    /// Every hyperparameter of the agent: its config struct serialized.
+    pub hyperparameters: toml::Table,
 }
 
+/// The `preset` value of a run that started from none.
+pub const NO_PRESET: &str = "none";
+
 impl RunConfig {
-    /// The config as TOML, each hyperparameter preceded by its doc line.
-    pub fn to_toml(&self) -> String {
+    /// The config as TOML, each hyperparameter preceded by its doc line
+    /// from `docs`.
+    pub fn to_toml(&self, docs: &[drl_rl::config::FieldDoc]) -> String {
         let mut out = String::new();
         out.push_str("# The resolved config of a drl run; `drl train --config` takes this file.\n");
         out.push_str(&format!(
@@ -244,8 +194,12 @@ impl RunConfig {
         out.push_str(&format!("seed = {}\n", self.seed));
         out.push_str(&format!("steps = {}\n", self.steps));
         out.push_str(&format!("checkpoint_every = {}\n", self.checkpoint_every));
+        out.push_str(&format!(
+            "preset = {}\n",
+            toml::Value::from(self.preset.as_deref().unwrap_or(NO_PRESET))
+        ));
         out.push_str("\n[hyperparameters]\n");
-        out.push_str(&hyperparameters_toml(&self.hyperparameters));
+        out.push_str(&hyperparameters_toml(&self.hyperparameters, docs));
         out
     }
 
@@ -261,15 +215,8 @@ impl RunConfig {
             checkpoint_every: partial
                 .checkpoint_every
                 .unwrap_or(partial.steps.unwrap_or(1)),
-            hyperparameters: partial
-                .hyperparameters
-                .into_iter()
-                .map(|(name, text)| Setting {
-                    name,
-                    value: value_from_text(&text),
-                    doc: String::new(),
-                })
-                .collect(),
+            preset: partial.preset.filter(|p| p != NO_PRESET),
+            hyperparameters: partial.hyperparameters,
         })
     }
 
@@ -280,33 +227,21 @@ impl RunConfig {
         RunConfig::parse(&text, &path)
     }
 
-    /// Writes `dir/config.toml` atomically.
-    pub fn write(&self, dir: &Path) -> Result<()> {
-        write_atomic(&dir.join(CONFIG), self.to_toml().as_bytes())
-    }
-
-    /// The hyperparameters as `(key, value)` overrides for `AlgoSpec::make`.
-    pub fn overrides(&self) -> Vec<(String, String)> {
-        self.hyperparameters
-            .iter()
-            .map(|s| {
-                let text = value_to_text(&s.value).unwrap_or_else(|_| s.value.to_string());
-                (s.name.clone(), text)
-            })
-            .collect()
+    /// Writes `dir/config.toml` atomically, with each field's doc.
+    pub fn write(&self, dir: &Path, docs: &[drl_rl::config::FieldDoc]) -> Result<()> {
+        write_atomic(&dir.join(CONFIG), self.to_toml(docs).as_bytes())
     }
 }
 
-/// Hyperparameters as TOML lines, each preceded by its doc as a comment.
-pub fn hyperparameters_toml(settings: &[Setting]) -> String {
+/// Hyperparameters as TOML lines, each preceded by its doc (from `docs`,
+/// by name) as a comment.
+pub fn hyperparameters_toml(table: &toml::Table, docs: &[drl_rl::config::FieldDoc]) -> String {
     let mut out = String::new();
-    for s in settings {
-        if !s.doc.is_empty() {
-            for line in s.doc.lines() {
-                out.push_str(&format!("# {}\n", line.trim()));
-            }
+    for (name, value) in table {
+        if let Some(doc) = docs.iter().find(|d| d.name == name) {
+            out.push_str(&format!("# {}\n", doc.doc.trim()));
         }
-        out.push_str(&format!("{} = {}\n", toml_key(&s.name), s.value));
+        out.push_str(&format!("{} = {}\n", toml_key(name), value));
     }
     out
 }
@@ -613,51 +548,28 @@ mod tests {
     }
 
     #[test]
-    fn values_round_trip_through_text() {
-        for text in ["0.00025", "10000", "true", "[64, 64]", "linear", "1e-5"] {
-            let value = value_from_text(text);
-            let back = value_to_text(&value).unwrap();
-            assert_eq!(value_from_text(&back), value, "{text}");
-        }
-        assert_eq!(
-            value_from_text("epsilon-greedy"),
-            toml::Value::from("epsilon-greedy")
-        );
-        assert_eq!(value_from_text("0.5"), toml::Value::Float(0.5));
-    }
-
-    #[test]
-    fn run_config_round_trips() {
+    fn run_config_round_trips_with_typed_values() {
+        let mut hyperparameters = toml::Table::new();
+        hyperparameters.insert("learning_rate".into(), toml::Value::Float(2.5e-4));
+        hyperparameters.insert("exploration".into(), toml::Value::from("linear"));
+        hyperparameters.insert("total_timesteps".into(), toml::Value::from("auto"));
         let config = RunConfig {
             algo: "dqn".into(),
             env: "CartPole-v1".into(),
             seed: 3,
             steps: 1000,
             checkpoint_every: 100,
-            hyperparameters: vec![
-                Setting {
-                    name: "learning_rate".into(),
-                    value: toml::Value::Float(2.5e-4),
-                    doc: "Adam's step size.".into(),
-                },
-                Setting {
-                    name: "exploration".into(),
-                    value: toml::Value::from("linear"),
-                    doc: String::new(),
-                },
-            ],
+            preset: Some("rl-zoo dqn CartPole-v1".into()),
+            hyperparameters,
         };
-        let text = config.to_toml();
+        let docs = [drl_rl::config::FieldDoc {
+            name: "learning_rate",
+            doc: " Adam's step size.",
+        }];
+        let text = config.to_toml(&docs);
+        assert!(text.contains("# Adam's step size.\nlearning_rate = 0.00025\n"), "{text}");
         let back = RunConfig::parse(&text, Path::new("config.toml")).unwrap();
-        assert_eq!(back.algo, "dqn");
-        assert_eq!(back.overrides(), config.overrides());
-        assert_eq!(
-            config.overrides(),
-            vec![
-                ("learning_rate".to_string(), "0.00025".to_string()),
-                ("exploration".to_string(), "linear".to_string())
-            ]
-        );
+        assert_eq!(back, config);
     }
 
     #[test]
@@ -666,6 +578,7 @@ mod tests {
         let c = PartialConfig::parse(text, Path::new("c.toml")).unwrap();
         assert_eq!(c.algo.as_deref(), Some("dqn"));
         assert_eq!(c.hyperparameters.len(), 2);
+        assert_eq!(c.hyperparameters["gamma"], toml::Value::Float(0.9));
         let err = PartialConfig::parse("algo = [", Path::new("c.toml")).unwrap_err();
         assert!(err.to_string().contains("not valid TOML"), "{err}");
         assert!(!err.to_string().contains('\n'), "{err}");

@@ -4,11 +4,12 @@
 //! The network cases are those of `benches/nn.rs` (and of PyTorch's
 //! `bench_torch.py`, for comparison in docs/benchmarks.md).
 
-use super::{names, BenchCaseArgs, CliError, LearningArgs};
+use super::{BenchCaseArgs, CliError, LearningArgs};
 use drl::bench_cases::{self, mlp, DdqnUpdate, GreedyAct, TrainStep};
 use drl::envs::{Action, VecAction, VecEnv};
 use drl::nn::{init, Activation, Cnn, ParamStore};
 use drl::stats::{self, Summary};
+use super::plan::{Plan, Request};
 use serde::Serialize;
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -298,25 +299,27 @@ pub fn envs(args: BenchCaseArgs) -> Result<(), CliError> {
     run_cases(&ENVS, &args)
 }
 
-/// `drl bench learning`.
+/// `drl bench learning`: K seeded runs resolved exactly as `drl train`
+/// resolves one (preset, config file, `--set`, the run-length rule).
 pub fn learning(args: LearningArgs) -> Result<(), CliError> {
-    let spec = names::algo(&args.algo)?;
-    let env = args
-        .env
-        .clone()
-        .unwrap_or_else(|| spec.default_env.to_string());
-    names::env(&env)?;
-    let steps = args.steps.unwrap_or(spec.default_steps);
-    if args.seeds == 0 || steps == 0 || args.eval_episodes == 0 {
+    if args.seeds == 0 || args.steps == Some(0) || args.eval_episodes == 0 {
         return Err(CliError::usage(
             "--seeds, --steps and --eval-episodes must be at least 1",
         ));
     }
-    // Build every agent first, so a bad --set fails before any training.
-    spec.make(&env, 1, &args.set)?;
+    let (plan, _) = Plan::fresh(&Request {
+        algo: args.algo.as_deref(),
+        env: args.env.as_deref(),
+        seed: None,
+        steps: args.steps,
+        config: args.config.as_deref(),
+        set: args.set.clone(),
+    })?;
+    // Build an agent first, so a bad setting fails before any training.
+    let steps = plan.build(1)?.steps;
     let (mut returns, mut walls) = (Vec::new(), Vec::new());
     for seed in 1..=args.seeds {
-        let mut agent = spec.make(&env, seed, &args.set)?;
+        let mut agent = plan.build(seed)?.agent;
         let start = Instant::now();
         agent
             .train(steps, &mut drl_rl::Silent)
@@ -337,6 +340,7 @@ pub fn learning(args: LearningArgs) -> Result<(), CliError> {
         returns.push(mean);
         walls.push(wall);
     }
+    let env = &plan.env;
     let (r, w) = (Summary::of(&returns), Summary::of(&walls));
     println!(
         "| algorithm | env | steps | seeds | final return (mean ± std) | wall time per run (s) |"
@@ -344,7 +348,7 @@ pub fn learning(args: LearningArgs) -> Result<(), CliError> {
     println!("| --- | --- | ---: | ---: | ---: | ---: |");
     println!(
         "| {} | {env} | {steps} | {} | {:.1} ± {:.1} | {:.1} ± {:.1} |",
-        spec.name, args.seeds, r.mean, r.std, w.mean, w.std
+        plan.spec.name, args.seeds, r.mean, r.std, w.mean, w.std
     );
     Ok(())
 }

@@ -53,11 +53,12 @@ pub fn read_run(dir: &Path) -> Result<RunConfig, CliError> {
 
 /// Builds a run's agent and loads its checkpoint.
 pub fn load_agent(dir: &Path, run: &RunConfig) -> Result<Box<dyn Agent>, CliError> {
-    let spec = names::algo(&run.algo)?;
-    names::env(&run.env)?;
-    let mut agent = spec
-        .make(&run.env, run.seed, &run.overrides())
+    let plan = super::plan::Plan::resumed(run, None, &[])
         .map_err(|e| CliError::usage(format!("cannot rebuild the run's agent: {e}")))?;
+    let mut agent = plan
+        .build(run.seed)
+        .map_err(|e| CliError::usage(format!("cannot rebuild the run's agent: {e}")))?
+        .agent;
     load_checkpoint(agent.as_mut(), dir)?;
     Ok(agent)
 }

@@ -1,7 +1,7 @@
 //! `drl envs` and `drl algos`: what can be trained on what.
 
 use super::{names, AlgosArgs, CliError};
-use drl::run_dir::{hyperparameters_toml, Setting};
+use drl::run_dir::hyperparameters_toml;
 
 /// Pads the columns of `rows` (the first row is the header) into lines.
 pub fn table(rows: &[Vec<String>]) -> String {
@@ -41,7 +41,7 @@ pub fn envs() -> Result<(), CliError> {
         "solved at".to_string(),
         "description".to_string(),
     ]];
-    for spec in drl_envs::registry() {
+    for spec in drl_envs::registered() {
         let env = drl_envs::make(spec.id).map_err(CliError::from_env)?;
         rows.push(vec![
             spec.id.to_string(),
@@ -58,24 +58,28 @@ pub fn envs() -> Result<(), CliError> {
     Ok(())
 }
 
-/// `drl algos` and `drl algos --defaults ALGO`.
+/// `drl algos` and `drl algos --defaults ALGO [--env ID]`.
 pub fn algos(args: AlgosArgs) -> Result<(), CliError> {
     if let Some(name) = args.defaults {
         let spec = names::algo(&name)?;
-        let settings: Vec<Setting> = spec
-            .defaults()
-            .iter()
-            .map(Setting::from_hyperparameter)
-            .collect();
-        println!("# Defaults of {}: {}", spec.name, spec.description);
-        println!("# Use with: drl train --config FILE.toml (every key is optional).");
+        let env = args.env.as_deref().unwrap_or(spec.default_env);
+        names::env(env)?;
+        let preset = spec.preset(&drl_rl::EnvSource::registered(env)?)?;
+        let config = spec.resolve(preset.as_ref(), &[])?;
+        println!("# The config of {} on {env}: {}", spec.name, spec.description);
+        match &preset {
+            Some(p) => println!("# From the {} preset on top of the algorithm's defaults.", p.name),
+            None => println!("# The algorithm's defaults (no preset for this env)."),
+        }
+        println!("# Use with: drl train --config FILE.toml (every key is optional; `auto` follows --steps).");
         println!("algo = {}", toml::Value::from(spec.name));
-        println!("env = {}", toml::Value::from(spec.default_env));
+        println!("env = {}", toml::Value::from(env));
         println!("seed = {}", super::train::DEFAULT_SEED);
-        println!("steps = {}", spec.default_steps);
+        let steps = preset.as_ref().and_then(|p| p.steps).unwrap_or(spec.default_steps);
+        println!("steps = {steps}");
         println!();
         println!("[hyperparameters]");
-        print!("{}", hyperparameters_toml(&settings));
+        print!("{}", hyperparameters_toml(&config, spec.docs()));
         return Ok(());
     }
     let mut rows = vec![vec![
@@ -95,6 +99,6 @@ pub fn algos(args: AlgosArgs) -> Result<(), CliError> {
         ]);
     }
     print!("{}", table(&rows));
-    println!("\n`drl algos --defaults NAME` prints an algorithm's hyperparameters as TOML.");
+    println!("\n`drl algos --defaults NAME [--env ID]` prints an algorithm's config on an env (its preset, if any) as TOML.");
     Ok(())
 }

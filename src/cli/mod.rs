@@ -5,6 +5,7 @@ mod error;
 mod eval;
 mod list;
 mod names;
+mod plan;
 mod plot;
 mod progress;
 mod train;
@@ -99,9 +100,12 @@ pub struct EvalArgs {
 /// `drl algos`.
 #[derive(Debug, Args)]
 pub struct AlgosArgs {
-    /// Print this algorithm's default config as TOML instead of the list.
+    /// Print this algorithm's config as TOML instead of the list.
     #[arg(long, value_name = "ALGO")]
     pub defaults: Option<String>,
+    /// With --defaults: the config on this env, from its preset if there is one [default: the algorithm's env].
+    #[arg(long, requires = "defaults")]
+    pub env: Option<String>,
 }
 
 /// `drl bench`.
@@ -137,12 +141,12 @@ pub struct BenchCaseArgs {
 /// `drl bench learning`.
 #[derive(Debug, Args)]
 pub struct LearningArgs {
-    /// The algorithm.
-    pub algo: String,
+    /// The algorithm (optional with a --config that names it).
+    pub algo: Option<String>,
     /// The env id; default: the algorithm's own.
     #[arg(long)]
     pub env: Option<String>,
-    /// Env steps per run; default: the algorithm's own.
+    /// Env steps per run; default: the preset's or the algorithm's own.
     #[arg(long)]
     pub steps: Option<u64>,
     /// Runs, seeded 1..=K.
@@ -151,6 +155,9 @@ pub struct LearningArgs {
     /// Evaluation episodes after each run.
     #[arg(long, default_value_t = 10)]
     pub eval_episodes: usize,
+    /// A TOML config file, as `drl train --config` takes it (its algo, env and steps apply unless given here).
+    #[arg(long, value_name = "FILE.toml")]
+    pub config: Option<PathBuf>,
     /// Override a hyperparameter (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_key_value)]
     pub set: Vec<(String, String)>,

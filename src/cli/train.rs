@@ -2,14 +2,12 @@
 //! between checkpoints while logging episodes and updates, and finish with
 //! the reward curve.
 
-use super::names;
+use super::plan::{self, Plan, Request};
 use super::progress::Progress;
 use super::{CliError, TrainArgs};
 use drl::plots;
-use drl::run_dir::{
-    self, EpisodeRow, LossLog, MetricsLog, PartialConfig, RunConfig, RunDirError, Setting,
-};
-use drl_rl::{Agent, AlgoSpec, Reporter, RlError};
+use drl::run_dir::{self, EpisodeRow, LossLog, MetricsLog, RunConfig, RunDirError};
+use drl_rl::{Agent, Reporter, RlError};
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -22,21 +20,14 @@ pub const RECENT: usize = 20;
 /// The reward curve is redrawn at a checkpoint when it is older than this.
 const PLOT_INTERVAL: std::time::Duration = std::time::Duration::from_secs(10);
 
-/// The hyperparameter through which an agent knows the run's length.
-const TOTAL_TIMESTEPS: &str = "total_timesteps";
-
 /// The seed when none is given (CleanRL's default).
-pub const DEFAULT_SEED: u64 = 1;
+pub const DEFAULT_SEED: u64 = plan::DEFAULT_SEED;
 
 /// Everything a run needs, resolved from the command line, a config file
 /// or a run being resumed.
-struct Plan {
-    spec: &'static AlgoSpec,
-    env: String,
-    seed: u64,
-    steps: u64,
-    checkpoint_every: u64,
-    overrides: Vec<(String, String)>,
+struct TrainPlan {
+    plan: Plan,
+    checkpoint_every: Option<u64>,
     dir: PathBuf,
     resume: bool,
 }
@@ -50,13 +41,13 @@ fn read_error(what: &str, e: RunDirError) -> CliError {
     }
 }
 
-impl Plan {
-    fn resolve(args: &TrainArgs) -> Result<Plan, CliError> {
-        let mut extra: Vec<(String, String)> = Vec::new();
+impl TrainPlan {
+    fn resolve(args: &TrainArgs) -> Result<TrainPlan, CliError> {
+        let mut set: Vec<(String, String)> = Vec::new();
         if let Some(n) = args.num_envs {
-            extra.push(("num_envs".to_string(), n.to_string()));
+            set.push(("num_envs".to_string(), n.to_string()));
         }
-        extra.extend(args.set.iter().cloned());
+        set.extend(args.set.iter().cloned());
         let plan = if let Some(dir) = &args.resume {
             if args.config.is_some() {
                 return Err(CliError::usage(
@@ -78,76 +69,36 @@ impl Plan {
                 args.seed.map(|s| s.to_string()),
                 run.seed.to_string(),
             )?;
-            let spec = names::algo(&run.algo)?;
-            let mut overrides = run.overrides();
-            // Extending a run stretches its schedules over the new length (as
-            // SB3's `learn(reset_num_timesteps=False)` does); otherwise an
-            // annealed learning rate would sit at 0 past the old end.
-            if let Some(steps) = args.steps {
-                if spec.defaults().iter().any(|h| h.name == TOTAL_TIMESTEPS) {
-                    overrides.push((TOTAL_TIMESTEPS.to_string(), steps.to_string()));
-                }
-            }
-            overrides.extend(extra);
-            Plan {
-                spec,
-                env: run.env,
-                seed: run.seed,
-                steps: args.steps.unwrap_or(run.steps),
-                checkpoint_every: args.checkpoint_every.unwrap_or(run.checkpoint_every),
-                overrides,
+            TrainPlan {
+                plan: Plan::resumed(&run, args.steps, &set)?,
+                checkpoint_every: args.checkpoint_every.or(Some(run.checkpoint_every)),
                 dir: dir.clone(),
                 resume: true,
             }
         } else {
-            let file = match &args.config {
-                Some(path) => PartialConfig::read(path)
-                    .map_err(|e| read_error("cannot read the config file", e))?,
-                None => PartialConfig::default(),
-            };
-            let name = args.algo.clone().or(file.algo.clone()).ok_or_else(|| {
-                CliError::usage("name an algorithm: drl train ALGO (see `drl algos`)")
+            let (plan, file) = Plan::fresh(&Request {
+                algo: args.algo.as_deref(),
+                env: args.env.as_deref(),
+                seed: args.seed,
+                steps: args.steps,
+                config: args.config.as_deref(),
+                set,
             })?;
-            let spec = names::algo(&name)?;
-            let env = args
-                .env
-                .clone()
-                .or(file.env.clone())
-                .unwrap_or_else(|| spec.default_env.to_string());
-            let seed = args.seed.or(file.seed).unwrap_or(DEFAULT_SEED);
-            let steps = args.steps.or(file.steps).unwrap_or(spec.default_steps);
-            let checkpoint_every = args
-                .checkpoint_every
-                .or(file.checkpoint_every)
-                .unwrap_or((steps / 10).max(1));
-            // An agent whose schedules depend on the run's length learns it
-            // from `total_timesteps`, unless the user sets that themselves.
-            let mut overrides = Vec::new();
-            if spec.defaults().iter().any(|h| h.name == TOTAL_TIMESTEPS) {
-                overrides.push((TOTAL_TIMESTEPS.to_string(), steps.to_string()));
-            }
-            overrides.extend(file.hyperparameters);
-            overrides.extend(extra);
             let dir = match &args.out {
                 Some(dir) => dir.clone(),
-                None => default_dir(spec.name, &env, seed),
+                None => default_dir(plan.spec.name, &plan.env, plan.seed),
             };
-            Plan {
-                spec,
-                env,
-                seed,
-                steps,
-                checkpoint_every,
-                overrides,
+            TrainPlan {
+                checkpoint_every: args.checkpoint_every.or(file.checkpoint_every),
+                plan,
                 dir,
                 resume: false,
             }
         };
-        names::env(&plan.env)?;
-        if plan.steps == 0 {
+        if plan.plan.steps == 0 {
             return Err(CliError::usage("--steps must be at least 1"));
         }
-        if plan.checkpoint_every == 0 {
+        if plan.checkpoint_every == Some(0) {
             return Err(CliError::usage("--checkpoint-every must be at least 1"));
         }
         Ok(plan)
@@ -279,13 +230,6 @@ pub fn set_threads(threads: Option<usize>) -> Result<(), CliError> {
     Ok(())
 }
 
-/// Builds the agent of a plan; a bad hyperparameter or space is a usage error.
-fn build_agent(plan: &Plan) -> Result<Box<dyn Agent>, CliError> {
-    plan.spec
-        .make(&plan.env, plan.seed, &plan.overrides)
-        .map_err(CliError::from)
-}
-
 /// Loads `dir`'s checkpoint into `agent`; a missing or corrupt one is a usage error.
 pub fn load_checkpoint(agent: &mut dyn Agent, dir: &Path) -> Result<(), CliError> {
     let path = dir.join(run_dir::CHECKPOINT);
@@ -332,41 +276,67 @@ fn draw_plots(dir: &Path, rows: &[EpisodeRow], agent: &dyn Agent, progress: Opti
 
 /// `drl train`.
 pub fn run(args: TrainArgs) -> Result<(), CliError> {
-    let plan = Plan::resolve(&args)?;
+    let TrainPlan {
+        plan,
+        checkpoint_every,
+        dir,
+        resume,
+    } = TrainPlan::resolve(&args)?;
     let stop = install_ctrl_c();
     set_threads(args.threads)?;
-    let mut agent = build_agent(&plan)?;
-    let checkpoint = plan.dir.join(run_dir::CHECKPOINT);
-    if plan.resume {
-        load_checkpoint(agent.as_mut(), &plan.dir)?;
-    } else {
-        if plan.dir.join(run_dir::CONFIG).exists() || checkpoint.exists() {
+    let built = plan.build(plan.seed)?;
+    let rounding = built.rounding_note(plan.steps);
+    let (cycle, steps) = (built.cycle, built.steps);
+    let mut agent = built.agent;
+    // Checkpoints fall between update cycles, so none cuts a rollout.
+    let checkpoint_every = checkpoint_every
+        .unwrap_or((steps / 10).max(1))
+        .div_ceil(cycle)
+        * cycle;
+    let checkpoint = dir.join(run_dir::CHECKPOINT);
+    if resume {
+        load_checkpoint(agent.as_mut(), &dir)?;
+        if agent.global_step() > steps {
             return Err(CliError::usage(format!(
-                "{} already holds a run; continue it with --resume {0} or choose another --out",
-                plan.dir.display()
+                "--resume: the checkpoint in {} is at step {}, past --steps {steps}; give --steps of at least {} to continue it",
+                dir.display(),
+                agent.global_step(),
+                agent.global_step()
             )));
         }
-        std::fs::create_dir_all(&plan.dir)
-            .map_err(|e| CliError::usage(format!("cannot create {}: {e}", plan.dir.display())))?;
+        if let Some(why) = agent.budget_spent() {
+            return Err(CliError::usage(format!(
+                "--resume: nothing to train: {} in {} stopped at step {}: {why}",
+                plan.spec.name,
+                dir.display(),
+                agent.global_step()
+            )));
+        }
+    } else {
+        if dir.join(run_dir::CONFIG).exists() || checkpoint.exists() {
+            return Err(CliError::usage(format!(
+                "{} already holds a run; continue it with --resume {0} or choose another --out",
+                dir.display()
+            )));
+        }
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| CliError::usage(format!("cannot create {}: {e}", dir.display())))?;
     }
     let config = RunConfig {
         algo: plan.spec.name.to_string(),
         env: plan.env.clone(),
         seed: plan.seed,
-        steps: plan.steps,
-        checkpoint_every: plan.checkpoint_every,
-        hyperparameters: agent
-            .hyperparameters()
-            .iter()
-            .map(Setting::from_hyperparameter)
-            .collect(),
+        steps,
+        checkpoint_every,
+        preset: plan.preset.clone(),
+        hyperparameters: agent.config()?,
     };
-    config.write(&plan.dir)?;
+    config.write(&dir, plan.spec.docs())?;
 
-    let metrics_path = plan.dir.join(run_dir::METRICS);
-    let losses_path = plan.dir.join(run_dir::LOSSES);
+    let metrics_path = dir.join(run_dir::METRICS);
+    let losses_path = dir.join(run_dir::LOSSES);
     let start_step = agent.global_step();
-    let (metrics, losses, rows) = if plan.resume {
+    let (metrics, losses, rows) = if resume {
         run_dir::truncate_after(&metrics_path, start_step)?;
         run_dir::truncate_after(&losses_path, start_step)?;
         let rows = if metrics_path.exists() {
@@ -387,15 +357,20 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         )
     };
 
-    let verb = if plan.resume { "resuming" } else { "training" };
+    let verb = if resume { "resuming" } else { "training" };
     println!(
-        "{verb} {} on {} (seed {}) from step {start_step} to {} -> {}",
+        "{verb} {} on {} (seed {}) from step {start_step} to {steps}{rounding} -> {}",
         plan.spec.name,
         plan.env,
         plan.seed,
-        plan.steps,
-        plan.dir.display()
+        dir.display()
     );
+    if let Some(preset) = &plan.preset {
+        println!(
+            "settings: the {preset} preset (see `drl algos --defaults {} --env {}`)",
+            plan.spec.name, plan.env
+        );
+    }
     let mut reporter = RunReporter {
         metrics,
         losses,
@@ -410,23 +385,23 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         wall_offset: rows.last().map_or(0.0, |r| r.wall_time_s),
         rows,
         started: Instant::now(),
-        progress: Progress::new(plan.steps, start_step),
+        progress: Progress::new(steps, start_step),
         stop: stop.clone(),
         error: None,
     };
-    let mut saved_at = plan.resume.then_some(start_step);
+    let mut saved_at = resume.then_some(start_step);
     let mut last_plot = Instant::now();
     loop {
         let step = agent.global_step();
-        if step >= plan.steps || reporter.should_stop() {
+        if step >= steps || reporter.should_stop() {
             break;
         }
-        let boundary = ((step / plan.checkpoint_every + 1) * plan.checkpoint_every).min(plan.steps);
+        let boundary = ((step / checkpoint_every + 1) * checkpoint_every).min(steps);
         let result = agent.train(boundary, &mut reporter);
         reporter.flush()?;
         if let Err(e) = result {
             reporter.progress.finish();
-            draw_plots(&plan.dir, &reporter.rows, agent.as_ref(), None);
+            draw_plots(&dir, &reporter.rows, agent.as_ref(), None);
             return Err(match e {
                 RlError::NonFinite { .. } => CliError::failed(format!(
                     "{e}; {}",
@@ -447,7 +422,7 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         saved_at = Some(agent.global_step());
         if last_plot.elapsed() >= PLOT_INTERVAL {
             draw_plots(
-                &plan.dir,
+                &dir,
                 &reporter.rows,
                 agent.as_ref(),
                 Some(&reporter.progress),
@@ -466,25 +441,33 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
             .save(&checkpoint)
             .map_err(|e| CliError::failed(format!("cannot save the checkpoint: {e}")))?;
     }
-    draw_plots(&plan.dir, &reporter.rows, agent.as_ref(), None);
-    let curve = plan.dir.join(run_dir::REWARD_CURVE);
+    draw_plots(&dir, &reporter.rows, agent.as_ref(), None);
+    let curve = dir.join(run_dir::REWARD_CURVE);
     match reporter.recent_mean() {
         Some(mean) => println!(
-            "{} episodes, {} env steps; mean return of the last {} episodes: {mean:.2}",
+            "{} episodes, {} env steps{rounding}; mean return of the last {} episodes: {mean:.2}",
             reporter.episodes,
             agent.global_step(),
             reporter.recent.len()
         ),
-        None => println!("no episode finished in {} env steps", agent.global_step()),
+        None => println!(
+            "no episode finished in {} env steps{rounding}",
+            agent.global_step()
+        ),
+    }
+    if let Some(why) = agent.budget_spent() {
+        if agent.global_step() < steps {
+            println!("stopped at step {} of {steps}: {why}", agent.global_step());
+        }
     }
     if agent.grid_policy().is_some() {
-        println!("policy: {}", plan.dir.join(run_dir::POLICY).display());
+        println!("policy: {}", dir.join(run_dir::POLICY).display());
     }
     if stop.load(Ordering::SeqCst) {
         println!(
             "stopped by Ctrl-C at step {}; checkpoint saved; continue with: drl train --resume {}",
             agent.global_step(),
-            plan.dir.display()
+            dir.display()
         );
         println!("reward curve: {}", curve.display());
         return Err(CliError::Interrupted);

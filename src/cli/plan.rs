@@ -1,0 +1,197 @@
+//! What a run is, resolved once from the command line, a config file, a
+//! preset or a run being resumed — for `drl train`, `drl train --resume`
+//! and `drl bench learning` alike.
+//!
+//! The run-length rule lives here, in [`Plan::build`]: an agent's
+//! schedules span the run's steps (its `total_timesteps = "auto"` fields
+//! follow them unless a number pins them), and a run whose agent learns in
+//! whole cycles (rollouts of N·T steps) is rounded up to a whole number of
+//! them, so that the last rollout is learned from — and says so.
+
+use super::{names, CliError};
+use drl::run_dir::{PartialConfig, RunConfig, NO_PRESET};
+use drl_rl::config::{overrides_table, Layer};
+use drl_rl::presets::Preset;
+use drl_rl::{Agent, AlgoSpec, EnvSource};
+use std::path::Path;
+
+/// The seed when none is given (CleanRL's default).
+pub const DEFAULT_SEED: u64 = 1;
+
+/// A resolved run, before its agent is built.
+#[derive(Debug)]
+pub struct Plan {
+    /// The algorithm.
+    pub spec: &'static AlgoSpec,
+    /// The env id.
+    pub env: String,
+    /// The seed.
+    pub seed: u64,
+    /// Env steps the user asked for (before rounding to whole cycles).
+    pub steps: u64,
+    /// The preset the config started from, if any.
+    pub preset: Option<String>,
+    /// The resolved hyperparameters: the algorithm's config struct serialized.
+    pub config: toml::Table,
+}
+
+/// A built agent and the length of its run.
+pub struct Built {
+    /// The agent, its run length set.
+    pub agent: Box<dyn Agent>,
+    /// The run's env steps: the steps asked for, rounded up to whole cycles.
+    pub steps: u64,
+    /// Env steps per update cycle of the agent.
+    pub cycle: u64,
+}
+
+impl Built {
+    /// "" or a note that the step count was rounded up, for the final line.
+    pub fn rounding_note(&self, asked: u64) -> String {
+        if self.steps == asked {
+            String::new()
+        } else {
+            format!(
+                " (--steps {asked} rounded up to whole rollouts of {} steps)",
+                self.cycle
+            )
+        }
+    }
+}
+
+/// What a fresh run is given on the command line.
+#[derive(Debug, Default)]
+pub struct Request<'a> {
+    /// The algorithm's name.
+    pub algo: Option<&'a str>,
+    /// The env id.
+    pub env: Option<&'a str>,
+    /// The seed.
+    pub seed: Option<u64>,
+    /// The env steps.
+    pub steps: Option<u64>,
+    /// A config file.
+    pub config: Option<&'a Path>,
+    /// `--set` pairs, after `--num-envs`.
+    pub set: Vec<(String, String)>,
+}
+
+fn read_error(what: &str, e: drl::run_dir::RunDirError) -> CliError {
+    match e {
+        drl::run_dir::RunDirError::Io { path, source }
+            if source.kind() == std::io::ErrorKind::NotFound =>
+        {
+            CliError::usage(format!("{what}: {} does not exist", path.display()))
+        }
+        other => CliError::usage(format!("{what}: {other}")),
+    }
+}
+
+impl Plan {
+    /// A fresh run: the algorithm's defaults, the env's preset (unless the
+    /// config file says `preset = "none"`), the config file's
+    /// hyperparameters, then `--set`. Steps: `--steps`, else the file's,
+    /// else the preset's, else the algorithm's default.
+    pub fn fresh(request: &Request<'_>) -> Result<(Plan, PartialConfig), CliError> {
+        let file = match request.config {
+            Some(path) => PartialConfig::read(path)
+                .map_err(|e| read_error("cannot read the config file", e))?,
+            None => PartialConfig::default(),
+        };
+        let name = request.algo.or(file.algo.as_deref()).ok_or_else(|| {
+            CliError::usage("name an algorithm: drl train ALGO (see `drl algos`)")
+        })?;
+        let spec = names::algo(name)?;
+        let env = request
+            .env
+            .or(file.env.as_deref())
+            .unwrap_or(spec.default_env)
+            .to_string();
+        names::env(&env)?;
+        let source = EnvSource::registered(&env)?;
+        let preset = match file.preset.as_deref() {
+            Some(NO_PRESET) => None,
+            _ => spec.preset(&source)?,
+        };
+        let set = overrides_table(&request.set);
+        let config = spec.resolve(
+            preset.as_ref(),
+            &[
+                Layer {
+                    source: "the config file",
+                    table: &file.hyperparameters,
+                },
+                Layer {
+                    source: "--set",
+                    table: &set,
+                },
+            ],
+        )?;
+        let steps = request
+            .steps
+            .or(file.steps)
+            .or(preset.as_ref().and_then(|p| p.steps))
+            .unwrap_or(spec.default_steps);
+        if steps == 0 {
+            return Err(CliError::usage("--steps must be at least 1"));
+        }
+        let plan = Plan {
+            spec,
+            env,
+            seed: request.seed.or(file.seed).unwrap_or(DEFAULT_SEED),
+            steps,
+            preset: preset.map(|p: Preset| p.name),
+            config,
+        };
+        Ok((plan, file))
+    }
+
+    /// The run in `run` (its config.toml) continued to `steps` env steps
+    /// (its own when `None`), with `set` laid over its hyperparameters.
+    pub fn resumed(
+        run: &RunConfig,
+        steps: Option<u64>,
+        set: &[(String, String)],
+    ) -> Result<Plan, CliError> {
+        let spec = names::algo(&run.algo)?;
+        names::env(&run.env)?;
+        let set = overrides_table(set);
+        let config = spec.resolve(
+            None,
+            &[
+                Layer {
+                    source: "the run's config.toml",
+                    table: &run.hyperparameters,
+                },
+                Layer {
+                    source: "--set",
+                    table: &set,
+                },
+            ],
+        )?;
+        Ok(Plan {
+            spec,
+            env: run.env.clone(),
+            seed: run.seed,
+            steps: steps.unwrap_or(run.steps),
+            preset: run.preset.clone(),
+            config,
+        })
+    }
+
+    /// Builds the agent seeded by `seed` and applies the run-length rule:
+    /// the run is `steps` rounded up to whole update cycles, and the
+    /// agent's schedules span it.
+    pub fn build(&self, seed: u64) -> Result<Built, CliError> {
+        let env = EnvSource::registered(&self.env)?;
+        let mut agent = self.spec.build(&self.config, env, seed)?;
+        let cycle = agent.steps_per_cycle().max(1);
+        let steps = self.steps.div_ceil(cycle) * cycle;
+        agent.set_run_length(steps);
+        Ok(Built {
+            agent,
+            steps,
+            cycle,
+        })
+    }
+}

@@ -44,14 +44,11 @@ fn ppo_beats_the_random_policy_on_minatar_breakout() {
 
     let spec = algo("ppo").unwrap();
     let steps = 80_000;
-    let mut agent = spec
-        .make_for_steps("MinAtar/Breakout-v1", 1, steps, &[])
-        .unwrap();
-    assert!(
-        agent
-            .hyperparameters()
-            .iter()
-            .any(|h| h.name == "net_arch" && h.value == "[128]"),
+    let mut agent = spec.make("MinAtar/Breakout-v1", 1, &[]).unwrap();
+    agent.set_run_length(steps);
+    assert_eq!(
+        agent.config().unwrap()["net_arch"].to_string(),
+        "[128]",
         "the MinAtar settings were picked"
     );
     let mut log = EpisodeLog::default();
@@ -87,10 +84,10 @@ fn every_cnn_agent_trains_on_minatar_and_checkpoints() {
         (
             "dqn",
             &[("learning_starts", "100"), ("batch_size", "8")],
-            "optimizer=\"rmsprop\"",
+            "optimizer = \"rmsprop\"",
         ),
-        ("a2c", &[], "n_steps=5"),
-        ("ppo", &[("num_steps", "16")], "clip_coef=0.1"),
+        ("a2c", &[], "n_steps = 5"),
+        ("ppo", &[("num_steps", "16")], "clip_coef = 0.1"),
     ];
     for (name, overrides, expected) in cases {
         let overrides: Vec<(String, String)> = overrides
@@ -99,12 +96,13 @@ fn every_cnn_agent_trains_on_minatar_and_checkpoints() {
             .collect();
         let spec = algo(name).unwrap();
         let mut agent = spec
-            .make_for_steps("MinAtar/SpaceInvaders-v1", 2, 400, &overrides)
+            .make("MinAtar/SpaceInvaders-v1", 2, &overrides)
             .unwrap();
         let settings: Vec<String> = agent
-            .hyperparameters()
+            .config()
+            .unwrap()
             .iter()
-            .map(|h| format!("{}={}", h.name, h.value))
+            .map(|(k, v)| format!("{k} = {v}"))
             .collect();
         assert!(
             settings.iter().any(|s| s == expected),
@@ -116,7 +114,7 @@ fn every_cnn_agent_trains_on_minatar_and_checkpoints() {
         let path = dir.join(format!("{name}.safetensors"));
         agent.save(&path).unwrap();
         let mut restored = spec
-            .make_for_steps("MinAtar/SpaceInvaders-v1", 3, 400, &overrides)
+            .make("MinAtar/SpaceInvaders-v1", 3, &overrides)
             .unwrap();
         restored.load(&path).unwrap();
         assert_eq!(restored.global_step(), agent.global_step());

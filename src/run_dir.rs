@@ -567,7 +567,10 @@ mod tests {
             doc: " Adam's step size.",
         }];
         let text = config.to_toml(&docs);
-        assert!(text.contains("# Adam's step size.\nlearning_rate = 0.00025\n"), "{text}");
+        assert!(
+            text.contains("# Adam's step size.\nlearning_rate = 0.00025\n"),
+            "{text}"
+        );
         let back = RunConfig::parse(&text, Path::new("config.toml")).unwrap();
         assert_eq!(back, config);
     }

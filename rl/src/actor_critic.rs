@@ -72,8 +72,7 @@ impl OneStepActorCritic {
     /// A fresh agent on `env` (discrete or box actions; flat or image observations).
     pub fn new(config: ActorCriticConfig, env: EnvSource, seed: u64) -> Result<OneStepActorCritic> {
         let (obs_space, action_space) = env.spaces()?;
-        let learner =
-            ActorCriticLearner::new(config, &obs_space, &action_space, env.id(), seed)?;
+        let learner = ActorCriticLearner::new(config, &obs_space, &action_space, env.id(), seed)?;
         Trainer::with_learner(learner, env, seed)
     }
 }

@@ -142,7 +142,9 @@ pub(crate) fn decode_floats(
     key: &str,
     path: &Path,
 ) -> Result<Vec<f64>> {
-    let text = metadata.get(key).ok_or_else(|| not_a_checkpoint(key, path))?;
+    let text = metadata
+        .get(key)
+        .ok_or_else(|| not_a_checkpoint(key, path))?;
     text.split_whitespace()
         .map(|v| v.parse::<f64>().map_err(|_| not_a_checkpoint(key, path)))
         .collect()
@@ -190,4 +192,3 @@ pub fn evaluate_on(
     }
     Ok(results)
 }
-

@@ -160,7 +160,11 @@ pub fn value_from_text(text: &str) -> toml::Value {
         }
     };
     parse(text)
-        .or_else(|| text.contains(',').then(|| parse(&format!("[{text}]"))).flatten())
+        .or_else(|| {
+            text.contains(',')
+                .then(|| parse(&format!("[{text}]")))
+                .flatten()
+        })
         .unwrap_or_else(|| toml::Value::String(text.to_string()))
 }
 
@@ -187,7 +191,10 @@ fn unknown_key<'a>(key: &str, source: &str, known: impl Iterator<Item = &'a Stri
     } else {
         format!("did you mean {}?", near.join(", "))
     };
-    config_error(key, format!("no such hyperparameter (from {source}); {hint}"))
+    config_error(
+        key,
+        format!("no such hyperparameter (from {source}); {hint}"),
+    )
 }
 
 /// An error for a value outside its range.
@@ -197,7 +204,11 @@ pub fn out_of_range(key: &str, message: impl Into<String>) -> RlError {
 
 /// Checks that every `(key, value)` is positive.
 pub fn positive(fields: &[(&str, f64)]) -> Result<()> {
-    match fields.iter().find(|(_, v)| !(*v > 0.0)) {
+    // NaN fails every check: `v > 0.0` is false for it.
+    match fields
+        .iter()
+        .find(|(_, v)| v.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater))
+    {
         Some((key, v)) => Err(out_of_range(key, format!("must be positive, got {v}"))),
         None => Ok(()),
     }
@@ -205,7 +216,10 @@ pub fn positive(fields: &[(&str, f64)]) -> Result<()> {
 
 /// Checks that every `(key, value)` is at least 0.
 pub fn non_negative(fields: &[(&str, f64)]) -> Result<()> {
-    match fields.iter().find(|(_, v)| !(*v >= 0.0)) {
+    match fields
+        .iter()
+        .find(|(_, v)| matches!(v.partial_cmp(&0.0), None | Some(std::cmp::Ordering::Less)))
+    {
         Some((key, v)) => Err(out_of_range(key, format!("must be ≥ 0, got {v}"))),
         None => Ok(()),
     }
@@ -342,7 +356,14 @@ mod tests {
         assert_eq!(toy.total_timesteps, Horizon::Auto);
         let table = to_table(&toy).unwrap();
         assert_eq!(table["total_timesteps"].as_str(), Some("auto"));
-        let back: Toy = merge(&Toy::default(), &[Layer { source: "x", table: &table }]).unwrap();
+        let back: Toy = merge(
+            &Toy::default(),
+            &[Layer {
+                source: "x",
+                table: &table,
+            }],
+        )
+        .unwrap();
         assert_eq!(back, toy);
     }
 
@@ -351,26 +372,54 @@ mod tests {
         assert_eq!(Horizon::Auto.resolve(3000), 3000);
         assert_eq!(Horizon::Steps(50_000).resolve(3000), 50_000);
         let pinned = set(&[("total_timesteps", "50000")]);
-        let toy: Toy = merge(&Toy::default(), &[Layer { source: "x", table: &pinned }]).unwrap();
+        let toy: Toy = merge(
+            &Toy::default(),
+            &[Layer {
+                source: "x",
+                table: &pinned,
+            }],
+        )
+        .unwrap();
         assert_eq!(toy.total_timesteps, Horizon::Steps(50_000));
     }
 
     #[test]
     fn unknown_keys_suggest_and_bad_values_name_their_key() {
         let typo = set(&[("learning_rat", "0.1")]);
-        let e = merge(&Toy::default(), &[Layer { source: "--set", table: &typo }])
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("learning_rat") && e.contains("learning_rate"), "{e}");
+        let e = merge(
+            &Toy::default(),
+            &[Layer {
+                source: "--set",
+                table: &typo,
+            }],
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("learning_rat") && e.contains("learning_rate"),
+            "{e}"
+        );
         let bad = set(&[("episodes", "many")]);
-        let e = merge(&Toy::default(), &[Layer { source: "--set", table: &bad }])
-            .unwrap_err()
-            .to_string();
+        let e = merge(
+            &Toy::default(),
+            &[Layer {
+                source: "--set",
+                table: &bad,
+            }],
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("`episodes`"), "{e}");
         let negative = set(&[("learning_rate", "-1")]);
-        let e = merge(&Toy::default(), &[Layer { source: "--set", table: &negative }])
-            .unwrap_err()
-            .to_string();
+        let e = merge(
+            &Toy::default(),
+            &[Layer {
+                source: "--set",
+                table: &negative,
+            }],
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("must be positive"), "{e}");
     }
 
@@ -379,7 +428,10 @@ mod tests {
         assert_eq!(value_from_text("1e-3"), toml::Value::Float(1e-3));
         assert_eq!(value_from_text("true"), toml::Value::Boolean(true));
         assert_eq!(value_from_text("adam"), toml::Value::String("adam".into()));
-        assert_eq!(value_from_text("\"adam\""), toml::Value::String("adam".into()));
+        assert_eq!(
+            value_from_text("\"adam\""),
+            toml::Value::String("adam".into())
+        );
         assert_eq!(
             value_from_text("[64, 64]"),
             toml::Value::Array(vec![toml::Value::Integer(64), toml::Value::Integer(64)])

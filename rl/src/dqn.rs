@@ -44,10 +44,10 @@ use crate::config::{
 use crate::error::{Result, RlError};
 use crate::exploration::{argmax, LinearSchedule};
 use crate::learner::{crossed, ActionBatch, Context, Learner, Metrics, StepBatch};
+use crate::losses::huber_terms;
 use crate::networks::{Network, NetworkSpec, ObsShape};
 use crate::targets::{double_dqn_targets, dqn_targets, NStepTransition, NStepWindow};
 use crate::trainer::{EnvSource, Trainer};
-use crate::losses::huber_terms;
 use drl_autograd::{Tape, Tensor};
 use drl_envs::Space;
 use drl_nn::checkpoint::{Part, PartMut};

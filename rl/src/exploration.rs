@@ -237,9 +237,6 @@ mod tests {
         let cov: f64 = xs.windows(2).map(|w| (w[0] - m) * (w[1] - m)).sum();
         assert!(cov / var > 0.9, "{}", cov / var);
         ou.reset();
-        assert_eq!(
-            ou,
-            ActionNoise::new(NoiseType::OrnsteinUhlenbeck, 0.5, 1)
-        );
+        assert_eq!(ou, ActionNoise::new(NoiseType::OrnsteinUhlenbeck, 0.5, 1));
     }
 }

@@ -227,7 +227,9 @@ mod tests {
         let one: Vec<u64> = (0..20).filter(|&s| crossed(s, s + 1, 4)).collect();
         assert_eq!(one, vec![3, 7, 11, 15, 19]);
         // Eight envs, an event every 10 steps: once per 10 steps on average.
-        let many = (0..100u64).filter(|&k| crossed(8 * k, 8 * (k + 1), 10)).count();
+        let many = (0..100u64)
+            .filter(|&k| crossed(8 * k, 8 * (k + 1), 10))
+            .count();
         assert_eq!(many, 80);
         assert!(!crossed(0, 100, 0));
     }

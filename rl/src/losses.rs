@@ -133,7 +133,6 @@ pub fn ppo_loss<S: Scalar>(
     })
 }
 
-
 /// The Huber terms of δ (δ = 1) per element, from differentiable ops:
 /// with m = min(|δ|, 1), h = m²/2 + (|δ| − m), which is δ²/2 inside and
 /// |δ| − 1/2 outside.
@@ -145,4 +144,3 @@ pub fn huber_terms(tape: &mut Tape<f32>, delta: Var) -> drl_autograd::Result<Var
     let linear = tape.sub(abs, m)?;
     tape.add(quadratic, linear)
 }
-

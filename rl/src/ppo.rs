@@ -384,7 +384,10 @@ impl Learner for PpoLearner {
         metrics.push("entropy", sums.entropy / n);
         metrics.push("approx_kl", sums.approx_kl / n);
         metrics.push("clipfrac", sums.clipfrac / n);
-        metrics.push("explained_variance", explained_variance(&b.values, &b.returns));
+        metrics.push(
+            "explained_variance",
+            explained_variance(&b.values, &b.returns),
+        );
         metrics.push("learning_rate", self.optimizer.lr());
         Ok(())
     }

@@ -34,7 +34,11 @@ pub struct Preset {
 fn presets() -> Result<&'static toml::Table> {
     static PARSED: OnceLock<std::result::Result<toml::Table, String>> = OnceLock::new();
     PARSED
-        .get_or_init(|| PRESETS_TOML.parse().map_err(|e: toml::de::Error| e.to_string()))
+        .get_or_init(|| {
+            PRESETS_TOML
+                .parse()
+                .map_err(|e: toml::de::Error| e.to_string())
+        })
         .as_ref()
         .map_err(|message| RlError::Config {
             key: "presets.toml".into(),

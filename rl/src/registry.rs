@@ -264,8 +264,7 @@ pub fn algo(name: &str) -> Result<&'static AlgoSpec> {
 
 /// Up to three of `known` within edit distance 3 of `name`, nearest first.
 pub fn nearest<'a>(name: &str, known: impl Iterator<Item = &'a str>) -> Vec<&'a str> {
-    let mut by_distance: Vec<(usize, &str)> =
-        known.map(|k| (edit_distance(name, k), k)).collect();
+    let mut by_distance: Vec<(usize, &str)> = known.map(|k| (edit_distance(name, k), k)).collect();
     by_distance.sort();
     by_distance
         .into_iter()

@@ -22,9 +22,7 @@
 //! a state-independent log-std (box actions, clipped at the env). Adam.
 
 use crate::agent::PolicyAction;
-use crate::config::{
-    config_enum, config_struct, non_negative, positive, to_table, unit_interval,
-};
+use crate::config::{config_enum, config_struct, non_negative, positive, to_table, unit_interval};
 use crate::error::Result;
 use crate::learner::{ActionBatch, Context, Learner, Metrics, StepBatch};
 use crate::networks::ObsShape;

@@ -104,7 +104,12 @@ pub type TabularAgent = Trainer<Tabular>;
 impl TabularAgent {
     /// A zero-initialised table for `env`, whose observations must be
     /// one-hot states and whose actions discrete.
-    pub fn new(rule: TdRule, config: TabularConfig, env: EnvSource, seed: u64) -> Result<TabularAgent> {
+    pub fn new(
+        rule: TdRule,
+        config: TabularConfig,
+        env: EnvSource,
+        seed: u64,
+    ) -> Result<TabularAgent> {
         let (obs_space, action_space) = env.spaces()?;
         let learner = Tabular::new(rule, config, &obs_space, &action_space, env.id(), seed)?;
         Trainer::with_learner(learner, env, seed)

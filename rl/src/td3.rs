@@ -189,7 +189,11 @@ impl Td3 {
         env: EnvSource,
         seed: u64,
     ) -> Result<Trainer<OffPolicy<Td3>>> {
-        crate::offpolicy::agent(|obs_dim, action_dim| Td3::new(s, obs_dim, action_dim, seed), env, seed)
+        crate::offpolicy::agent(
+            |obs_dim, action_dim| Td3::new(s, obs_dim, action_dim, seed),
+            env,
+            seed,
+        )
     }
 
     fn new(s: DeterministicSettings, obs_dim: usize, action_dim: usize, seed: u64) -> Result<Td3> {

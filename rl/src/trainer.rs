@@ -394,15 +394,17 @@ impl<L: Learner> Agent for Trainer<L> {
         let norm_state = match &self.normalizer {
             Some(norm) => {
                 let floats = agent::decode_floats(&metadata, agent::NORMALIZER_KEY, path)?;
-                Some(decode_normalizer(&floats, norm.obs_dim(), norm.num_envs()).ok_or_else(
-                    || RlError::Config {
-                        key: agent::NORMALIZER_KEY.into(),
-                        message: format!(
-                            "the normalisation statistics in {} do not fit these envs",
-                            path.display()
-                        ),
-                    },
-                )?)
+                Some(
+                    decode_normalizer(&floats, norm.obs_dim(), norm.num_envs()).ok_or_else(
+                        || RlError::Config {
+                            key: agent::NORMALIZER_KEY.into(),
+                            message: format!(
+                                "the normalisation statistics in {} do not fit these envs",
+                                path.display()
+                            ),
+                        },
+                    )?,
+                )
             }
             None => None,
         };
@@ -433,7 +435,12 @@ fn encode_normalizer(state: &VecNormalizeState) -> Vec<f64> {
     let mut out = Vec::new();
     out.extend_from_slice(&state.obs_mean);
     out.extend_from_slice(&state.obs_var);
-    out.extend([state.obs_count, state.ret_mean, state.ret_var, state.ret_count]);
+    out.extend([
+        state.obs_count,
+        state.ret_mean,
+        state.ret_var,
+        state.ret_count,
+    ]);
     out.extend_from_slice(&state.returns);
     out
 }

@@ -31,7 +31,12 @@ fn sac_learns_pendulum_deterministically() {
     };
     let run = || {
         let t0 = Instant::now();
-        let mut agent = Sac::agent(config.clone(), EnvSource::registered("Pendulum-v1").unwrap(), 1).unwrap();
+        let mut agent = Sac::agent(
+            config.clone(),
+            EnvSource::registered("Pendulum-v1").unwrap(),
+            1,
+        )
+        .unwrap();
         let mut log = EpisodeLog::default();
         agent.train(6_000, &mut log).unwrap();
         let ret = mean(&evaluate(&mut agent, 10, 100).unwrap());

@@ -55,7 +55,8 @@ fn q_learning_finds_the_optimal_grid_world_policy() {
 #[test]
 fn sarsa_and_expected_sarsa_reach_the_goal_by_a_shortest_path() {
     for rule in [TdRule::Sarsa, TdRule::ExpectedSarsa] {
-        let mut agent = TabularAgent::new(rule, TabularConfig::default(), env("GridWorld-5x5"), 1).unwrap();
+        let mut agent =
+            TabularAgent::new(rule, TabularConfig::default(), env("GridWorld-5x5"), 1).unwrap();
         agent.train(u64::MAX, &mut EpisodeLog::default()).unwrap();
         assert_eq!(evaluate(&mut agent, 1, 0).unwrap()[0].1, 8, "{rule:?}");
     }

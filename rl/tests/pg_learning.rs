@@ -94,8 +94,7 @@ fn reinforce_runs_with_every_baseline() {
 /// to hold a solved policy, so only improvement is claimed).
 #[test]
 fn one_step_actor_critic_improves_cartpole() {
-    let mut agent =
-        OneStepActorCritic::new(ActorCriticConfig::default(), cartpole(), 1).unwrap();
+    let mut agent = OneStepActorCritic::new(ActorCriticConfig::default(), cartpole(), 1).unwrap();
     let (log, _) = run("actor-critic", &mut agent, 40_000);
     let first: f64 = log.episodes[..20].iter().map(|e| e.1).sum::<f64>() / 20.0;
     let best = log

@@ -4,12 +4,12 @@
 //! The network cases are those of `benches/nn.rs` (and of PyTorch's
 //! `bench_torch.py`, for comparison in docs/benchmarks.md).
 
+use super::plan::{Plan, Request};
 use super::{BenchCaseArgs, CliError, LearningArgs};
 use drl::bench_cases::{self, mlp, DdqnUpdate, GreedyAct, TrainStep};
 use drl::envs::{Action, VecAction, VecEnv};
 use drl::nn::{init, Activation, Cnn, ParamStore};
 use drl::stats::{self, Summary};
-use super::plan::{Plan, Request};
 use serde::Serialize;
 use std::hint::black_box;
 use std::time::{Duration, Instant};

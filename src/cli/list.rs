@@ -66,16 +66,25 @@ pub fn algos(args: AlgosArgs) -> Result<(), CliError> {
         names::env(env)?;
         let preset = spec.preset(&drl_rl::EnvSource::registered(env)?)?;
         let config = spec.resolve(preset.as_ref(), &[])?;
-        println!("# The config of {} on {env}: {}", spec.name, spec.description);
+        println!(
+            "# The config of {} on {env}: {}",
+            spec.name, spec.description
+        );
         match &preset {
-            Some(p) => println!("# From the {} preset on top of the algorithm's defaults.", p.name),
+            Some(p) => println!(
+                "# From the {} preset on top of the algorithm's defaults.",
+                p.name
+            ),
             None => println!("# The algorithm's defaults (no preset for this env)."),
         }
         println!("# Use with: drl train --config FILE.toml (every key is optional; `auto` follows --steps).");
         println!("algo = {}", toml::Value::from(spec.name));
         println!("env = {}", toml::Value::from(env));
         println!("seed = {}", super::train::DEFAULT_SEED);
-        let steps = preset.as_ref().and_then(|p| p.steps).unwrap_or(spec.default_steps);
+        let steps = preset
+            .as_ref()
+            .and_then(|p| p.steps)
+            .unwrap_or(spec.default_steps);
         println!("steps = {steps}");
         println!();
         println!("[hyperparameters]");

@@ -18,22 +18,17 @@
 //! observations both nets are the MinAtar CNN ([`crate::networks`]) and
 //! the registry starts from the MinAtar preset ([`crate::presets`]).
 
-use crate::agent::PolicyAction;
 use crate::config::{
     config_struct, non_negative, positive, to_table, unit_interval, Horizon, OptimizerKind,
 };
 use crate::error::{Result, RlError};
-use crate::learner::{ActionBatch, Context, Learner, Metrics, Normalization, StepBatch};
-use crate::networks::ObsShape;
-use crate::policy::{ActionSpec, ActorCritic, NetSpec, PolicyActing};
+use crate::learner::{Context, Metrics, Normalization};
+use crate::policy::ActorCritic;
 use crate::returns::normalize;
-use crate::rollout::Rollout;
+use crate::rollout::{OnPolicy, PolicyLearner, RolloutBuffer, RolloutSettings, RolloutUpdate};
 use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::Tape;
-use drl_envs::Space;
-use drl_nn::checkpoint::{Part, PartMut};
-use drl_nn::init::Rng;
-use drl_nn::{clip_grad_norm, Activation, Adam, Bound, Optimizer, RmsProp};
+use drl_nn::{clip_grad_norm, Adam, Bound, Optimizer, RmsProp};
 
 config_struct! {
     /// Hyperparameters of A2C (SB3's names).
@@ -89,131 +84,106 @@ impl A2cConfig {
     }
 }
 
-/// An A2C agent: the shared loop around [`A2cLearner`].
-pub type A2c = Trainer<A2cLearner>;
+/// An A2C agent: the shared loop around the on-policy learner with A2C's update.
+pub type A2c = Trainer<OnPolicy<A2cUpdate>>;
 
 impl A2c {
     /// A fresh agent on `env` (discrete or box actions; flat or image observations).
     pub fn new(config: A2cConfig, env: EnvSource, seed: u64) -> Result<A2c> {
-        let (obs_space, action_space) = env.spaces()?;
-        let learner = A2cLearner::new(config, &obs_space, &action_space, env.id(), seed)?;
-        Trainer::with_learner(learner, env, seed)
+        config.check()?;
+        Trainer::build(env, seed, |obs_space, action_space, env_id| {
+            let mut rng = drl_nn::init::rng(seed);
+            let net = ActorCritic::for_spaces(
+                "a2c",
+                env_id,
+                obs_space,
+                action_space,
+                &config.net_arch,
+                config.log_std_init,
+                true,
+                &mut rng,
+            )?;
+            let optimizer: Box<dyn Optimizer<f32>> = match config.optimizer {
+                OptimizerKind::Adam => Box::new(Adam::new(config.learning_rate)),
+                OptimizerKind::RmsProp => Box::new(
+                    RmsProp::new(config.learning_rate)
+                        .alpha(0.99)
+                        .eps(config.rms_prop_eps),
+                ),
+            };
+            let update = A2cUpdate {
+                config,
+                tape: Tape::new(),
+                bound: Bound::new(),
+                index: Vec::new(),
+            };
+            Ok(OnPolicy::new(
+                update,
+                PolicyLearner {
+                    net,
+                    optimizer,
+                    rng,
+                },
+            ))
+        })
     }
 }
 
-/// The networks, rollout and update of A2C.
-pub struct A2cLearner {
+/// A2C's update of a rollout: one gradient step on all of it.
+pub struct A2cUpdate {
     config: A2cConfig,
-    net: ActorCritic,
-    optimizer: Box<dyn Optimizer<f32>>,
-    rollout: Rollout,
-    rng: Rng,
-    greedy: PolicyActing,
     tape: Tape<f32>,
     bound: Bound,
     index: Vec<usize>,
 }
 
-impl A2cLearner {
-    /// The actor and critic for `obs_space` and `action_space` (discrete or
-    /// a box) of the env `env_id`.
-    pub fn new(
-        config: A2cConfig,
-        obs_space: &Space,
-        action_space: &Space,
-        env_id: &str,
-        seed: u64,
-    ) -> Result<A2cLearner> {
-        config.check()?;
-        let spec = ActionSpec::from_space("a2c", env_id, action_space)?;
-        let mut rng = drl_nn::init::rng(seed);
-        let net = ActorCritic::new(
-            ObsShape::of(obs_space),
-            spec,
-            &NetSpec {
-                hidden: config.net_arch.clone(),
-                activation: Activation::Tanh,
-                orthogonal: true,
-                critic: true,
-                log_std_init: config.log_std_init,
-            },
-            &mut rng,
-        )?;
-        let optimizer: Box<dyn Optimizer<f32>> = match config.optimizer {
-            OptimizerKind::Adam => Box::new(Adam::new(config.learning_rate)),
-            OptimizerKind::RmsProp => Box::new(
-                RmsProp::new(config.learning_rate)
-                    .alpha(0.99)
-                    .eps(config.rms_prop_eps),
-            ),
-        };
-        Ok(A2cLearner {
-            rollout: Rollout::new(&net, config.n_steps, config.num_envs),
-            net,
-            optimizer,
-            rng,
-            greedy: PolicyActing::new(),
-            tape: Tape::new(),
-            bound: Bound::new(),
-            index: Vec::new(),
-            config,
-        })
-    }
-}
-
-impl Learner for A2cLearner {
+impl RolloutUpdate for A2cUpdate {
     fn algo(&self) -> &'static str {
         "a2c"
     }
     fn config(&self) -> Result<toml::Table> {
         to_table(&self.config)
     }
-    fn num_envs(&self) -> usize {
-        self.config.num_envs
-    }
-    fn normalization(&self) -> Normalization {
-        Normalization {
-            obs: self.config.normalize_obs,
-            reward: self.config.normalize_reward,
-            gamma: self.config.gamma,
+    fn settings(&self) -> RolloutSettings {
+        let c = &self.config;
+        RolloutSettings {
+            num_envs: c.num_envs,
+            num_steps: c.n_steps,
+            gamma: c.gamma,
+            gae_lambda: c.gae_lambda,
+            normalization: Normalization {
+                obs: c.normalize_obs,
+                reward: c.normalize_reward,
+                gamma: c.gamma,
+            },
         }
     }
-    fn steps_per_cycle(&self) -> u64 {
-        (self.config.num_envs * self.config.n_steps) as u64
-    }
 
-    fn act(&mut self, obs: &[f32], _ctx: &Context, actions: &mut ActionBatch) -> Result<()> {
-        self.rollout.act(&self.net, obs, &mut self.rng, actions)
-    }
-
-    fn observe(&mut self, step: &StepBatch<'_>, _ctx: &Context) -> Result<()> {
-        self.rollout.observe(&self.net, step, self.config.gamma)
-    }
-
-    /// After each rollout of n_steps: one gradient step on
-    /// L = −mean(Â·log π) − c_ent·mean H + c_v·mean (R − V)².
-    fn update(&mut self, ctx: &Context, metrics: &mut Metrics) -> Result<()> {
-        if !self.rollout.full() {
-            return Ok(());
-        }
+    /// L = −mean(Â·log π) − c_ent·mean H + c_v·mean (R − V)², one step.
+    fn update(
+        &mut self,
+        policy: &mut PolicyLearner,
+        b: &mut RolloutBuffer,
+        ctx: &Context,
+        metrics: &mut Metrics,
+    ) -> Result<()> {
         let c = &self.config;
         if c.anneal_lr {
             // The fraction left at the start of this rollout.
-            let start = ctx.global_step - (c.num_envs * c.n_steps) as u64;
+            let start = ctx.global_step - b.len() as u64;
             let frac = 1.0 - start as f64 / ctx.horizon(c.total_timesteps) as f64;
-            self.optimizer.set_lr(frac.max(0.0) * c.learning_rate)?;
+            policy.optimizer.set_lr(frac.max(0.0) * c.learning_rate)?;
         }
-        self.rollout.finish(&self.net, c.gamma, c.gae_lambda)?;
-        let b = &mut self.rollout.buffer;
-        if self.config.normalize_advantage {
+        if c.normalize_advantage {
             normalize(&mut b.advantages);
         }
+        let net = &mut policy.net;
         let m = b.len();
         let tape = &mut self.tape;
         tape.reset();
-        self.net.store.bind_into(tape, &mut self.bound);
+        net.store.bind_into(tape, &mut self.bound);
         let obs = tape.leaf(&[m, b.obs_dim], &b.obs, false)?;
-        let f = self.net.forward(tape, &self.bound, obs)?;
+        let f = net.forward(tape, &self.bound, obs)?;
         let (lp, ent) = ActorCritic::log_prob_entropy(tape, &f.dist, &b.actions, &mut self.index)?;
         let value = f.value.ok_or_else(|| RlError::Config {
             key: "critic".into(),
@@ -226,8 +196,8 @@ impl Learner for A2cLearner {
         let returns = tape.leaf(&[m], &b.returns, false)?;
         let v_loss = tape.mse_loss(value, returns)?;
         let entropy = tape.mean_all(ent)?;
-        let e_term = tape.mul_scalar(entropy, -self.config.ent_coef as f32)?;
-        let v_term = tape.mul_scalar(v_loss, self.config.vf_coef as f32)?;
+        let e_term = tape.mul_scalar(entropy, -c.ent_coef as f32)?;
+        let v_term = tape.mul_scalar(v_loss, c.vf_coef as f32)?;
         let loss = tape.add(pg_loss, e_term)?;
         let loss = tape.add(loss, v_term)?;
         let scalar = |v| -> Result<f64> { Ok(f64::from(tape.value(v)?.data()[0])) };
@@ -236,36 +206,9 @@ impl Learner for A2cLearner {
         metrics.push("value_loss", scalar(v_loss)?);
         metrics.push("entropy", scalar(entropy)?);
         tape.backward(loss)?;
-        self.net.store.take_grads(tape, &self.bound)?;
-        clip_grad_norm(&mut self.net.store, self.config.max_grad_norm)?;
-        self.optimizer.step(&mut self.net.store)?;
-        self.rollout.acting.invalidate();
-        self.greedy.invalidate();
+        net.store.take_grads(tape, &self.bound)?;
+        clip_grad_norm(&mut net.store, c.max_grad_norm)?;
+        policy.optimizer.step(&mut net.store)?;
         Ok(())
-    }
-
-    fn greedy(&mut self, obs: &[f32]) -> Result<PolicyAction> {
-        self.greedy.greedy(&self.net, obs)
-    }
-
-    fn parts(&self) -> Vec<Part<'_, f32>> {
-        vec![Part {
-            prefix: "",
-            store: &self.net.store,
-            optimizer: Some(self.optimizer.as_ref()),
-        }]
-    }
-
-    fn parts_mut(&mut self) -> Vec<PartMut<'_, f32>> {
-        vec![PartMut {
-            prefix: "",
-            store: &mut self.net.store,
-            optimizer: Some(self.optimizer.as_mut()),
-        }]
-    }
-
-    fn loaded(&mut self, _ctx: &Context) {
-        self.rollout.restart();
-        self.greedy.invalidate();
     }
 }

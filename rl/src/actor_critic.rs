@@ -18,15 +18,13 @@ use crate::agent::PolicyAction;
 use crate::config::{config_struct, non_negative, positive, to_table, unit_interval};
 use crate::distributions::ActionDist;
 use crate::error::{Result, RlError};
-use crate::learner::{ActionBatch, Context, Learner, Metrics, StepBatch};
-use crate::networks::ObsShape;
-use crate::policy::{ActionSpec, ActorCritic, Forward, NetSpec, PolicyActing};
+use crate::learner::{checkpoint_parts, ActionBatch, Context, Learner, Metrics, StepBatch};
+use crate::policy::{ActorCritic, Forward, PolicyActing};
 use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::Tape;
 use drl_envs::Space;
-use drl_nn::checkpoint::{Part, PartMut};
 use drl_nn::init::Rng;
-use drl_nn::{clip_grad_norm, Activation, Adam, Bound, Optimizer};
+use drl_nn::{clip_grad_norm, Adam, Bound, Optimizer};
 
 config_struct! {
     /// Hyperparameters of the one-step actor-critic.
@@ -81,7 +79,7 @@ impl OneStepActorCritic {
 pub struct ActorCriticLearner {
     config: ActorCriticConfig,
     net: ActorCritic,
-    optimizer: Adam<f32>,
+    optimizer: Box<dyn Optimizer<f32>>,
     rng: Rng,
     /// π(·|s) and V(s) of the last act, recorded on the training tape.
     forward: Option<Forward>,
@@ -107,23 +105,20 @@ impl ActorCriticLearner {
         seed: u64,
     ) -> Result<ActorCriticLearner> {
         config.check()?;
-        let spec = ActionSpec::from_space("actor-critic", env_id, action_space)?;
         let mut rng = drl_nn::init::rng(seed);
-        let net = ActorCritic::new(
-            ObsShape::of(obs_space),
-            spec,
-            &NetSpec {
-                hidden: config.net_arch.clone(),
-                activation: Activation::Tanh,
-                orthogonal: true,
-                critic: true,
-                log_std_init: config.log_std_init,
-            },
+        let net = ActorCritic::for_spaces(
+            "actor-critic",
+            env_id,
+            obs_space,
+            action_space,
+            &config.net_arch,
+            config.log_std_init,
+            true,
             &mut rng,
         )?;
         let n = config.num_envs;
         Ok(ActorCriticLearner {
-            optimizer: Adam::new(config.learning_rate),
+            optimizer: Box::new(Adam::new(config.learning_rate)),
             net,
             rng,
             forward: None,
@@ -242,20 +237,8 @@ impl Learner for ActorCriticLearner {
         self.greedy.greedy(&self.net, obs)
     }
 
-    fn parts(&self) -> Vec<Part<'_, f32>> {
-        vec![Part {
-            prefix: "",
-            store: &self.net.store,
-            optimizer: Some(&self.optimizer),
-        }]
-    }
-
-    fn parts_mut(&mut self) -> Vec<PartMut<'_, f32>> {
-        vec![PartMut {
-            prefix: "",
-            store: &mut self.net.store,
-            optimizer: Some(&mut self.optimizer),
-        }]
+    checkpoint_parts! {
+        "" => net.store, optimizer;
     }
 
     fn loaded(&mut self, _ctx: &Context) {

@@ -43,14 +43,15 @@ use crate::config::{
 };
 use crate::error::{Result, RlError};
 use crate::exploration::{argmax, LinearSchedule};
-use crate::learner::{crossed, ActionBatch, Context, Learner, Metrics, StepBatch};
+use crate::learner::{
+    checkpoint_parts, crossed, ActionBatch, Context, Learner, Metrics, StepBatch,
+};
 use crate::losses::huber_terms;
 use crate::networks::{Network, NetworkSpec, ObsShape};
 use crate::targets::{double_dqn_targets, dqn_targets, NStepTransition, NStepWindow};
 use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::{Tape, Tensor};
 use drl_envs::Space;
-use drl_nn::checkpoint::{Part, PartMut};
 use drl_nn::init::{uniform01, Rng};
 use drl_nn::{clip_grad_norm, Activation, Adam, Bound, LayerInit, Optimizer, ParamStore, RmsProp};
 use rand::Rng as _;
@@ -198,9 +199,9 @@ pub type Dqn = Trainer<DqnLearner>;
 impl Dqn {
     /// A fresh agent on `env` (discrete actions; flat or image observations).
     pub fn new(config: DqnConfig, env: EnvSource, seed: u64) -> Result<Dqn> {
-        let (obs_space, action_space) = env.spaces()?;
-        let learner = DqnLearner::new(config, &obs_space, &action_space, env.id(), seed)?;
-        Trainer::with_learner(learner, env, seed)
+        Trainer::build(env, seed, |obs, action, id| {
+            DqnLearner::new(config, obs, action, id, seed)
+        })
     }
 
     /// The mean of maxₐ Q_θ(s, a) over `observations` (row-major `[n, obs_dim]`).
@@ -534,34 +535,9 @@ impl Learner for DqnLearner {
         Ok(PolicyAction::Discrete(argmax(self.q_values(obs)?)))
     }
 
-    fn parts(&self) -> Vec<Part<'_, f32>> {
-        vec![
-            Part {
-                prefix: "q_network.",
-                store: &self.online,
-                optimizer: Some(self.optimizer.as_ref()),
-            },
-            Part {
-                prefix: "target_network.",
-                store: &self.target,
-                optimizer: None,
-            },
-        ]
-    }
-
-    fn parts_mut(&mut self) -> Vec<PartMut<'_, f32>> {
-        vec![
-            PartMut {
-                prefix: "q_network.",
-                store: &mut self.online,
-                optimizer: Some(self.optimizer.as_mut()),
-            },
-            PartMut {
-                prefix: "target_network.",
-                store: &mut self.target,
-                optimizer: None,
-            },
-        ]
+    checkpoint_parts! {
+        "q_network." => online, optimizer;
+        "target_network." => target;
     }
 
     fn loaded(&mut self, _ctx: &Context) {

@@ -218,6 +218,30 @@ pub trait Learner {
     }
 }
 
+/// Writes a learner's [`Learner::parts`] and [`Learner::parts_mut`] from
+/// one list: `"prefix." => store_field, optimizer_field;` (the optimizer a
+/// `Box<dyn Optimizer<f32>>`, or left out for a target network).
+macro_rules! checkpoint_parts {
+    ($($prefix:literal => $($store:ident).+ $(, $($opt:ident).+)?;)*) => {
+        fn parts(&self) -> Vec<drl_nn::checkpoint::Part<'_, f32>> {
+            vec![$(drl_nn::checkpoint::Part {
+                prefix: $prefix,
+                store: &self.$($store).+,
+                optimizer: None $(.or(Some(self.$($opt).+.as_ref())))?,
+            }),*]
+        }
+
+        fn parts_mut(&mut self) -> Vec<drl_nn::checkpoint::PartMut<'_, f32>> {
+            vec![$(drl_nn::checkpoint::PartMut {
+                prefix: $prefix,
+                store: &mut self.$($store).+,
+                optimizer: None $(.or(Some(self.$($opt).+.as_mut())))?,
+            }),*]
+        }
+    };
+}
+pub(crate) use checkpoint_parts;
+
 #[cfg(test)]
 mod tests {
     use super::crossed;

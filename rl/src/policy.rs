@@ -175,6 +175,36 @@ impl ActorCritic {
         })
     }
 
+    /// The networks of `algo` for an env's spaces, as CleanRL builds them:
+    /// tanh MLPs of `hidden` widths (the MinAtar CNN on image
+    /// observations) with orthogonal init, a value network when `critic`.
+    /// An action space other than discrete or a box is an
+    /// [`RlError::UnsupportedSpace`].
+    #[allow(clippy::too_many_arguments)]
+    pub fn for_spaces(
+        algo: &'static str,
+        env_id: &str,
+        obs_space: &Space,
+        action_space: &Space,
+        hidden: &[usize],
+        log_std_init: f64,
+        critic: bool,
+        rng: &mut Rng,
+    ) -> Result<ActorCritic> {
+        ActorCritic::new(
+            ObsShape::of(obs_space),
+            ActionSpec::from_space(algo, env_id, action_space)?,
+            &NetSpec {
+                hidden: hidden.to_vec(),
+                activation: Activation::Tanh,
+                orthogonal: true,
+                critic,
+                log_std_init,
+            },
+            rng,
+        )
+    }
+
     /// The policy (and value, if any) of a batch of observations `[B, obs_dim]`.
     pub fn forward(&self, tape: &mut Tape<f32>, bound: &Bound, obs: Var) -> Result<Forward> {
         let head = self.actor.forward(tape, bound, obs)?;

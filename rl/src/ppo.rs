@@ -39,23 +39,20 @@
 //! from CleanRL `ppo_atari.py`'s settings; on the
 //! envs rl-baselines3-zoo tunes, from its settings ([`crate::presets`]).
 
-use crate::agent::PolicyAction;
 use crate::config::{
     config_struct, non_negative, out_of_range, positive, to_table, unit_interval, Horizon,
 };
 use crate::error::{Result, RlError};
-use crate::learner::{ActionBatch, Context, Learner, Metrics, Normalization, StepBatch};
+use crate::learner::{Context, Metrics, Normalization};
 pub use crate::losses::{ppo_loss, PpoBatch, PpoLoss, PpoLossConfig};
-use crate::networks::ObsShape;
-use crate::policy::{ActionSpec, ActorCritic, NetSpec, PolicyActing};
+use crate::policy::ActorCritic;
 use crate::returns::explained_variance;
-use crate::rollout::{permutation, Minibatch, Rollout};
+use crate::rollout::{
+    permutation, Minibatch, OnPolicy, PolicyLearner, RolloutBuffer, RolloutSettings, RolloutUpdate,
+};
 use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::{Tape, Var};
-use drl_envs::Space;
-use drl_nn::checkpoint::{Part, PartMut};
-use drl_nn::init::Rng;
-use drl_nn::{clip_grad_norm, Activation, Adam, Bound, Optimizer};
+use drl_nn::{clip_grad_norm, Adam, Bound};
 
 config_struct! {
     /// Hyperparameters of PPO (CleanRL `ppo.py`'s names; rl-zoo's CartPole-v1 defaults).
@@ -157,27 +154,41 @@ impl PpoConfig {
     }
 }
 
-/// A PPO agent: the shared loop around [`PpoLearner`].
-pub type Ppo = Trainer<PpoLearner>;
+/// A PPO agent: the shared loop around the on-policy learner with PPO's update.
+pub type Ppo = Trainer<OnPolicy<PpoUpdate>>;
 
 impl Ppo {
     /// A fresh agent on `env` (discrete or box actions; flat or image observations).
     pub fn new(config: PpoConfig, env: EnvSource, seed: u64) -> Result<Ppo> {
-        let (obs_space, action_space) = env.spaces()?;
-        let learner = PpoLearner::new(config, &obs_space, &action_space, env.id(), seed)?;
-        Trainer::with_learner(learner, env, seed)
+        config.check()?;
+        Trainer::build(env, seed, |obs_space, action_space, env_id| {
+            let mut rng = drl_nn::init::rng(seed);
+            let net = ActorCritic::for_spaces(
+                "ppo",
+                env_id,
+                obs_space,
+                action_space,
+                &config.net_arch,
+                config.log_std_init,
+                true,
+                &mut rng,
+            )?;
+            let optimizer = Box::new(Adam::new(config.learning_rate).eps(config.adam_eps));
+            Ok(OnPolicy::new(
+                PpoUpdate::new(config),
+                PolicyLearner {
+                    net,
+                    optimizer,
+                    rng,
+                },
+            ))
+        })
     }
 }
 
-/// The networks, rollout and update of PPO.
-pub struct PpoLearner {
+/// PPO's update of a rollout: epochs of clipped-surrogate minibatch steps.
+pub struct PpoUpdate {
     config: PpoConfig,
-    net: ActorCritic,
-    optimizer: Adam<f32>,
-    rollout: Rollout,
-    rng: Rng,
-    greedy: PolicyActing,
-    // Reused buffers of the update.
     tape: Tape<f32>,
     bound: Bound,
     order: Vec<usize>,
@@ -186,50 +197,17 @@ pub struct PpoLearner {
     scratch: Vec<f32>,
 }
 
-impl PpoLearner {
-    /// The actor and critic for `obs_space` and `action_space` (discrete or
-    /// a box) of the env `env_id`.
-    pub fn new(
-        config: PpoConfig,
-        obs_space: &Space,
-        action_space: &Space,
-        env_id: &str,
-        seed: u64,
-    ) -> Result<PpoLearner> {
-        config.check()?;
-        let spec = ActionSpec::from_space("ppo", env_id, action_space)?;
-        let mut rng = drl_nn::init::rng(seed);
-        let net = ActorCritic::new(
-            ObsShape::of(obs_space),
-            spec,
-            &NetSpec {
-                hidden: config.net_arch.clone(),
-                activation: Activation::Tanh,
-                orthogonal: true,
-                critic: true,
-                log_std_init: config.log_std_init,
-            },
-            &mut rng,
-        )?;
-        Ok(PpoLearner {
-            optimizer: Adam::new(config.learning_rate).eps(config.adam_eps),
-            rollout: Rollout::new(&net, config.num_steps, config.num_envs),
-            net,
-            rng,
-            greedy: PolicyActing::new(),
+impl PpoUpdate {
+    fn new(config: PpoConfig) -> PpoUpdate {
+        PpoUpdate {
+            config,
             tape: Tape::new(),
             bound: Bound::new(),
             order: Vec::new(),
             minibatch: Minibatch::default(),
             index: Vec::new(),
             scratch: Vec::new(),
-            config,
-        })
-    }
-
-    /// The networks (for inspection).
-    pub fn net(&self) -> &ActorCritic {
-        &self.net
+        }
     }
 
     fn loss_config(&self) -> PpoLossConfig {
@@ -244,14 +222,15 @@ impl PpoLearner {
     }
 
     /// One Adam step on the gathered minibatch; returns its loss terms.
-    fn minibatch_step(&mut self) -> Result<MinibatchLoss> {
+    fn minibatch_step(&mut self, policy: &mut PolicyLearner) -> Result<MinibatchLoss> {
         let loss_config = self.loss_config();
+        let net = &mut policy.net;
         let tape = &mut self.tape;
         tape.reset();
-        self.net.store.bind_into(tape, &mut self.bound);
+        net.store.bind_into(tape, &mut self.bound);
         let mb = &self.minibatch;
-        let obs = tape.leaf(&[mb.len, self.net.obs_dim], &mb.obs, false)?;
-        let f = self.net.forward(tape, &self.bound, obs)?;
+        let obs = tape.leaf(&[mb.len, net.obs_dim], &mb.obs, false)?;
+        let f = net.forward(tape, &self.bound, obs)?;
         let (lp, ent) = ActorCritic::log_prob_entropy(tape, &f.dist, &mb.actions, &mut self.index)?;
         let value = f.value.ok_or_else(|| RlError::Config {
             key: "critic".into(),
@@ -281,9 +260,9 @@ impl PpoLearner {
             clipfrac: parts.clipfrac,
         };
         tape.backward(parts.loss)?;
-        self.net.store.take_grads(tape, &self.bound)?;
-        clip_grad_norm(&mut self.net.store, self.config.max_grad_norm)?;
-        self.optimizer.step(&mut self.net.store)?;
+        net.store.take_grads(tape, &self.bound)?;
+        clip_grad_norm(&mut net.store, self.config.max_grad_norm)?;
+        policy.optimizer.step(&mut net.store)?;
         Ok(out)
     }
 }
@@ -310,62 +289,57 @@ impl MinibatchLoss {
     }
 }
 
-impl Learner for PpoLearner {
+impl RolloutUpdate for PpoUpdate {
     fn algo(&self) -> &'static str {
         "ppo"
     }
     fn config(&self) -> Result<toml::Table> {
         to_table(&self.config)
     }
-    fn num_envs(&self) -> usize {
-        self.config.num_envs
-    }
-    fn normalization(&self) -> Normalization {
-        Normalization {
-            obs: self.config.normalize_obs,
-            reward: self.config.normalize_reward,
-            gamma: self.config.gamma,
+    fn settings(&self) -> RolloutSettings {
+        let c = &self.config;
+        RolloutSettings {
+            num_envs: c.num_envs,
+            num_steps: c.num_steps,
+            gamma: c.gamma,
+            gae_lambda: c.gae_lambda,
+            normalization: Normalization {
+                obs: c.normalize_obs,
+                reward: c.normalize_reward,
+                gamma: c.gamma,
+            },
         }
     }
-    fn steps_per_cycle(&self) -> u64 {
-        self.config.batch_size() as u64
-    }
 
-    fn act(&mut self, obs: &[f32], _ctx: &Context, actions: &mut ActionBatch) -> Result<()> {
-        self.rollout.act(&self.net, obs, &mut self.rng, actions)
-    }
-
-    fn observe(&mut self, step: &StepBatch<'_>, _ctx: &Context) -> Result<()> {
-        self.rollout.observe(&self.net, step, self.config.gamma)
-    }
-
-    /// After each whole rollout: GAE, then the epochs of minibatch steps.
-    fn update(&mut self, ctx: &Context, metrics: &mut Metrics) -> Result<()> {
-        if !self.rollout.full() {
-            return Ok(());
-        }
+    /// The learning rate of this iteration, then `update_epochs` passes of
+    /// `num_minibatches` shuffled minibatch steps (stopped early past
+    /// `target_kl`).
+    fn update(
+        &mut self,
+        policy: &mut PolicyLearner,
+        buffer: &mut RolloutBuffer,
+        ctx: &Context,
+        metrics: &mut Metrics,
+    ) -> Result<()> {
         let c = &self.config;
         if c.anneal_lr {
             let batch = c.batch_size() as u64;
             let iterations = (ctx.horizon(c.total_timesteps) / batch).max(1);
             let iteration = ctx.global_step / batch; // 1 for the first rollout
             let frac = 1.0 - iteration.saturating_sub(1) as f64 / iterations as f64;
-            self.optimizer.set_lr(frac.max(0.0) * c.learning_rate)?;
+            policy.optimizer.set_lr(frac.max(0.0) * c.learning_rate)?;
         }
-        self.rollout
-            .finish(&self.net, self.config.gamma, self.config.gae_lambda)?;
-
-        let batch = self.rollout.buffer.len();
+        let batch = buffer.len();
         let mb_size = batch / self.config.num_minibatches;
         let mut sums = MinibatchLoss::default();
         let mut count = 0usize;
         for _ in 0..self.config.update_epochs {
-            permutation(batch, &mut self.rng, &mut self.order);
+            permutation(batch, &mut policy.rng, &mut self.order);
             let mut approx_kl = 0.0;
             for k in 0..self.config.num_minibatches {
                 let idx = &self.order[k * mb_size..(k + 1) * mb_size];
-                self.rollout.buffer.gather(idx, &mut self.minibatch);
-                let out = self.minibatch_step()?;
+                buffer.gather(idx, &mut self.minibatch);
+                let out = self.minibatch_step(policy)?;
                 sums.add(&out);
                 count += 1;
                 approx_kl = out.approx_kl;
@@ -374,10 +348,7 @@ impl Learner for PpoLearner {
                 break;
             }
         }
-        self.rollout.acting.invalidate();
-        self.greedy.invalidate();
         let n = count.max(1) as f64;
-        let b = &self.rollout.buffer;
         metrics.push("loss", sums.loss / n);
         metrics.push("policy_loss", sums.policy_loss / n);
         metrics.push("value_loss", sums.value_loss / n);
@@ -386,34 +357,9 @@ impl Learner for PpoLearner {
         metrics.push("clipfrac", sums.clipfrac / n);
         metrics.push(
             "explained_variance",
-            explained_variance(&b.values, &b.returns),
+            explained_variance(&buffer.values, &buffer.returns),
         );
-        metrics.push("learning_rate", self.optimizer.lr());
+        metrics.push("learning_rate", policy.optimizer.lr());
         Ok(())
-    }
-
-    fn greedy(&mut self, obs: &[f32]) -> Result<PolicyAction> {
-        self.greedy.greedy(&self.net, obs)
-    }
-
-    fn parts(&self) -> Vec<Part<'_, f32>> {
-        vec![Part {
-            prefix: "",
-            store: &self.net.store,
-            optimizer: Some(&self.optimizer),
-        }]
-    }
-
-    fn parts_mut(&mut self) -> Vec<PartMut<'_, f32>> {
-        vec![PartMut {
-            prefix: "",
-            store: &mut self.net.store,
-            optimizer: Some(&mut self.optimizer),
-        }]
-    }
-
-    fn loaded(&mut self, _ctx: &Context) {
-        self.rollout.restart();
-        self.greedy.invalidate();
     }
 }

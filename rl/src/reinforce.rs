@@ -24,16 +24,14 @@
 use crate::agent::PolicyAction;
 use crate::config::{config_enum, config_struct, non_negative, positive, to_table, unit_interval};
 use crate::error::Result;
-use crate::learner::{ActionBatch, Context, Learner, Metrics, StepBatch};
-use crate::networks::ObsShape;
-use crate::policy::{ActionSpec, ActorCritic, NetSpec, PolicyActing};
+use crate::learner::{checkpoint_parts, ActionBatch, Context, Learner, Metrics, StepBatch};
+use crate::policy::{ActorCritic, PolicyActing};
 use crate::returns::{bootstrap_truncated, normalize, returns_to_go};
 use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::Tape;
 use drl_envs::Space;
-use drl_nn::checkpoint::{Part, PartMut};
 use drl_nn::init::Rng;
-use drl_nn::{clip_grad_norm, Activation, Adam, Bound, Optimizer};
+use drl_nn::{clip_grad_norm, Adam, Bound, Optimizer};
 
 config_struct! {
     /// Hyperparameters of REINFORCE.
@@ -99,9 +97,9 @@ pub type Reinforce = Trainer<ReinforceLearner>;
 impl Reinforce {
     /// A fresh agent on `env` (discrete or box actions; flat or image observations).
     pub fn new(config: ReinforceConfig, env: EnvSource, seed: u64) -> Result<Reinforce> {
-        let (obs_space, action_space) = env.spaces()?;
-        let learner = ReinforceLearner::new(config, &obs_space, &action_space, env.id(), seed)?;
-        Trainer::with_learner(learner, env, seed)
+        Trainer::build(env, seed, |obs, action, id| {
+            ReinforceLearner::new(config, obs, action, id, seed)
+        })
     }
 }
 
@@ -109,7 +107,7 @@ impl Reinforce {
 pub struct ReinforceLearner {
     config: ReinforceConfig,
     net: ActorCritic,
-    optimizer: Adam<f32>,
+    optimizer: Box<dyn Optimizer<f32>>,
     rng: Rng,
     running_mean: Option<f64>,
     // The episodes since the last update.
@@ -140,22 +138,19 @@ impl ReinforceLearner {
         seed: u64,
     ) -> Result<ReinforceLearner> {
         config.check()?;
-        let spec = ActionSpec::from_space("reinforce", env_id, action_space)?;
         let mut rng = drl_nn::init::rng(seed);
-        let net = ActorCritic::new(
-            ObsShape::of(obs_space),
-            spec,
-            &NetSpec {
-                hidden: config.net_arch.clone(),
-                activation: Activation::Tanh,
-                orthogonal: true,
-                critic: config.baseline == Baseline::Value,
-                log_std_init: config.log_std_init,
-            },
+        let net = ActorCritic::for_spaces(
+            "reinforce",
+            env_id,
+            obs_space,
+            action_space,
+            &config.net_arch,
+            config.log_std_init,
+            config.baseline == Baseline::Value,
             &mut rng,
         )?;
         Ok(ReinforceLearner {
-            optimizer: Adam::new(config.learning_rate),
+            optimizer: Box::new(Adam::new(config.learning_rate)),
             net,
             rng,
             running_mean: None,
@@ -300,20 +295,8 @@ impl Learner for ReinforceLearner {
         self.greedy.greedy(&self.net, obs)
     }
 
-    fn parts(&self) -> Vec<Part<'_, f32>> {
-        vec![Part {
-            prefix: "",
-            store: &self.net.store,
-            optimizer: Some(&self.optimizer),
-        }]
-    }
-
-    fn parts_mut(&mut self) -> Vec<PartMut<'_, f32>> {
-        vec![PartMut {
-            prefix: "",
-            store: &mut self.net.store,
-            optimizer: Some(&mut self.optimizer),
-        }]
+    checkpoint_parts! {
+        "" => net.store, optimizer;
     }
 
     /// The episodes in progress are dropped.

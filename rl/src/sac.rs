@@ -41,11 +41,11 @@ use crate::buffers::Batch;
 use crate::config::{config_struct, positive, to_table};
 use crate::distributions::{sac_log_std, TanhGaussian};
 use crate::error::Result;
+use crate::learner::checkpoint_parts;
 use crate::offpolicy::{mean_of, scalar, ContinuousLearner, Critics, LoopSettings, OffPolicy};
 use crate::targets::bootstrap_targets;
 use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::{Tape, Tensor, Var};
-use drl_nn::checkpoint::{Part, PartMut};
 use drl_nn::init::{standard_normal, Rng};
 use drl_nn::{Activation, Adam, Bound, Mlp, Optimizer, ParamStore, Sequential};
 
@@ -121,9 +121,9 @@ pub struct Sac {
     critics_target: Critics,
     /// log α, one value.
     log_alpha: ParamStore<f32>,
-    actor_optimizer: Adam<f32>,
-    q_optimizer: Adam<f32>,
-    alpha_optimizer: Adam<f32>,
+    actor_optimizer: Box<dyn Optimizer<f32>>,
+    q_optimizer: Box<dyn Optimizer<f32>>,
+    alpha_optimizer: Box<dyn Optimizer<f32>>,
     critic_steps: u64,
     last: [f64; 3],
     // Reused buffers.
@@ -179,9 +179,9 @@ impl Sac {
             critics_target: critics.clone(),
             critics,
             log_alpha,
-            actor_optimizer: Adam::new(config.policy_lr),
-            q_optimizer: Adam::new(config.q_lr),
-            alpha_optimizer: Adam::new(config.q_lr),
+            actor_optimizer: Box::new(Adam::new(config.policy_lr)),
+            q_optimizer: Box::new(Adam::new(config.q_lr)),
+            alpha_optimizer: Box::new(Adam::new(config.q_lr)),
             critic_steps: 0,
             last: [0.0; 3],
             acting: ActingCache::new(),
@@ -282,7 +282,7 @@ impl Sac {
             &mut self.critic_bound,
             batch,
             &self.targets,
-            &mut self.q_optimizer,
+            self.q_optimizer.as_mut(),
         )
     }
 }
@@ -396,54 +396,11 @@ impl ContinuousLearner for Sac {
         Ok(())
     }
 
-    fn parts(&self) -> Vec<Part<'_, f32>> {
-        vec![
-            Part {
-                prefix: "actor.",
-                store: &self.actor,
-                optimizer: Some(&self.actor_optimizer),
-            },
-            Part {
-                prefix: "critic.",
-                store: &self.critics.store,
-                optimizer: Some(&self.q_optimizer),
-            },
-            Part {
-                prefix: "target_critic.",
-                store: &self.critics_target.store,
-                optimizer: None,
-            },
-            Part {
-                prefix: "entropy.",
-                store: &self.log_alpha,
-                optimizer: Some(&self.alpha_optimizer),
-            },
-        ]
-    }
-
-    fn parts_mut(&mut self) -> Vec<PartMut<'_, f32>> {
-        vec![
-            PartMut {
-                prefix: "actor.",
-                store: &mut self.actor,
-                optimizer: Some(&mut self.actor_optimizer),
-            },
-            PartMut {
-                prefix: "critic.",
-                store: &mut self.critics.store,
-                optimizer: Some(&mut self.q_optimizer),
-            },
-            PartMut {
-                prefix: "target_critic.",
-                store: &mut self.critics_target.store,
-                optimizer: None,
-            },
-            PartMut {
-                prefix: "entropy.",
-                store: &mut self.log_alpha,
-                optimizer: Some(&mut self.alpha_optimizer),
-            },
-        ]
+    checkpoint_parts! {
+        "actor." => actor, actor_optimizer;
+        "critic." => critics.store, q_optimizer;
+        "target_critic." => critics_target.store;
+        "entropy." => log_alpha, alpha_optimizer;
     }
 
     fn parameters_changed(&mut self) {

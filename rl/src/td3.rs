@@ -35,13 +35,13 @@ use crate::buffers::Batch;
 use crate::config::{config_struct, non_negative, positive, to_table};
 use crate::error::Result;
 use crate::exploration::{ActionNoise, NoiseType};
+use crate::learner::checkpoint_parts;
 use crate::offpolicy::{
     deterministic_actor, scalar, ContinuousLearner, Critics, LoopSettings, OffPolicy,
 };
 use crate::targets::bootstrap_targets;
 use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::{Tape, Tensor};
-use drl_nn::checkpoint::{Part, PartMut};
 use drl_nn::init::{standard_normal, Rng};
 use drl_nn::{Adam, Bound, Optimizer, ParamStore, Sequential};
 
@@ -147,8 +147,8 @@ pub struct Td3 {
     actor_target: ParamStore<f32>,
     critics: Critics,
     critics_target: Critics,
-    actor_optimizer: Adam<f32>,
-    q_optimizer: Adam<f32>,
+    actor_optimizer: Box<dyn Optimizer<f32>>,
+    q_optimizer: Box<dyn Optimizer<f32>>,
     noise: ActionNoise,
     critic_steps: u64,
     actor_loss: f64,
@@ -211,8 +211,8 @@ impl Td3 {
             actor,
             critics_target: critics.clone(),
             critics,
-            actor_optimizer: Adam::new(s.learning_rate),
-            q_optimizer: Adam::new(s.learning_rate),
+            actor_optimizer: Box::new(Adam::new(s.learning_rate)),
+            q_optimizer: Box::new(Adam::new(s.learning_rate)),
             noise,
             critic_steps: 0,
             actor_loss: 0.0,
@@ -276,7 +276,7 @@ impl Td3 {
             &mut self.critic_bound,
             batch,
             &self.targets,
-            &mut self.q_optimizer,
+            self.q_optimizer.as_mut(),
         )
     }
 
@@ -353,54 +353,11 @@ impl ContinuousLearner for Td3 {
         Ok(())
     }
 
-    fn parts(&self) -> Vec<Part<'_, f32>> {
-        vec![
-            Part {
-                prefix: "actor.",
-                store: &self.actor,
-                optimizer: Some(&self.actor_optimizer),
-            },
-            Part {
-                prefix: "critic.",
-                store: &self.critics.store,
-                optimizer: Some(&self.q_optimizer),
-            },
-            Part {
-                prefix: "target_actor.",
-                store: &self.actor_target,
-                optimizer: None,
-            },
-            Part {
-                prefix: "target_critic.",
-                store: &self.critics_target.store,
-                optimizer: None,
-            },
-        ]
-    }
-
-    fn parts_mut(&mut self) -> Vec<PartMut<'_, f32>> {
-        vec![
-            PartMut {
-                prefix: "actor.",
-                store: &mut self.actor,
-                optimizer: Some(&mut self.actor_optimizer),
-            },
-            PartMut {
-                prefix: "critic.",
-                store: &mut self.critics.store,
-                optimizer: Some(&mut self.q_optimizer),
-            },
-            PartMut {
-                prefix: "target_actor.",
-                store: &mut self.actor_target,
-                optimizer: None,
-            },
-            PartMut {
-                prefix: "target_critic.",
-                store: &mut self.critics_target.store,
-                optimizer: None,
-            },
-        ]
+    checkpoint_parts! {
+        "actor." => actor, actor_optimizer;
+        "critic." => critics.store, q_optimizer;
+        "target_actor." => actor_target;
+        "target_critic." => critics_target.store;
     }
 
     fn parameters_changed(&mut self) {

@@ -202,6 +202,18 @@ impl<L: Learner> Trainer<L> {
         })
     }
 
+    /// Builds the learner for `env`'s spaces with `make(observation space,
+    /// action space, env id)`, then runs it as [`Trainer::with_learner`] does.
+    pub fn build(
+        env: EnvSource,
+        seed: u64,
+        make: impl FnOnce(&Space, &Space, &str) -> Result<L>,
+    ) -> Result<Trainer<L>> {
+        let (obs_space, action_space) = env.spaces()?;
+        let learner = make(&obs_space, &action_space, env.id())?;
+        Trainer::with_learner(learner, env, seed)
+    }
+
     /// The learner (networks, optimizers, buffers), for inspection.
     pub fn learner(&self) -> &L {
         &self.learner

@@ -299,6 +299,21 @@ pub fn envs(args: BenchCaseArgs) -> Result<(), CliError> {
     run_cases(&ENVS, &args)
 }
 
+/// One run of `drl bench learning`: the plan's agent for `seed`, trained
+/// over the run's length (the run-length rule of [`Plan::build`]).
+fn train_seed(
+    plan: &Plan,
+    seed: u64,
+    reporter: &mut dyn drl_rl::Reporter,
+) -> Result<Box<dyn drl_rl::Agent>, CliError> {
+    let built = plan.build(seed)?;
+    let mut agent = built.agent;
+    agent
+        .train(built.steps, reporter)
+        .map_err(|e| CliError::failed(format!("seed {seed}: {e}")))?;
+    Ok(agent)
+}
+
 /// `drl bench learning`: K seeded runs resolved exactly as `drl train`
 /// resolves one (preset, config file, `--set`, the run-length rule).
 pub fn learning(args: LearningArgs) -> Result<(), CliError> {
@@ -319,11 +334,8 @@ pub fn learning(args: LearningArgs) -> Result<(), CliError> {
     let steps = plan.build(1)?.steps;
     let (mut returns, mut walls) = (Vec::new(), Vec::new());
     for seed in 1..=args.seeds {
-        let mut agent = plan.build(seed)?.agent;
         let start = Instant::now();
-        agent
-            .train(steps, &mut drl_rl::Silent)
-            .map_err(|e| CliError::failed(format!("seed {seed}: {e}")))?;
+        let mut agent = train_seed(&plan, seed, &mut drl_rl::Silent)?;
         let wall = start.elapsed().as_secs_f64();
         let results = drl_rl::agent::evaluate(
             agent.as_mut(),
@@ -351,4 +363,55 @@ pub fn learning(args: LearningArgs) -> Result<(), CliError> {
         plan.spec.name, args.seeds, r.mean, r.std, w.mean, w.std
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Records the last value of one update metric.
+    struct Last(&'static str, Option<(u64, f64)>);
+
+    impl drl_rl::Reporter for Last {
+        fn update(&mut self, step: u64, metrics: &[(&'static str, f64)]) {
+            if let Some((_, v)) = metrics.iter().find(|(n, _)| *n == self.0) {
+                self.1 = Some((step, *v));
+            }
+        }
+    }
+
+    /// `drl bench learning --steps N` spans the schedules over N: DQN's ε
+    /// ends at its final value, PPO's annealed rate at 1/iterations.
+    #[test]
+    fn bench_learning_runs_span_their_schedules_over_the_steps() {
+        let set = vec![
+            ("learning_starts".to_string(), "100".to_string()),
+            ("train_freq".to_string(), "50".to_string()),
+            ("gradient_steps".to_string(), "1".to_string()),
+        ];
+        let (plan, _) = Plan::fresh(&Request {
+            algo: Some("dqn"),
+            steps: Some(3000),
+            set,
+            ..Request::default()
+        })
+        .unwrap();
+        let mut epsilon = Last("epsilon", None);
+        train_seed(&plan, 1, &mut epsilon).unwrap();
+        let (step, value) = epsilon.1.unwrap();
+        assert_eq!(step, 3000);
+        assert!((value - 0.04).abs() < 1e-12, "{value}");
+
+        let (plan, _) = Plan::fresh(&Request {
+            algo: Some("ppo"),
+            steps: Some(2048),
+            ..Request::default()
+        })
+        .unwrap();
+        let mut lr = Last("learning_rate", None);
+        train_seed(&plan, 1, &mut lr).unwrap();
+        let (step, value) = lr.1.unwrap();
+        assert_eq!(step, 2048);
+        assert!((value - 1e-3 / 8.0).abs() < 1e-12, "{value}");
+    }
 }

@@ -46,8 +46,8 @@ fn last_metric(dir: &Path, name: &str) -> (u64, f64) {
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     let column = header.iter().position(|h| *h == name).unwrap();
     let row = lines
-        .filter(|l| !l.split(',').nth(column).unwrap_or("").is_empty())
-        .last()
+        .rev()
+        .find(|l| !l.split(',').nth(column).unwrap_or("").is_empty())
         .unwrap();
     let cells: Vec<&str> = row.split(',').collect();
     (cells[0].parse().unwrap(), cells[column].parse().unwrap())

@@ -13,6 +13,16 @@
 //! env's generator by `PCG64(SeedSequence(seed))`; `reset(None)` keeps
 //! drawing from the generator it has (and seeds one from system entropy if
 //! it never had one).
+//!
+//! Exact resume: [`Env::snapshot`] gives opaque bytes holding everything
+//! that decides an env's future (physical state, generator state, step
+//! counters, whether it was reset, a wrapper's own fields and then its
+//! inner env's snapshot), and [`Env::restore`] puts an env made the same
+//! way into that state, so a run stopped and resumed steps bit for bit as
+//! if never stopped. The bytes start with the env kind and a format
+//! version and end with a checksum, so bytes of another env, of another
+//! layout or cut short are refused ([`EnvError::BadSnapshot`]) with the
+//! env left as it was.
 
 use crate::error::EnvError;
 use crate::space::Space;
@@ -110,6 +120,24 @@ pub trait Env: Send {
         None
     }
 
+    /// Everything that determines the env's future as opaque bytes, for
+    /// [`restore`](Env::restore) into an env made the same way; None if
+    /// this env cannot be snapshot (the default).
+    fn snapshot(&self) -> Option<Vec<u8>> {
+        None
+    }
+
+    /// Puts the env into the state of `snapshot` (from
+    /// [`snapshot`](Env::snapshot) of an env made the same way). Bytes that
+    /// are truncated, damaged, of another env kind or format version, or
+    /// taken with other settings are an [`EnvError::BadSnapshot`], and the
+    /// env is then left unchanged. The default, for envs that cannot be
+    /// snapshot, is [`EnvError::StateUnsupported`].
+    fn restore(&mut self, snapshot: &[u8]) -> Result<(), EnvError> {
+        let _ = snapshot;
+        Err(EnvError::StateUnsupported)
+    }
+
     /// `observation_space().flat_dim()`.
     fn obs_dim(&self) -> usize {
         self.observation_space().flat_dim()
@@ -140,6 +168,12 @@ impl<E: Env + ?Sized> Env for Box<E> {
     }
     fn render(&self) -> Option<String> {
         (**self).render()
+    }
+    fn snapshot(&self) -> Option<Vec<u8>> {
+        (**self).snapshot()
+    }
+    fn restore(&mut self, snapshot: &[u8]) -> Result<(), EnvError> {
+        (**self).restore(snapshot)
     }
     fn obs_dim(&self) -> usize {
         (**self).obs_dim()

@@ -67,8 +67,14 @@ pub enum EnvError {
         /// The length given.
         got: usize,
     },
-    /// The env has no settable physical state.
+    /// The env has no settable physical state, or cannot be snapshot and
+    /// restored ([`Env::restore`](crate::Env::restore)).
     StateUnsupported,
+    /// Bytes given to [`Env::restore`](crate::Env::restore) (or
+    /// [`VecEnv::restore`](crate::VecEnv::restore)) that are not a snapshot
+    /// this env can take: truncated or damaged, of another env kind or
+    /// format version, or taken with other settings (the message says which).
+    BadSnapshot(String),
     /// A constructor argument that makes no sense (the message says which).
     InvalidConfig(String),
     /// Envs of a vectorised batch whose spaces differ.
@@ -135,7 +141,11 @@ impl fmt::Display for EnvError {
                 f,
                 "state has length {got}, the env's state has length {expected}"
             ),
-            EnvError::StateUnsupported => write!(f, "this env has no settable physical state"),
+            EnvError::StateUnsupported => write!(
+                f,
+                "this env has no settable physical state or cannot be snapshot"
+            ),
+            EnvError::BadSnapshot(message) => write!(f, "bad env snapshot: {message}"),
             EnvError::InvalidConfig(message) => write!(f, "invalid configuration: {message}"),
             EnvError::MismatchedSpaces { index } => {
                 write!(f, "env {index} of the batch has other spaces than env 0")

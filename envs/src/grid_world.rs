@@ -30,6 +30,7 @@
 use crate::env::{Action, Env, StateDtype, Step};
 use crate::error::EnvError;
 use crate::rng::EnvRng;
+use crate::snapshot::{check_same, Decoder, Encoder};
 use crate::space::{check_obs_len, check_ready, Space};
 
 /// Move to the row above (row − 1).
@@ -309,6 +310,54 @@ impl Env for GridWorld {
 
     fn render(&self) -> Option<String> {
         Some(self.render_text())
+    }
+
+    /// The configuration (checked on restore), the agent's cell, whether
+    /// the env was reset, and the generator the slips draw from (format
+    /// `GridWorld` version 1).
+    fn snapshot(&self) -> Option<Vec<u8>> {
+        let GridWorldConfig {
+            size,
+            start,
+            goal,
+            slip_probability,
+        } = self.config;
+        let mut encoder = Encoder::new("GridWorld", 1);
+        encoder
+            .usize(size)
+            .usize(start.0)
+            .usize(start.1)
+            .usize(goal.0)
+            .usize(goal.1)
+            .f64(slip_probability)
+            .usize(self.cell)
+            .bool(self.has_state)
+            .env_rng(&self.rng);
+        Some(encoder.finish())
+    }
+
+    fn restore(&mut self, snapshot: &[u8]) -> Result<(), EnvError> {
+        let mut decoder = Decoder::new(snapshot, "GridWorld", 1)?;
+        let config = &self.config;
+        let size = decoder.usize("size")?;
+        check_same(&decoder, "size", size, config.size)?;
+        let start = (decoder.usize("start")?, decoder.usize("start")?);
+        check_same(&decoder, "start", start, config.start)?;
+        let goal = (decoder.usize("goal")?, decoder.usize("goal")?);
+        check_same(&decoder, "goal", goal, config.goal)?;
+        let slip = decoder.f64("slip probability")?;
+        check_same(&decoder, "slip probability", slip, config.slip_probability)?;
+        let cell = decoder.usize("cell")?;
+        if cell >= self.num_cells() {
+            return Err(decoder.error(format!("cell {cell} is outside the {size}x{size} grid")));
+        }
+        let has_state = decoder.bool("reset flag")?;
+        let rng = decoder.env_rng()?;
+        decoder.finish()?;
+        self.place(cell);
+        self.has_state = has_state;
+        self.rng = rng;
+        Ok(())
     }
 }
 

@@ -22,6 +22,10 @@
 //! * [`grid_world`]: a small grid world with its transition model and value
 //!   iteration.
 //! * [`VecEnv`]: N copies stepped together with same-step auto-reset.
+//! * Exact resume: [`Env::snapshot`]/[`Env::restore`] and
+//!   [`VecEnv::snapshot`]/[`VecEnv::restore`] save and restore the whole
+//!   state of an env (generator included) as bytes, for checkpoints that
+//!   continue bit for bit.
 //! * [`wrappers`]: TimeLimit, RecordEpisodeStatistics, NormalizeObservation,
 //!   NormalizeReward, FrameStack, ClipAction, RescaleAction; and
 //!   [`VecNormalize`], SB3's observation and reward normalisation for a
@@ -49,6 +53,7 @@ pub mod minatar;
 mod numerics;
 mod registry;
 pub mod rng;
+mod snapshot;
 mod space;
 pub mod vec_env;
 pub mod wrappers;

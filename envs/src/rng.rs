@@ -316,6 +316,27 @@ impl Mt19937 {
         ])
     }
 
+    /// A generator in the given raw state, as `RandomState.set_state(
+    /// ("MT19937", key, position))` (without the Gaussian cache, which the
+    /// games never fill); None if `position` exceeds 624.
+    pub fn from_raw_state(key: &[u32; MT_N], position: usize) -> Option<Mt19937> {
+        (position <= MT_N).then(|| Mt19937 {
+            state: Box::new(*key),
+            index: position,
+        })
+    }
+
+    /// The 624-word key of `RandomState.get_state()`.
+    pub fn key(&self) -> &[u32; MT_N] {
+        &self.state
+    }
+
+    /// The position in the key of `RandomState.get_state()`: how many of
+    /// its words the generator has used (624: a twist comes next).
+    pub fn position(&self) -> usize {
+        self.index
+    }
+
     fn twist(&mut self) {
         let state = &mut self.state;
         for i in 0..MT_N {
@@ -396,6 +417,18 @@ impl EnvRng {
     pub fn generator(&mut self) -> &mut Pcg64 {
         self.for_reset(None)
     }
+
+    /// The generator as it is, None if it was never seeded (no draw, no
+    /// seeding: for taking a snapshot).
+    pub fn current(&self) -> Option<&Pcg64> {
+        self.rng.as_ref()
+    }
+
+    /// An env generator holding `rng` (None: never seeded), as restored
+    /// from a snapshot.
+    pub fn with_generator(rng: Option<Pcg64>) -> EnvRng {
+        EnvRng { rng }
+    }
 }
 
 #[cfg(test)]
@@ -461,6 +494,22 @@ mod tests {
         let mut b = Mt19937::seed(9);
         assert_eq!(a.randint(3, 4), 3);
         assert_eq!(a.next_u32(), b.next_u32());
+    }
+
+    #[test]
+    fn raw_states_round_trip_mid_stream() {
+        let mut mt = Mt19937::seed(17);
+        for _ in 0..700 {
+            mt.next_u32();
+        }
+        let mut copy = Mt19937::from_raw_state(mt.key(), mt.position()).unwrap();
+        assert!((0..2000).all(|_| copy.next_u32() == mt.next_u32()));
+        assert!(Mt19937::from_raw_state(mt.key(), 625).is_none());
+        let mut env_rng = EnvRng::default();
+        assert!(env_rng.current().is_none());
+        env_rng.for_reset(Some(5)).next_u64();
+        let mut copy = EnvRng::with_generator(env_rng.current().cloned());
+        assert_eq!(copy.generator().next_u64(), env_rng.generator().next_u64());
     }
 
     #[test]

@@ -27,6 +27,11 @@
 //!   times parallel steps and keeps whichever was faster, since on a busy
 //!   machine parallel steps may not pay at all (see `docs/benchmarks.md`).
 //!
+//! * **Exact resume.** [`VecEnv::snapshot`] holds every copy's
+//!   [`Env::snapshot`] and the batch's own buffers and episode trackers;
+//!   [`VecEnv::restore`] into a batch made the same way continues bit for
+//!   bit.
+//!
 //! ```
 //! use drl_envs::{VecAction, VecEnv};
 //!
@@ -54,6 +59,7 @@ use rayon::prelude::*;
 use crate::env::{Action, Env, Step};
 use crate::error::EnvError;
 use crate::registry::make;
+use crate::snapshot::{check_same, Decoder, Encoder};
 use crate::space::Space;
 
 /// Below this cost of a sequential batch step, spreading the batch over
@@ -330,6 +336,128 @@ impl<E: Env> VecEnv<E> {
         } else if self.parallel_probe.len() == AUTO_PROBE_STEPS {
             self.auto_parallel = Some(fastest(&self.parallel_probe) < sequential);
         }
+        Ok(())
+    }
+
+    /// Everything the batch's next [`step`](VecEnv::step) and its accessors
+    /// depend on: every copy's [`Env::snapshot`], the observation and
+    /// final-observation buffers, the last step's rewards and flags, each
+    /// copy's running episode return and length (and the episode it just
+    /// finished), and whether the batch was reset (format `VecEnv`
+    /// version 1). None if any copy cannot be snapshot. How copies are
+    /// stepped ([`Parallelism`]) is left out: results do not depend on it.
+    pub fn snapshot(&self) -> Option<Vec<u8>> {
+        let copies = self
+            .envs
+            .iter()
+            .map(Env::snapshot)
+            .collect::<Option<Vec<_>>>()?;
+        let mut encoder = Encoder::new("VecEnv", 1);
+        encoder
+            .usize(self.envs.len())
+            .usize(self.obs_dim)
+            .bool(self.has_reset);
+        for copy in &copies {
+            encoder.bytes(copy);
+        }
+        encoder
+            .f32s(&self.observations)
+            .f32s(&self.final_observations)
+            .f64s(&self.rewards)
+            .bools(&self.terminated)
+            .bools(&self.truncated);
+        for tracker in &self.trackers {
+            encoder
+                .f64(tracker.running_return)
+                .usize(tracker.running_length);
+            match tracker.finished {
+                Some(stats) => encoder
+                    .bool(true)
+                    .f64(stats.episode_return)
+                    .usize(stats.length),
+                None => encoder.bool(false),
+            };
+        }
+        Some(encoder.finish())
+    }
+
+    /// Puts the batch into the state of `snapshot` (from
+    /// [`snapshot`](VecEnv::snapshot) of a batch made the same way). The
+    /// number of copies and the observation length must match. All or
+    /// nothing: on any error ([`EnvError::BadSnapshot`], or a copy's
+    /// restore failing) the batch and every copy are as they were.
+    pub fn restore(&mut self, snapshot: &[u8]) -> Result<(), EnvError> {
+        let n = self.envs.len();
+        let d = self.obs_dim;
+        let mut decoder = Decoder::new(snapshot, "VecEnv", 1)?;
+        let stored_n = decoder.usize("number of copies")?;
+        check_same(&decoder, "number of copies", stored_n, n)?;
+        let stored_d = decoder.usize("observation length")?;
+        check_same(&decoder, "obs_dim", stored_d, d)?;
+        let has_reset = decoder.bool("reset flag")?;
+        let copies = (0..n)
+            .map(|_| decoder.bytes("copy snapshot"))
+            .collect::<Result<Vec<_>, _>>()?;
+        let observations = decoder.f32s(Some(n * d), "observations")?;
+        let final_observations = decoder.f32s(Some(n * d), "final observations")?;
+        let rewards = decoder.f64s(Some(n), "rewards")?;
+        let terminated = decoder.bools(Some(n), "terminated flags")?;
+        let truncated = decoder.bools(Some(n), "truncated flags")?;
+        let trackers = (0..n)
+            .map(|_| {
+                Ok(Tracker {
+                    running_return: decoder.f64("running return")?,
+                    running_length: decoder.usize("running length")?,
+                    finished: if decoder.bool("finished flag")? {
+                        Some(EpisodeStats {
+                            episode_return: decoder.f64("episode return")?,
+                            length: decoder.usize("episode length")?,
+                        })
+                    } else {
+                        None
+                    },
+                })
+            })
+            .collect::<Result<Vec<_>, EnvError>>()?;
+        decoder.finish()?;
+        // A copy's restore can still fail (its own bytes are checked only
+        // by it), so the copies restored before it are put back from these.
+        let backups = self
+            .envs
+            .iter()
+            .map(Env::snapshot)
+            .collect::<Option<Vec<_>>>()
+            .ok_or(EnvError::StateUnsupported)?;
+        for (i, copy) in copies.iter().enumerate() {
+            if let Err(error) = self.envs[i].restore(copy) {
+                // Only an env that cannot restore its own snapshot fails
+                // here; say so rather than hide that the batch is mixed.
+                let unrestorable = self
+                    .envs
+                    .iter_mut()
+                    .zip(&backups)
+                    .take(i)
+                    .enumerate()
+                    .filter_map(|(j, (env, backup))| env.restore(backup).err().map(|_| j))
+                    .collect::<Vec<_>>();
+                return Err(match error {
+                    _ if !unrestorable.is_empty() => EnvError::BadSnapshot(format!(
+                        "copy {i}: {error}; copies {unrestorable:?} could not be put back"
+                    )),
+                    EnvError::BadSnapshot(message) => {
+                        EnvError::BadSnapshot(format!("copy {i}: {message}"))
+                    }
+                    other => other,
+                });
+            }
+        }
+        self.observations = observations;
+        self.final_observations = final_observations;
+        self.rewards = rewards;
+        self.terminated = terminated;
+        self.truncated = truncated;
+        self.trackers = trackers;
+        self.has_reset = has_reset;
         Ok(())
     }
 

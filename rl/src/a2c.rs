@@ -28,7 +28,7 @@ use crate::returns::normalize;
 use crate::rollout::{OnPolicy, PolicyLearner, RolloutBuffer, RolloutSettings, RolloutUpdate};
 use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::Tape;
-use drl_nn::{clip_grad_norm, Adam, Bound, Optimizer, RmsProp};
+use drl_nn::{clip_grad_norm, Bound};
 
 config_struct! {
     /// Hyperparameters of A2C (SB3's names).
@@ -103,14 +103,13 @@ impl A2c {
                 true,
                 &mut rng,
             )?;
-            let optimizer: Box<dyn Optimizer<f32>> = match config.optimizer {
-                OptimizerKind::Adam => Box::new(Adam::new(config.learning_rate)),
-                OptimizerKind::RmsProp => Box::new(
-                    RmsProp::new(config.learning_rate)
-                        .alpha(0.99)
-                        .eps(config.rms_prop_eps),
-                ),
+            // RMSprop's ε is the config's (SB3: 1e-5), Adam's PyTorch's 1e-8.
+            let eps = match config.optimizer {
+                OptimizerKind::Adam => 1e-8,
+                OptimizerKind::RmsProp => config.rms_prop_eps,
             };
+            let lr = config.learning_rate;
+            let optimizer = config.optimizer.build(lr, eps, 0.99, false);
             let update = A2cUpdate {
                 config,
                 tape: Tape::new(),

@@ -233,6 +233,17 @@ pub fn unit_interval(fields: &[(&str, f64)]) -> Result<()> {
     }
 }
 
+/// Checks that a minibatch fits the replay buffer it is drawn from.
+pub fn batch_fits(batch_size: usize, buffer_size: usize) -> Result<()> {
+    if batch_size > buffer_size {
+        return Err(out_of_range(
+            "batch_size",
+            format!("{batch_size} is more than the buffer holds (buffer_size {buffer_size})"),
+        ));
+    }
+    Ok(())
+}
+
 /// Declares a config struct: each field with its type, default and doc (say
 /// the unit there); derives serde, `Default`, `Clone` and [`AlgoConfig`].
 /// The struct must have a method `fn check(&self) -> crate::Result<()>`
@@ -298,6 +309,29 @@ config_enum! {
         Adam = "adam",
         /// RMSprop (Tieleman & Hinton 2012), PyTorch's form.
         RmsProp = "rmsprop",
+    }
+}
+
+impl OptimizerKind {
+    /// The optimizer at step size `lr` with ε `eps` (Adam: in the
+    /// denominator; RMSprop: added to √v), RMSprop's smoothing `alpha` and
+    /// centring.
+    pub fn build(
+        self,
+        lr: f64,
+        eps: f64,
+        alpha: f64,
+        centered: bool,
+    ) -> Box<dyn drl_nn::Optimizer<f32>> {
+        match self {
+            OptimizerKind::Adam => Box::new(drl_nn::Adam::new(lr).eps(eps)),
+            OptimizerKind::RmsProp => Box::new(
+                drl_nn::RmsProp::new(lr)
+                    .alpha(alpha)
+                    .eps(eps)
+                    .centered(centered),
+            ),
+        }
     }
 }
 

@@ -34,26 +34,25 @@
 
 use crate::acting::ActingCache;
 use crate::agent::PolicyAction;
-use crate::buffers::{
-    annealed_beta, Batch, PrioritizedReplayBuffer, PrioritySettings, ReplayBuffer,
-};
+use crate::buffers::{annealed_beta, Batch, PrioritySettings, Replay};
 use crate::config::{
-    config_enum, config_struct, non_negative, out_of_range, positive, to_table, unit_interval,
-    Horizon, OptimizerKind,
+    batch_fits, config_struct, non_negative, positive, to_table, unit_interval, Horizon,
+    OptimizerKind,
 };
-use crate::error::{Result, RlError};
+use crate::error::Result;
 use crate::exploration::{argmax, LinearSchedule};
 use crate::learner::{
-    checkpoint_parts, crossed, ActionBatch, Context, Learner, Metrics, StepBatch,
+    checkpoint_parts, crossed, discrete_actions, ActionBatch, Context, Learner, Metrics, StepBatch,
 };
-use crate::losses::huber_terms;
+use crate::losses::td_loss;
+pub use crate::losses::Loss;
 use crate::networks::{Network, NetworkSpec, ObsShape};
-use crate::targets::{double_dqn_targets, dqn_targets, NStepTransition, NStepWindow};
+use crate::targets::{NStepTransition, NStepWindow, QTargets};
 use crate::trainer::{EnvSource, Trainer};
-use drl_autograd::{Tape, Tensor};
+use drl_autograd::Tape;
 use drl_envs::Space;
 use drl_nn::init::{uniform01, Rng};
-use drl_nn::{clip_grad_norm, Activation, Adam, Bound, LayerInit, Optimizer, ParamStore, RmsProp};
+use drl_nn::{clip_grad_norm, Activation, Bound, LayerInit, Optimizer, ParamStore};
 use rand::Rng as _;
 
 config_struct! {
@@ -120,16 +119,6 @@ config_struct! {
     }
 }
 
-config_enum! {
-    /// The regression loss on the TD error δ.
-    pub enum Loss {
-        /// Smooth L1 with threshold 1 (SB3).
-        Huber = "huber",
-        /// δ² (CleanRL).
-        Mse = "mse",
-    }
-}
-
 impl DqnConfig {
     fn check(&self) -> Result<()> {
         positive(&[
@@ -154,28 +143,13 @@ impl DqnConfig {
             ("optimizer_eps", self.optimizer_eps),
             ("rmsprop_alpha", self.rmsprop_alpha),
         ])?;
-        if self.batch_size > self.buffer_size {
-            return Err(out_of_range(
-                "batch_size",
-                format!(
-                    "{} is more than the buffer holds (buffer_size {})",
-                    self.batch_size, self.buffer_size
-                ),
-            ));
-        }
-        Ok(())
+        batch_fits(self.batch_size, self.buffer_size)
     }
 
     fn optimizer(&self) -> Box<dyn Optimizer<f32>> {
-        match self.optimizer {
-            OptimizerKind::RmsProp => Box::new(
-                RmsProp::new(self.learning_rate)
-                    .alpha(self.rmsprop_alpha)
-                    .eps(self.optimizer_eps)
-                    .centered(self.rmsprop_centered),
-            ),
-            OptimizerKind::Adam => Box::new(Adam::new(self.learning_rate).eps(self.optimizer_eps)),
-        }
+        let (lr, eps) = (self.learning_rate, self.optimizer_eps);
+        self.optimizer
+            .build(lr, eps, self.rmsprop_alpha, self.rmsprop_centered)
     }
 
     /// ε at `step` of a run whose schedules span `horizon` steps.
@@ -226,14 +200,11 @@ pub struct DqnLearner {
     epsilon: f64,
     // Reused buffers: tapes, batch, targets.
     acting: ActingCache,
-    target_tape: Tape<f32>,
     train_tape: Tape<f32>,
     bound: Bound,
     batch: Batch,
     action_index: Vec<usize>,
-    targets: Tensor<f32>,
-    q_next_target: Vec<f32>,
-    q_next_online: Vec<f32>,
+    targets: QTargets,
     td_errors: Vec<f32>,
     completed: Vec<NStepTransition>,
 }
@@ -249,16 +220,7 @@ impl DqnLearner {
         seed: u64,
     ) -> Result<DqnLearner> {
         config.check()?;
-        let num_actions = match action_space {
-            Space::Discrete { n } if *n > 0 => *n,
-            other => {
-                return Err(RlError::UnsupportedSpace {
-                    algo: "dqn",
-                    env: env_id.to_string(),
-                    space: other.describe(),
-                })
-            }
-        };
+        let num_actions = discrete_actions("dqn", env_id, action_space)?;
         let obs_dim = obs_space.flat_dim();
         let mut rng = drl_nn::init::rng(seed);
         let spec = NetworkSpec {
@@ -274,27 +236,18 @@ impl DqnLearner {
         let mut target = ParamStore::new();
         Network::build(&spec, &mut target, "", &mut drl_nn::init::rng(seed))?;
         target.copy_from(&online)?;
-        let replay = if config.prioritized_replay {
-            let settings = PrioritySettings {
-                alpha: config.per_alpha,
-                beta_start: config.per_beta,
-                epsilon: config.per_eps,
-            };
-            Replay::Prioritized(PrioritizedReplayBuffer::new(
-                config.buffer_size,
-                obs_dim,
-                1,
-                settings,
-            ))
-        } else {
-            Replay::Uniform(ReplayBuffer::new(config.buffer_size, obs_dim, 1))
-        };
+        let priorities = config.prioritized_replay.then_some(PrioritySettings {
+            alpha: config.per_alpha,
+            beta_start: config.per_beta,
+            epsilon: config.per_eps,
+        });
+        let replay = Replay::new(config.buffer_size, obs_dim, 1, priorities);
         Ok(DqnLearner {
             windows: (0..config.num_envs)
                 .map(|_| NStepWindow::new(config.n_step, config.gamma, obs_dim, 1))
                 .collect(),
             optimizer: config.optimizer(),
-            targets: Tensor::zeros(&[config.batch_size, 1])?,
+            targets: QTargets::new(config.batch_size)?,
             config,
             num_actions,
             obs_dim,
@@ -306,13 +259,10 @@ impl DqnLearner {
             chosen: Vec::new(),
             epsilon: 1.0,
             acting: ActingCache::new(),
-            target_tape: Tape::inference(),
             train_tape: Tape::new(),
             bound: Bound::new(),
             batch: Batch::default(),
             action_index: Vec::new(),
-            q_next_target: Vec::new(),
-            q_next_online: Vec::new(),
             td_errors: Vec::new(),
             completed: Vec::new(),
         })
@@ -341,60 +291,16 @@ impl DqnLearner {
         Ok(total / rows.max(1) as f64)
     }
 
-    /// Q values of the batch's next observations under one net, into
-    /// `q_next_online` or `q_next_target`.
-    fn batch_q(&mut self, which: Net) -> Result<()> {
-        let tape = &mut self.target_tape;
-        tape.reset();
-        let (store, out) = match which {
-            Net::Online => (&self.online, &mut self.q_next_online),
-            Net::Target => (&self.target, &mut self.q_next_target),
-        };
-        store.bind_into(tape, &mut self.bound);
-        let x = tape.input(&self.batch.next_obs);
-        let q = self.net.forward(tape, &self.bound, x)?;
-        out.clear();
-        out.extend_from_slice(tape.value(q)?.data());
-        Ok(())
-    }
-
     /// One gradient step on a replayed minibatch; returns (loss, mean Q(s, a)).
     fn gradient_step(&mut self, step: u64, horizon: u64) -> Result<(f64, f64)> {
         let c = &self.config;
-        let (batch_size, double_q) = (c.batch_size, c.double_q);
-        let huber = c.loss == Loss::Huber;
-        match &self.replay {
-            Replay::Uniform(b) => b.sample(batch_size, &mut self.rng, &mut self.batch),
-            Replay::Prioritized(b) => {
-                let beta = annealed_beta(c.per_beta, step, horizon);
-                b.sample(batch_size, beta, &mut self.rng, &mut self.batch)
-            }
-        }
-        // The target y, a constant of the update: computed without a graph.
-        self.batch_q(Net::Target)?;
-        if double_q {
-            self.batch_q(Net::Online)?;
-        }
-        let b = &self.batch;
-        let y = self.targets.data_mut();
-        if double_q {
-            double_dqn_targets(
-                b.rewards.data(),
-                b.terminated.data(),
-                b.discounts.data(),
-                &self.q_next_target,
-                &self.q_next_online,
-                y,
-            );
-        } else {
-            dqn_targets(
-                b.rewards.data(),
-                b.terminated.data(),
-                b.discounts.data(),
-                &self.q_next_target,
-                y,
-            );
-        }
+        let beta = annealed_beta(c.per_beta, step, horizon);
+        self.replay
+            .sample(c.batch_size, beta, &mut self.rng, &mut self.batch);
+        let (net, online, target) = (&self.net, &self.online, &self.target);
+        let targets = self
+            .targets
+            .compute(net, online, target, &self.batch, c.double_q)?;
         self.batch.discrete_actions(&mut self.action_index);
 
         // The loss on the tape: δ = Q_θ(s, a) − y.
@@ -404,22 +310,9 @@ impl DqnLearner {
         let x = tape.input(&self.batch.obs);
         let q = self.net.forward(tape, &self.bound, x)?;
         let q_taken = tape.gather(q, 1, &self.action_index)?;
-        let y = tape.input(&self.targets);
-        let loss = match &self.replay {
-            Replay::Uniform(_) if huber => tape.smooth_l1_loss(q_taken, y, 1.0)?,
-            Replay::Uniform(_) => tape.mse_loss(q_taken, y)?,
-            Replay::Prioritized(_) => {
-                let weights = tape.leaf(&[batch_size, 1], self.batch.weights.data(), false)?;
-                let delta = tape.sub(q_taken, y)?;
-                let per_sample = if huber {
-                    huber_terms(tape, delta)?
-                } else {
-                    tape.square(delta)?
-                };
-                let weighted = tape.mul(per_sample, weights)?;
-                tape.mean_all(weighted)?
-            }
-        };
+        let y = tape.input(targets);
+        let weights = matches!(self.replay, Replay::Prioritized(_)).then_some(&self.batch.weights);
+        let loss = td_loss(tape, q_taken, y, self.config.loss, weights)?;
         let loss_value = f64::from(tape.value(loss)?.data()[0]);
         tape.backward(loss)?;
         self.online.take_grads(tape, &self.bound)?;
@@ -430,21 +323,19 @@ impl DqnLearner {
         self.acting.invalidate();
 
         let q_taken = tape.value(q_taken)?.data();
-        let mean_q = q_taken.iter().map(|&v| f64::from(v)).sum::<f64>() / batch_size as f64;
+        let mean_q = q_taken.iter().map(|&v| f64::from(v)).sum::<f64>() / q_taken.len() as f64;
         if let Replay::Prioritized(buffer) = &mut self.replay {
             self.td_errors.clear();
-            self.td_errors
-                .extend(q_taken.iter().zip(self.targets.data()).map(|(q, y)| q - y));
+            self.td_errors.extend(
+                q_taken
+                    .iter()
+                    .zip(self.targets.y.data())
+                    .map(|(q, y)| q - y),
+            );
             buffer.update_priorities(&self.batch.indices, &self.td_errors);
         }
         Ok((loss_value, mean_q))
     }
-}
-
-#[derive(Clone, Copy)]
-enum Net {
-    Online,
-    Target,
 }
 
 impl Learner for DqnLearner {
@@ -542,37 +433,5 @@ impl Learner for DqnLearner {
 
     fn loaded(&mut self, _ctx: &Context) {
         self.acting.invalidate();
-    }
-}
-
-/// Either replay buffer behind one interface.
-enum Replay {
-    Uniform(ReplayBuffer),
-    Prioritized(PrioritizedReplayBuffer),
-}
-
-impl Replay {
-    fn len(&self) -> usize {
-        match self {
-            Replay::Uniform(b) => b.len(),
-            Replay::Prioritized(b) => b.len(),
-        }
-    }
-    fn push(&mut self, t: &NStepTransition) {
-        let args = (
-            &t.obs[..],
-            &t.action[..],
-            t.reward as f32,
-            &t.next_obs[..],
-            t.terminated,
-            t.truncated,
-            t.discount as f32,
-        );
-        match self {
-            Replay::Uniform(b) => b.push(args.0, args.1, args.2, args.3, args.4, args.5, args.6),
-            Replay::Prioritized(b) => {
-                b.push(args.0, args.1, args.2, args.3, args.4, args.5, args.6)
-            }
-        };
     }
 }

@@ -48,6 +48,19 @@ pub fn crossed(before: u64, after: u64, every: u64) -> bool {
     every > 0 && after / every > before / every
 }
 
+/// The number of actions of a discrete `space`, or the error that `algo`
+/// cannot act in the env `env_id`.
+pub fn discrete_actions(algo: &'static str, env_id: &str, space: &Space) -> Result<usize> {
+    match space {
+        Space::Discrete { n } if *n > 0 => Ok(*n),
+        other => Err(crate::RlError::UnsupportedSpace {
+            algo,
+            env: env_id.to_string(),
+            space: other.describe(),
+        }),
+    }
+}
+
 /// The actions of one vector step, written by [`Learner::act`] in the env's
 /// own space (discrete indices, or continuous values within its bounds).
 #[derive(Debug, Clone, Default, PartialEq)]

@@ -3,12 +3,12 @@
 //!
 //! * [`ppo_loss`]: PPO's clipped surrogate, clipped value loss and entropy
 //!   bonus (the equations are in [`crate::ppo`]'s module doc).
-//! * [`huber_terms`]: the per-element Huber terms that prioritized replay
-//!   weights.
+//! * [`td_loss`]: DQN's regression of Q(s, a) on its targets, Huber or
+//!   squared, weighted per sample under prioritized replay ([`huber_terms`]).
 
 use crate::error::Result;
 use crate::returns::normalize;
-use drl_autograd::{Scalar, Tape, Var};
+use drl_autograd::{Scalar, Tape, Tensor, Var};
 
 /// The coefficients and switches of [`ppo_loss`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -143,4 +143,41 @@ pub fn huber_terms(tape: &mut Tape<f32>, delta: Var) -> drl_autograd::Result<Var
     let quadratic = tape.mul_scalar(quadratic, 0.5)?;
     let linear = tape.sub(abs, m)?;
     tape.add(quadratic, linear)
+}
+
+crate::config::config_enum! {
+    /// The regression loss on the TD error δ.
+    pub enum Loss {
+        /// Smooth L1 with threshold 1 (SB3).
+        Huber = "huber",
+        /// δ² (CleanRL).
+        Mse = "mse",
+    }
+}
+
+/// mean ℓ(δ) of δ = Q(s, a) − y (`q_taken`, `y`: `[B, 1]`), each term
+/// weighted by the importance weights `weights` `[B, 1]` when given
+/// (prioritized replay). ℓ is the Huber term (δ = 1; its derivative is
+/// δ inside and sign(δ) outside) or δ²/2·2 = δ² (derivative 2δ).
+pub fn td_loss(
+    tape: &mut Tape<f32>,
+    q_taken: Var,
+    y: Var,
+    loss: Loss,
+    weights: Option<&Tensor<f32>>,
+) -> Result<Var> {
+    Ok(match (loss, weights) {
+        (Loss::Huber, None) => tape.smooth_l1_loss(q_taken, y, 1.0)?,
+        (Loss::Mse, None) => tape.mse_loss(q_taken, y)?,
+        (loss, Some(w)) => {
+            let w = tape.input(w);
+            let delta = tape.sub(q_taken, y)?;
+            let per_sample = match loss {
+                Loss::Huber => huber_terms(tape, delta)?,
+                Loss::Mse => tape.square(delta)?,
+            };
+            let weighted = tape.mul(per_sample, w)?;
+            tape.mean_all(weighted)?
+        }
+    })
 }

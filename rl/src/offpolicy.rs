@@ -59,15 +59,7 @@ impl LoopSettings {
             ("batch_size", self.batch_size as f64),
             ("train_freq", self.train_freq as f64),
         ])?;
-        if self.batch_size > self.buffer_size {
-            return Err(out_of_range(
-                "batch_size",
-                format!(
-                    "{} is more than the buffer holds (buffer_size {})",
-                    self.batch_size, self.buffer_size
-                ),
-            ));
-        }
+        crate::config::batch_fits(self.batch_size, self.buffer_size)?;
         crate::config::unit_interval(&[("gamma", self.gamma), ("tau", tau)])
     }
 }

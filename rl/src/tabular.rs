@@ -18,7 +18,7 @@ use crate::agent::{GridPolicy, PolicyAction};
 use crate::config::{config_enum, config_struct, positive, to_table, unit_interval};
 use crate::error::{Result, RlError};
 use crate::exploration::{ExponentialSchedule, LinearSchedule};
-use crate::learner::{ActionBatch, Context, Learner, Metrics, StepBatch};
+use crate::learner::{discrete_actions, ActionBatch, Context, Learner, Metrics, StepBatch};
 use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::Tensor;
 use drl_envs::Space;
@@ -154,16 +154,7 @@ impl Tabular {
         seed: u64,
     ) -> Result<Tabular> {
         config.check()?;
-        let actions = match action_space {
-            Space::Discrete { n } if *n > 0 => *n,
-            other => {
-                return Err(RlError::UnsupportedSpace {
-                    algo: rule.name(),
-                    env: env_id.to_string(),
-                    space: other.describe(),
-                })
-            }
-        };
+        let actions = discrete_actions(rule.name(), env_id, action_space)?;
         let states = obs_space.flat_dim();
         let one_hot = matches!(obs_space, Space::Box { low, high, .. }
             if low.iter().all(|&v| v == 0.0) && high.iter().all(|&v| v == 1.0));

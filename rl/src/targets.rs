@@ -5,7 +5,11 @@
 //! that state is not terminal (Pardo et al. 2018, "Time Limits in
 //! Reinforcement Learning").
 
-use drl_autograd::Scalar;
+use crate::buffers::Batch;
+use crate::error::Result;
+use crate::networks::Network;
+use drl_autograd::{Scalar, Tape, Tensor};
+use drl_nn::{Bound, ParamStore};
 
 /// DQN (Mnih et al. 2015): y = r + γ(1 − terminated)·maxₐ Q_target(s′, a),
 /// with `q_next_target` row-major `[B, A]` and γ per transition.
@@ -184,6 +188,77 @@ impl NStepWindow {
                 break;
             }
         }
+    }
+}
+
+/// DQN's targets for a replayed batch, computed on an inference tape (they
+/// are constants of the update): y = r + γᵏ·(1 − terminated)·Q_θ⁻(s′, a′)
+/// with a′ = argmax Q_θ⁻ (DQN) or argmax Q_θ (Double DQN).
+pub struct QTargets {
+    tape: Tape<f32>,
+    bound: Bound,
+    next_target: Vec<f32>,
+    next_online: Vec<f32>,
+    /// The targets of the last [`QTargets::compute`], `[B, 1]`.
+    pub y: Tensor<f32>,
+}
+
+impl QTargets {
+    /// Buffers for batches of `batch_size`.
+    pub fn new(batch_size: usize) -> Result<QTargets> {
+        Ok(QTargets {
+            tape: Tape::inference(),
+            bound: Bound::new(),
+            next_target: Vec::new(),
+            next_online: Vec::new(),
+            y: Tensor::zeros(&[batch_size, 1])?,
+        })
+    }
+
+    /// Q values of `obs` under `store`'s parameters of `net`, into `out`.
+    fn q_of(
+        &mut self,
+        net: &Network,
+        store: &ParamStore<f32>,
+        obs: &Tensor<f32>,
+    ) -> Result<Vec<f32>> {
+        let tape = &mut self.tape;
+        tape.reset();
+        store.bind_into(tape, &mut self.bound);
+        let x = tape.input(obs);
+        let q = net.forward(tape, &self.bound, x)?;
+        Ok(tape.value(q)?.data().to_vec())
+    }
+
+    /// The targets of `batch` into [`QTargets::y`].
+    pub fn compute(
+        &mut self,
+        net: &Network,
+        online: &ParamStore<f32>,
+        target: &ParamStore<f32>,
+        batch: &Batch,
+        double_q: bool,
+    ) -> Result<&Tensor<f32>> {
+        self.next_target = self.q_of(net, target, &batch.next_obs)?;
+        let (r, term, disc) = (
+            batch.rewards.data(),
+            batch.terminated.data(),
+            batch.discounts.data(),
+        );
+        if double_q {
+            self.next_online = self.q_of(net, online, &batch.next_obs)?;
+            double_dqn_targets(
+                r,
+                term,
+                disc,
+                &self.next_target,
+                &self.next_online,
+                self.y.data_mut(),
+            );
+        } else {
+            dqn_targets(r, term, disc, &self.next_target, self.y.data_mut());
+        }
+        Ok(&self.y)
     }
 }
 

@@ -545,6 +545,15 @@ pub fn heuristic(obs: &[f32; 8], continuous: bool) -> LanderAction {
 
 /// The lunar lander (`LunarLander-v3` / `LunarLanderContinuous-v3` without
 /// their time limit).
+///
+/// It cannot be snapshot: [`Env::snapshot`] is None and [`Env::restore`]
+/// is [`EnvError::StateUnsupported`]. Box2D's world holds more than the
+/// bodies' positions and velocities (contact manifolds with their warm-start
+/// impulses, the broad-phase tree, sleep timers, joint impulses), and
+/// `box2d-rs` exposes no way to read or rebuild all of it, so a world rebuilt
+/// from the visible state would step differently from the saved one; an
+/// inexact snapshot would break the bit-for-bit resume that snapshots
+/// promise. A run on LunarLander resumes from its agent only.
 pub struct LunarLander {
     config: LunarLanderConfig,
     rng: EnvRng,

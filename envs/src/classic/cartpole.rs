@@ -25,6 +25,7 @@ use crate::classic::{fixed_state, spaces_observe_and_state};
 use crate::env::{Action, Env, StateDtype, Step};
 use crate::error::EnvError;
 use crate::rng::EnvRng;
+use crate::snapshot::{Decoder, Encoder};
 use crate::space::{check_obs_len, check_ready, Space};
 
 const GRAVITY: f64 = 9.8;
@@ -137,6 +138,32 @@ impl Env for CartPole {
     fn set_state(&mut self, state: &[f64], _dtype: StateDtype) -> Result<(), EnvError> {
         self.state = fixed_state(state)?;
         self.has_state = true;
+        Ok(())
+    }
+
+    /// The state, whether the env was reset, and its generator (format
+    /// `CartPole` version 1).
+    fn snapshot(&self) -> Option<Vec<u8>> {
+        let mut encoder = Encoder::new("CartPole", 1);
+        encoder.bool(self.has_state).f64_array(&self.state);
+        encoder.opt_u64(self.steps_beyond_terminated);
+        encoder.env_rng(&self.rng);
+        Some(encoder.finish())
+    }
+
+    fn restore(&mut self, snapshot: &[u8]) -> Result<(), EnvError> {
+        let mut decoder = Decoder::new(snapshot, "CartPole", 1)?;
+        let has_state = decoder.bool("reset flag")?;
+        let state = decoder.f64_array::<4>("state")?;
+        let steps_beyond_terminated = decoder.opt_u64("steps beyond termination")?;
+        let rng = decoder.env_rng()?;
+        decoder.finish()?;
+        *self = CartPole {
+            state,
+            has_state,
+            steps_beyond_terminated,
+            rng,
+        };
         Ok(())
     }
 }

@@ -32,6 +32,7 @@ use crate::env::{Action, Env, StateDtype, Step};
 use crate::error::EnvError;
 use crate::numerics::pow2;
 use crate::rng::EnvRng;
+use crate::snapshot::{Decoder, Encoder};
 use crate::space::{check_obs_len, check_ready, Space};
 
 const MIN_ACTION: f32 = -1.0;
@@ -245,6 +246,32 @@ impl Env for MountainCarContinuous {
             state
         };
         self.has_state = true;
+        Ok(())
+    }
+
+    /// The state, whether the env was reset, and its generator (format
+    /// `MountainCarContinuous` version 1).
+    fn snapshot(&self) -> Option<Vec<u8>> {
+        let mut encoder = Encoder::new("MountainCarContinuous", 1);
+        encoder.bool(self.has_state).f64_array(&self.state);
+        encoder.bool(self.state_is_f32);
+        encoder.env_rng(&self.rng);
+        Some(encoder.finish())
+    }
+
+    fn restore(&mut self, snapshot: &[u8]) -> Result<(), EnvError> {
+        let mut decoder = Decoder::new(snapshot, "MountainCarContinuous", 1)?;
+        let has_state = decoder.bool("reset flag")?;
+        let state = decoder.f64_array::<2>("state")?;
+        let state_is_f32 = decoder.bool("float32 state flag")?;
+        let rng = decoder.env_rng()?;
+        decoder.finish()?;
+        *self = MountainCarContinuous {
+            state,
+            state_is_f32,
+            has_state,
+            rng,
+        };
         Ok(())
     }
 }

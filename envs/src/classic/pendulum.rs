@@ -26,6 +26,7 @@ use crate::env::{Action, Env, StateDtype, Step};
 use crate::error::EnvError;
 use crate::numerics::{pow2, pow2_f32, python_mod};
 use crate::rng::EnvRng;
+use crate::snapshot::{Decoder, Encoder};
 use crate::space::{check_obs_len, check_ready, Space};
 
 use std::f64::consts::PI;
@@ -115,6 +116,29 @@ impl Env for Pendulum {
     fn set_state(&mut self, state: &[f64], _dtype: StateDtype) -> Result<(), EnvError> {
         self.state = fixed_state(state)?;
         self.has_state = true;
+        Ok(())
+    }
+
+    /// The state, whether the env was reset, and its generator (format
+    /// `Pendulum` version 1).
+    fn snapshot(&self) -> Option<Vec<u8>> {
+        let mut encoder = Encoder::new("Pendulum", 1);
+        encoder.bool(self.has_state).f64_array(&self.state);
+        encoder.env_rng(&self.rng);
+        Some(encoder.finish())
+    }
+
+    fn restore(&mut self, snapshot: &[u8]) -> Result<(), EnvError> {
+        let mut decoder = Decoder::new(snapshot, "Pendulum", 1)?;
+        let has_state = decoder.bool("reset flag")?;
+        let state = decoder.f64_array::<2>("state")?;
+        let rng = decoder.env_rng()?;
+        decoder.finish()?;
+        *self = Pendulum {
+            state,
+            has_state,
+            rng,
+        };
         Ok(())
     }
 }

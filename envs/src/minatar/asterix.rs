@@ -12,8 +12,10 @@
 //! 100 counted down past 0, then one frame to ramp) `spawn_speed` drops by
 //! one, and `move_speed` by one every second time, both down to 1.
 
+use crate::error::EnvError;
 use crate::minatar::{GameLogic, Grid, Move};
 use crate::rng::Mt19937;
+use crate::snapshot::{Decoder, Encoder};
 
 const RAMP_INTERVAL: i32 = 100;
 const INIT_SPAWN_SPEED: i32 = 10;
@@ -170,6 +172,58 @@ impl GameLogic for Asterix {
 
     fn difficulty_ramp(&self) -> Option<u32> {
         Some(self.ramp_index)
+    }
+
+    fn save(&self, encoder: &mut Encoder) {
+        encoder.i32(self.player_x).i32(self.player_y);
+        for entity in &self.entities {
+            match entity {
+                Some(entity) => encoder
+                    .bool(true)
+                    .i32(entity.x)
+                    .i32(entity.y)
+                    .bool(entity.right)
+                    .bool(entity.gold),
+                None => encoder.bool(false),
+            };
+        }
+        encoder
+            .i32(self.spawn_speed)
+            .i32(self.spawn_timer)
+            .i32(self.move_speed)
+            .i32(self.move_timer)
+            .i32(self.ramp_timer)
+            .u32(self.ramp_index)
+            .bool(self.terminal);
+    }
+
+    fn load(&self, decoder: &mut Decoder<'_>) -> Result<Box<dyn GameLogic>, EnvError> {
+        let player_x = decoder.i32_in(0, 9, "player column")?;
+        let player_y = decoder.i32_in(0, 9, "player row")?;
+        let mut entities = [None; 8];
+        for entity in &mut entities {
+            if decoder.bool("entity flag")? {
+                *entity = Some(Entity {
+                    x: decoder.i32_in(0, 9, "entity column")?,
+                    y: decoder.i32_in(0, 9, "entity row")?,
+                    right: decoder.bool("entity direction")?,
+                    gold: decoder.bool("entity gold flag")?,
+                });
+            }
+        }
+        Ok(Box::new(Asterix {
+            ramping: self.ramping,
+            player_x,
+            player_y,
+            entities,
+            spawn_speed: decoder.i32("spawn speed")?,
+            spawn_timer: decoder.i32("spawn timer")?,
+            move_speed: decoder.i32("move speed")?,
+            move_timer: decoder.i32("move timer")?,
+            ramp_timer: decoder.i32("ramp timer")?,
+            ramp_index: decoder.u32("ramp index")?,
+            terminal: decoder.bool("terminal flag")?,
+        }))
     }
 }
 

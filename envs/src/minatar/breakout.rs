@@ -12,8 +12,10 @@
 //! ball reaches the bottom with none left. Channels: paddle, ball, trail
 //! (the ball's previous cell), brick. No difficulty ramping.
 
-use crate::minatar::{GameLogic, Grid, Move};
+use crate::error::EnvError;
+use crate::minatar::{load_map, save_map, GameLogic, Grid, Move};
 use crate::rng::Mt19937;
+use crate::snapshot::{Decoder, Encoder};
 
 const PADDLE: usize = 0;
 const BALL: usize = 1;
@@ -134,6 +136,40 @@ impl GameLogic for Breakout {
 
     fn difficulty_ramp(&self) -> Option<u32> {
         None
+    }
+
+    fn save(&self, encoder: &mut Encoder) {
+        encoder
+            .i32(self.ball_x)
+            .i32(self.ball_y)
+            .u8(self.ball_dir as u8)
+            .i32(self.pos);
+        save_map(encoder, &self.bricks);
+        encoder
+            .bool(self.strike)
+            .i32(self.last_x)
+            .i32(self.last_y)
+            .bool(self.terminal);
+    }
+
+    fn load(&self, decoder: &mut Decoder<'_>) -> Result<Box<dyn GameLogic>, EnvError> {
+        let ball_x = decoder.i32_in(0, 9, "ball column")?;
+        let ball_y = decoder.i32_in(0, 9, "ball row")?;
+        let ball_dir = usize::from(decoder.u8("ball direction")?);
+        if ball_dir >= 4 {
+            return Err(decoder.error(format!("ball direction {ball_dir} is not one of 0..4")));
+        }
+        Ok(Box::new(Breakout {
+            ball_x,
+            ball_y,
+            ball_dir,
+            pos: decoder.i32_in(0, 9, "paddle column")?,
+            bricks: load_map(decoder, "bricks")?,
+            strike: decoder.bool("strike flag")?,
+            last_x: decoder.i32_in(0, 9, "trail column")?,
+            last_y: decoder.i32_in(0, 9, "trail row")?,
+            terminal: decoder.bool("terminal flag")?,
+        }))
     }
 }
 

@@ -10,8 +10,10 @@
 //! five trail channels `speed1`…`speed5` marking the cell behind each car in
 //! the channel of its speed. No difficulty ramping.
 
+use crate::error::EnvError;
 use crate::minatar::{GameLogic, Grid, Move};
 use crate::rng::Mt19937;
+use crate::snapshot::{Decoder, Encoder};
 
 const PLAYER_SPEED: i32 = 3;
 const TIME_LIMIT: i32 = 2500;
@@ -142,6 +144,37 @@ impl GameLogic for Freeway {
 
     fn difficulty_ramp(&self) -> Option<u32> {
         None
+    }
+
+    fn save(&self, encoder: &mut Encoder) {
+        for car in &self.cars {
+            encoder.i32(car.x).i32(car.y).i32(car.timer).i32(car.speed);
+        }
+        encoder
+            .i32(self.pos)
+            .i32(self.move_timer)
+            .i32(self.terminate_timer)
+            .bool(self.terminal);
+    }
+
+    fn load(&self, decoder: &mut Decoder<'_>) -> Result<Box<dyn GameLogic>, EnvError> {
+        let mut cars = [Car::default(); 8];
+        for car in &mut cars {
+            *car = Car {
+                x: decoder.i32_in(0, 9, "car column")?,
+                y: decoder.i32_in(0, 9, "car row")?,
+                timer: decoder.i32("car timer")?,
+                // 0 only before the first reset; the speed picks a channel.
+                speed: decoder.i32_in(-5, 5, "car speed")?,
+            };
+        }
+        Ok(Box::new(Freeway {
+            cars,
+            pos: decoder.i32_in(0, 9, "chicken row")?,
+            move_timer: decoder.i32("move timer")?,
+            terminate_timer: decoder.i32("terminate timer")?,
+            terminal: decoder.bool("terminal flag")?,
+        }))
     }
 }
 

@@ -43,6 +43,7 @@ use std::fmt;
 use crate::env::{Action, Env, Step};
 use crate::error::EnvError;
 use crate::rng::Mt19937;
+use crate::snapshot::{check_same, Decoder, Encoder};
 use crate::space::{check_obs_len, check_ready, Space};
 
 /// The side of the square grid.
@@ -100,6 +101,17 @@ impl Game {
         Game::Seaquest,
         Game::SpaceInvaders,
     ];
+
+    /// The kind in this game's snapshots, e.g. `MinAtar/SpaceInvaders`.
+    fn snapshot_kind(self) -> &'static str {
+        match self {
+            Game::Asterix => "MinAtar/Asterix",
+            Game::Breakout => "MinAtar/Breakout",
+            Game::Freeway => "MinAtar/Freeway",
+            Game::Seaquest => "MinAtar/Seaquest",
+            Game::SpaceInvaders => "MinAtar/SpaceInvaders",
+        }
+    }
 
     /// The package's module name, e.g. `space_invaders`.
     pub fn module_name(self) -> &'static str {
@@ -230,6 +242,30 @@ pub(crate) trait GameLogic: Send + fmt::Debug {
     fn write_state(&self, grid: &mut Grid<'_>);
     /// The package's `difficulty_ramp()` (None for the games that do not ramp).
     fn difficulty_ramp(&self) -> Option<u32>;
+    /// Appends every field that the game's future depends on to a snapshot.
+    fn save(&self, encoder: &mut Encoder);
+    /// The game in the state that `save` wrote, with this game's settings
+    /// (ramping); built aside so that an error leaves the running game as it is.
+    fn load(&self, decoder: &mut Decoder<'_>) -> Result<Box<dyn GameLogic>, EnvError>;
+}
+
+/// Appends a 10×10 boolean map (bricks, aliens, bullets), row by row.
+pub(crate) fn save_map(encoder: &mut Encoder, map: &[[bool; GRID]; GRID]) {
+    for &cell in map.iter().flatten() {
+        encoder.bool(cell);
+    }
+}
+
+/// A map written by [`save_map`].
+pub(crate) fn load_map(
+    decoder: &mut Decoder<'_>,
+    what: &str,
+) -> Result<[[bool; GRID]; GRID], EnvError> {
+    let mut map = [[false; GRID]; GRID];
+    for cell in map.iter_mut().flatten() {
+        *cell = decoder.bool(what)?;
+    }
+    Ok(map)
 }
 
 /// Python's `list.remove(items[index])` inside a loop over `items`: removes
@@ -403,6 +439,69 @@ impl Env for MinAtar {
             text.push('\n');
         }
         Some(text)
+    }
+
+    /// The settings (checked on restore), whether the env was reset, the
+    /// previous action that sticky actions repeat, the full `RandomState`
+    /// (key and position) and every field of the game: its entities,
+    /// timers and ramping level (format `MinAtar/<Game>` version 1).
+    fn snapshot(&self) -> Option<Vec<u8>> {
+        let mut encoder = Encoder::new(self.game.snapshot_kind(), 1);
+        encoder
+            .f64(self.config.sticky_action_prob)
+            .bool(self.config.difficulty_ramping)
+            .bool(self.config.minimal_action_set)
+            .bool(self.has_state)
+            .usize(self.last_action);
+        match &self.rng {
+            Some(rng) => encoder.bool(true).mt19937(rng),
+            None => encoder.bool(false),
+        };
+        self.logic.save(&mut encoder);
+        Some(encoder.finish())
+    }
+
+    fn restore(&mut self, snapshot: &[u8]) -> Result<(), EnvError> {
+        let mut decoder = Decoder::new(snapshot, self.game.snapshot_kind(), 1)?;
+        let config = self.config;
+        let sticky = decoder.f64("sticky action probability")?;
+        check_same(
+            &decoder,
+            "sticky_action_prob",
+            sticky,
+            config.sticky_action_prob,
+        )?;
+        let ramping = decoder.bool("ramping flag")?;
+        check_same(
+            &decoder,
+            "difficulty_ramping",
+            ramping,
+            config.difficulty_ramping,
+        )?;
+        let minimal = decoder.bool("action set flag")?;
+        check_same(
+            &decoder,
+            "minimal_action_set",
+            minimal,
+            config.minimal_action_set,
+        )?;
+        let has_state = decoder.bool("reset flag")?;
+        let last_action = decoder.usize("last action")?;
+        if last_action >= ACTION_NAMES.len() {
+            return Err(decoder.error(format!("last action {last_action} is not one of 0..6")));
+        }
+        let rng = if decoder.bool("generator flag")? {
+            Some(decoder.mt19937()?)
+        } else {
+            None
+        };
+        let logic = self.logic.load(&mut decoder)?;
+        decoder.finish()?;
+        self.has_state = has_state;
+        self.last_action = last_action;
+        self.rng = rng;
+        self.logic = logic;
+        Ok(())
     }
 }
 

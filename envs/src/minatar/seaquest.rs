@@ -25,8 +25,10 @@
 //! −1 after surfacing with six divers (`diver_count = 0` then `-= 1`): the
 //! next surfacing is then free and the gauge shows no diver.
 
+use crate::error::EnvError;
 use crate::minatar::{remove_first_equal, GameLogic, Grid, Move};
 use crate::rng::Mt19937;
+use crate::snapshot::{Decoder, Encoder};
 
 const MAX_OXYGEN: i32 = 200;
 const INIT_SPAWN_SPEED: i32 = 20;
@@ -419,6 +421,105 @@ impl GameLogic for Seaquest {
 
     fn difficulty_ramp(&self) -> Option<u32> {
         Some(self.ramp_index)
+    }
+
+    fn save(&self, encoder: &mut Encoder) {
+        encoder
+            .i32(self.oxygen)
+            .i32(self.diver_count)
+            .i32(self.sub_x)
+            .i32(self.sub_y)
+            .bool(self.sub_or);
+        for bullets in [&self.f_bullets, &self.e_bullets] {
+            encoder.usize(bullets.len());
+            for bullet in bullets {
+                encoder.i32(bullet.x).i32(bullet.y).bool(bullet.right);
+            }
+        }
+        for swimmers in [&self.e_fish, &self.e_subs, &self.divers] {
+            encoder.usize(swimmers.len());
+            for swimmer in swimmers {
+                encoder
+                    .i32(swimmer.x)
+                    .i32(swimmer.y)
+                    .bool(swimmer.right)
+                    .i32(swimmer.move_timer);
+                match swimmer.shot_timer {
+                    Some(timer) => encoder.bool(true).i32(timer),
+                    None => encoder.bool(false),
+                };
+            }
+        }
+        encoder
+            .i32(self.e_spawn_speed)
+            .i32(self.e_spawn_timer)
+            .i32(self.d_spawn_timer)
+            .i32(self.move_speed)
+            .u32(self.ramp_index)
+            .i32(self.shot_timer)
+            .bool(self.surface)
+            .bool(self.terminal);
+    }
+
+    fn load(&self, decoder: &mut Decoder<'_>) -> Result<Box<dyn GameLogic>, EnvError> {
+        let oxygen = decoder.i32("oxygen")?;
+        let diver_count = decoder.i32("diver count")?;
+        let sub_x = decoder.i32_in(0, 9, "sub column")?;
+        let sub_y = decoder.i32_in(0, 9, "sub row")?;
+        let sub_or = decoder.bool("sub orientation")?;
+        let bullets = |decoder: &mut Decoder<'_>, what: &str| {
+            let len = decoder.count(9, what)?;
+            (0..len)
+                .map(|_| {
+                    Ok(Bullet {
+                        x: decoder.i32_in(0, 9, what)?,
+                        y: decoder.i32_in(0, 9, what)?,
+                        right: decoder.bool(what)?,
+                    })
+                })
+                .collect::<Result<Vec<_>, EnvError>>()
+        };
+        let f_bullets = bullets(decoder, "friendly bullets")?;
+        let e_bullets = bullets(decoder, "enemy bullets")?;
+        let swimmers = |decoder: &mut Decoder<'_>, what: &str| {
+            let len = decoder.count(14, what)?;
+            (0..len)
+                .map(|_| {
+                    Ok(Swimmer {
+                        x: decoder.i32_in(0, 9, what)?,
+                        y: decoder.i32_in(0, 9, what)?,
+                        right: decoder.bool(what)?,
+                        move_timer: decoder.i32(what)?,
+                        shot_timer: if decoder.bool(what)? {
+                            Some(decoder.i32(what)?)
+                        } else {
+                            None
+                        },
+                    })
+                })
+                .collect::<Result<Vec<_>, EnvError>>()
+        };
+        Ok(Box::new(Seaquest {
+            ramping: self.ramping,
+            oxygen,
+            diver_count,
+            sub_x,
+            sub_y,
+            sub_or,
+            f_bullets,
+            e_bullets,
+            e_fish: swimmers(decoder, "fish")?,
+            e_subs: swimmers(decoder, "enemy subs")?,
+            divers: swimmers(decoder, "divers")?,
+            e_spawn_speed: decoder.i32("enemy spawn speed")?,
+            e_spawn_timer: decoder.i32("enemy spawn timer")?,
+            d_spawn_timer: decoder.i32("diver spawn timer")?,
+            move_speed: decoder.i32("move speed")?,
+            ramp_index: decoder.u32("ramp index")?,
+            shot_timer: decoder.i32("shot timer")?,
+            surface: decoder.bool("surface flag")?,
+            terminal: decoder.bool("terminal flag")?,
+        }))
     }
 }
 

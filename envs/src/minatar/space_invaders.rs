@@ -15,8 +15,10 @@
 //! of the block's direction), friendly_bullet, enemy_bullet. The only
 //! randomness is in the sticky actions.
 
-use crate::minatar::{GameLogic, Grid, Move};
+use crate::error::EnvError;
+use crate::minatar::{load_map, save_map, GameLogic, Grid, Move};
 use crate::rng::Mt19937;
+use crate::snapshot::{Decoder, Encoder};
 
 const SHOT_COOL_DOWN: i32 = 5;
 const ENEMY_MOVE_INTERVAL: i32 = 12;
@@ -206,6 +208,46 @@ impl GameLogic for SpaceInvaders {
 
     fn difficulty_ramp(&self) -> Option<u32> {
         Some(self.ramp_index)
+    }
+
+    fn save(&self, encoder: &mut Encoder) {
+        encoder.i32(self.pos);
+        save_map(encoder, &self.f_bullets);
+        save_map(encoder, &self.e_bullets);
+        save_map(encoder, &self.aliens);
+        encoder
+            .i32(self.alien_dir)
+            .i32(self.enemy_move_interval)
+            .i32(self.alien_move_timer)
+            .i32(self.alien_shot_timer)
+            .u32(self.ramp_index)
+            .i32(self.shot_timer)
+            .bool(self.terminal);
+    }
+
+    fn load(&self, decoder: &mut Decoder<'_>) -> Result<Box<dyn GameLogic>, EnvError> {
+        let pos = decoder.i32_in(0, 9, "cannon column")?;
+        let f_bullets = load_map(decoder, "friendly bullets")?;
+        let e_bullets = load_map(decoder, "enemy bullets")?;
+        let aliens = load_map(decoder, "aliens")?;
+        let alien_dir = decoder.i32_in(-1, 1, "alien direction")?;
+        if alien_dir == 0 {
+            return Err(decoder.error("alien direction is 0, not -1 or +1"));
+        }
+        Ok(Box::new(SpaceInvaders {
+            ramping: self.ramping,
+            pos,
+            f_bullets,
+            e_bullets,
+            aliens,
+            alien_dir,
+            enemy_move_interval: decoder.i32("enemy move interval")?,
+            alien_move_timer: decoder.i32("alien move timer")?,
+            alien_shot_timer: decoder.i32("alien shot timer")?,
+            ramp_index: decoder.u32("ramp index")?,
+            shot_timer: decoder.i32("shot timer")?,
+            terminal: decoder.bool("terminal flag")?,
+        }))
     }
 }
 

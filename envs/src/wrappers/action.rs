@@ -10,6 +10,7 @@
 
 use crate::env::{Action, Env, Step};
 use crate::error::EnvError;
+use crate::snapshot::{Decoder, Encoder};
 use crate::space::Space;
 use crate::wrappers::{forward_observations, forward_state_and_render, inner_accessors};
 
@@ -88,6 +89,18 @@ impl<E: Env> Env for ClipAction<E> {
     }
 
     forward_state_and_render!();
+
+    /// The inner env's snapshot behind a `ClipAction` tag (version 1): the
+    /// wrapper itself holds no state.
+    fn snapshot(&self) -> Option<Vec<u8>> {
+        let inner = self.env.snapshot()?;
+        Some(Encoder::new("ClipAction", 1).finish_with(&inner))
+    }
+
+    fn restore(&mut self, snapshot: &[u8]) -> Result<(), EnvError> {
+        self.env
+            .restore(Decoder::new(snapshot, "ClipAction", 1)?.rest())
+    }
 }
 
 /// Maps actions from `[min, max]` onto the wrapped env's bounds.
@@ -198,6 +211,18 @@ impl<E: Env> Env for RescaleAction<E> {
     }
 
     forward_state_and_render!();
+
+    /// The inner env's snapshot behind a `RescaleAction` tag (version 1):
+    /// the wrapper itself holds no state.
+    fn snapshot(&self) -> Option<Vec<u8>> {
+        let inner = self.env.snapshot()?;
+        Some(Encoder::new("RescaleAction", 1).finish_with(&inner))
+    }
+
+    fn restore(&mut self, snapshot: &[u8]) -> Result<(), EnvError> {
+        self.env
+            .restore(Decoder::new(snapshot, "RescaleAction", 1)?.rest())
+    }
 }
 
 #[cfg(test)]

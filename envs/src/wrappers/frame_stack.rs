@@ -11,6 +11,7 @@
 
 use crate::env::{Action, Env, Step};
 use crate::error::EnvError;
+use crate::snapshot::{check_same, Decoder, Encoder};
 use crate::space::{check_obs_len, Space};
 use crate::wrappers::{forward_state_and_render, inner_accessors};
 
@@ -141,6 +142,41 @@ impl<E: Env> Env for FrameStack<E> {
     }
 
     forward_state_and_render!();
+
+    /// The stack size, frame length and padding (checked on restore), the
+    /// stacked frames and whether there are any yet, then the inner env's
+    /// snapshot (format `FrameStack` version 1).
+    fn snapshot(&self) -> Option<Vec<u8>> {
+        let inner = self.env.snapshot()?;
+        let mut encoder = Encoder::new("FrameStack", 1);
+        encoder
+            .usize(self.stack_size)
+            .usize(self.frame_dim)
+            .bool(self.padding == FramePadding::Zero)
+            .f32s(&self.frames)
+            .bool(self.has_frames);
+        Some(encoder.finish_with(&inner))
+    }
+
+    fn restore(&mut self, snapshot: &[u8]) -> Result<(), EnvError> {
+        let mut decoder = Decoder::new(snapshot, "FrameStack", 1)?;
+        let stack_size = decoder.usize("stack size")?;
+        check_same(&decoder, "stack_size", stack_size, self.stack_size)?;
+        let frame_dim = decoder.usize("frame length")?;
+        check_same(&decoder, "frame length", frame_dim, self.frame_dim)?;
+        let padding = if decoder.bool("padding")? {
+            FramePadding::Zero
+        } else {
+            FramePadding::Reset
+        };
+        check_same(&decoder, "padding", padding, self.padding)?;
+        let frames = decoder.f32s(Some(self.frames.len()), "frames")?;
+        let has_frames = decoder.bool("frames flag")?;
+        self.env.restore(decoder.rest())?;
+        self.frames = frames;
+        self.has_frames = has_frames;
+        Ok(())
+    }
 }
 
 #[cfg(test)]

@@ -4,7 +4,9 @@
 //! `Env` itself, so they stack like Gymnasium's:
 //! `NormalizeReward::new(NormalizeObservation::new(make("Pendulum-v1")?), 0.99)`.
 //! A wrapper forwards `state`/`set_state`/`render` to the env it wraps and
-//! gives it back with `into_inner`.
+//! gives it back with `into_inner`. Its [`snapshot`](crate::Env::snapshot)
+//! is its own fields (running statistics, counters, stacked frames)
+//! followed by the wrapped env's snapshot, and None when that one is None.
 //!
 //! | wrapper | Gymnasium | what it does |
 //! |---|---|---|

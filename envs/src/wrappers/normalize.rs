@@ -16,6 +16,7 @@
 
 use crate::env::{Action, Env, Step};
 use crate::error::EnvError;
+use crate::snapshot::{check_same, Decoder, Encoder};
 use crate::space::Space;
 use crate::wrappers::{
     forward_observations, forward_state_and_render, inner_accessors, RunningMeanStd,
@@ -120,6 +121,43 @@ impl<E: Env> Env for NormalizeObservation<E> {
     }
 
     forward_state_and_render!();
+
+    /// The running statistics, whether they update, the clip (checked on
+    /// restore), then the inner env's snapshot (format
+    /// `NormalizeObservation` version 1).
+    fn snapshot(&self) -> Option<Vec<u8>> {
+        let inner = self.env.snapshot()?;
+        let mut encoder = Encoder::new("NormalizeObservation", 1);
+        encoder
+            .f32s(self.stats.mean())
+            .f32s(self.stats.var())
+            .f64(self.stats.count())
+            .bool(self.update_running_mean);
+        match self.clip {
+            Some(clip) => encoder.bool(true).f32(clip),
+            None => encoder.bool(false),
+        };
+        Some(encoder.finish_with(&inner))
+    }
+
+    fn restore(&mut self, snapshot: &[u8]) -> Result<(), EnvError> {
+        let mut decoder = Decoder::new(snapshot, "NormalizeObservation", 1)?;
+        let dim = self.stats.mean().len();
+        let mean = decoder.f32s(Some(dim), "running mean")?;
+        let var = decoder.f32s(Some(dim), "running variance")?;
+        let count = decoder.f64("running count")?;
+        let update_running_mean = decoder.bool("update flag")?;
+        let clip = if decoder.bool("clip flag")? {
+            Some(decoder.f32("clip")?)
+        } else {
+            None
+        };
+        check_same(&decoder, "clip", clip, self.clip)?;
+        self.env.restore(decoder.rest())?;
+        self.stats = RunningMeanStd::from_parts(mean, var, count);
+        self.update_running_mean = update_running_mean;
+        Ok(())
+    }
 }
 
 /// Scales rewards by the running standard deviation of the discounted return.
@@ -197,6 +235,48 @@ impl<E: Env> Env for NormalizeReward<E> {
     }
 
     forward_state_and_render!();
+
+    /// The running statistics, the discounted return, whether the
+    /// statistics update, γ and the clip (both checked on restore), then
+    /// the inner env's snapshot (format `NormalizeReward` version 1).
+    fn snapshot(&self) -> Option<Vec<u8>> {
+        let inner = self.env.snapshot()?;
+        let mut encoder = Encoder::new("NormalizeReward", 1);
+        encoder
+            .f64(self.stats.mean()[0])
+            .f64(self.stats.var()[0])
+            .f64(self.stats.count())
+            .f64(self.discounted_return)
+            .bool(self.update_running_mean)
+            .f64(self.gamma);
+        match self.clip {
+            Some(clip) => encoder.bool(true).f64(clip),
+            None => encoder.bool(false),
+        };
+        Some(encoder.finish_with(&inner))
+    }
+
+    fn restore(&mut self, snapshot: &[u8]) -> Result<(), EnvError> {
+        let mut decoder = Decoder::new(snapshot, "NormalizeReward", 1)?;
+        let mean = decoder.f64("running mean")?;
+        let var = decoder.f64("running variance")?;
+        let count = decoder.f64("running count")?;
+        let discounted_return = decoder.f64("discounted return")?;
+        let update_running_mean = decoder.bool("update flag")?;
+        let gamma = decoder.f64("gamma")?;
+        check_same(&decoder, "gamma", gamma, self.gamma)?;
+        let clip = if decoder.bool("clip flag")? {
+            Some(decoder.f64("clip")?)
+        } else {
+            None
+        };
+        check_same(&decoder, "clip", clip, self.clip)?;
+        self.env.restore(decoder.rest())?;
+        self.stats = RunningMeanStd::from_parts(vec![mean], vec![var], count);
+        self.discounted_return = discounted_return;
+        self.update_running_mean = update_running_mean;
+        Ok(())
+    }
 }
 
 #[cfg(test)]

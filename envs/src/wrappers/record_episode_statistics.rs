@@ -7,10 +7,11 @@
 //! `buffer_length` (default 100) returns, lengths and times.
 
 use std::collections::VecDeque;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use crate::env::{Action, Env, Step};
 use crate::error::EnvError;
+use crate::snapshot::{check_same, Decoder, Encoder};
 use crate::space::Space;
 use crate::wrappers::{forward_state_and_render, inner_accessors};
 
@@ -128,6 +129,82 @@ impl<E: Env> Env for RecordEpisodeStatistics<E> {
     }
 
     forward_state_and_render!();
+
+    /// The running episode's return and length and the seconds since it
+    /// started, the episode count, the record of the last finished episode
+    /// and the history, the buffer length (checked on restore), then the
+    /// inner env's snapshot (format `RecordEpisodeStatistics` version 1).
+    /// Wall times are the one thing a restore cannot make repeat: the
+    /// running episode's clock restarts from its saved age.
+    fn snapshot(&self) -> Option<Vec<u8>> {
+        let inner = self.env.snapshot()?;
+        let mut encoder = Encoder::new("RecordEpisodeStatistics", 1);
+        let record = |encoder: &mut Encoder, record: &EpisodeRecord| {
+            encoder
+                .f64(record.episode_return)
+                .usize(record.length)
+                .f64(record.wall_time_s);
+        };
+        encoder
+            .usize(self.buffer_length)
+            .f64(self.episode_return)
+            .usize(self.episode_length)
+            .f64(self.episode_start.elapsed().as_secs_f64())
+            .usize(self.episode_count);
+        match &self.finished {
+            Some(finished) => record(encoder.bool(true), finished),
+            None => {
+                encoder.bool(false);
+            }
+        }
+        encoder.usize(self.history.len());
+        self.history.iter().for_each(|r| record(&mut encoder, r));
+        Some(encoder.finish_with(&inner))
+    }
+
+    fn restore(&mut self, snapshot: &[u8]) -> Result<(), EnvError> {
+        let mut decoder = Decoder::new(snapshot, "RecordEpisodeStatistics", 1)?;
+        let buffer_length = decoder.usize("buffer length")?;
+        check_same(&decoder, "buffer_length", buffer_length, self.buffer_length)?;
+        let record = |decoder: &mut Decoder<'_>| -> Result<EpisodeRecord, EnvError> {
+            Ok(EpisodeRecord {
+                episode_return: decoder.f64("episode return")?,
+                length: decoder.usize("episode length")?,
+                wall_time_s: decoder.f64("episode wall time")?,
+            })
+        };
+        let episode_return = decoder.f64("running return")?;
+        let episode_length = decoder.usize("running length")?;
+        let age = decoder.f64("running episode age")?;
+        let episode_count = decoder.usize("episode count")?;
+        let finished = if decoder.bool("finished flag")? {
+            Some(record(&mut decoder)?)
+        } else {
+            None
+        };
+        let len = decoder.count(24, "history")?;
+        if len > buffer_length {
+            return Err(decoder.error(format!(
+                "history of {len} episodes, more than the buffer length {buffer_length}"
+            )));
+        }
+        let mut history = VecDeque::with_capacity(buffer_length);
+        for _ in 0..len {
+            history.push_back(record(&mut decoder)?);
+        }
+        self.env.restore(decoder.rest())?;
+        let now = Instant::now();
+        self.episode_start = Duration::try_from_secs_f64(age)
+            .ok()
+            .and_then(|age| now.checked_sub(age))
+            .unwrap_or(now);
+        self.episode_return = episode_return;
+        self.episode_length = episode_length;
+        self.episode_count = episode_count;
+        self.finished = finished;
+        self.history = history;
+        Ok(())
+    }
 }
 
 #[cfg(test)]

@@ -54,6 +54,13 @@ impl<T: StatFloat> RunningMeanStd<T> {
         }
     }
 
+    /// Statistics as restored from a snapshot; the lengths are the
+    /// caller's to check.
+    pub(crate) fn from_parts(mean: Vec<T>, var: Vec<T>, count: f64) -> RunningMeanStd<T> {
+        debug_assert_eq!(mean.len(), var.len());
+        RunningMeanStd { mean, var, count }
+    }
+
     /// Adds one sample.
     pub fn update(&mut self, sample: &[T]) {
         let count = T::from_f64(self.count);

@@ -7,6 +7,7 @@
 
 use crate::env::{Action, Env, Step};
 use crate::error::EnvError;
+use crate::snapshot::{check_same, Decoder, Encoder};
 use crate::space::Space;
 use crate::wrappers::{forward_state_and_render, inner_accessors};
 
@@ -71,6 +72,27 @@ impl<E: Env> Env for TimeLimit<E> {
     }
 
     forward_state_and_render!();
+
+    /// The limit (checked on restore) and the steps taken since the last
+    /// reset, then the inner env's snapshot (format `TimeLimit` version 1).
+    fn snapshot(&self) -> Option<Vec<u8>> {
+        let inner = self.env.snapshot()?;
+        let mut encoder = Encoder::new("TimeLimit", 1);
+        encoder
+            .usize(self.max_episode_steps)
+            .usize(self.elapsed_steps);
+        Some(encoder.finish_with(&inner))
+    }
+
+    fn restore(&mut self, snapshot: &[u8]) -> Result<(), EnvError> {
+        let mut decoder = Decoder::new(snapshot, "TimeLimit", 1)?;
+        let limit = decoder.usize("max_episode_steps")?;
+        check_same(&decoder, "max_episode_steps", limit, self.max_episode_steps)?;
+        let elapsed_steps = decoder.usize("elapsed steps")?;
+        self.env.restore(decoder.rest())?;
+        self.elapsed_steps = elapsed_steps;
+        Ok(())
+    }
 }
 
 #[cfg(test)]

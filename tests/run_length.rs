@@ -192,3 +192,60 @@ fn whole_rollouts_round_the_run_up_and_say_so() {
         "{out}"
     );
 }
+
+/// Every column of a CSV file but `wall_time_s`.
+fn without_wall_time(path: &Path) -> Vec<String> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let wall = header.iter().position(|h| *h == "wall_time_s");
+    text.lines()
+        .map(|l| {
+            l.split(',')
+                .enumerate()
+                .filter(|(i, _)| Some(*i) != wall)
+                .map(|(_, v)| v)
+                .collect::<Vec<_>>()
+                .join(",")
+        })
+        .collect()
+}
+
+/// `drl train --resume` continues a run exactly: stopped half way and
+/// resumed, it writes the metrics and losses of the run that never
+/// stopped (the schedules pinned to the whole run in both).
+#[test]
+fn a_resumed_run_writes_what_an_uninterrupted_one_does() {
+    let dir = scratch("exact");
+    for (algo, extra) in [
+        ("ppo", vec![]),
+        (
+            "dqn",
+            vec!["--set", "learning_starts=500", "--set", "train_freq=64"],
+        ),
+    ] {
+        let base = |out: &str, steps: &str| {
+            let mut args = vec!["train", algo, "--steps", steps, "--out", out];
+            args.extend([
+                "--set",
+                "total_timesteps=4096",
+                "--checkpoint-every",
+                "1024",
+            ]);
+            args.extend(extra.iter().copied());
+            ok(drl(&dir, &args));
+        };
+        let whole = format!("{algo}-whole");
+        let cut = format!("{algo}-cut");
+        base(&whole, "4096");
+        base(&cut, "2048");
+        let resumed = ok(drl(&dir, &["train", "--resume", &cut, "--steps", "4096"]));
+        assert!(resumed.contains("resuming"), "{resumed}");
+        for file in ["metrics.csv", "losses.csv"] {
+            assert_eq!(
+                without_wall_time(&dir.join(&cut).join(file)),
+                without_wall_time(&dir.join(&whole).join(file)),
+                "{algo}: {file}"
+            );
+        }
+    }
+}

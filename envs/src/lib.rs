@@ -53,7 +53,7 @@ pub mod minatar;
 mod numerics;
 mod registry;
 pub mod rng;
-mod snapshot;
+pub mod snapshot;
 mod space;
 pub mod vec_env;
 pub mod wrappers;

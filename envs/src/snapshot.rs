@@ -29,18 +29,18 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 }
 
 /// `BadSnapshot` with the env kind in front of the message.
-pub(crate) fn bad(kind: &str, message: impl std::fmt::Display) -> EnvError {
+pub fn bad(kind: &str, message: impl std::fmt::Display) -> EnvError {
     EnvError::BadSnapshot(format!("{kind} snapshot: {message}"))
 }
 
 /// Builds one snapshot.
-pub(crate) struct Encoder {
+pub struct Encoder {
     bytes: Vec<u8>,
 }
 
 impl Encoder {
     /// A snapshot of env `kind` in payload layout `version`.
-    pub(crate) fn new(kind: &str, version: u16) -> Encoder {
+    pub fn new(kind: &str, version: u16) -> Encoder {
         debug_assert!(kind.len() <= usize::from(u8::MAX));
         let mut bytes = Vec::with_capacity(64);
         bytes.extend_from_slice(MAGIC);
@@ -50,49 +50,58 @@ impl Encoder {
         Encoder { bytes }
     }
 
-    pub(crate) fn u8(&mut self, value: u8) -> &mut Encoder {
+    /// Appends u8 value(s), bit for bit.
+    pub fn u8(&mut self, value: u8) -> &mut Encoder {
         self.bytes.push(value);
         self
     }
 
-    pub(crate) fn bool(&mut self, value: bool) -> &mut Encoder {
+    /// Appends bool value(s), bit for bit.
+    pub fn bool(&mut self, value: bool) -> &mut Encoder {
         self.u8(u8::from(value))
     }
 
-    pub(crate) fn u32(&mut self, value: u32) -> &mut Encoder {
+    /// Appends u32 value(s), bit for bit.
+    pub fn u32(&mut self, value: u32) -> &mut Encoder {
         self.bytes.extend_from_slice(&value.to_le_bytes());
         self
     }
 
-    pub(crate) fn i32(&mut self, value: i32) -> &mut Encoder {
+    /// Appends i32 value(s), bit for bit.
+    pub fn i32(&mut self, value: i32) -> &mut Encoder {
         self.bytes.extend_from_slice(&value.to_le_bytes());
         self
     }
 
-    pub(crate) fn u64(&mut self, value: u64) -> &mut Encoder {
+    /// Appends u64 value(s), bit for bit.
+    pub fn u64(&mut self, value: u64) -> &mut Encoder {
         self.bytes.extend_from_slice(&value.to_le_bytes());
         self
     }
 
-    pub(crate) fn usize(&mut self, value: usize) -> &mut Encoder {
+    /// Appends usize value(s), bit for bit.
+    pub fn usize(&mut self, value: usize) -> &mut Encoder {
         self.u64(value as u64)
     }
 
-    pub(crate) fn u128(&mut self, value: u128) -> &mut Encoder {
+    /// Appends u128 value(s), bit for bit.
+    pub fn u128(&mut self, value: u128) -> &mut Encoder {
         self.bytes.extend_from_slice(&value.to_le_bytes());
         self
     }
 
-    pub(crate) fn f32(&mut self, value: f32) -> &mut Encoder {
+    /// Appends f32 value(s), bit for bit.
+    pub fn f32(&mut self, value: f32) -> &mut Encoder {
         self.u32(value.to_bits())
     }
 
-    pub(crate) fn f64(&mut self, value: f64) -> &mut Encoder {
+    /// Appends f64 value(s), bit for bit.
+    pub fn f64(&mut self, value: f64) -> &mut Encoder {
         self.u64(value.to_bits())
     }
 
     /// The values without a length (a fixed-size state).
-    pub(crate) fn f64_array(&mut self, values: &[f64]) -> &mut Encoder {
+    pub fn f64_array(&mut self, values: &[f64]) -> &mut Encoder {
         values.iter().for_each(|&v| {
             self.f64(v);
         });
@@ -100,7 +109,7 @@ impl Encoder {
     }
 
     /// A flag, then the value if there is one.
-    pub(crate) fn opt_u64(&mut self, value: Option<u64>) -> &mut Encoder {
+    pub fn opt_u64(&mut self, value: Option<u64>) -> &mut Encoder {
         match value {
             Some(value) => self.bool(true).u64(value),
             None => self.bool(false),
@@ -108,7 +117,7 @@ impl Encoder {
     }
 
     /// A length, then the values.
-    pub(crate) fn f32s(&mut self, values: &[f32]) -> &mut Encoder {
+    pub fn f32s(&mut self, values: &[f32]) -> &mut Encoder {
         self.usize(values.len());
         values.iter().for_each(|&v| {
             self.f32(v);
@@ -117,7 +126,7 @@ impl Encoder {
     }
 
     /// A length, then the values.
-    pub(crate) fn f64s(&mut self, values: &[f64]) -> &mut Encoder {
+    pub fn f64s(&mut self, values: &[f64]) -> &mut Encoder {
         self.usize(values.len());
         values.iter().for_each(|&v| {
             self.f64(v);
@@ -126,7 +135,7 @@ impl Encoder {
     }
 
     /// A length, then the values, one byte each.
-    pub(crate) fn bools(&mut self, values: &[bool]) -> &mut Encoder {
+    pub fn bools(&mut self, values: &[bool]) -> &mut Encoder {
         self.usize(values.len());
         values.iter().for_each(|&v| {
             self.bool(v);
@@ -135,27 +144,28 @@ impl Encoder {
     }
 
     /// A length, then the bytes (a nested snapshot, for one).
-    pub(crate) fn bytes(&mut self, bytes: &[u8]) -> &mut Encoder {
+    pub fn bytes(&mut self, bytes: &[u8]) -> &mut Encoder {
         self.usize(bytes.len());
         self.bytes.extend_from_slice(bytes);
         self
     }
 
     /// An env's generator: whether it has one, then `state` and `inc`.
-    pub(crate) fn env_rng(&mut self, rng: &EnvRng) -> &mut Encoder {
+    pub fn env_rng(&mut self, rng: &EnvRng) -> &mut Encoder {
         match rng.current() {
             Some(generator) => self.bool(true).pcg64(generator),
             None => self.bool(false),
         }
     }
 
-    pub(crate) fn pcg64(&mut self, rng: &Pcg64) -> &mut Encoder {
+    /// Appends pcg64 value(s), bit for bit.
+    pub fn pcg64(&mut self, rng: &Pcg64) -> &mut Encoder {
         let (state, inc) = rng.raw_state();
         self.u128(state).u128(inc)
     }
 
     /// `RandomState.get_state()`'s key and position.
-    pub(crate) fn mt19937(&mut self, rng: &Mt19937) -> &mut Encoder {
+    pub fn mt19937(&mut self, rng: &Mt19937) -> &mut Encoder {
         rng.key().iter().for_each(|&word| {
             self.u32(word);
         });
@@ -164,7 +174,7 @@ impl Encoder {
 
     /// The snapshot, its checksum appended; `inner`, the wrapped env's
     /// snapshot, goes between the fields and the checksum.
-    pub(crate) fn finish_with(mut self, inner: &[u8]) -> Vec<u8> {
+    pub fn finish_with(mut self, inner: &[u8]) -> Vec<u8> {
         self.bytes.extend_from_slice(inner);
         let checksum = fnv1a(&self.bytes);
         self.bytes.extend_from_slice(&checksum.to_le_bytes());
@@ -172,13 +182,13 @@ impl Encoder {
     }
 
     /// The snapshot, its checksum appended.
-    pub(crate) fn finish(self) -> Vec<u8> {
+    pub fn finish(self) -> Vec<u8> {
         self.finish_with(&[])
     }
 }
 
 /// Reads one snapshot; every read fails cleanly on running out of bytes.
-pub(crate) struct Decoder<'a> {
+pub struct Decoder<'a> {
     kind: &'static str,
     payload: &'a [u8],
 }
@@ -186,11 +196,7 @@ pub(crate) struct Decoder<'a> {
 impl<'a> Decoder<'a> {
     /// Checks the checksum, the kind and the version, and gives a decoder
     /// over the payload.
-    pub(crate) fn new(
-        bytes: &'a [u8],
-        kind: &'static str,
-        version: u16,
-    ) -> Result<Decoder<'a>, EnvError> {
+    pub fn new(bytes: &'a [u8], kind: &'static str, version: u16) -> Result<Decoder<'a>, EnvError> {
         let header = MAGIC.len() + 1;
         if bytes.len() < header + CHECKSUM_LEN || &bytes[..MAGIC.len()] != MAGIC {
             return Err(bad(
@@ -236,7 +242,7 @@ impl<'a> Decoder<'a> {
     }
 
     /// A `BadSnapshot` error naming this decoder's env kind.
-    pub(crate) fn error(&self, message: impl std::fmt::Display) -> EnvError {
+    pub fn error(&self, message: impl std::fmt::Display) -> EnvError {
         bad(self.kind, message)
     }
 
@@ -249,11 +255,13 @@ impl<'a> Decoder<'a> {
         Ok(head.try_into().expect("N bytes"))
     }
 
-    pub(crate) fn u8(&mut self, what: &str) -> Result<u8, EnvError> {
+    /// Reads the next u8 value(s); `what` names it in errors.
+    pub fn u8(&mut self, what: &str) -> Result<u8, EnvError> {
         Ok(self.take::<1>(what)?[0])
     }
 
-    pub(crate) fn bool(&mut self, what: &str) -> Result<bool, EnvError> {
+    /// Reads the next bool value(s); `what` names it in errors.
+    pub fn bool(&mut self, what: &str) -> Result<bool, EnvError> {
         match self.u8(what)? {
             0 => Ok(false),
             1 => Ok(true),
@@ -261,17 +269,19 @@ impl<'a> Decoder<'a> {
         }
     }
 
-    pub(crate) fn u32(&mut self, what: &str) -> Result<u32, EnvError> {
+    /// Reads the next u32 value(s); `what` names it in errors.
+    pub fn u32(&mut self, what: &str) -> Result<u32, EnvError> {
         Ok(u32::from_le_bytes(self.take(what)?))
     }
 
-    pub(crate) fn i32(&mut self, what: &str) -> Result<i32, EnvError> {
+    /// Reads the next i32 value(s); `what` names it in errors.
+    pub fn i32(&mut self, what: &str) -> Result<i32, EnvError> {
         Ok(i32::from_le_bytes(self.take(what)?))
     }
 
     /// An `i32` that must lie in `low..=high` (a grid coordinate, say),
     /// so that restored bytes cannot make a later step index out of bounds.
-    pub(crate) fn i32_in(&mut self, low: i32, high: i32, what: &str) -> Result<i32, EnvError> {
+    pub fn i32_in(&mut self, low: i32, high: i32, what: &str) -> Result<i32, EnvError> {
         let value = self.i32(what)?;
         if (low..=high).contains(&value) {
             Ok(value)
@@ -280,29 +290,34 @@ impl<'a> Decoder<'a> {
         }
     }
 
-    pub(crate) fn u64(&mut self, what: &str) -> Result<u64, EnvError> {
+    /// Reads the next u64 value(s); `what` names it in errors.
+    pub fn u64(&mut self, what: &str) -> Result<u64, EnvError> {
         Ok(u64::from_le_bytes(self.take(what)?))
     }
 
-    pub(crate) fn usize(&mut self, what: &str) -> Result<usize, EnvError> {
+    /// Reads the next usize value(s); `what` names it in errors.
+    pub fn usize(&mut self, what: &str) -> Result<usize, EnvError> {
         let value = self.u64(what)?;
         usize::try_from(value).map_err(|_| self.error(format!("{what} {value} exceeds usize")))
     }
 
-    pub(crate) fn u128(&mut self, what: &str) -> Result<u128, EnvError> {
+    /// Reads the next u128 value(s); `what` names it in errors.
+    pub fn u128(&mut self, what: &str) -> Result<u128, EnvError> {
         Ok(u128::from_le_bytes(self.take(what)?))
     }
 
-    pub(crate) fn f32(&mut self, what: &str) -> Result<f32, EnvError> {
+    /// Reads the next f32 value(s); `what` names it in errors.
+    pub fn f32(&mut self, what: &str) -> Result<f32, EnvError> {
         Ok(f32::from_bits(self.u32(what)?))
     }
 
-    pub(crate) fn f64(&mut self, what: &str) -> Result<f64, EnvError> {
+    /// Reads the next f64 value(s); `what` names it in errors.
+    pub fn f64(&mut self, what: &str) -> Result<f64, EnvError> {
         Ok(f64::from_bits(self.u64(what)?))
     }
 
     /// `N` values written by [`Encoder::f64_array`].
-    pub(crate) fn f64_array<const N: usize>(&mut self, what: &str) -> Result<[f64; N], EnvError> {
+    pub fn f64_array<const N: usize>(&mut self, what: &str) -> Result<[f64; N], EnvError> {
         let mut values = [0.0; N];
         for value in &mut values {
             *value = self.f64(what)?;
@@ -311,7 +326,7 @@ impl<'a> Decoder<'a> {
     }
 
     /// A value written by [`Encoder::opt_u64`].
-    pub(crate) fn opt_u64(&mut self, what: &str) -> Result<Option<u64>, EnvError> {
+    pub fn opt_u64(&mut self, what: &str) -> Result<Option<u64>, EnvError> {
         Ok(if self.bool(what)? {
             Some(self.u64(what)?)
         } else {
@@ -342,30 +357,30 @@ impl<'a> Decoder<'a> {
     }
 
     /// A sequence length written before items of `item_size` bytes each.
-    pub(crate) fn count(&mut self, item_size: usize, what: &str) -> Result<usize, EnvError> {
+    pub fn count(&mut self, item_size: usize, what: &str) -> Result<usize, EnvError> {
         self.len(None, item_size, what)
     }
 
     /// `len` values written by [`Encoder::f32s`] (None: any length).
-    pub(crate) fn f32s(&mut self, len: Option<usize>, what: &str) -> Result<Vec<f32>, EnvError> {
+    pub fn f32s(&mut self, len: Option<usize>, what: &str) -> Result<Vec<f32>, EnvError> {
         let len = self.len(len, 4, what)?;
         (0..len).map(|_| self.f32(what)).collect()
     }
 
     /// `len` values written by [`Encoder::f64s`] (None: any length).
-    pub(crate) fn f64s(&mut self, len: Option<usize>, what: &str) -> Result<Vec<f64>, EnvError> {
+    pub fn f64s(&mut self, len: Option<usize>, what: &str) -> Result<Vec<f64>, EnvError> {
         let len = self.len(len, 8, what)?;
         (0..len).map(|_| self.f64(what)).collect()
     }
 
     /// `len` values written by [`Encoder::bools`] (None: any length).
-    pub(crate) fn bools(&mut self, len: Option<usize>, what: &str) -> Result<Vec<bool>, EnvError> {
+    pub fn bools(&mut self, len: Option<usize>, what: &str) -> Result<Vec<bool>, EnvError> {
         let len = self.len(len, 1, what)?;
         (0..len).map(|_| self.bool(what)).collect()
     }
 
     /// The bytes written by [`Encoder::bytes`].
-    pub(crate) fn bytes(&mut self, what: &str) -> Result<&'a [u8], EnvError> {
+    pub fn bytes(&mut self, what: &str) -> Result<&'a [u8], EnvError> {
         let len = self.len(None, 1, what)?;
         let (head, rest) = self.payload.split_at(len);
         self.payload = rest;
@@ -373,7 +388,7 @@ impl<'a> Decoder<'a> {
     }
 
     /// An env generator written by [`Encoder::env_rng`].
-    pub(crate) fn env_rng(&mut self) -> Result<EnvRng, EnvError> {
+    pub fn env_rng(&mut self) -> Result<EnvRng, EnvError> {
         Ok(EnvRng::with_generator(if self.bool("generator flag")? {
             Some(self.pcg64()?)
         } else {
@@ -381,7 +396,8 @@ impl<'a> Decoder<'a> {
         }))
     }
 
-    pub(crate) fn pcg64(&mut self) -> Result<Pcg64, EnvError> {
+    /// Reads the next pcg64 value(s); `what` names it in errors.
+    pub fn pcg64(&mut self) -> Result<Pcg64, EnvError> {
         let state = self.u128("generator state")?;
         let inc = self.u128("generator increment")?;
         // numpy's increments are always odd (`(seq << 1) | 1`).
@@ -392,7 +408,7 @@ impl<'a> Decoder<'a> {
     }
 
     /// A generator written by [`Encoder::mt19937`].
-    pub(crate) fn mt19937(&mut self) -> Result<Mt19937, EnvError> {
+    pub fn mt19937(&mut self) -> Result<Mt19937, EnvError> {
         let mut key = [0u32; 624];
         for word in &mut key {
             *word = self.u32("MT19937 key")?;
@@ -403,12 +419,12 @@ impl<'a> Decoder<'a> {
     }
 
     /// Everything not read yet: a wrapper's inner snapshot.
-    pub(crate) fn rest(&mut self) -> &'a [u8] {
+    pub fn rest(&mut self) -> &'a [u8] {
         std::mem::take(&mut self.payload)
     }
 
     /// Fails if bytes are left over (the layout does not match this env's).
-    pub(crate) fn finish(self) -> Result<(), EnvError> {
+    pub fn finish(self) -> Result<(), EnvError> {
         if self.payload.is_empty() {
             Ok(())
         } else {
@@ -422,7 +438,7 @@ impl<'a> Decoder<'a> {
 
 /// Fails unless a configuration value stored in a snapshot equals this
 /// env's: the future of an env made with other settings is another one.
-pub(crate) fn check_same<T: PartialEq + std::fmt::Debug>(
+pub fn check_same<T: PartialEq + std::fmt::Debug>(
     decoder: &Decoder<'_>,
     what: &str,
     stored: T,

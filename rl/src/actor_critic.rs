@@ -20,8 +20,10 @@ use crate::distributions::ActionDist;
 use crate::error::{Result, RlError};
 use crate::learner::{checkpoint_parts, ActionBatch, Context, Learner, Metrics, StepBatch};
 use crate::policy::{ActorCritic, Forward, PolicyActing};
+use crate::run_state::{decode_rng, encode_rng};
 use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::Tape;
+use drl_envs::snapshot::{Decoder, Encoder};
 use drl_envs::Space;
 use drl_nn::init::Rng;
 use drl_nn::{clip_grad_norm, Adam, Bound, Optimizer};
@@ -244,5 +246,15 @@ impl Learner for ActorCriticLearner {
     fn loaded(&mut self, _ctx: &Context) {
         self.forward = None;
         self.greedy.invalidate();
+    }
+
+    /// The generator: between vector steps nothing else is pending.
+    fn save_state(&self, out: &mut Encoder) {
+        encode_rng(&self.rng, out);
+    }
+
+    fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
+        self.rng = decode_rng(input)?;
+        Ok(())
     }
 }

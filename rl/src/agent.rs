@@ -86,6 +86,12 @@ pub trait Agent {
     fn grid_policy(&self) -> Option<GridPolicy> {
         None
     }
+    /// After a load: why the run will not continue exactly as if it had
+    /// not stopped (envs that cannot be snapshot, an unsaved replay
+    /// buffer), if so.
+    fn resume_note(&self) -> Option<String> {
+        None
+    }
 }
 
 const GLOBAL_STEP_KEY: &str = "drl.global_step";

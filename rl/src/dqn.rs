@@ -47,9 +47,11 @@ use crate::learner::{
 use crate::losses::td_loss;
 pub use crate::losses::Loss;
 use crate::networks::{Network, NetworkSpec, ObsShape};
+use crate::run_state::{decode_rng, encode_rng};
 use crate::targets::{NStepTransition, NStepWindow, QTargets};
 use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::Tape;
+use drl_envs::snapshot::{Decoder, Encoder};
 use drl_envs::Space;
 use drl_nn::init::{uniform01, Rng};
 use drl_nn::{clip_grad_norm, Activation, Bound, LayerInit, Optimizer, ParamStore};
@@ -433,5 +435,35 @@ impl Learner for DqnLearner {
 
     fn loaded(&mut self, _ctx: &Context) {
         self.acting.invalidate();
+    }
+
+    fn save_state(&self, out: &mut Encoder) {
+        encode_rng(&self.rng, out);
+        out.f64(self.epsilon).usize(self.chosen.len());
+        self.chosen.iter().for_each(|&a| {
+            out.usize(a);
+        });
+        self.windows.iter().for_each(|w| w.encode(out));
+    }
+
+    fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
+        self.rng = decode_rng(input)?;
+        self.epsilon = input.f64("epsilon")?;
+        let n = input.count(8, "actions")?;
+        self.chosen = (0..n)
+            .map(|_| input.usize("action"))
+            .collect::<std::result::Result<_, _>>()?;
+        for w in &mut self.windows {
+            w.decode(input)?;
+        }
+        Ok(())
+    }
+
+    fn replay(&self) -> Option<&Replay> {
+        Some(&self.replay)
+    }
+
+    fn replay_mut(&mut self) -> Option<&mut Replay> {
+        Some(&mut self.replay)
     }
 }

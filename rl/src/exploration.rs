@@ -160,6 +160,27 @@ impl ActionNoise {
             state.fill(0.0);
         }
     }
+
+    /// The process's current value (empty for independent noise).
+    pub fn state(&self) -> &[f64] {
+        match self {
+            ActionNoise::OrnsteinUhlenbeck { state, .. } => state,
+            ActionNoise::Normal { .. } => &[],
+        }
+    }
+
+    /// Sets the process's current value; its length must be the one
+    /// [`ActionNoise::state`] gives.
+    pub fn set_state(&mut self, values: &[f64]) -> bool {
+        match self {
+            ActionNoise::OrnsteinUhlenbeck { state, .. } if state.len() == values.len() => {
+                state.copy_from_slice(values);
+                true
+            }
+            ActionNoise::Normal { .. } => values.is_empty(),
+            _ => false,
+        }
+    }
 }
 
 #[cfg(test)]

@@ -16,6 +16,7 @@
 
 use crate::agent::{GridPolicy, PolicyAction};
 use crate::error::Result;
+use drl_envs::snapshot::{Decoder, Encoder};
 use drl_envs::{Space, VecAction};
 use drl_nn::checkpoint::{Part, PartMut};
 use std::path::Path;
@@ -209,6 +210,29 @@ pub trait Learner {
     /// The parameters were replaced by a load (`ctx` holds the restored
     /// counters): drop what was derived from them.
     fn loaded(&mut self, ctx: &Context);
+
+    /// Appends the run state beside the parameters: generators, partial
+    /// rollouts, n-step windows, the episode in progress — what a resumed
+    /// run needs to continue as if it had not stopped ([`crate::run_state`]).
+    fn save_state(&self, out: &mut Encoder) {
+        let _ = out;
+    }
+
+    /// Restores what [`Learner::save_state`] wrote (after [`Learner::loaded`]).
+    fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
+        let _ = input;
+        Ok(())
+    }
+
+    /// The replay buffer, for the learners that keep one.
+    fn replay(&self) -> Option<&crate::buffers::Replay> {
+        None
+    }
+
+    /// The replay buffer, to restore into.
+    fn replay_mut(&mut self) -> Option<&mut crate::buffers::Replay> {
+        None
+    }
 
     /// Writes the checkpoint: [`Learner::parts`] and the trainer's
     /// `metadata`, in one atomic file. Learners that keep something other

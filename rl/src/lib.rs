@@ -65,6 +65,7 @@ pub mod reinforce;
 pub mod report;
 pub mod returns;
 pub mod rollout;
+pub mod run_state;
 pub mod sac;
 pub mod tabular;
 pub mod targets;

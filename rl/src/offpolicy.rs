@@ -23,12 +23,14 @@
 //! update; [`OffPolicy`] runs it as a [`Learner`].
 
 use crate::agent::PolicyAction;
-use crate::buffers::{Batch, ReplayBuffer};
+use crate::buffers::{Batch, Replay};
 use crate::config::out_of_range;
 use crate::error::{Result, RlError};
 use crate::learner::{crossed, ActionBatch, Context, Learner, Metrics, StepBatch};
+use crate::run_state::{decode_rng, encode_rng};
 use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::{Tape, Tensor, Var};
+use drl_envs::snapshot::{Decoder, Encoder};
 use drl_envs::Space;
 use drl_nn::checkpoint::{Part, PartMut};
 use drl_nn::init::{uniform01, Rng};
@@ -91,6 +93,16 @@ pub trait ContinuousLearner {
     fn parts_mut(&mut self) -> Vec<PartMut<'_, f32>>;
     /// The parameters were replaced (by a load): drop what was derived from them.
     fn parameters_changed(&mut self);
+    /// Appends the state beside the parameters (exploration noise, the
+    /// last metrics of a delayed update).
+    fn save_state(&self, out: &mut Encoder) {
+        let _ = out;
+    }
+    /// Restores what [`ContinuousLearner::save_state`] wrote.
+    fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
+        let _ = input;
+        Ok(())
+    }
 }
 
 /// The affine map from [−1, 1]ᴰ onto a box's bounds, in the arithmetic of
@@ -157,7 +169,7 @@ pub struct OffPolicy<L> {
     settings: LoopSettings,
     unit: UnitBox,
     obs_dim: usize,
-    replay: ReplayBuffer,
+    replay: Replay,
     batch: Batch,
     rng: Rng,
     /// The last actions in [−1, 1]ᴰ, `[N, D]`, as the buffer stores them.
@@ -181,7 +193,7 @@ impl<L: ContinuousLearner> OffPolicy<L> {
         let unit = UnitBox::of(learner.algo(), env_id, space)?;
         let n_metrics = learner.metric_names().len();
         Ok(OffPolicy {
-            replay: ReplayBuffer::new(settings.buffer_size, obs_dim, unit.dim()),
+            replay: Replay::new(settings.buffer_size, obs_dim, unit.dim(), None),
             // A stream apart from the one that initialised the networks.
             rng: drl_nn::init::rng(seed ^ 0x05ee_d0ff_901c),
             learner,
@@ -258,13 +270,12 @@ impl<L: ContinuousLearner> Learner for OffPolicy<L> {
     fn observe(&mut self, step: &StepBatch<'_>, _ctx: &Context) -> Result<()> {
         let (d, a) = (self.obs_dim, self.unit.dim());
         for e in 0..step.num_envs() {
-            self.replay.push(
+            self.replay.push_one(
                 &step.obs[e * d..(e + 1) * d],
                 &self.chosen[e * a..(e + 1) * a],
                 step.rewards[e] as f32,
                 &step.real_next_obs[e * d..(e + 1) * d],
-                step.terminated[e],
-                step.truncated[e],
+                (step.terminated[e], step.truncated[e]),
                 self.settings.gamma as f32,
             );
             if step.done(e) {
@@ -284,7 +295,7 @@ impl<L: ContinuousLearner> Learner for OffPolicy<L> {
         self.sums.fill(0.0);
         for _ in 0..s.gradient_steps {
             self.replay
-                .sample(s.batch_size, &mut self.rng, &mut self.batch);
+                .sample(s.batch_size, 1.0, &mut self.rng, &mut self.batch);
             self.learner
                 .update(&self.batch, &mut self.rng, &mut self.step_metrics)?;
             for (sum, v) in self.sums.iter_mut().zip(&self.step_metrics) {
@@ -314,6 +325,26 @@ impl<L: ContinuousLearner> Learner for OffPolicy<L> {
     }
     fn loaded(&mut self, _ctx: &Context) {
         self.learner.parameters_changed();
+    }
+
+    fn save_state(&self, out: &mut Encoder) {
+        encode_rng(&self.rng, out);
+        out.f32s(&self.chosen);
+        self.learner.save_state(out);
+    }
+
+    fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
+        self.rng = decode_rng(input)?;
+        self.chosen = input.f32s(None, "actions")?;
+        self.learner.load_state(input)
+    }
+
+    fn replay(&self) -> Option<&Replay> {
+        Some(&self.replay)
+    }
+
+    fn replay_mut(&mut self) -> Option<&mut Replay> {
+        Some(&mut self.replay)
     }
 }
 

@@ -27,8 +27,10 @@ use crate::error::Result;
 use crate::learner::{checkpoint_parts, ActionBatch, Context, Learner, Metrics, StepBatch};
 use crate::policy::{ActorCritic, PolicyActing};
 use crate::returns::{bootstrap_truncated, normalize, returns_to_go};
+use crate::run_state::{decode_rng, encode_rng};
 use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::Tape;
+use drl_envs::snapshot::{Decoder, Encoder};
 use drl_envs::Space;
 use drl_nn::init::Rng;
 use drl_nn::{clip_grad_norm, Adam, Bound, Optimizer};
@@ -312,5 +314,26 @@ impl Learner for ReinforceLearner {
         self.pending = 0;
         self.acting.invalidate();
         self.greedy.invalidate();
+    }
+
+    fn save_state(&self, out: &mut Encoder) {
+        encode_rng(&self.rng, out);
+        out.opt_u64(self.running_mean.map(f64::to_bits));
+        out.f32s(&self.obs)
+            .f32s(&self.actions)
+            .f32s(&self.rewards)
+            .f32s(&self.ends)
+            .usize(self.pending);
+    }
+
+    fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
+        self.rng = decode_rng(input)?;
+        self.running_mean = input.opt_u64("running mean")?.map(f64::from_bits);
+        self.obs = input.f32s(None, "observations")?;
+        self.actions = input.f32s(None, "actions")?;
+        self.rewards = input.f32s(None, "rewards")?;
+        self.ends = input.f32s(Some(self.rewards.len()), "episode ends")?;
+        self.pending = input.usize("finished episodes")?;
+        Ok(())
     }
 }

@@ -18,6 +18,9 @@ use crate::learner::{
 };
 use crate::policy::{ActorCritic, PolicyActing};
 use crate::returns::{bootstrap_truncated, gae, GaeInput};
+use crate::run_state::{decode_rng, encode_rng};
+use drl_envs::snapshot::{Decoder, Encoder};
+use drl_envs::EnvError;
 use drl_nn::init::Rng;
 use drl_nn::Optimizer;
 
@@ -275,6 +278,67 @@ impl Rollout {
     }
 }
 
+impl Rollout {
+    /// Appends the rollout in progress: its step, the episode starts and
+    /// observations it continues from, and every stored array.
+    pub fn encode(&self, out: &mut Encoder) {
+        let b = &self.buffer;
+        out.usize(self.t).f32s(&self.next_done).f32s(&self.next_obs);
+        for v in [
+            &b.obs,
+            &b.actions,
+            &b.log_probs,
+            &b.values,
+            &b.rewards,
+            &b.dones,
+        ] {
+            out.f32s(v);
+        }
+    }
+
+    /// Restores what [`Rollout::encode`] wrote into a rollout of the same
+    /// shape; nothing changes on an error.
+    pub fn decode(&mut self, input: &mut Decoder<'_>) -> std::result::Result<(), EnvError> {
+        let t = input.usize("rollout step")?;
+        if t > self.buffer.num_steps {
+            return Err(input.error(format!(
+                "step {t} of a {}-step rollout",
+                self.buffer.num_steps
+            )));
+        }
+        let next_done = input.f32s(Some(self.next_done.len()), "episode starts")?;
+        let next_obs = input.f32s(Some(self.next_obs.len()), "observations")?;
+        let b = &self.buffer;
+        let mut arrays = Vec::with_capacity(6);
+        for (len, what) in [
+            (b.obs.len(), "stored observations"),
+            (b.actions.len(), "stored actions"),
+            (b.log_probs.len(), "log-probabilities"),
+            (b.values.len(), "values"),
+            (b.rewards.len(), "rewards"),
+            (b.dones.len(), "episode starts"),
+        ] {
+            arrays.push(input.f32s(Some(len), what)?);
+        }
+        let b = &mut self.buffer;
+        for (v, a) in [
+            &mut b.obs,
+            &mut b.actions,
+            &mut b.log_probs,
+            &mut b.values,
+            &mut b.rewards,
+            &mut b.dones,
+        ]
+        .into_iter()
+        .zip(arrays)
+        {
+            *v = a;
+        }
+        (self.t, self.next_done, self.next_obs) = (t, next_done, next_obs);
+        Ok(())
+    }
+}
+
 /// The shape of an on-policy algorithm's rollouts, from its config.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RolloutSettings {
@@ -402,5 +466,16 @@ impl<U: RolloutUpdate> Learner for OnPolicy<U> {
     fn loaded(&mut self, _ctx: &Context) {
         self.rollout.restart();
         self.greedy.invalidate();
+    }
+
+    fn save_state(&self, out: &mut Encoder) {
+        encode_rng(&self.policy.rng, out);
+        self.rollout.encode(out);
+    }
+
+    fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
+        self.policy.rng = decode_rng(input)?;
+        self.rollout.decode(input)?;
+        Ok(())
     }
 }

@@ -46,6 +46,7 @@ use crate::offpolicy::{mean_of, scalar, ContinuousLearner, Critics, LoopSettings
 use crate::targets::bootstrap_targets;
 use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::{Tape, Tensor, Var};
+use drl_envs::snapshot::{Decoder, Encoder};
 use drl_nn::init::{standard_normal, Rng};
 use drl_nn::{Activation, Adam, Bound, Mlp, Optimizer, ParamStore, Sequential};
 
@@ -406,5 +407,16 @@ impl ContinuousLearner for Sac {
     fn parameters_changed(&mut self) {
         self.acting.invalidate();
         self.critic_steps = self.q_optimizer.steps();
+    }
+
+    /// The metrics of the last actor step, reported until the next one.
+    fn save_state(&self, out: &mut Encoder) {
+        out.f64s(&self.last);
+    }
+
+    fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
+        let last = input.f64s(Some(3), "last actor metrics")?;
+        self.last.copy_from_slice(&last);
+        Ok(())
     }
 }

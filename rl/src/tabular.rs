@@ -19,8 +19,10 @@ use crate::config::{config_enum, config_struct, positive, to_table, unit_interva
 use crate::error::{Result, RlError};
 use crate::exploration::{ExponentialSchedule, LinearSchedule};
 use crate::learner::{discrete_actions, ActionBatch, Context, Learner, Metrics, StepBatch};
+use crate::run_state::{decode_rng, encode_rng};
 use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::Tensor;
+use drl_envs::snapshot::{Decoder, Encoder};
 use drl_envs::Space;
 use drl_nn::checkpoint::{Part, PartMut};
 use drl_nn::init::{uniform01, Rng};
@@ -366,6 +368,22 @@ impl Learner for Tabular {
     }
     fn loaded(&mut self, _ctx: &Context) {
         self.next_action = None;
+    }
+
+    fn save_state(&self, out: &mut Encoder) {
+        encode_rng(&self.rng, out);
+        out.f64(self.epsilon)
+            .usize(self.current.0)
+            .usize(self.current.1)
+            .opt_u64(self.next_action.map(|a| a as u64));
+    }
+
+    fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
+        self.rng = decode_rng(input)?;
+        self.epsilon = input.f64("epsilon")?;
+        self.current = (input.usize("state")?, input.usize("action")?);
+        self.next_action = input.opt_u64("next action")?.map(|a| a as usize);
+        Ok(())
     }
 
     /// The table in f64, as it learns.

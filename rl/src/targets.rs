@@ -191,6 +191,45 @@ impl NStepWindow {
     }
 }
 
+impl NStepWindow {
+    /// Appends the steps waiting in the window.
+    pub fn encode(&self, out: &mut drl_envs::snapshot::Encoder) {
+        out.usize(self.rewards.len());
+        for ((o, a), &r) in self.obs.iter().zip(&self.actions).zip(&self.rewards) {
+            out.f32s(o).f32s(a).f64(r);
+        }
+    }
+
+    /// Restores what [`NStepWindow::encode`] wrote.
+    pub fn decode(
+        &mut self,
+        input: &mut drl_envs::snapshot::Decoder<'_>,
+    ) -> std::result::Result<(), drl_envs::EnvError> {
+        let pending = input.usize("pending steps")?;
+        if pending >= self.n.max(2) {
+            return Err(input.error(format!(
+                "{pending} pending steps in a {}-step window",
+                self.n
+            )));
+        }
+        let mut steps = Vec::with_capacity(pending);
+        for _ in 0..pending {
+            let o = input.f32s(Some(self.obs_dim), "observation")?;
+            let a = input.f32s(Some(self.action_dim), "action")?;
+            steps.push((o, a, input.f64("reward")?));
+        }
+        self.obs.clear();
+        self.actions.clear();
+        self.rewards.clear();
+        for (o, a, r) in steps {
+            self.obs.push_back(o);
+            self.actions.push_back(a);
+            self.rewards.push_back(r);
+        }
+        Ok(())
+    }
+}
+
 /// DQN's targets for a replayed batch, computed on an inference tape (they
 /// are constants of the update): y = r + γᵏ·(1 − terminated)·Q_θ⁻(s′, a′)
 /// with a′ = argmax Q_θ⁻ (DQN) or argmax Q_θ (Double DQN).

@@ -42,6 +42,7 @@ use crate::offpolicy::{
 use crate::targets::bootstrap_targets;
 use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::{Tape, Tensor};
+use drl_envs::snapshot::{Decoder, Encoder};
 use drl_nn::init::{standard_normal, Rng};
 use drl_nn::{Adam, Bound, Optimizer, ParamStore, Sequential};
 
@@ -363,5 +364,16 @@ impl ContinuousLearner for Td3 {
     fn parameters_changed(&mut self) {
         self.acting.invalidate();
         self.critic_steps = self.q_optimizer.steps();
+    }
+
+    fn save_state(&self, out: &mut Encoder) {
+        out.f64s(self.noise.state()).f64(self.actor_loss);
+    }
+
+    fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
+        let noise = input.f64s(Some(self.noise.state().len()), "exploration noise")?;
+        self.noise.set_state(&noise);
+        self.actor_loss = input.f64("actor loss")?;
+        Ok(())
     }
 }

@@ -14,6 +14,8 @@ use crate::agent::{self, Agent, GridPolicy, PolicyAction};
 use crate::error::{Result, RlError};
 use crate::learner::{ActionBatch, Context, Learner, Metrics, StepBatch};
 use crate::report::Reporter;
+use crate::run_state;
+use drl_envs::snapshot::{Decoder, Encoder};
 use drl_envs::wrappers::{NormalizeSettings, VecNormalize, VecNormalizeState};
 use drl_envs::{Env, EnvError, Space, VecEnv};
 use std::path::Path;
@@ -22,6 +24,10 @@ use std::sync::Arc;
 /// Env steps between two rows of update metrics (each row the mean of the
 /// updates since the last).
 pub const REPORT_EVERY: u64 = 100;
+
+/// The kinds of the run-state and replay files.
+const STATE_KIND: &str = "drl-run-state";
+const REPLAY_KIND: &str = "drl-replay";
 
 /// Env steps between progress calls.
 const PROGRESS_EVERY: u64 = 1000;
@@ -142,6 +148,10 @@ pub struct Trainer<L> {
     episodes: u64,
     started: bool,
     normalizer: Option<VecNormalize>,
+    /// The seed of the next first reset: the run's, or a stream of its own
+    /// after a resume that could not restore the envs.
+    reset_seed: u64,
+    resume_note: Option<String>,
     // Reused buffers of one vector step.
     obs: Vec<f32>,
     next_obs: Vec<f32>,
@@ -189,6 +199,8 @@ impl<L: Learner> Trainer<L> {
             episodes: 0,
             started: false,
             normalizer,
+            reset_seed: seed,
+            resume_note: None,
             obs: vec![0.0; n * obs_dim],
             next_obs: vec![0.0; n * obs_dim],
             real_next_obs: vec![0.0; n * obs_dim],
@@ -233,13 +245,52 @@ impl<L: Learner> Trainer<L> {
     }
 
     fn start(&mut self) -> Result<()> {
-        let first = self.envs.reset(Some(self.seed))?;
+        let first = self.envs.reset(Some(self.reset_seed))?;
         self.obs.copy_from_slice(first);
         if let Some(norm) = &mut self.normalizer {
             norm.reset_returns();
             norm.observations(&mut self.obs, true)?;
         }
         self.started = true;
+        Ok(())
+    }
+
+    /// The run state: whether the envs run, their snapshot, the current
+    /// observations, the reporting position, and the learner's own.
+    fn run_state(&self) -> Vec<u8> {
+        let mut out = Encoder::new(STATE_KIND, 1);
+        out.bool(self.started).u64(self.window.last_report);
+        match self.envs.snapshot().filter(|_| self.started) {
+            Some(envs) => out.bool(true).bytes(&envs),
+            None => out.bool(false),
+        };
+        out.f32s(&self.obs);
+        self.learner.save_state(&mut out);
+        out.finish()
+    }
+
+    /// Restores what [`Trainer::run_state`] wrote.
+    fn restore_run_state(&mut self, bytes: &[u8]) -> Result<()> {
+        let mut input = Decoder::new(bytes, STATE_KIND, 1)?;
+        let started = input.bool("started")?;
+        let last_report = input.u64("last report")?;
+        let envs_saved = input.bool("env snapshot")?;
+        if envs_saved {
+            self.envs.restore(input.bytes("env snapshot")?)?;
+        }
+        let obs = input.f32s(Some(self.obs.len()), "observations")?;
+        self.learner.load_state(&mut input)?;
+        input.finish()?;
+        self.window.last_report = last_report;
+        if envs_saved {
+            (self.started, self.obs) = (true, obs);
+        } else if started {
+            // Fresh episodes on a stream of their own, not the run's first.
+            self.reset_seed = self.seed.wrapping_add(self.global_step);
+            self.resume_note = Some(
+                "these envs cannot be snapshot (Box2D): they start fresh episodes".to_string(),
+            );
+        }
         Ok(())
     }
 
@@ -387,6 +438,9 @@ impl<L: Learner> Agent for Trainer<L> {
         self.source.make()
     }
 
+    /// Writes the networks, optimizers, counters and normalisation
+    /// statistics, and beside them the run state and the replay buffer
+    /// ([`crate::run_state`]).
     fn save(&self, path: &Path) -> Result<()> {
         let mut metadata = agent::counter_metadata(self.global_step, self.episodes).to_vec();
         if let Some(norm) = &self.normalizer {
@@ -395,11 +449,26 @@ impl<L: Learner> Agent for Trainer<L> {
                 agent::encode_floats(&encode_normalizer(&norm.state())),
             ));
         }
-        self.learner.save(path, &metadata)
+        let replay = self
+            .learner
+            .replay()
+            .filter(|r| r.encoded_size() <= run_state::REPLAY_SAVE_LIMIT)
+            .map(|r| {
+                let mut out = Encoder::new(REPLAY_KIND, 1);
+                r.encode(&mut out);
+                out.finish()
+            });
+        let files = run_state::write(path, &self.run_state(), replay.as_deref())?;
+        metadata.extend(files.iter().cloned());
+        self.learner.save(path, &metadata)?;
+        run_state::remove_stale(path, &files);
+        Ok(())
     }
 
-    /// Restores the learner's networks, optimizers and counters, and the
-    /// normalisation statistics; the envs start fresh episodes.
+    /// Restores what [`Agent::save`] wrote: the run continues as if it had
+    /// not stopped when the run state is there and the envs can be
+    /// snapshot; otherwise (see [`Agent::resume_note`]) the envs start
+    /// fresh episodes, or the replay buffer refills.
     fn load(&mut self, path: &Path) -> Result<()> {
         let metadata = drl_nn::checkpoint::read_metadata(path)?;
         let (global_step, episodes) = agent::read_counters(&metadata, path)?;
@@ -424,6 +493,14 @@ impl<L: Learner> Agent for Trainer<L> {
             // Checked before anything changes.
             norm.clone().set_state(state)?;
         }
+        let run_state::Sidecars { state, replay } = run_state::read(path, &metadata)?;
+        // The files' checksums, kinds and versions, before anything changes.
+        if let Some(bytes) = &state {
+            Decoder::new(bytes, STATE_KIND, 1)?;
+        }
+        if let Some(bytes) = &replay {
+            Decoder::new(bytes, REPLAY_KIND, 1)?;
+        }
         self.learner.load(path)?;
         if let (Some(norm), Some(state)) = (&mut self.normalizer, norm_state) {
             norm.set_state(&state)?;
@@ -433,7 +510,34 @@ impl<L: Learner> Agent for Trainer<L> {
         self.window.last_report = global_step;
         let ctx = self.context();
         self.learner.loaded(&ctx);
+        self.started = false;
+        self.resume_note = None;
+        match &state {
+            Some(bytes) => self.restore_run_state(bytes)?,
+            None => {
+                self.resume_note = Some(format!(
+                "{} holds no run state: the envs start fresh episodes and the generators restart",
+                path.display()
+            ))
+            }
+        }
+        match (replay, self.learner.replay_mut()) {
+            (Some(bytes), Some(buffer)) => {
+                buffer.decode(&mut Decoder::new(&bytes, REPLAY_KIND, 1)?)?
+            }
+            (None, Some(_)) if state.is_some() => {
+                self.resume_note = Some(format!(
+                    "the replay buffer was not saved (over {} MB): it refills from empty",
+                    run_state::REPLAY_SAVE_LIMIT >> 20
+                ))
+            }
+            _ => {}
+        }
         Ok(())
+    }
+
+    fn resume_note(&self) -> Option<String> {
+        self.resume_note.clone()
     }
 
     fn grid_policy(&self) -> Option<GridPolicy> {

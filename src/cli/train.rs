@@ -296,6 +296,9 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
     let checkpoint = dir.join(run_dir::CHECKPOINT);
     if resume {
         load_checkpoint(agent.as_mut(), &dir)?;
+        if let Some(note) = agent.resume_note() {
+            eprintln!("note: {note}");
+        }
         if agent.global_step() > steps {
             return Err(CliError::usage(format!(
                 "--resume: the checkpoint in {} is at step {}, past --steps {steps}; give --steps of at least {} to continue it",

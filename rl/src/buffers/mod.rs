@@ -53,12 +53,25 @@ impl Replay {
 
     /// Stores one (n-step) transition.
     pub fn push(&mut self, t: &NStepTransition) {
+        let done = (t.terminated, t.truncated);
         let (reward, discount) = (t.reward as f32, t.discount as f32);
-        let (obs, action, next) = (&t.obs[..], &t.action[..], &t.next_obs[..]);
-        let (term, trunc) = (t.terminated, t.truncated);
+        self.push_one(&t.obs, &t.action, reward, &t.next_obs, done, discount);
+    }
+
+    /// Stores one one-step transition (`done` is (terminated, truncated)).
+    pub fn push_one(
+        &mut self,
+        obs: &[f32],
+        action: &[f32],
+        reward: f32,
+        next_obs: &[f32],
+        done: (bool, bool),
+        discount: f32,
+    ) {
+        let (term, trunc) = done;
         match self {
-            Replay::Uniform(b) => b.push(obs, action, reward, next, term, trunc, discount),
-            Replay::Prioritized(b) => b.push(obs, action, reward, next, term, trunc, discount),
+            Replay::Uniform(b) => b.push(obs, action, reward, next_obs, term, trunc, discount),
+            Replay::Prioritized(b) => b.push(obs, action, reward, next_obs, term, trunc, discount),
         };
     }
 
@@ -68,6 +81,36 @@ impl Replay {
         match self {
             Replay::Uniform(b) => b.sample(batch_size, rng, batch),
             Replay::Prioritized(b) => b.sample(batch_size, beta, rng, batch),
+        }
+    }
+}
+
+impl Replay {
+    /// The bytes [`Replay::encode`] writes, about.
+    pub fn encoded_size(&self) -> usize {
+        match self {
+            Replay::Uniform(b) => b.encoded_size(),
+            Replay::Prioritized(b) => b.encoded_size(),
+        }
+    }
+
+    /// Appends the buffer: its kind, then its contents.
+    pub fn encode(&self, out: &mut drl_envs::snapshot::Encoder) {
+        match self {
+            Replay::Uniform(b) => b.encode(out.u8(0)),
+            Replay::Prioritized(b) => b.encode(out.u8(1)),
+        }
+    }
+
+    /// Restores what [`Replay::encode`] wrote into a buffer of the same kind.
+    pub fn decode(
+        &mut self,
+        input: &mut drl_envs::snapshot::Decoder<'_>,
+    ) -> Result<(), drl_envs::EnvError> {
+        match (input.u8("replay kind")?, self) {
+            (0, Replay::Uniform(b)) => b.decode(input),
+            (1, Replay::Prioritized(b)) => b.decode(input),
+            _ => Err(input.error("a replay buffer of the other kind (uniform or prioritized)")),
         }
     }
 }

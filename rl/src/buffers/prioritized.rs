@@ -137,6 +137,33 @@ impl PrioritizedReplayBuffer {
     }
 }
 
+impl PrioritizedReplayBuffer {
+    /// The bytes [`PrioritizedReplayBuffer::encode`] writes, about.
+    pub fn encoded_size(&self) -> usize {
+        self.buffer.encoded_size() + 32 * self.buffer.capacity()
+    }
+
+    /// Appends the transitions, the priorities and the largest priority.
+    pub fn encode(&self, out: &mut drl_envs::snapshot::Encoder) {
+        self.buffer.encode(out);
+        self.tree.encode(out);
+        out.f64(self.max_priority);
+    }
+
+    /// Restores what [`PrioritizedReplayBuffer::encode`] wrote.
+    pub fn decode(
+        &mut self,
+        input: &mut drl_envs::snapshot::Decoder<'_>,
+    ) -> Result<(), drl_envs::EnvError> {
+        let (mut buffer, mut tree) = (self.buffer.clone(), self.tree.clone());
+        buffer.decode(input)?;
+        tree.decode(input)?;
+        let max_priority = input.f64("largest priority")?;
+        (self.buffer, self.tree, self.max_priority) = (buffer, tree, max_priority);
+        Ok(())
+    }
+}
+
 /// β at `step` of `total`, annealed linearly from `beta_start` to 1.
 pub fn annealed_beta(beta_start: f64, step: u64, total: u64) -> f64 {
     let frac = (step as f64 / total.max(1) as f64).min(1.0);

@@ -7,6 +7,8 @@
 //! the first of the next episode), so a time-limit cut still bootstraps.
 
 use drl_autograd::Tensor;
+use drl_envs::snapshot::{Decoder, Encoder};
+use drl_envs::EnvError;
 use drl_nn::init::Rng;
 use rand::Rng as _;
 
@@ -172,6 +174,67 @@ impl ReplayBuffer {
     /// Resizes `batch` for `batch_size` samples from this buffer.
     pub(crate) fn prepare(&self, batch: &mut Batch, batch_size: usize) {
         batch.resize(batch_size, self.obs_dim, self.action_dim);
+    }
+}
+
+impl ReplayBuffer {
+    /// The bytes [`ReplayBuffer::encode`] writes, about.
+    pub fn encoded_size(&self) -> usize {
+        self.len * (4 * (2 * self.obs_dim + self.action_dim + 2) + 2)
+    }
+
+    /// Appends the stored transitions and the ring's position.
+    pub fn encode(&self, out: &mut Encoder) {
+        let (o, a, n) = (self.obs_dim, self.action_dim, self.len);
+        out.usize(self.capacity)
+            .usize(o)
+            .usize(a)
+            .usize(self.next)
+            .usize(n);
+        out.f32s(&self.obs[..n * o])
+            .f32s(&self.next_obs[..n * o])
+            .f32s(&self.actions[..n * a])
+            .f32s(&self.rewards[..n])
+            .bools(&self.terminated[..n])
+            .bools(&self.truncated[..n])
+            .f32s(&self.discounts[..n]);
+    }
+
+    /// Restores what [`ReplayBuffer::encode`] wrote into a buffer of the
+    /// same capacity and widths; nothing changes on an error.
+    pub fn decode(&mut self, input: &mut Decoder<'_>) -> Result<(), EnvError> {
+        let shape = (
+            input.usize("capacity")?,
+            input.usize("observation width")?,
+            input.usize("action width")?,
+        );
+        let (o, a) = (self.obs_dim, self.action_dim);
+        if shape != (self.capacity, o, a) {
+            return Err(input.error(format!(
+                "a replay buffer of {} × ({}, {}) transitions, not {} × ({o}, {a})",
+                shape.0, shape.1, shape.2, self.capacity
+            )));
+        }
+        let (next, n) = (input.usize("ring position")?, input.usize("length")?);
+        if n > self.capacity || next >= self.capacity {
+            return Err(input.error(format!("ring position {next} or length {n} out of range")));
+        }
+        let obs = input.f32s(Some(n * o), "observations")?;
+        let next_obs = input.f32s(Some(n * o), "next observations")?;
+        let actions = input.f32s(Some(n * a), "actions")?;
+        let rewards = input.f32s(Some(n), "rewards")?;
+        let terminated = input.bools(Some(n), "terminated flags")?;
+        let truncated = input.bools(Some(n), "truncated flags")?;
+        let discounts = input.f32s(Some(n), "discounts")?;
+        self.obs[..n * o].copy_from_slice(&obs);
+        self.next_obs[..n * o].copy_from_slice(&next_obs);
+        self.actions[..n * a].copy_from_slice(&actions);
+        self.rewards[..n].copy_from_slice(&rewards);
+        self.terminated[..n].copy_from_slice(&terminated);
+        self.truncated[..n].copy_from_slice(&truncated);
+        self.discounts[..n].copy_from_slice(&discounts);
+        (self.next, self.len) = (next, n);
+        Ok(())
     }
 }
 

@@ -1,0 +1,136 @@
+//! What a checkpoint needs besides networks and optimizers to continue a
+//! run as if it had not stopped: every generator's state, the envs'
+//! snapshots, the episode in progress, partial rollouts, n-step windows —
+//! the *run state* — and the replay buffer.
+//!
+//! Both are written in the byte format of [`drl_envs::snapshot`] (tagged,
+//! versioned, checksummed) to files of their own beside the checkpoint,
+//! each named after its checksum (`checkpoint.safetensors.state-<hex>`,
+//! `….replay-<hex>`). The checkpoint's header names the files it goes
+//! with, and it is written last (atomically, as they are), so a crash
+//! between the writes leaves the previous checkpoint with the files it
+//! names; files no checkpoint names are removed after a save. On load a
+//! named file that is missing, damaged or of another run is refused.
+//!
+//! A replay buffer larger than [`REPLAY_SAVE_LIMIT`] bytes is not written:
+//! such a run resumes with an empty buffer (and says so).
+
+use crate::error::{Result, RlError};
+use drl_envs::snapshot::{Decoder, Encoder};
+use drl_envs::EnvError;
+use drl_nn::init::Rng;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// The largest replay buffer written beside a checkpoint, in bytes.
+pub const REPLAY_SAVE_LIMIT: usize = 512 << 20;
+
+/// The header entry naming the run-state file.
+const STATE_KEY: &str = "drl.run_state";
+/// The header entry naming the replay file.
+const REPLAY_KEY: &str = "drl.replay";
+
+/// Appends a PCG-64 generator's whole state.
+pub fn encode_rng(rng: &Rng, out: &mut Encoder) {
+    // rand_pcg keeps its state private; serde is its one door to it.
+    let bytes = serde_json::to_vec(rng).unwrap_or_default();
+    out.bytes(&bytes);
+}
+
+/// Reads what [`encode_rng`] wrote.
+pub fn decode_rng(input: &mut Decoder<'_>) -> std::result::Result<Rng, EnvError> {
+    let bytes = input.bytes("generator")?;
+    serde_json::from_slice(bytes)
+        .map_err(|e| input.error(format!("generator state does not parse: {e}")))
+}
+
+/// The file beside `checkpoint` for one part, named by its checksum.
+fn sidecar(checkpoint: &Path, part: &str, bytes: &[u8]) -> PathBuf {
+    let checksum = bytes[bytes.len().saturating_sub(8)..]
+        .iter()
+        .rev()
+        .fold(String::new(), |s, b| s + &format!("{b:02x}"));
+    let mut name = checkpoint.file_name().unwrap_or_default().to_os_string();
+    name.push(format!(".{part}-{checksum}"));
+    checkpoint.with_file_name(name)
+}
+
+/// Writes the run state (and the replay buffer, when given) beside
+/// `checkpoint`; returns the header entries that name them.
+pub fn write(
+    checkpoint: &Path,
+    state: &[u8],
+    replay: Option<&[u8]>,
+) -> Result<Vec<(&'static str, String)>> {
+    let mut entries = Vec::new();
+    for (key, part, bytes) in [
+        ("state", STATE_KEY, Some(state)),
+        ("replay", REPLAY_KEY, replay),
+    ] {
+        if let Some(bytes) = bytes {
+            let path = sidecar(checkpoint, key, bytes);
+            drl_nn::checkpoint::write_atomic(&path, bytes)?;
+            let name = path.file_name().unwrap_or_default().to_string_lossy();
+            entries.push((part, name.into_owned()));
+        }
+    }
+    Ok(entries)
+}
+
+/// Removes the files beside `checkpoint` that its header does not name
+/// (those of earlier saves). Failing to is harmless, so it is not an error.
+pub fn remove_stale(checkpoint: &Path, entries: &[(&'static str, String)]) {
+    let (Some(dir), Some(stem)) = (checkpoint.parent(), checkpoint.file_name()) else {
+        return;
+    };
+    let dir = if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
+    };
+    let stem = stem.to_string_lossy();
+    let Ok(listing) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for entry in listing.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let ours = [".state-", ".replay-"]
+            .iter()
+            .any(|part| name.starts_with(&format!("{stem}{part}")));
+        if ours && !entries.iter().any(|(_, kept)| *kept == name) {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+}
+
+/// The bytes of the files beside a checkpoint (`None` where its header
+/// names none, as for checkpoints written without them).
+#[derive(Debug, Default)]
+pub struct Sidecars {
+    /// The run state.
+    pub state: Option<Vec<u8>>,
+    /// The replay buffer.
+    pub replay: Option<Vec<u8>>,
+}
+
+/// The run state and replay files `metadata` names beside `checkpoint`.
+pub fn read(checkpoint: &Path, metadata: &HashMap<String, String>) -> Result<Sidecars> {
+    let read_one = |key: &str| -> Result<Option<Vec<u8>>> {
+        let Some(name) = metadata.get(key) else {
+            return Ok(None);
+        };
+        let path = checkpoint.with_file_name(name);
+        std::fs::read(&path).map(Some).map_err(|e| RlError::Config {
+            key: key.to_string(),
+            message: format!(
+                "the checkpoint {} goes with {}, which cannot be read: {e}",
+                checkpoint.display(),
+                path.display()
+            ),
+        })
+    };
+    Ok(Sidecars {
+        state: read_one(STATE_KEY)?,
+        replay: read_one(REPLAY_KEY)?,
+    })
+}

@@ -1,0 +1,197 @@
+//! Resuming exactly: for every algorithm, a run to N steps and a run to
+//! N/2 that is saved, loaded into a fresh agent and continued to N give
+//! the same episodes, the same update metrics and the same final policy,
+//! number for number (networks, targets, optimizers, generators, env
+//! snapshots, partial windows and the replay buffer all travel in the
+//! checkpoint and the files beside it).
+
+use drl_rl::Reporter;
+use std::path::PathBuf;
+
+/// Everything a run reports.
+#[derive(Default, Debug, PartialEq)]
+struct Log {
+    episodes: Vec<(u64, f64, usize)>,
+    updates: Vec<(u64, Vec<(&'static str, f64)>)>,
+}
+
+impl Reporter for Log {
+    fn episode(&mut self, step: u64, episode_return: f64, length: usize) {
+        self.episodes.push((step, episode_return, length));
+    }
+    fn update(&mut self, step: u64, metrics: &[(&'static str, f64)]) {
+        self.updates.push((step, metrics.to_vec()));
+    }
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("drl-resume-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// (algorithm, env, steps N, overrides).
+type Case = (&'static str, &'static str, u64, Vec<(String, String)>);
+
+/// Small budgets that still run several updates on each side of the cut.
+fn cases() -> Vec<Case> {
+    let set = |pairs: &[(&str, &str)]| -> Vec<(String, String)> {
+        pairs
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect()
+    };
+    vec![
+        ("q-learning", "GridWorld-5x5", 2_000, vec![]),
+        ("sarsa", "GridWorld-5x5", 2_000, vec![]),
+        (
+            "dqn",
+            "CartPole-v1",
+            3_000,
+            set(&[
+                ("learning_starts", "500"),
+                ("train_freq", "50"),
+                ("gradient_steps", "2"),
+                ("n_step", "3"),
+                ("prioritized_replay", "true"),
+                ("net_arch", "[32]"),
+            ]),
+        ),
+        ("reinforce", "CartPole-v1", 3_000, vec![]),
+        ("actor-critic", "CartPole-v1", 2_000, vec![]),
+        ("a2c", "CartPole-v1", 3_200, vec![]),
+        ("ppo", "CartPole-v1", 4_096, vec![]),
+        (
+            "ppo",
+            "Pendulum-v1",
+            4_096,
+            set(&[("normalize_obs", "true"), ("normalize_reward", "true")]),
+        ),
+        (
+            "ddpg",
+            "MountainCarContinuous-v0",
+            1_200,
+            set(&[("learning_starts", "300"), ("net_arch", "[32]")]),
+        ),
+        (
+            "td3",
+            "Pendulum-v1",
+            1_200,
+            set(&[("learning_starts", "300"), ("net_arch", "[32]")]),
+        ),
+        (
+            "sac",
+            "Pendulum-v1",
+            1_200,
+            set(&[("learning_starts", "300"), ("net_arch", "[32]")]),
+        ),
+    ]
+}
+
+#[test]
+fn a_resumed_run_continues_as_if_it_had_not_stopped() {
+    let dir = scratch("all");
+    let probe = |env: &str| -> Vec<f32> {
+        match env {
+            "GridWorld-5x5" => {
+                let mut v = vec![0.0; 25];
+                v[7] = 1.0;
+                v
+            }
+            "CartPole-v1" => vec![0.02, -0.1, 0.03, 0.2],
+            "MountainCarContinuous-v0" => vec![-0.5, 0.01],
+            _ => vec![0.6, -0.8, 0.5],
+        }
+    };
+    for (name, env, steps, set) in cases() {
+        let spec = drl_rl::algo(name).unwrap();
+        let make = || {
+            let mut agent = spec.make(env, 3, &set).unwrap();
+            agent.set_run_length(steps);
+            agent
+        };
+        // Uninterrupted (but trained in the same two calls).
+        let mut whole = make();
+        let mut whole_log = Log::default();
+        whole.train(steps / 2, &mut whole_log).unwrap();
+        whole.train(steps, &mut whole_log).unwrap();
+
+        // Stopped at N/2, saved, loaded into a fresh agent, continued.
+        let mut first = make();
+        let mut log = Log::default();
+        first.train(steps / 2, &mut log).unwrap();
+        let path = dir.join(format!("{name}-{}.safetensors", env.replace('/', "-")));
+        first.save(&path).unwrap();
+        drop(first);
+        let mut resumed = make();
+        resumed.load(&path).unwrap();
+        assert_eq!(resumed.resume_note(), None, "{name} on {env}");
+        resumed.train(steps, &mut log).unwrap();
+
+        assert_eq!(
+            log.episodes, whole_log.episodes,
+            "{name} on {env}: episodes"
+        );
+        assert_eq!(log.updates, whole_log.updates, "{name} on {env}: updates");
+        assert!(!log.updates.is_empty(), "{name} on {env}: no update ran");
+        let obs = probe(env);
+        assert_eq!(
+            resumed.act(&obs).unwrap(),
+            whole.act(&obs).unwrap(),
+            "{name} on {env}: final policy"
+        );
+        assert_eq!(resumed.global_step(), whole.global_step());
+        assert_eq!(resumed.episodes(), whole.episodes());
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The files beside a checkpoint are named by their checksums; a save
+/// removes those of earlier saves, and a damaged one is refused without
+/// changing the agent.
+#[test]
+fn run_state_files_are_kept_in_step_with_their_checkpoint() {
+    let dir = scratch("files");
+    let spec = drl_rl::algo("dqn").unwrap();
+    let set = vec![("learning_starts".to_string(), "100".to_string())];
+    let mut agent = spec.make("CartPole-v1", 1, &set).unwrap();
+    let path = dir.join("checkpoint.safetensors");
+    for until in [300, 600] {
+        agent.train(until, &mut drl_rl::Silent).unwrap();
+        agent.save(&path).unwrap();
+    }
+    let beside: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n != "checkpoint.safetensors")
+        .collect();
+    assert_eq!(
+        beside.len(),
+        2,
+        "one run state and one replay file: {beside:?}"
+    );
+    assert!(beside
+        .iter()
+        .any(|n| n.starts_with("checkpoint.safetensors.state-")));
+    assert!(beside
+        .iter()
+        .any(|n| n.starts_with("checkpoint.safetensors.replay-")));
+
+    // Damage the run state: the load is refused and the agent untouched.
+    let state = dir.join(beside.iter().find(|n| n.contains(".state-")).unwrap());
+    let mut bytes = std::fs::read(&state).unwrap();
+    let last = bytes.len() / 2;
+    bytes[last] ^= 0xff;
+    std::fs::write(&state, bytes).unwrap();
+    let mut fresh = spec.make("CartPole-v1", 1, &set).unwrap();
+    let before = fresh.act(&[0.0, 0.1, 0.0, -0.1]).unwrap();
+    let err = fresh.load(&path).unwrap_err().to_string();
+    assert!(err.contains("checksum"), "{err}");
+    assert_eq!(fresh.global_step(), 0);
+    assert_eq!(fresh.act(&[0.0, 0.1, 0.0, -0.1]).unwrap(), before);
+
+    // A missing one is refused too.
+    std::fs::remove_file(&state).unwrap();
+    assert!(fresh.load(&path).is_err());
+    std::fs::remove_dir_all(&dir).ok();
+}

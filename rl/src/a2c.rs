@@ -23,9 +23,10 @@ use crate::config::{
 };
 use crate::error::{Result, RlError};
 use crate::learner::{Context, Metrics, Normalization};
+use crate::on_policy::{OnPolicy, PolicyLearner, RolloutSettings, RolloutUpdate};
 use crate::policy::ActorCritic;
 use crate::returns::normalize;
-use crate::rollout::{OnPolicy, PolicyLearner, RolloutBuffer, RolloutSettings, RolloutUpdate};
+use crate::rollout::RolloutBuffer;
 use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::Tape;
 use drl_nn::{clip_grad_norm, Bound};

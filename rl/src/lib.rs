@@ -27,7 +27,12 @@
 //!   [`acting`] (the one inference cache).
 //!
 //! Randomness comes only from explicitly seeded PCG-64 generators, so a seed
-//! means the same run across releases and thread counts.
+//! means the same run across releases and thread counts; a checkpoint
+//! carries every generator, the envs' snapshots and the replay buffer
+//! ([`run_state`]), so a resumed run continues as if it had not stopped.
+//!
+//! The repository's `examples/custom_env.rs` trains PPO and SAC on an env
+//! defined in the example, evaluates them, saves them and loads them back.
 //!
 //! ```
 //! use drl_rl::ppo::{Ppo, PpoConfig};
@@ -51,12 +56,14 @@ pub mod config;
 pub mod ddpg;
 pub mod distributions;
 pub mod dqn;
+pub mod env_source;
 mod error;
 pub mod exploration;
 pub mod learner;
 pub mod losses;
 pub mod networks;
 pub mod offpolicy;
+pub mod on_policy;
 pub mod policy;
 pub mod ppo;
 pub mod presets;

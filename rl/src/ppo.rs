@@ -45,11 +45,10 @@ use crate::config::{
 use crate::error::{Result, RlError};
 use crate::learner::{Context, Metrics, Normalization};
 pub use crate::losses::{ppo_loss, PpoBatch, PpoLoss, PpoLossConfig};
+use crate::on_policy::{OnPolicy, PolicyLearner, RolloutSettings, RolloutUpdate};
 use crate::policy::ActorCritic;
 use crate::returns::explained_variance;
-use crate::rollout::{
-    permutation, Minibatch, OnPolicy, PolicyLearner, RolloutBuffer, RolloutSettings, RolloutUpdate,
-};
+use crate::rollout::{permutation, Minibatch, RolloutBuffer};
 use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::{Tape, Var};
 use drl_nn::{clip_grad_norm, Adam, Bound};

@@ -49,3 +49,41 @@ impl Reporter for EpisodeLog {
         self.episodes.push((global_step, episode_return, length));
     }
 }
+
+/// Sums of each metric since the last report: the trainer reports their
+/// means every [`crate::trainer::REPORT_EVERY`] env steps or more.
+#[derive(Default)]
+pub(crate) struct MetricWindow {
+    sums: Vec<(&'static str, f64, usize)>,
+    pub(crate) last_report: u64,
+    report: Vec<(&'static str, f64)>,
+}
+
+impl MetricWindow {
+    pub(crate) fn add(&mut self, metrics: &crate::learner::Metrics) {
+        for &(name, value) in metrics.entries() {
+            match self.sums.iter_mut().find(|(n, _, _)| *n == name) {
+                Some(entry) => {
+                    entry.1 += value;
+                    entry.2 += 1;
+                }
+                None => self.sums.push((name, value, 1)),
+            }
+        }
+    }
+
+    pub(crate) fn flush(&mut self, global_step: u64, reporter: &mut dyn Reporter) {
+        self.last_report = global_step;
+        if self.sums.iter().all(|(_, _, count)| *count == 0) {
+            return;
+        }
+        self.report.clear();
+        for (name, sum, count) in &mut self.sums {
+            if *count > 0 {
+                self.report.push((name, *sum / *count as f64));
+            }
+            (*sum, *count) = (0.0, 0);
+        }
+        reporter.update(global_step, &self.report);
+    }
+}

@@ -17,6 +17,7 @@
 
 use crate::error::{Result, RlError};
 use drl_envs::snapshot::{Decoder, Encoder};
+use drl_envs::wrappers::VecNormalizeState;
 use drl_envs::EnvError;
 use drl_nn::init::Rng;
 use std::collections::HashMap;
@@ -132,5 +133,44 @@ pub fn read(checkpoint: &Path, metadata: &HashMap<String, String>) -> Result<Sid
     Ok(Sidecars {
         state: read_one(STATE_KEY)?,
         replay: read_one(REPLAY_KEY)?,
+    })
+}
+
+/// A normaliser's state as one flat list: observation means, variances and
+/// count, return mean, variance and count, the running returns.
+pub(crate) fn encode_normalizer(state: &VecNormalizeState) -> Vec<f64> {
+    let mut out = Vec::new();
+    out.extend_from_slice(&state.obs_mean);
+    out.extend_from_slice(&state.obs_var);
+    out.extend([
+        state.obs_count,
+        state.ret_mean,
+        state.ret_var,
+        state.ret_count,
+    ]);
+    out.extend_from_slice(&state.returns);
+    out
+}
+
+/// What [`encode_normalizer`] wrote, for `obs_dim` and `num_envs`.
+pub(crate) fn decode_normalizer(
+    floats: &[f64],
+    obs_dim: usize,
+    num_envs: usize,
+) -> Option<VecNormalizeState> {
+    if floats.len() != 2 * obs_dim + 4 + num_envs {
+        return None;
+    }
+    let (mean, rest) = floats.split_at(obs_dim);
+    let (var, rest) = rest.split_at(obs_dim);
+    let (counts, returns) = rest.split_at(4);
+    Some(VecNormalizeState {
+        obs_mean: mean.to_vec(),
+        obs_var: var.to_vec(),
+        obs_count: counts[0],
+        ret_mean: counts[1],
+        ret_var: counts[2],
+        ret_count: counts[3],
+        returns: returns.to_vec(),
     })
 }

@@ -36,9 +36,8 @@ use crate::config::{config_struct, non_negative, positive, to_table};
 use crate::error::Result;
 use crate::exploration::{ActionNoise, NoiseType};
 use crate::learner::checkpoint_parts;
-use crate::offpolicy::{
-    deterministic_actor, scalar, ContinuousLearner, Critics, LoopSettings, OffPolicy,
-};
+use crate::networks::scalar;
+use crate::offpolicy::{deterministic_actor, ContinuousLearner, Critics, LoopSettings, OffPolicy};
 use crate::targets::bootstrap_targets;
 use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::{Tape, Tensor};

@@ -11,15 +11,15 @@
 //! logs work the same for every algorithm.
 
 use crate::agent::{self, Agent, GridPolicy, PolicyAction};
+pub use crate::env_source::EnvSource;
 use crate::error::{Result, RlError};
 use crate::learner::{ActionBatch, Context, Learner, Metrics, StepBatch};
-use crate::report::Reporter;
+use crate::report::{MetricWindow, Reporter};
 use crate::run_state;
 use drl_envs::snapshot::{Decoder, Encoder};
-use drl_envs::wrappers::{NormalizeSettings, VecNormalize, VecNormalizeState};
+use drl_envs::wrappers::{NormalizeSettings, VecNormalize};
 use drl_envs::{Env, EnvError, Space, VecEnv};
 use std::path::Path;
-use std::sync::Arc;
 
 /// Env steps between two rows of update metrics (each row the mean of the
 /// updates since the last).
@@ -31,109 +31,6 @@ const REPLAY_KIND: &str = "drl-replay";
 
 /// Env steps between progress calls.
 const PROGRESS_EVERY: u64 = 1000;
-
-type Factory = dyn Fn() -> std::result::Result<Box<dyn Env>, EnvError> + Send + Sync;
-
-/// Where a trainer's envs come from: a name and a factory that makes one
-/// fresh env per call. The registry is one way to get one
-/// ([`EnvSource::registered`]); any env of the user's is as good
-/// ([`EnvSource::new`]).
-#[derive(Clone)]
-pub struct EnvSource {
-    id: String,
-    factory: Arc<Factory>,
-}
-
-impl std::fmt::Debug for EnvSource {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("EnvSource").field("id", &self.id).finish()
-    }
-}
-
-impl EnvSource {
-    /// Envs of the user's own: `make` builds one fresh env per call; `id`
-    /// names them in reports and run directories.
-    pub fn new<E, F>(id: &str, make: F) -> EnvSource
-    where
-        E: Env + 'static,
-        F: Fn() -> E + Send + Sync + 'static,
-    {
-        EnvSource {
-            id: id.to_string(),
-            factory: Arc::new(move || Ok(Box::new(make()) as Box<dyn Env>)),
-        }
-    }
-
-    /// The env registered as `id` (built in or registered at run time with
-    /// [`drl_envs::register`]), with its time limit.
-    pub fn registered(id: &str) -> Result<EnvSource> {
-        drl_envs::make(id)?;
-        let owned = id.to_string();
-        Ok(EnvSource {
-            id: id.to_string(),
-            factory: Arc::new(move || drl_envs::make(&owned)),
-        })
-    }
-
-    /// The name of the envs.
-    pub fn id(&self) -> &str {
-        &self.id
-    }
-
-    /// One fresh env.
-    pub fn make(&self) -> Result<Box<dyn Env>> {
-        Ok((self.factory)()?)
-    }
-
-    /// `n` fresh envs stepped together.
-    pub fn make_vec(&self, n: usize) -> Result<VecEnv> {
-        let envs = (0..n).map(|_| self.make()).collect::<Result<Vec<_>>>()?;
-        Ok(VecEnv::new(envs)?)
-    }
-
-    /// The observation and action spaces of the envs.
-    pub fn spaces(&self) -> Result<(Space, Space)> {
-        let env = self.make()?;
-        Ok((env.observation_space().clone(), env.action_space().clone()))
-    }
-}
-
-/// Sums of each metric since the last report.
-#[derive(Default)]
-struct MetricWindow {
-    sums: Vec<(&'static str, f64, usize)>,
-    last_report: u64,
-    report: Vec<(&'static str, f64)>,
-}
-
-impl MetricWindow {
-    fn add(&mut self, metrics: &Metrics) {
-        for &(name, value) in metrics.entries() {
-            match self.sums.iter_mut().find(|(n, _, _)| *n == name) {
-                Some(entry) => {
-                    entry.1 += value;
-                    entry.2 += 1;
-                }
-                None => self.sums.push((name, value, 1)),
-            }
-        }
-    }
-
-    fn flush(&mut self, global_step: u64, reporter: &mut dyn Reporter) {
-        self.last_report = global_step;
-        if self.sums.iter().all(|(_, _, count)| *count == 0) {
-            return;
-        }
-        self.report.clear();
-        for (name, sum, count) in &mut self.sums {
-            if *count > 0 {
-                self.report.push((name, *sum / *count as f64));
-            }
-            (*sum, *count) = (0.0, 0);
-        }
-        reporter.update(global_step, &self.report);
-    }
-}
 
 /// The shared loop around a learner (see the module doc).
 pub struct Trainer<L> {
@@ -446,7 +343,7 @@ impl<L: Learner> Agent for Trainer<L> {
         if let Some(norm) = &self.normalizer {
             metadata.push((
                 agent::NORMALIZER_KEY,
-                agent::encode_floats(&encode_normalizer(&norm.state())),
+                agent::encode_floats(&run_state::encode_normalizer(&norm.state())),
             ));
         }
         let replay = self
@@ -476,15 +373,14 @@ impl<L: Learner> Agent for Trainer<L> {
             Some(norm) => {
                 let floats = agent::decode_floats(&metadata, agent::NORMALIZER_KEY, path)?;
                 Some(
-                    decode_normalizer(&floats, norm.obs_dim(), norm.num_envs()).ok_or_else(
-                        || RlError::Config {
+                    run_state::decode_normalizer(&floats, norm.obs_dim(), norm.num_envs())
+                        .ok_or_else(|| RlError::Config {
                             key: agent::NORMALIZER_KEY.into(),
                             message: format!(
                                 "the normalisation statistics in {} do not fit these envs",
                                 path.display()
                             ),
-                        },
-                    )?,
+                        })?,
                 )
             }
             None => None,
@@ -543,39 +439,4 @@ impl<L: Learner> Agent for Trainer<L> {
     fn grid_policy(&self) -> Option<GridPolicy> {
         self.learner.grid_policy()
     }
-}
-
-/// A normaliser's state as one flat list: observation means, variances and
-/// count, return mean, variance and count, the running returns.
-fn encode_normalizer(state: &VecNormalizeState) -> Vec<f64> {
-    let mut out = Vec::new();
-    out.extend_from_slice(&state.obs_mean);
-    out.extend_from_slice(&state.obs_var);
-    out.extend([
-        state.obs_count,
-        state.ret_mean,
-        state.ret_var,
-        state.ret_count,
-    ]);
-    out.extend_from_slice(&state.returns);
-    out
-}
-
-/// What [`encode_normalizer`] wrote, for `obs_dim` and `num_envs`.
-fn decode_normalizer(floats: &[f64], obs_dim: usize, num_envs: usize) -> Option<VecNormalizeState> {
-    if floats.len() != 2 * obs_dim + 4 + num_envs {
-        return None;
-    }
-    let (mean, rest) = floats.split_at(obs_dim);
-    let (var, rest) = rest.split_at(obs_dim);
-    let (counts, returns) = rest.split_at(4);
-    Some(VecNormalizeState {
-        obs_mean: mean.to_vec(),
-        obs_var: var.to_vec(),
-        obs_count: counts[0],
-        ret_mean: counts[1],
-        ret_var: counts[2],
-        ret_count: counts[3],
-        returns: returns.to_vec(),
-    })
 }

@@ -1,0 +1,157 @@
+//! The learner A2C and PPO share on the loop: their actor-critic, optimizer
+//! and [`Rollout`] — sample N·T steps, store them, compute GAE(λ) — around
+//! a [`RolloutUpdate`], which is only an algorithm's update of a whole
+//! rollout. (The off-policy counterpart is [`crate::offpolicy`].)
+
+use crate::agent::PolicyAction;
+use crate::error::Result;
+use crate::learner::{
+    checkpoint_parts, ActionBatch, Context, Learner, Metrics, Normalization, StepBatch,
+};
+use crate::policy::{ActorCritic, PolicyActing};
+use crate::rollout::{Rollout, RolloutBuffer};
+use crate::run_state::{decode_rng, encode_rng};
+use drl_envs::snapshot::{Decoder, Encoder};
+use drl_nn::init::Rng;
+use drl_nn::Optimizer;
+
+/// The shape of an on-policy algorithm's rollouts, from its config.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RolloutSettings {
+    /// Parallel envs N.
+    pub num_envs: usize,
+    /// Steps per env per rollout T.
+    pub num_steps: usize,
+    /// The discount γ.
+    pub gamma: f64,
+    /// GAE's λ.
+    pub gae_lambda: f64,
+    /// Normalisation inside the loop.
+    pub normalization: Normalization,
+}
+
+/// What an on-policy algorithm adds to [`OnPolicy`]: its config and its
+/// update of a whole rollout.
+pub trait RolloutUpdate {
+    /// The algorithm's name, as `drl train` takes it.
+    fn algo(&self) -> &'static str;
+    /// Its config, serialized.
+    fn config(&self) -> Result<toml::Table>;
+    /// The shape of its rollouts.
+    fn settings(&self) -> RolloutSettings;
+    /// Learns from `buffer` (advantages and returns computed), updating
+    /// `policy`; writes its metrics.
+    fn update(
+        &mut self,
+        policy: &mut PolicyLearner,
+        buffer: &mut RolloutBuffer,
+        ctx: &Context,
+        metrics: &mut Metrics,
+    ) -> Result<()>;
+}
+
+/// The networks, optimizer and generator an on-policy update works on.
+pub struct PolicyLearner {
+    /// Actor and critic.
+    pub net: ActorCritic,
+    /// The optimizer of every parameter of `net`.
+    pub optimizer: Box<dyn Optimizer<f32>>,
+    /// The generator of sampling and shuffling.
+    pub rng: Rng,
+}
+
+/// A2C's and PPO's learner on the shared loop: sample, store a rollout of
+/// N·T steps, then the algorithm's update of it.
+pub struct OnPolicy<U> {
+    update: U,
+    settings: RolloutSettings,
+    policy: PolicyLearner,
+    rollout: Rollout,
+    greedy: PolicyActing,
+}
+
+impl<U: RolloutUpdate> OnPolicy<U> {
+    /// `update` on `policy`'s networks.
+    pub fn new(update: U, policy: PolicyLearner) -> OnPolicy<U> {
+        let settings = update.settings();
+        OnPolicy {
+            rollout: Rollout::new(&policy.net, settings.num_steps, settings.num_envs),
+            update,
+            settings,
+            policy,
+            greedy: PolicyActing::new(),
+        }
+    }
+
+    /// The networks (for inspection).
+    pub fn net(&self) -> &ActorCritic {
+        &self.policy.net
+    }
+}
+
+impl<U: RolloutUpdate> Learner for OnPolicy<U> {
+    fn algo(&self) -> &'static str {
+        self.update.algo()
+    }
+    fn config(&self) -> Result<toml::Table> {
+        self.update.config()
+    }
+    fn num_envs(&self) -> usize {
+        self.settings.num_envs
+    }
+    fn normalization(&self) -> Normalization {
+        self.settings.normalization
+    }
+    fn steps_per_cycle(&self) -> u64 {
+        (self.settings.num_envs * self.settings.num_steps) as u64
+    }
+
+    fn act(&mut self, obs: &[f32], _ctx: &Context, actions: &mut ActionBatch) -> Result<()> {
+        let p = &mut self.policy;
+        self.rollout.act(&p.net, obs, &mut p.rng, actions)
+    }
+
+    fn observe(&mut self, step: &StepBatch<'_>, _ctx: &Context) -> Result<()> {
+        self.rollout
+            .observe(&self.policy.net, step, self.settings.gamma)
+    }
+
+    /// After each whole rollout: GAE(λ), then the algorithm's update.
+    fn update(&mut self, ctx: &Context, metrics: &mut Metrics) -> Result<()> {
+        if !self.rollout.full() {
+            return Ok(());
+        }
+        let s = self.settings;
+        self.rollout
+            .finish(&self.policy.net, s.gamma, s.gae_lambda)?;
+        self.update
+            .update(&mut self.policy, &mut self.rollout.buffer, ctx, metrics)?;
+        self.rollout.acting.invalidate();
+        self.greedy.invalidate();
+        Ok(())
+    }
+
+    fn greedy(&mut self, obs: &[f32]) -> Result<PolicyAction> {
+        self.greedy.greedy(&self.policy.net, obs)
+    }
+
+    checkpoint_parts! {
+        "" => policy.net.store, policy.optimizer;
+    }
+
+    fn loaded(&mut self, _ctx: &Context) {
+        self.rollout.restart();
+        self.greedy.invalidate();
+    }
+
+    fn save_state(&self, out: &mut Encoder) {
+        encode_rng(&self.policy.rng, out);
+        self.rollout.encode(out);
+    }
+
+    fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
+        self.policy.rng = decode_rng(input)?;
+        self.rollout.decode(input)?;
+        Ok(())
+    }
+}

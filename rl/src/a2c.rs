@@ -22,7 +22,7 @@ use crate::config::{
     config_struct, non_negative, positive, to_table, unit_interval, Horizon, OptimizerKind,
 };
 use crate::error::{Result, RlError};
-use crate::learner::{Context, Metrics, Normalization};
+use crate::learner::{Context, Metrics};
 use crate::on_policy::{OnPolicy, PolicyLearner, RolloutSettings, RolloutUpdate};
 use crate::policy::ActorCritic;
 use crate::returns::normalize;
@@ -146,17 +146,11 @@ impl RolloutUpdate for A2cUpdate {
     }
     fn settings(&self) -> RolloutSettings {
         let c = &self.config;
-        RolloutSettings {
-            num_envs: c.num_envs,
-            num_steps: c.n_steps,
-            gamma: c.gamma,
-            gae_lambda: c.gae_lambda,
-            normalization: Normalization {
-                obs: c.normalize_obs,
-                reward: c.normalize_reward,
-                gamma: c.gamma,
-            },
-        }
+        RolloutSettings::new(
+            (c.num_envs, c.n_steps),
+            (c.gamma, c.gae_lambda),
+            (c.normalize_obs, c.normalize_reward),
+        )
     }
 
     /// L = −mean(Â·log π) − c_ent·mean H + c_v·mean (R − V)², one step.

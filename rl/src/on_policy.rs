@@ -30,6 +30,29 @@ pub struct RolloutSettings {
     pub normalization: Normalization,
 }
 
+impl RolloutSettings {
+    /// Rollouts of `num_envs` × `num_steps` with discount `gamma` and GAE's
+    /// `gae_lambda`, normalising observations and rewards as asked (by the
+    /// same γ).
+    pub fn new(
+        (num_envs, num_steps): (usize, usize),
+        (gamma, gae_lambda): (f64, f64),
+        (normalize_obs, normalize_reward): (bool, bool),
+    ) -> RolloutSettings {
+        RolloutSettings {
+            num_envs,
+            num_steps,
+            gamma,
+            gae_lambda,
+            normalization: Normalization {
+                obs: normalize_obs,
+                reward: normalize_reward,
+                gamma,
+            },
+        }
+    }
+}
+
 /// What an on-policy algorithm adds to [`OnPolicy`]: its config and its
 /// update of a whole rollout.
 pub trait RolloutUpdate {

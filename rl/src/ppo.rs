@@ -43,7 +43,7 @@ use crate::config::{
     config_struct, non_negative, out_of_range, positive, to_table, unit_interval, Horizon,
 };
 use crate::error::{Result, RlError};
-use crate::learner::{Context, Metrics, Normalization};
+use crate::learner::{Context, Metrics};
 pub use crate::losses::{ppo_loss, PpoBatch, PpoLoss, PpoLossConfig};
 use crate::on_policy::{OnPolicy, PolicyLearner, RolloutSettings, RolloutUpdate};
 use crate::policy::ActorCritic;
@@ -297,17 +297,11 @@ impl RolloutUpdate for PpoUpdate {
     }
     fn settings(&self) -> RolloutSettings {
         let c = &self.config;
-        RolloutSettings {
-            num_envs: c.num_envs,
-            num_steps: c.num_steps,
-            gamma: c.gamma,
-            gae_lambda: c.gae_lambda,
-            normalization: Normalization {
-                obs: c.normalize_obs,
-                reward: c.normalize_reward,
-                gamma: c.gamma,
-            },
-        }
+        RolloutSettings::new(
+            (c.num_envs, c.num_steps),
+            (c.gamma, c.gae_lambda),
+            (c.normalize_obs, c.normalize_reward),
+        )
     }
 
     /// The learning rate of this iteration, then `update_epochs` passes of

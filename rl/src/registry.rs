@@ -120,130 +120,62 @@ fn boxed<A: Agent + 'static>(agent: Result<A>) -> Result<Box<dyn Agent>> {
     Ok(Box::new(agent?))
 }
 
-macro_rules! tabular {
-    ($name:literal, $rule:ident, $description:literal) => {
+/// One [`AlgoSpec`]: name, description, default env and steps, action
+/// spaces, config type, and how an agent is built from a typed config.
+macro_rules! spec {
+    ($name:literal, $env:literal, $steps:expr, $spaces:expr, $config:ty, $build:expr, $description:literal) => {
         AlgoSpec {
             name: $name,
             description: $description,
-            default_env: "GridWorld-5x5",
-            default_steps: 1_000_000,
-            action_spaces: "discrete (tabular observations)",
-            resolve: resolve::<crate::tabular::TabularConfig>,
-            docs: crate::tabular::TabularConfig::docs,
-            build: |t, env, seed| {
-                boxed(crate::tabular::TabularAgent::new(
-                    crate::tabular::TdRule::$rule,
-                    typed(t)?,
-                    env,
-                    seed,
-                ))
-            },
+            default_env: $env,
+            default_steps: $steps,
+            action_spaces: $spaces,
+            resolve: resolve::<$config>,
+            docs: <$config as AlgoConfig>::docs,
+            build: |t, env, seed| boxed($build(typed(t)?, env, seed)),
         }
     };
 }
 
+use crate::a2c::{A2c, A2cConfig};
+use crate::actor_critic::{ActorCriticConfig, OneStepActorCritic};
+use crate::ddpg::{Ddpg, DdpgConfig};
+use crate::dqn::{Dqn, DqnConfig};
+use crate::ppo::{Ppo, PpoConfig};
+use crate::reinforce::{Reinforce, ReinforceConfig};
+use crate::sac::{Sac, SacConfig};
+use crate::tabular::{TabularAgent, TabularConfig, TdRule};
+use crate::td3::{Td3, Td3Config};
+
+const TABULAR: &str = "discrete (tabular observations)";
+const BOTH: &str = "discrete, continuous";
+
 static ALGOS: &[AlgoSpec] = &[
-    tabular!(
-        "q-learning",
-        QLearning,
-        "tabular Q-learning (Watkins 1989): off-policy TD control"
-    ),
-    tabular!(
-        "sarsa",
-        Sarsa,
-        "tabular SARSA (Rummery & Niranjan 1994): on-policy TD control"
-    ),
-    tabular!(
-        "expected-sarsa",
-        ExpectedSarsa,
-        "tabular Expected SARSA (van Seijen et al. 2009): TD control on the expected next value"
-    ),
-    AlgoSpec {
-        name: "dqn",
-        description: "DQN (Mnih et al. 2015) with Double-DQN (van Hasselt et al. 2016) and prioritized replay (Schaul et al. 2016) switches",
-        default_env: "CartPole-v1",
-        default_steps: 50_000,
-        action_spaces: "discrete",
-        resolve: resolve::<crate::dqn::DqnConfig>,
-        docs: crate::dqn::DqnConfig::docs,
-        build: |t, env, seed| boxed(crate::dqn::Dqn::new(typed(t)?, env, seed)),
-    },
-    AlgoSpec {
-        name: "reinforce",
-        description: "REINFORCE (Williams 1992): Monte-Carlo policy gradient with reward-to-go and a none/mean/value baseline",
-        default_env: "CartPole-v1",
-        default_steps: 200_000,
-        action_spaces: "discrete, continuous",
-        resolve: resolve::<crate::reinforce::ReinforceConfig>,
-        docs: crate::reinforce::ReinforceConfig::docs,
-        build: |t, env, seed| boxed(crate::reinforce::Reinforce::new(typed(t)?, env, seed)),
-    },
-    AlgoSpec {
-        name: "actor-critic",
-        description: "one-step actor-critic (Sutton & Barto 2018, 13.5): the TD error drives actor and critic",
-        default_env: "CartPole-v1",
-        default_steps: 200_000,
-        action_spaces: "discrete, continuous",
-        resolve: resolve::<crate::actor_critic::ActorCriticConfig>,
-        docs: crate::actor_critic::ActorCriticConfig::docs,
-        build: |t, env, seed| {
-            boxed(crate::actor_critic::OneStepActorCritic::new(
-                typed(t)?,
-                env,
-                seed,
-            ))
-        },
-    },
-    AlgoSpec {
-        name: "a2c",
-        description: "A2C (Mnih et al. 2016): synchronous advantage actor-critic on n-step rollouts",
-        default_env: "CartPole-v1",
-        default_steps: 200_000,
-        action_spaces: "discrete, continuous",
-        resolve: resolve::<crate::a2c::A2cConfig>,
-        docs: crate::a2c::A2cConfig::docs,
-        build: |t, env, seed| boxed(crate::a2c::A2c::new(typed(t)?, env, seed)),
-    },
-    AlgoSpec {
-        name: "ppo",
-        description: "PPO (Schulman et al. 2017): clipped surrogate, GAE, minibatch epochs (CleanRL ppo.py)",
-        default_env: "CartPole-v1",
-        default_steps: 100_000,
-        action_spaces: "discrete, continuous",
-        resolve: resolve::<crate::ppo::PpoConfig>,
-        docs: crate::ppo::PpoConfig::docs,
-        build: |t, env, seed| boxed(crate::ppo::Ppo::new(typed(t)?, env, seed)),
-    },
-    AlgoSpec {
-        name: "ddpg",
-        description: "DDPG (Lillicrap et al. 2016): deterministic actor, Q critic, Gaussian or OU exploration noise, soft targets",
-        default_env: "Pendulum-v1",
-        default_steps: 20_000,
-        action_spaces: "continuous",
-        resolve: resolve::<crate::ddpg::DdpgConfig>,
-        docs: crate::ddpg::DdpgConfig::docs,
-        build: |t, env, seed| boxed(crate::ddpg::Ddpg::agent(typed(t)?, env, seed)),
-    },
-    AlgoSpec {
-        name: "td3",
-        description: "TD3 (Fujimoto et al. 2018): twin critics with the min target, target policy smoothing, delayed actor updates",
-        default_env: "Pendulum-v1",
-        default_steps: 20_000,
-        action_spaces: "continuous",
-        resolve: resolve::<crate::td3::Td3Config>,
-        docs: crate::td3::Td3Config::docs,
-        build: |t, env, seed| boxed(crate::td3::Td3::agent(typed(t)?, env, seed)),
-    },
-    AlgoSpec {
-        name: "sac",
-        description: "SAC (Haarnoja et al. 2018): tanh-squashed Gaussian policy, twin critics, automatic entropy tuning",
-        default_env: "Pendulum-v1",
-        default_steps: 20_000,
-        action_spaces: "continuous",
-        resolve: resolve::<crate::sac::SacConfig>,
-        docs: crate::sac::SacConfig::docs,
-        build: |t, env, seed| boxed(crate::sac::Sac::agent(typed(t)?, env, seed)),
-    },
+    spec!("q-learning", "GridWorld-5x5", 1_000_000, TABULAR, TabularConfig,
+        |c, e, s| TabularAgent::new(TdRule::QLearning, c, e, s),
+        "tabular Q-learning (Watkins 1989): off-policy TD control"),
+    spec!("sarsa", "GridWorld-5x5", 1_000_000, TABULAR, TabularConfig,
+        |c, e, s| TabularAgent::new(TdRule::Sarsa, c, e, s),
+        "tabular SARSA (Rummery & Niranjan 1994): on-policy TD control"),
+    spec!("expected-sarsa", "GridWorld-5x5", 1_000_000, TABULAR, TabularConfig,
+        |c, e, s| TabularAgent::new(TdRule::ExpectedSarsa, c, e, s),
+        "tabular Expected SARSA (van Seijen et al. 2009): TD control on the expected next value"),
+    spec!("dqn", "CartPole-v1", 50_000, "discrete", DqnConfig, Dqn::new,
+        "DQN (Mnih et al. 2015) with Double-DQN (van Hasselt et al. 2016) and prioritized replay (Schaul et al. 2016) switches"),
+    spec!("reinforce", "CartPole-v1", 200_000, BOTH, ReinforceConfig, Reinforce::new,
+        "REINFORCE (Williams 1992): Monte-Carlo policy gradient with reward-to-go and a none/mean/value baseline"),
+    spec!("actor-critic", "CartPole-v1", 200_000, BOTH, ActorCriticConfig, OneStepActorCritic::new,
+        "one-step actor-critic (Sutton & Barto 2018, 13.5): the TD error drives actor and critic"),
+    spec!("a2c", "CartPole-v1", 200_000, BOTH, A2cConfig, A2c::new,
+        "A2C (Mnih et al. 2016): synchronous advantage actor-critic on n-step rollouts"),
+    spec!("ppo", "CartPole-v1", 100_000, BOTH, PpoConfig, Ppo::new,
+        "PPO (Schulman et al. 2017): clipped surrogate, GAE, minibatch epochs (CleanRL ppo.py)"),
+    spec!("ddpg", "Pendulum-v1", 20_000, "continuous", DdpgConfig, Ddpg::agent,
+        "DDPG (Lillicrap et al. 2016): deterministic actor, Q critic, Gaussian or OU exploration noise, soft targets"),
+    spec!("td3", "Pendulum-v1", 20_000, "continuous", Td3Config, Td3::agent,
+        "TD3 (Fujimoto et al. 2018): twin critics with the min target, target policy smoothing, delayed actor updates"),
+    spec!("sac", "Pendulum-v1", 20_000, "continuous", SacConfig, Sac::agent,
+        "SAC (Haarnoja et al. 2018): tanh-squashed Gaussian policy, twin critics, automatic entropy tuning"),
 ];
 
 /// Every registered algorithm.

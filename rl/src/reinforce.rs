@@ -240,6 +240,14 @@ impl ReinforceLearner {
         metrics.push("value_loss", v_loss_value);
         metrics.push("entropy", f64::from(tape.value(entropy)?.data()[0]));
         metrics.push("mean_return_to_go", mean_g);
+        self.forget_episodes();
+        Ok(())
+    }
+}
+
+impl ReinforceLearner {
+    /// Drops the stored episodes.
+    fn forget_episodes(&mut self) {
         for v in [
             &mut self.obs,
             &mut self.actions,
@@ -249,7 +257,6 @@ impl ReinforceLearner {
             v.clear();
         }
         self.pending = 0;
-        Ok(())
     }
 }
 
@@ -303,15 +310,7 @@ impl Learner for ReinforceLearner {
 
     /// The episodes in progress are dropped.
     fn loaded(&mut self, _ctx: &Context) {
-        for v in [
-            &mut self.obs,
-            &mut self.actions,
-            &mut self.rewards,
-            &mut self.ends,
-        ] {
-            v.clear();
-        }
-        self.pending = 0;
+        self.forget_episodes();
         self.acting.invalidate();
         self.greedy.invalidate();
     }

@@ -44,7 +44,7 @@ use crate::error::Result;
 use crate::learner::checkpoint_parts;
 use crate::networks::{mean_of, scalar};
 use crate::offpolicy::{ContinuousLearner, Critics, LoopSettings, OffPolicy};
-use crate::targets::bootstrap_targets;
+use crate::targets::batch_targets;
 use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::{Tape, Tensor, Var};
 use drl_envs::snapshot::{Decoder, Encoder};
@@ -267,25 +267,8 @@ impl Sac {
         let (q, lp) = (tape.value(q)?.data(), tape.value(next.log_prob)?.data());
         self.next_values
             .extend(q.iter().zip(lp).map(|(&q, &lp)| q - alpha as f32 * lp));
-        bootstrap_targets(
-            batch.rewards.data(),
-            batch.terminated.data(),
-            batch.discounts.data(),
-            &self.next_values,
-            self.targets.data_mut(),
-        );
+        batch_targets(batch, &self.next_values, &mut self.targets);
         Ok(())
-    }
-
-    /// One critic step; returns (loss, mean Q₁(s, a)).
-    fn critic_step(&mut self, batch: &Batch) -> Result<(f64, f64)> {
-        self.critics.regress(
-            &mut self.critic_tape,
-            &mut self.critic_bound,
-            batch,
-            &self.targets,
-            self.q_optimizer.as_mut(),
-        )
     }
 }
 
@@ -366,7 +349,13 @@ impl ContinuousLearner for Sac {
         }
         // 3–4: the soft target and the critic step.
         self.compute_targets(batch, alpha, rng)?;
-        let (qf_loss, q1) = self.critic_step(batch)?;
+        let (qf_loss, q1) = self.critics.regress(
+            &mut self.critic_tape,
+            &mut self.critic_bound,
+            batch,
+            &self.targets,
+            self.q_optimizer.as_mut(),
+        )?;
         self.critic_steps += 1;
         // 5: the actor step through the updated critics.
         let mut actor_loss = self.last[0];

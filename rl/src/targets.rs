@@ -230,6 +230,18 @@ impl NStepWindow {
     }
 }
 
+/// [`bootstrap_targets`] of a replayed batch: y = r + γ·(1 − terminated)·V(s′)
+/// for the next-state values `next_values` (the off-policy critics' targets).
+pub fn batch_targets(batch: &Batch, next_values: &[f32], out: &mut Tensor<f32>) {
+    bootstrap_targets(
+        batch.rewards.data(),
+        batch.terminated.data(),
+        batch.discounts.data(),
+        next_values,
+        out.data_mut(),
+    );
+}
+
 /// DQN's targets for a replayed batch, computed on an inference tape (they
 /// are constants of the update): y = r + γᵏ·(1 − terminated)·Q_θ⁻(s′, a′)
 /// with a′ = argmax Q_θ⁻ (DQN) or argmax Q_θ (Double DQN).

@@ -38,7 +38,7 @@ use crate::exploration::{ActionNoise, NoiseType};
 use crate::learner::checkpoint_parts;
 use crate::networks::scalar;
 use crate::offpolicy::{deterministic_actor, ContinuousLearner, Critics, LoopSettings, OffPolicy};
-use crate::targets::bootstrap_targets;
+use crate::targets::batch_targets;
 use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::{Tape, Tensor};
 use drl_envs::snapshot::{Decoder, Encoder};
@@ -259,25 +259,8 @@ impl Td3 {
             .min_q(tape, &self.critic_bound, next_obs, next_actions)?;
         self.next_values.clear();
         self.next_values.extend_from_slice(tape.value(q)?.data());
-        bootstrap_targets(
-            batch.rewards.data(),
-            batch.terminated.data(),
-            batch.discounts.data(),
-            &self.next_values,
-            self.targets.data_mut(),
-        );
+        batch_targets(batch, &self.next_values, &mut self.targets);
         Ok(())
-    }
-
-    /// One critic step; returns (loss, mean Q₁(s, a)).
-    fn critic_step(&mut self, batch: &Batch) -> Result<(f64, f64)> {
-        self.critics.regress(
-            &mut self.train_tape,
-            &mut self.critic_bound,
-            batch,
-            &self.targets,
-            self.q_optimizer.as_mut(),
-        )
     }
 
     /// One actor step on J(φ) = −mean Q₁(s, μ_φ(s)); the critics are
@@ -340,7 +323,13 @@ impl ContinuousLearner for Td3 {
 
     fn update(&mut self, batch: &Batch, rng: &mut Rng, metrics: &mut [f64]) -> Result<()> {
         self.compute_targets(batch, rng)?;
-        let (qf_loss, q1) = self.critic_step(batch)?;
+        let (qf_loss, q1) = self.critics.regress(
+            &mut self.train_tape,
+            &mut self.critic_bound,
+            batch,
+            &self.targets,
+            self.q_optimizer.as_mut(),
+        )?;
         self.critic_steps += 1;
         if self.critic_steps % self.s.policy_frequency == 0 {
             self.actor_loss = self.actor_step(batch)?;

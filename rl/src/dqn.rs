@@ -18,10 +18,11 @@
 //! `exploration_steps` env steps). The defaults are rl-zoo's tuned
 //! CartPole-v1 settings for SB3's DQN (the names are SB3's) with one
 //! addition: the learning rate falls linearly to 0 over the run
-//! (`anneal_lr`, as PPO's). With rl-zoo's constant rate most CartPole runs
-//! reach 500 and then oscillate, so the final policy depends on where the
-//! run stops (1 of 5 seeds ≥ 475 at 100k steps); annealed, all 5 end at
-//! 500 (docs/benchmarks.md). `anneal_lr=false` restores rl-zoo's settings.
+//! (`anneal_lr`, as PPO's). With rl-zoo's constant rate CartPole runs reach
+//! 500 and then oscillate, so the final policy depends on where the run
+//! stops; annealed over rl-zoo's 50k steps, 4 of 5 seeds end at 500 and the
+//! fifth at 456 (constant: 4 of 5, one at 94). Over 100k steps neither
+//! settles (docs/benchmarks.md). `anneal_lr=false` restores rl-zoo's rate.
 //!
 //! The network comes from [`crate::networks`]: an MLP with `net_arch`
 //! hidden layers on flat observations, the MinAtar CNN (conv 16 3×3, then
@@ -46,7 +47,7 @@ use crate::learner::{
 };
 use crate::losses::td_loss;
 pub use crate::losses::Loss;
-use crate::networks::{Network, NetworkSpec, ObsShape};
+use crate::networks::Network;
 use crate::run_state::{decode_rng, encode_rng};
 use crate::targets::{NStepTransition, NStepWindow, QTargets};
 use crate::trainer::{EnvSource, Trainer};
@@ -54,7 +55,7 @@ use drl_autograd::Tape;
 use drl_envs::snapshot::{Decoder, Encoder};
 use drl_envs::Space;
 use drl_nn::init::{uniform01, Rng};
-use drl_nn::{clip_grad_norm, Activation, Bound, LayerInit, Optimizer, ParamStore};
+use drl_nn::{clip_grad_norm, Bound, Optimizer, ParamStore};
 use rand::Rng as _;
 
 config_struct! {
@@ -179,11 +180,6 @@ impl Dqn {
             DqnLearner::new(config, obs, action, id, seed)
         })
     }
-
-    /// The mean of maxₐ Q_θ(s, a) over `observations` (row-major `[n, obs_dim]`).
-    pub fn mean_max_q(&mut self, observations: &[f32]) -> Result<f64> {
-        self.learner_mut().mean_max_q(observations)
-    }
 }
 
 /// The networks, replay and update of DQN.
@@ -200,13 +196,18 @@ pub struct DqnLearner {
     rng: Rng,
     chosen: Vec<usize>,
     epsilon: f64,
-    // Reused buffers: tapes, batch, targets.
     acting: ActingCache,
-    train_tape: Tape<f32>,
+    targets: QTargets,
+    scratch: Scratch,
+}
+
+/// The buffers an update reuses.
+#[derive(Default)]
+struct Scratch {
+    tape: Tape<f32>,
     bound: Bound,
     batch: Batch,
     action_index: Vec<usize>,
-    targets: QTargets,
     td_errors: Vec<f32>,
     completed: Vec<NStepTransition>,
 }
@@ -225,19 +226,8 @@ impl DqnLearner {
         let num_actions = discrete_actions("dqn", env_id, action_space)?;
         let obs_dim = obs_space.flat_dim();
         let mut rng = drl_nn::init::rng(seed);
-        let spec = NetworkSpec {
-            obs: ObsShape::of(obs_space),
-            hidden: &config.net_arch,
-            outputs: num_actions,
-            activation: Activation::Relu,
-            hidden_init: LayerInit::pytorch(),
-            head_init: LayerInit::pytorch(),
-        };
-        let mut online = ParamStore::new();
-        let net = Network::build(&spec, &mut online, "", &mut rng)?;
-        let mut target = ParamStore::new();
-        Network::build(&spec, &mut target, "", &mut drl_nn::init::rng(seed))?;
-        target.copy_from(&online)?;
+        let (net, online, target) =
+            Network::q_pair(obs_space, &config.net_arch, num_actions, &mut rng)?;
         let priorities = config.prioritized_replay.then_some(PrioritySettings {
             alpha: config.per_alpha,
             beta_start: config.per_beta,
@@ -261,12 +251,7 @@ impl DqnLearner {
             chosen: Vec::new(),
             epsilon: 1.0,
             acting: ActingCache::new(),
-            train_tape: Tape::new(),
-            bound: Bound::new(),
-            batch: Batch::default(),
-            action_index: Vec::new(),
-            td_errors: Vec::new(),
-            completed: Vec::new(),
+            scratch: Scratch::default(),
         })
     }
 
@@ -295,31 +280,31 @@ impl DqnLearner {
 
     /// One gradient step on a replayed minibatch; returns (loss, mean Q(s, a)).
     fn gradient_step(&mut self, step: u64, horizon: u64) -> Result<(f64, f64)> {
-        let c = &self.config;
+        let (c, w) = (&self.config, &mut self.scratch);
         let beta = annealed_beta(c.per_beta, step, horizon);
         self.replay
-            .sample(c.batch_size, beta, &mut self.rng, &mut self.batch);
+            .sample(c.batch_size, beta, &mut self.rng, &mut w.batch);
         let (net, online, target) = (&self.net, &self.online, &self.target);
-        let targets = self
+        let y = self
             .targets
-            .compute(net, online, target, &self.batch, c.double_q)?;
-        self.batch.discrete_actions(&mut self.action_index);
+            .compute(net, online, target, &w.batch, c.double_q)?;
+        w.batch.discrete_actions(&mut w.action_index);
 
         // The loss on the tape: δ = Q_θ(s, a) − y.
-        let tape = &mut self.train_tape;
+        let tape = &mut w.tape;
         tape.reset();
-        self.online.bind_into(tape, &mut self.bound);
-        let x = tape.input(&self.batch.obs);
-        let q = self.net.forward(tape, &self.bound, x)?;
-        let q_taken = tape.gather(q, 1, &self.action_index)?;
-        let y = tape.input(targets);
-        let weights = matches!(self.replay, Replay::Prioritized(_)).then_some(&self.batch.weights);
-        let loss = td_loss(tape, q_taken, y, self.config.loss, weights)?;
+        self.online.bind_into(tape, &mut w.bound);
+        let x = tape.input(&w.batch.obs);
+        let q = self.net.forward(tape, &w.bound, x)?;
+        let q_taken = tape.gather(q, 1, &w.action_index)?;
+        let y = tape.input(y);
+        let weights = matches!(self.replay, Replay::Prioritized(_)).then_some(&w.batch.weights);
+        let loss = td_loss(tape, q_taken, y, c.loss, weights)?;
         let loss_value = f64::from(tape.value(loss)?.data()[0]);
         tape.backward(loss)?;
-        self.online.take_grads(tape, &self.bound)?;
-        if self.config.max_grad_norm > 0.0 {
-            clip_grad_norm(&mut self.online, self.config.max_grad_norm)?;
+        self.online.take_grads(tape, &w.bound)?;
+        if c.max_grad_norm > 0.0 {
+            clip_grad_norm(&mut self.online, c.max_grad_norm)?;
         }
         self.optimizer.step(&mut self.online)?;
         self.acting.invalidate();
@@ -327,14 +312,11 @@ impl DqnLearner {
         let q_taken = tape.value(q_taken)?.data();
         let mean_q = q_taken.iter().map(|&v| f64::from(v)).sum::<f64>() / q_taken.len() as f64;
         if let Replay::Prioritized(buffer) = &mut self.replay {
-            self.td_errors.clear();
-            self.td_errors.extend(
-                q_taken
-                    .iter()
-                    .zip(self.targets.y.data())
-                    .map(|(q, y)| q - y),
-            );
-            buffer.update_priorities(&self.batch.indices, &self.td_errors);
+            let y = self.targets.y.data();
+            w.td_errors.clear();
+            w.td_errors
+                .extend(q_taken.iter().zip(y).map(|(q, y)| q - y));
+            buffer.update_priorities(&w.batch.indices, &w.td_errors);
         }
         Ok((loss_value, mean_q))
     }
@@ -373,8 +355,9 @@ impl Learner for DqnLearner {
     /// n-step window into the replay buffer.
     fn observe(&mut self, step: &StepBatch<'_>, _ctx: &Context) -> Result<()> {
         let d = self.obs_dim;
+        let completed = &mut self.scratch.completed;
         for (e, window) in self.windows.iter_mut().enumerate() {
-            self.completed.clear();
+            completed.clear();
             window.push(
                 &step.obs[e * d..(e + 1) * d],
                 &[self.chosen[e] as f32],
@@ -382,9 +365,9 @@ impl Learner for DqnLearner {
                 &step.real_next_obs[e * d..(e + 1) * d],
                 step.terminated[e],
                 step.truncated[e],
-                &mut self.completed,
+                completed,
             );
-            for t in &self.completed {
+            for t in completed.iter() {
                 self.replay.push(t);
             }
         }
@@ -403,15 +386,14 @@ impl Learner for DqnLearner {
                 self.optimizer
                     .set_lr(remaining.max(0.0) * c.learning_rate)?;
             }
-            let (mut loss_sum, mut q_sum) = (0.0, 0.0);
-            for _ in 0..self.config.gradient_steps {
-                let (loss, q) = self.gradient_step(step, horizon)?;
-                loss_sum += loss;
-                q_sum += q;
+            let steps = self.config.gradient_steps;
+            let (mut loss, mut q) = (0.0, 0.0);
+            for _ in 0..steps {
+                let (l, v) = self.gradient_step(step, horizon)?;
+                (loss, q) = (loss + l / steps as f64, q + v / steps as f64);
             }
-            let n = self.config.gradient_steps.max(1) as f64;
-            metrics.push("td_loss", loss_sum / n);
-            metrics.push("q_values", q_sum / n);
+            metrics.push("td_loss", loss);
+            metrics.push("q_values", q);
             metrics.push("epsilon", self.epsilon);
         }
         if crossed(before, step, self.config.target_update_interval) {
@@ -439,20 +421,16 @@ impl Learner for DqnLearner {
 
     fn save_state(&self, out: &mut Encoder) {
         encode_rng(&self.rng, out);
-        out.f64(self.epsilon).usize(self.chosen.len());
-        self.chosen.iter().for_each(|&a| {
-            out.usize(a);
-        });
+        let chosen: Vec<f64> = self.chosen.iter().map(|&a| a as f64).collect();
+        out.f64(self.epsilon).f64s(&chosen);
         self.windows.iter().for_each(|w| w.encode(out));
     }
 
     fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
         self.rng = decode_rng(input)?;
         self.epsilon = input.f64("epsilon")?;
-        let n = input.count(8, "actions")?;
-        self.chosen = (0..n)
-            .map(|_| input.usize("action"))
-            .collect::<std::result::Result<_, _>>()?;
+        let chosen = input.f64s(None, "actions")?;
+        self.chosen = chosen.into_iter().map(|a| a as usize).collect();
         for w in &mut self.windows {
             w.decode(input)?;
         }

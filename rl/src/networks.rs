@@ -140,6 +140,32 @@ impl Network {
     }
 }
 
+impl Network {
+    /// DQN's online and target Q networks for observations of `obs_space`:
+    /// `hidden` ReLU layers (after the MinAtar convolution on images) and
+    /// `actions` outputs, PyTorch's default init from `rng`; the target a
+    /// copy of the online net.
+    pub fn q_pair(
+        obs_space: &Space,
+        hidden: &[usize],
+        actions: usize,
+        rng: &mut Rng,
+    ) -> Result<(Network, ParamStore<f32>, ParamStore<f32>)> {
+        let spec = NetworkSpec {
+            obs: ObsShape::of(obs_space),
+            hidden,
+            outputs: actions,
+            activation: Activation::Relu,
+            hidden_init: LayerInit::pytorch(),
+            head_init: LayerInit::pytorch(),
+        };
+        let mut online = ParamStore::new();
+        let net = Network::build(&spec, &mut online, "", rng)?;
+        let target = online.clone();
+        Ok((net, online, target))
+    }
+}
+
 /// The deterministic actor of DDPG and TD3: an MLP from observations to
 /// D actions, ReLU between hidden layers and tanh on the output, so actions
 /// are in [−1, 1] (CleanRL's `Actor` before its rescaling).

@@ -142,7 +142,7 @@ fn dqn_bootstraps_through_truncation() {
     };
     let mut agent = Dqn::new(config, env, 0).unwrap();
     agent.train(6000, &mut EpisodeLog::default()).unwrap();
-    let q = agent.mean_max_q(&[1.0]).unwrap();
+    let q = agent.learner_mut().mean_max_q(&[1.0]).unwrap();
     assert!((q - 10.0).abs() < 1.0, "Q = {q}, expected about 10");
 }
 
@@ -198,7 +198,10 @@ fn the_same_seed_gives_the_same_run() {
         agent.train(1500, &mut log).unwrap();
         (
             log.episodes,
-            agent.mean_max_q(&[0.0, 0.1, 0.0, -0.1]).unwrap(),
+            agent
+                .learner_mut()
+                .mean_max_q(&[0.0, 0.1, 0.0, -0.1])
+                .unwrap(),
         )
     };
     assert_eq!(dqn(3), dqn(3));

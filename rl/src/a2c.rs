@@ -18,9 +18,7 @@
 //! observations both nets are the MinAtar CNN ([`crate::networks`]) and
 //! the registry starts from the MinAtar preset ([`crate::presets`]).
 
-use crate::config::{
-    config_struct, non_negative, positive, to_table, unit_interval, Horizon, OptimizerKind,
-};
+use crate::config::{config_struct, to_table, Horizon, OptimizerKind};
 use crate::error::{Result, RlError};
 use crate::learner::{Context, Metrics};
 use crate::on_policy::{OnPolicy, PolicyLearner, RolloutSettings, RolloutUpdate};
@@ -37,27 +35,27 @@ config_struct! {
         /// Env steps the learning rate anneals over, when asked ("auto": the run's length).
         total_timesteps: Horizon = Horizon::Auto,
         /// The optimizer's step size.
-        learning_rate: f64 = 1e-3,
+        learning_rate: f64 = 1e-3 => positive,
         /// Anneal the learning rate linearly to 0 over total_timesteps.
         anneal_lr: bool = false,
         /// Parallel envs N.
-        num_envs: usize = 16,
+        num_envs: usize = 16 => positive,
         /// Steps per env per update T.
-        n_steps: usize = 5,
+        n_steps: usize = 5 => positive,
         /// Discount factor γ.
-        gamma: f64 = 0.99,
+        gamma: f64 = 0.99 => unit_interval,
         /// GAE λ (1: n-step returns).
-        gae_lambda: f64 = 1.0,
+        gae_lambda: f64 = 1.0 => unit_interval,
         /// Entropy bonus coefficient.
-        ent_coef: f64 = 0.01,
+        ent_coef: f64 = 0.01 => non_negative,
         /// Value loss coefficient.
-        vf_coef: f64 = 0.5,
+        vf_coef: f64 = 0.5 => non_negative,
         /// Global gradient-norm clip (L2).
-        max_grad_norm: f64 = 0.5,
+        max_grad_norm: f64 = 0.5 => positive,
         /// "rmsprop" (α 0.99, ε = rms_prop_eps) or "adam".
         optimizer: OptimizerKind = OptimizerKind::RmsProp,
         /// RMSprop's ε (added outside the square root).
-        rms_prop_eps: f64 = 1e-5,
+        rms_prop_eps: f64 = 1e-5 => positive,
         /// Normalise the advantages of each update.
         normalize_advantage: bool = false,
         /// Hidden widths of the actor and of the critic (tanh).
@@ -71,27 +69,13 @@ config_struct! {
     }
 }
 
-impl A2cConfig {
-    fn check(&self) -> Result<()> {
-        positive(&[
-            ("learning_rate", self.learning_rate),
-            ("num_envs", self.num_envs as f64),
-            ("n_steps", self.n_steps as f64),
-            ("max_grad_norm", self.max_grad_norm),
-            ("rms_prop_eps", self.rms_prop_eps),
-        ])?;
-        unit_interval(&[("gamma", self.gamma), ("gae_lambda", self.gae_lambda)])?;
-        non_negative(&[("ent_coef", self.ent_coef), ("vf_coef", self.vf_coef)])
-    }
-}
-
 /// An A2C agent: the shared loop around the on-policy learner with A2C's update.
 pub type A2c = Trainer<OnPolicy<A2cUpdate>>;
 
 impl A2c {
     /// A fresh agent on `env` (discrete or box actions; flat or image observations).
     pub fn new(config: A2cConfig, env: EnvSource, seed: u64) -> Result<A2c> {
-        config.check()?;
+        crate::config::AlgoConfig::validate(&config)?;
         Trainer::build(env, seed, |obs_space, action_space, env_id| {
             let mut rng = drl_nn::init::rng(seed);
             let net = ActorCritic::for_spaces(

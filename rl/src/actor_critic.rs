@@ -15,7 +15,7 @@
 //! clipping; categorical or Gaussian policies.
 
 use crate::agent::PolicyAction;
-use crate::config::{config_struct, non_negative, positive, to_table, unit_interval};
+use crate::config::{config_struct, to_table};
 use crate::distributions::ActionDist;
 use crate::error::{Result, RlError};
 use crate::learner::{checkpoint_parts, ActionBatch, Context, Learner, Metrics, StepBatch};
@@ -32,36 +32,21 @@ config_struct! {
     /// Hyperparameters of the one-step actor-critic.
     pub struct ActorCriticConfig {
         /// Adam's step size (both networks).
-        learning_rate: f64 = 1e-3,
+        learning_rate: f64 = 1e-3 => positive,
         /// Parallel envs N (each step updates on N transitions).
-        num_envs: usize = 4,
+        num_envs: usize = 4 => positive,
         /// Discount factor γ.
-        gamma: f64 = 0.99,
+        gamma: f64 = 0.99 => unit_interval,
         /// Entropy bonus coefficient.
-        ent_coef: f64 = 0.01,
+        ent_coef: f64 = 0.01 => non_negative,
         /// Value loss coefficient.
-        vf_coef: f64 = 1.0,
+        vf_coef: f64 = 1.0 => non_negative,
         /// Global gradient-norm clip (L2; 0: none).
-        max_grad_norm: f64 = 0.5,
+        max_grad_norm: f64 = 0.5 => non_negative,
         /// Hidden widths of the actor and of the critic (tanh).
         net_arch: Vec<usize> = vec![64, 64],
         /// Initial log-std of a Gaussian policy (continuous actions).
         log_std_init: f64 = 0.0,
-    }
-}
-
-impl ActorCriticConfig {
-    fn check(&self) -> Result<()> {
-        positive(&[
-            ("learning_rate", self.learning_rate),
-            ("num_envs", self.num_envs as f64),
-        ])?;
-        unit_interval(&[("gamma", self.gamma)])?;
-        non_negative(&[
-            ("ent_coef", self.ent_coef),
-            ("vf_coef", self.vf_coef),
-            ("max_grad_norm", self.max_grad_norm),
-        ])
     }
 }
 
@@ -106,7 +91,7 @@ impl ActorCriticLearner {
         env_id: &str,
         seed: u64,
     ) -> Result<ActorCriticLearner> {
-        config.check()?;
+        crate::config::AlgoConfig::validate(&config)?;
         let mut rng = drl_nn::init::rng(seed);
         let net = ActorCritic::for_spaces(
             "actor-critic",

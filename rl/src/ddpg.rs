@@ -31,47 +31,43 @@ use crate::config::{config_struct, to_table};
 use crate::error::Result;
 use crate::exploration::NoiseType;
 use crate::offpolicy::{LoopSettings, OffPolicy};
-use crate::td3::{check_common, DeterministicSettings, Td3};
+use crate::td3::{DeterministicSettings, Td3};
 use crate::trainer::{EnvSource, Trainer};
 
 config_struct! {
     /// Hyperparameters of DDPG (CleanRL's names; rl-zoo's Pendulum-v1 defaults).
     pub struct DdpgConfig {
         /// Adam's step size for the actor and the critic (CleanRL: 3e-4).
-        learning_rate: f64 = 1e-3,
+        learning_rate: f64 = 1e-3 => positive,
         /// Transitions the replay buffer holds (CleanRL: 1e6).
-        buffer_size: usize = 200_000,
+        buffer_size: usize = 200_000 => positive,
         /// Discount factor γ (CleanRL: 0.99).
-        gamma: f64 = 0.98,
+        gamma: f64 = 0.98 => unit_interval,
         /// Target smoothing coefficient τ of the soft updates.
-        tau: f64 = 0.005,
+        tau: f64 = 0.005 => unit_interval,
         /// Transitions per gradient step.
-        batch_size: usize = 256,
+        batch_size: usize = 256 => positive,
         /// Env steps of uniform random actions before learning (CleanRL: 25,000).
         learning_starts: u64 = 10_000,
         /// Env steps between training rounds (SB3).
-        train_freq: u64 = 1,
+        train_freq: u64 = 1 => positive,
         /// Gradient steps per training round (SB3).
         gradient_steps: usize = 1,
         /// σ of the exploration noise, in [−1, 1] action units.
-        exploration_noise: f64 = 0.1,
+        exploration_noise: f64 = 0.1 => non_negative,
         /// The exploration noise: "normal" or "ornstein-uhlenbeck" (SB3's rl-zoo names).
         noise_type: NoiseType = NoiseType::Normal,
         /// Critic steps per actor and target update (CleanRL: 2).
-        policy_frequency: u64 = 1,
+        policy_frequency: u64 = 1 => positive,
         /// Hidden widths of the actor and of the critic (ReLU; the paper: [400, 300]).
         net_arch: Vec<usize> = vec![256, 256],
     }
+    also check_more;
 }
 
 impl DdpgConfig {
-    fn check(&self) -> Result<()> {
-        self.settings().check(self.tau)?;
-        check_common(
-            self.learning_rate,
-            self.exploration_noise,
-            self.policy_frequency,
-        )
+    fn check_more(&self) -> Result<()> {
+        crate::config::batch_fits(self.batch_size, self.buffer_size)
     }
 
     fn settings(&self) -> LoopSettings {
@@ -92,7 +88,7 @@ pub struct Ddpg;
 impl Ddpg {
     /// A DDPG agent on `env` (a bounded box action space).
     pub fn agent(config: DdpgConfig, env: EnvSource, seed: u64) -> Result<Trainer<OffPolicy<Td3>>> {
-        config.check()?;
+        crate::config::AlgoConfig::validate(&config)?;
         Td3::agent_with(
             DeterministicSettings {
                 algo: "ddpg",

@@ -36,10 +36,7 @@
 use crate::acting::ActingCache;
 use crate::agent::PolicyAction;
 use crate::buffers::{annealed_beta, Batch, PrioritySettings, Replay};
-use crate::config::{
-    batch_fits, config_struct, non_negative, positive, to_table, unit_interval, Horizon,
-    OptimizerKind,
-};
+use crate::config::{batch_fits, config_struct, to_table, Horizon, OptimizerKind};
 use crate::error::Result;
 use crate::exploration::{argmax, LinearSchedule};
 use crate::learner::{
@@ -64,45 +61,45 @@ config_struct! {
         /// Env steps the exploration, β and learning-rate schedules span ("auto": the run's length).
         total_timesteps: Horizon = Horizon::Auto,
         /// Parallel envs, each step one transition of each (CleanRL: 1).
-        num_envs: usize = 1,
+        num_envs: usize = 1 => positive,
         /// The optimizer's step size.
-        learning_rate: f64 = 2.3e-3,
+        learning_rate: f64 = 2.3e-3 => positive,
         /// Anneal the learning rate linearly to 0 over total_timesteps (an addition to rl-zoo's settings).
         anneal_lr: bool = true,
         /// "adam" or "rmsprop".
         optimizer: OptimizerKind = OptimizerKind::Adam,
         /// The optimizer's ε (Adam: inside the bias-corrected denominator; RMSprop: added to √v).
-        optimizer_eps: f64 = 1e-8,
+        optimizer_eps: f64 = 1e-8 => non_negative,
         /// RMSprop's smoothing constant α.
-        rmsprop_alpha: f64 = 0.99,
+        rmsprop_alpha: f64 = 0.99 => non_negative,
         /// Centered RMSprop (divides by the gradient's running standard deviation).
         rmsprop_centered: bool = false,
         /// Transitions the replay buffer holds.
-        buffer_size: usize = 100_000,
+        buffer_size: usize = 100_000 => positive,
         /// Env steps of pure exploration before the first update.
         learning_starts: u64 = 1000,
         /// Transitions per gradient step.
-        batch_size: usize = 64,
+        batch_size: usize = 64 => positive,
         /// Discount factor γ.
-        gamma: f64 = 0.99,
+        gamma: f64 = 0.99 => unit_interval,
         /// Target update coefficient: 1 copies θ into θ⁻, less averages.
-        tau: f64 = 1.0,
+        tau: f64 = 1.0 => unit_interval,
         /// Env steps between target-net updates.
-        target_update_interval: u64 = 10,
+        target_update_interval: u64 = 10 => positive,
         /// Env steps between training rounds.
-        train_freq: u64 = 256,
+        train_freq: u64 = 256 => positive,
         /// Gradient steps per training round.
         gradient_steps: usize = 128,
         /// Fraction of total_timesteps over which ε falls to its final value.
-        exploration_fraction: f64 = 0.16,
+        exploration_fraction: f64 = 0.16 => unit_interval,
         /// Env steps over which ε falls to its final value (0: use exploration_fraction).
         exploration_steps: u64 = 0,
         /// ε at the start.
-        exploration_initial_eps: f64 = 1.0,
+        exploration_initial_eps: f64 = 1.0 => unit_interval,
         /// ε after the decay.
-        exploration_final_eps: f64 = 0.04,
+        exploration_final_eps: f64 = 0.04 => unit_interval,
         /// Global gradient-norm clip (L2; 0: no clipping).
-        max_grad_norm: f64 = 10.0,
+        max_grad_norm: f64 = 10.0 => non_negative,
         /// Hidden layer widths of the Q network (ReLU between them; after the conv on image observations).
         net_arch: Vec<usize> = vec![256, 256],
         /// Use the Double-DQN target.
@@ -112,40 +109,19 @@ config_struct! {
         /// PER priority exponent α.
         per_alpha: f64 = 0.6,
         /// PER importance-weight exponent β at the start (annealed to 1).
-        per_beta: f64 = 0.4,
+        per_beta: f64 = 0.4 => unit_interval,
         /// PER ε added to |δ|.
         per_eps: f64 = 1e-6,
         /// Steps per bootstrapped return (1: the one-step target).
-        n_step: usize = 1,
+        n_step: usize = 1 => positive,
         /// The regression loss on δ: "huber" (smooth L1, as SB3) or "mse" (as CleanRL).
         loss: Loss = Loss::Huber,
     }
+    also check_more;
 }
 
 impl DqnConfig {
-    fn check(&self) -> Result<()> {
-        positive(&[
-            ("learning_rate", self.learning_rate),
-            ("num_envs", self.num_envs as f64),
-            ("batch_size", self.batch_size as f64),
-            ("buffer_size", self.buffer_size as f64),
-            ("train_freq", self.train_freq as f64),
-            ("target_update_interval", self.target_update_interval as f64),
-            ("n_step", self.n_step as f64),
-        ])?;
-        unit_interval(&[
-            ("gamma", self.gamma),
-            ("tau", self.tau),
-            ("exploration_fraction", self.exploration_fraction),
-            ("exploration_initial_eps", self.exploration_initial_eps),
-            ("exploration_final_eps", self.exploration_final_eps),
-            ("per_beta", self.per_beta),
-        ])?;
-        non_negative(&[
-            ("max_grad_norm", self.max_grad_norm),
-            ("optimizer_eps", self.optimizer_eps),
-            ("rmsprop_alpha", self.rmsprop_alpha),
-        ])?;
+    fn check_more(&self) -> Result<()> {
         batch_fits(self.batch_size, self.buffer_size)
     }
 
@@ -222,7 +198,7 @@ impl DqnLearner {
         env_id: &str,
         seed: u64,
     ) -> Result<DqnLearner> {
-        config.check()?;
+        crate::config::AlgoConfig::validate(&config)?;
         let num_actions = discrete_actions("dqn", env_id, action_space)?;
         let obs_dim = obs_space.flat_dim();
         let mut rng = drl_nn::init::rng(seed);

@@ -49,19 +49,6 @@ pub struct LoopSettings {
     pub gamma: f64,
 }
 
-impl LoopSettings {
-    /// Checks the ranges every off-policy config shares.
-    pub fn check(&self, tau: f64) -> Result<()> {
-        crate::config::positive(&[
-            ("buffer_size", self.buffer_size as f64),
-            ("batch_size", self.batch_size as f64),
-            ("train_freq", self.train_freq as f64),
-        ])?;
-        crate::config::batch_fits(self.batch_size, self.buffer_size)?;
-        crate::config::unit_interval(&[("gamma", self.gamma), ("tau", tau)])
-    }
-}
-
 /// An off-policy continuous-control algorithm: its networks, optimizers and
 /// update, run by [`OffPolicy`]. Actions are in [−1, 1]ᴰ.
 pub trait ContinuousLearner {

@@ -39,9 +39,7 @@
 //! from CleanRL `ppo_atari.py`'s settings; on the
 //! envs rl-baselines3-zoo tunes, from its settings ([`crate::presets`]).
 
-use crate::config::{
-    config_struct, non_negative, out_of_range, positive, to_table, unit_interval, Horizon,
-};
+use crate::config::{config_struct, out_of_range, to_table, Horizon};
 use crate::error::{Result, RlError};
 use crate::learner::{Context, Metrics};
 pub use crate::losses::{ppo_loss, PpoBatch, PpoLoss, PpoLossConfig};
@@ -59,66 +57,51 @@ config_struct! {
         /// Env steps the learning rate anneals over ("auto": the run's length).
         total_timesteps: Horizon = Horizon::Auto,
         /// Adam's initial step size (CleanRL: 2.5e-4).
-        learning_rate: f64 = 1e-3,
+        learning_rate: f64 = 1e-3 => positive,
         /// Parallel envs N (CleanRL: 4).
-        num_envs: usize = 8,
+        num_envs: usize = 8 => positive,
         /// Steps per env per rollout T (CleanRL: 128).
-        num_steps: usize = 32,
+        num_steps: usize = 32 => positive,
         /// Anneal the learning rate linearly to 0 over total_timesteps.
         anneal_lr: bool = true,
         /// Discount factor γ (CleanRL: 0.99).
-        gamma: f64 = 0.98,
+        gamma: f64 = 0.98 => unit_interval,
         /// GAE λ (CleanRL: 0.95).
-        gae_lambda: f64 = 0.8,
+        gae_lambda: f64 = 0.8 => unit_interval,
         /// Minibatches per epoch, each N·T / num_minibatches transitions (CleanRL: 4).
-        num_minibatches: usize = 1,
+        num_minibatches: usize = 1 => positive,
         /// Passes over each rollout (CleanRL: 4).
-        update_epochs: usize = 20,
+        update_epochs: usize = 20 => positive,
         /// Normalise advantages per minibatch.
         norm_adv: bool = true,
         /// The surrogate clipping ε.
-        clip_coef: f64 = 0.2,
+        clip_coef: f64 = 0.2 => non_negative,
         /// Clip the value loss around the old values (by clip_coef).
         clip_vloss: bool = true,
         /// Entropy bonus coefficient (CleanRL: 0.01).
-        ent_coef: f64 = 0.0,
+        ent_coef: f64 = 0.0 => non_negative,
         /// Value loss coefficient.
-        vf_coef: f64 = 0.5,
+        vf_coef: f64 = 0.5 => non_negative,
         /// Global gradient-norm clip (L2).
-        max_grad_norm: f64 = 0.5,
+        max_grad_norm: f64 = 0.5 => positive,
         /// Stop the epochs once the approximate KL exceeds this (0: never).
-        target_kl: f64 = 0.0,
+        target_kl: f64 = 0.0 => non_negative,
         /// Hidden widths of the actor and of the critic (tanh).
         net_arch: Vec<usize> = vec![64, 64],
         /// Initial log-std of a Gaussian policy (continuous actions).
         log_std_init: f64 = 0.0,
         /// Adam's ε.
-        adam_eps: f64 = 1e-5,
+        adam_eps: f64 = 1e-5 => positive,
         /// Normalise observations by running statistics (SB3's VecNormalize).
         normalize_obs: bool = false,
         /// Scale rewards by the running std of the discounted return (SB3's VecNormalize).
         normalize_reward: bool = false,
     }
+    also check_more;
 }
 
 impl PpoConfig {
-    fn check(&self) -> Result<()> {
-        positive(&[
-            ("learning_rate", self.learning_rate),
-            ("num_envs", self.num_envs as f64),
-            ("num_steps", self.num_steps as f64),
-            ("num_minibatches", self.num_minibatches as f64),
-            ("update_epochs", self.update_epochs as f64),
-            ("max_grad_norm", self.max_grad_norm),
-            ("adam_eps", self.adam_eps),
-        ])?;
-        unit_interval(&[("gamma", self.gamma), ("gae_lambda", self.gae_lambda)])?;
-        non_negative(&[
-            ("clip_coef", self.clip_coef),
-            ("ent_coef", self.ent_coef),
-            ("vf_coef", self.vf_coef),
-            ("target_kl", self.target_kl),
-        ])?;
+    fn check_more(&self) -> Result<()> {
         if self.num_minibatches > self.batch_size() {
             return Err(out_of_range(
                 "num_minibatches",
@@ -159,7 +142,7 @@ pub type Ppo = Trainer<OnPolicy<PpoUpdate>>;
 impl Ppo {
     /// A fresh agent on `env` (discrete or box actions; flat or image observations).
     pub fn new(config: PpoConfig, env: EnvSource, seed: u64) -> Result<Ppo> {
-        config.check()?;
+        crate::config::AlgoConfig::validate(&config)?;
         Trainer::build(env, seed, |obs_space, action_space, env_id| {
             let mut rng = drl_nn::init::rng(seed);
             let net = ActorCritic::for_spaces(

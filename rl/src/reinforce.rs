@@ -22,7 +22,7 @@
 //! a state-independent log-std (box actions, clipped at the env). Adam.
 
 use crate::agent::PolicyAction;
-use crate::config::{config_enum, config_struct, non_negative, positive, to_table, unit_interval};
+use crate::config::{config_enum, config_struct, to_table};
 use crate::error::Result;
 use crate::learner::{checkpoint_parts, ActionBatch, Context, Learner, Metrics, StepBatch};
 use crate::policy::{ActorCritic, PolicyActing};
@@ -39,23 +39,23 @@ config_struct! {
     /// Hyperparameters of REINFORCE.
     pub struct ReinforceConfig {
         /// Adam's step size (policy and value network).
-        learning_rate: f64 = 3e-3,
+        learning_rate: f64 = 3e-3 => positive,
         /// Discount factor γ.
-        gamma: f64 = 0.99,
+        gamma: f64 = 0.99 => unit_interval,
         /// The baseline: "none", "mean" (running mean of returns) or "value" (learned V).
         baseline: Baseline = Baseline::Value,
         /// Decay of the running-mean baseline's exponential average.
-        baseline_decay: f64 = 0.9,
+        baseline_decay: f64 = 0.9 => unit_interval,
         /// Episodes per gradient step.
-        episodes_per_update: usize = 2,
+        episodes_per_update: usize = 2 => positive,
         /// Normalise Gₜ − bₜ over each update (unbiased std).
         normalize_advantage: bool = false,
         /// Entropy bonus coefficient.
-        ent_coef: f64 = 0.0,
+        ent_coef: f64 = 0.0 => non_negative,
         /// Value loss coefficient (learned baseline).
-        vf_coef: f64 = 0.5,
+        vf_coef: f64 = 0.5 => non_negative,
         /// Global gradient-norm clip (L2; 0: none).
-        max_grad_norm: f64 = 0.0,
+        max_grad_norm: f64 = 0.0 => non_negative,
         /// Hidden widths of the policy (and value) network (tanh).
         net_arch: Vec<usize> = vec![64, 64],
         /// Initial log-std of a Gaussian policy (continuous actions).
@@ -72,24 +72,6 @@ config_enum! {
         Mean = "mean",
         /// A learned V_φ(sₜ).
         Value = "value",
-    }
-}
-
-impl ReinforceConfig {
-    fn check(&self) -> Result<()> {
-        positive(&[
-            ("learning_rate", self.learning_rate),
-            ("episodes_per_update", self.episodes_per_update as f64),
-        ])?;
-        unit_interval(&[
-            ("gamma", self.gamma),
-            ("baseline_decay", self.baseline_decay),
-        ])?;
-        non_negative(&[
-            ("ent_coef", self.ent_coef),
-            ("vf_coef", self.vf_coef),
-            ("max_grad_norm", self.max_grad_norm),
-        ])
     }
 }
 
@@ -139,7 +121,7 @@ impl ReinforceLearner {
         env_id: &str,
         seed: u64,
     ) -> Result<ReinforceLearner> {
-        config.check()?;
+        crate::config::AlgoConfig::validate(&config)?;
         let mut rng = drl_nn::init::rng(seed);
         let net = ActorCritic::for_spaces(
             "reinforce",

@@ -38,7 +38,7 @@
 
 use crate::acting::ActingCache;
 use crate::buffers::Batch;
-use crate::config::{config_struct, positive, to_table};
+use crate::config::{config_struct, to_table};
 use crate::distributions::{sac_log_std, TanhGaussian};
 use crate::error::Result;
 use crate::learner::checkpoint_parts;
@@ -55,49 +55,40 @@ config_struct! {
     /// Hyperparameters of SAC (CleanRL's names; rl-zoo's Pendulum-v1 defaults).
     pub struct SacConfig {
         /// Transitions the replay buffer holds.
-        buffer_size: usize = 1_000_000,
+        buffer_size: usize = 1_000_000 => positive,
         /// Discount factor γ.
-        gamma: f64 = 0.99,
+        gamma: f64 = 0.99 => unit_interval,
         /// Target smoothing coefficient τ of the Polyak updates.
-        tau: f64 = 0.005,
+        tau: f64 = 0.005 => unit_interval,
         /// Transitions per gradient step.
-        batch_size: usize = 256,
+        batch_size: usize = 256 => positive,
         /// Env steps of uniform random actions before learning (CleanRL: 5,000).
         learning_starts: u64 = 100,
         /// Env steps between training rounds (SB3).
-        train_freq: u64 = 1,
+        train_freq: u64 = 1 => positive,
         /// Gradient steps per training round (SB3).
         gradient_steps: usize = 1,
         /// Adam's step size for the policy (CleanRL: 3e-4).
-        policy_lr: f64 = 1e-3,
+        policy_lr: f64 = 1e-3 => positive,
         /// Adam's step size for the critics and for log α.
-        q_lr: f64 = 1e-3,
+        q_lr: f64 = 1e-3 => positive,
         /// Critic steps per actor step (CleanRL: 2).
-        policy_frequency: u64 = 1,
+        policy_frequency: u64 = 1 => positive,
         /// Critic steps per target update.
-        target_network_frequency: u64 = 1,
+        target_network_frequency: u64 = 1 => positive,
         /// The entropy coefficient α when it is not tuned (its start is 1 when it is).
-        alpha: f64 = 0.2,
+        alpha: f64 = 0.2 => positive,
         /// Tune α toward the target entropy −D.
         autotune: bool = true,
         /// Hidden widths of the policy and of each critic (ReLU).
         net_arch: Vec<usize> = vec![256, 256],
     }
+    also check_more;
 }
 
 impl SacConfig {
-    fn check(&self) -> Result<()> {
-        self.settings().check(self.tau)?;
-        positive(&[
-            ("policy_lr", self.policy_lr),
-            ("q_lr", self.q_lr),
-            ("alpha", self.alpha),
-            ("policy_frequency", self.policy_frequency as f64),
-            (
-                "target_network_frequency",
-                self.target_network_frequency as f64,
-            ),
-        ])
+    fn check_more(&self) -> Result<()> {
+        crate::config::batch_fits(self.batch_size, self.buffer_size)
     }
 
     fn settings(&self) -> LoopSettings {
@@ -149,7 +140,7 @@ struct PolicySample {
 impl Sac {
     /// A SAC agent on `env` (a bounded box action space).
     pub fn agent(config: SacConfig, env: EnvSource, seed: u64) -> Result<Trainer<OffPolicy<Sac>>> {
-        config.check()?;
+        crate::config::AlgoConfig::validate(&config)?;
         crate::offpolicy::agent(
             |obs_dim, action_dim| Sac::new(config, obs_dim, action_dim, seed),
             env,

@@ -15,7 +15,7 @@
 //! the chapter's: α 0.1, γ 0.9, ε 0.1, 1,000 episodes.
 
 use crate::agent::{GridPolicy, PolicyAction};
-use crate::config::{config_enum, config_struct, positive, to_table, unit_interval};
+use crate::config::{config_enum, config_struct, to_table};
 use crate::error::{Result, RlError};
 use crate::exploration::{ExponentialSchedule, LinearSchedule};
 use crate::learner::{discrete_actions, ActionBatch, Context, Learner, Metrics, StepBatch};
@@ -34,21 +34,21 @@ config_struct! {
     /// Hyperparameters of the tabular agents (the chapter's defaults).
     pub struct TabularConfig {
         /// Step size α of the TD update.
-        alpha: f64 = 0.1,
+        alpha: f64 = 0.1 => unit_interval,
         /// Discount factor γ.
-        gamma: f64 = 0.9,
+        gamma: f64 = 0.9 => unit_interval,
         /// Episodes to train (training also stops at the step budget).
         episodes: u64 = 1000,
         /// Behaviour policy: "epsilon-greedy" (constant ε), "linear" or "exponential" (ε decayed over episodes), or "boltzmann".
         exploration: Exploration = Exploration::EpsilonGreedy,
         /// ε of ε-greedy; the final ε of the decaying schedules.
-        epsilon: f64 = 0.1,
+        epsilon: f64 = 0.1 => unit_interval,
         /// ε at the first episode, for the decaying schedules.
-        epsilon_start: f64 = 1.0,
+        epsilon_start: f64 = 1.0 => unit_interval,
         /// Episodes over which ε decays (linear: to its end; exponential: the time constant).
         epsilon_decay_episodes: f64 = 200.0,
         /// Temperature T of the Boltzmann policy (in reward units).
-        temperature: f64 = 1.0,
+        temperature: f64 = 1.0 => positive,
     }
 }
 
@@ -63,18 +63,6 @@ config_enum! {
         Exponential = "exponential",
         /// Softmax of Q / T.
         Boltzmann = "boltzmann",
-    }
-}
-
-impl TabularConfig {
-    fn check(&self) -> Result<()> {
-        unit_interval(&[
-            ("alpha", self.alpha),
-            ("gamma", self.gamma),
-            ("epsilon", self.epsilon),
-            ("epsilon_start", self.epsilon_start),
-        ])?;
-        positive(&[("temperature", self.temperature)])
     }
 }
 
@@ -155,7 +143,7 @@ impl Tabular {
         env_id: &str,
         seed: u64,
     ) -> Result<Tabular> {
-        config.check()?;
+        crate::config::AlgoConfig::validate(&config)?;
         let actions = discrete_actions(rule.name(), env_id, action_space)?;
         let states = obs_space.flat_dim();
         let one_hot = matches!(obs_space, Space::Box { low, high, .. }

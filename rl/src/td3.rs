@@ -32,7 +32,7 @@
 
 use crate::acting::ActingCache;
 use crate::buffers::Batch;
-use crate::config::{config_struct, non_negative, positive, to_table};
+use crate::config::{config_struct, to_table};
 use crate::error::Result;
 use crate::exploration::{ActionNoise, NoiseType};
 use crate::learner::checkpoint_parts;
@@ -49,48 +49,40 @@ config_struct! {
     /// Hyperparameters of TD3 (CleanRL's names; rl-zoo's Pendulum-v1 defaults).
     pub struct Td3Config {
         /// Adam's step size for the actor and the critics (CleanRL: 3e-4).
-        learning_rate: f64 = 1e-3,
+        learning_rate: f64 = 1e-3 => positive,
         /// Transitions the replay buffer holds (CleanRL: 1e6).
-        buffer_size: usize = 200_000,
+        buffer_size: usize = 200_000 => positive,
         /// Discount factor γ (CleanRL: 0.99).
-        gamma: f64 = 0.98,
+        gamma: f64 = 0.98 => unit_interval,
         /// Target smoothing coefficient τ of the Polyak updates.
-        tau: f64 = 0.005,
+        tau: f64 = 0.005 => unit_interval,
         /// Transitions per gradient step.
-        batch_size: usize = 256,
+        batch_size: usize = 256 => positive,
         /// Env steps of uniform random actions before learning (CleanRL: 25,000).
         learning_starts: u64 = 10_000,
         /// Env steps between training rounds (SB3).
-        train_freq: u64 = 1,
+        train_freq: u64 = 1 => positive,
         /// Gradient steps per training round (SB3).
         gradient_steps: usize = 1,
         /// σ̃ of the target policy smoothing noise, in [−1, 1] action units.
-        policy_noise: f64 = 0.2,
+        policy_noise: f64 = 0.2 => non_negative,
         /// Clip c of the target policy smoothing noise.
-        noise_clip: f64 = 0.5,
+        noise_clip: f64 = 0.5 => non_negative,
         /// σ of the exploration noise, in [−1, 1] action units.
-        exploration_noise: f64 = 0.1,
+        exploration_noise: f64 = 0.1 => non_negative,
         /// The exploration noise: "normal" or "ornstein-uhlenbeck" (SB3's rl-zoo names).
         noise_type: NoiseType = NoiseType::Normal,
         /// Critic steps per (delayed) actor and target update.
-        policy_frequency: u64 = 2,
+        policy_frequency: u64 = 2 => positive,
         /// Hidden widths of the actor and of each critic (ReLU; rl-zoo Pendulum: [400, 300]).
         net_arch: Vec<usize> = vec![256, 256],
     }
+    also check_more;
 }
 
 impl Td3Config {
-    fn check(&self) -> Result<()> {
-        self.settings().check(self.tau)?;
-        check_common(
-            self.learning_rate,
-            self.exploration_noise,
-            self.policy_frequency,
-        )?;
-        non_negative(&[
-            ("policy_noise", self.policy_noise),
-            ("noise_clip", self.noise_clip),
-        ])
+    fn check_more(&self) -> Result<()> {
+        crate::config::batch_fits(self.batch_size, self.buffer_size)
     }
 
     fn settings(&self) -> LoopSettings {
@@ -103,19 +95,6 @@ impl Td3Config {
             gamma: self.gamma,
         }
     }
-}
-
-/// Range checks DDPG and TD3 share.
-pub(crate) fn check_common(
-    learning_rate: f64,
-    exploration_noise: f64,
-    policy_frequency: u64,
-) -> Result<()> {
-    positive(&[
-        ("learning_rate", learning_rate),
-        ("policy_frequency", policy_frequency as f64),
-    ])?;
-    non_negative(&[("exploration_noise", exploration_noise)])
 }
 
 /// The switches that make the update TD3's or DDPG's.
@@ -166,7 +145,7 @@ pub struct Td3 {
 impl Td3 {
     /// A TD3 agent on `env` (a bounded box action space).
     pub fn agent(config: Td3Config, env: EnvSource, seed: u64) -> Result<Trainer<OffPolicy<Td3>>> {
-        config.check()?;
+        crate::config::AlgoConfig::validate(&config)?;
         let settings = DeterministicSettings {
             algo: "td3",
             config: to_table(&config)?,

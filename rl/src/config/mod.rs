@@ -244,16 +244,19 @@ pub fn batch_fits(batch_size: usize, buffer_size: usize) -> Result<()> {
     Ok(())
 }
 
-/// Declares a config struct: each field with its type, default and doc (say
-/// the unit there); derives serde, `Default`, `Clone` and [`AlgoConfig`].
-/// The struct must have a method `fn check(&self) -> crate::Result<()>`
-/// for the ranges its fields must respect.
+/// Declares a config struct: each field with its type, default, doc (say
+/// the unit there) and, after `=>`, the range it must lie in (`positive`,
+/// `non_negative` or `unit_interval`); derives serde, `Default`, `Clone`
+/// and [`AlgoConfig`], whose `validate` checks each range and then, when
+/// the struct names one after `also`, a method of the checks that involve
+/// several fields.
 macro_rules! config_struct {
     (
         $(#[$meta:meta])*
         pub struct $name:ident {
-            $( #[doc = $doc:literal] $field:ident : $t:ty = $default:expr ),* $(,)?
+            $( #[doc = $doc:literal] $field:ident : $t:ty = $default:expr $(=> $range:ident)? ),* $(,)?
         }
+        $(also $check:ident;)?
     ) => {
         $(#[$meta])*
         #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -273,7 +276,9 @@ macro_rules! config_struct {
                 &[$( $crate::config::FieldDoc { name: stringify!($field), doc: $doc }, )*]
             }
             fn validate(&self) -> $crate::Result<()> {
-                self.check()
+                $($( $crate::config::$range(&[(stringify!($field), self.$field as f64)])?; )?)*
+                $( self.$check()?; )?
+                Ok(())
             }
         }
     };

@@ -6,18 +6,13 @@ config_struct! {
     /// Settings of a toy.
     pub struct Toy {
         /// Step size (1).
-        learning_rate: f64 = 0.1,
+        learning_rate: f64 = 0.1 => positive,
         /// Episodes to train.
         episodes: usize = 10,
         /// Steps the schedule spans.
         total_timesteps: Horizon = Horizon::Auto,
         /// Widths.
         net_arch: Vec<usize> = vec![64, 64],
-    }
-}
-impl Toy {
-    fn check(&self) -> Result<()> {
-        positive(&[("learning_rate", self.learning_rate)])
     }
 }
 

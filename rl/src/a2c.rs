@@ -18,7 +18,7 @@
 //! observations both nets are the MinAtar CNN ([`crate::networks`]) and
 //! the registry starts from the MinAtar preset ([`crate::presets`]).
 
-use crate::config::{config_struct, to_table, Horizon, OptimizerKind};
+use crate::config::{config_struct, named_config, Horizon, OptimizerKind};
 use crate::error::{Result, RlError};
 use crate::learner::{Context, Metrics};
 use crate::on_policy::{OnPolicy, PolicyLearner, RolloutSettings, RolloutUpdate};
@@ -76,18 +76,10 @@ impl A2c {
     /// A fresh agent on `env` (discrete or box actions; flat or image observations).
     pub fn new(config: A2cConfig, env: EnvSource, seed: u64) -> Result<A2c> {
         crate::config::AlgoConfig::validate(&config)?;
-        Trainer::build(env, seed, |obs_space, action_space, env_id| {
+        Trainer::build(env, seed, |spaces| {
             let mut rng = drl_nn::init::rng(seed);
-            let net = ActorCritic::for_spaces(
-                "a2c",
-                env_id,
-                obs_space,
-                action_space,
-                &config.net_arch,
-                config.log_std_init,
-                true,
-                &mut rng,
-            )?;
+            let net_arch = (&config.net_arch[..], config.log_std_init);
+            let net = ActorCritic::for_spaces("a2c", spaces, net_arch, true, &mut rng)?;
             // RMSprop's ε is the config's (SB3: 1e-5), Adam's PyTorch's 1e-8.
             let eps = match config.optimizer {
                 OptimizerKind::Adam => 1e-8,
@@ -122,12 +114,7 @@ pub struct A2cUpdate {
 }
 
 impl RolloutUpdate for A2cUpdate {
-    fn algo(&self) -> &'static str {
-        "a2c"
-    }
-    fn config(&self) -> Result<toml::Table> {
-        to_table(&self.config)
-    }
+    named_config!("a2c", config);
     fn settings(&self) -> RolloutSettings {
         let c = &self.config;
         RolloutSettings::new(

@@ -15,16 +15,15 @@
 //! clipping; categorical or Gaussian policies.
 
 use crate::agent::PolicyAction;
-use crate::config::{config_struct, to_table};
+use crate::config::{config_struct, named_config};
 use crate::distributions::ActionDist;
 use crate::error::{Result, RlError};
 use crate::learner::{checkpoint_parts, ActionBatch, Context, Learner, Metrics, StepBatch};
 use crate::policy::{ActorCritic, Forward, PolicyActing};
 use crate::run_state::{decode_rng, encode_rng};
-use crate::trainer::{EnvSource, Trainer};
+use crate::trainer::{EnvSource, EnvSpaces, Trainer};
 use drl_autograd::Tape;
 use drl_envs::snapshot::{Decoder, Encoder};
-use drl_envs::Space;
 use drl_nn::init::Rng;
 use drl_nn::{clip_grad_norm, Adam, Bound, Optimizer};
 
@@ -56,9 +55,9 @@ pub type OneStepActorCritic = Trainer<ActorCriticLearner>;
 impl OneStepActorCritic {
     /// A fresh agent on `env` (discrete or box actions; flat or image observations).
     pub fn new(config: ActorCriticConfig, env: EnvSource, seed: u64) -> Result<OneStepActorCritic> {
-        let (obs_space, action_space) = env.spaces()?;
-        let learner = ActorCriticLearner::new(config, &obs_space, &action_space, env.id(), seed)?;
-        Trainer::with_learner(learner, env, seed)
+        Trainer::build(env, seed, |spaces| {
+            ActorCriticLearner::new(config, spaces, seed)
+        })
     }
 }
 
@@ -86,23 +85,13 @@ impl ActorCriticLearner {
     /// The actor and critic for `obs_space` and `action_space` of the env `env_id`.
     pub fn new(
         config: ActorCriticConfig,
-        obs_space: &Space,
-        action_space: &Space,
-        env_id: &str,
+        spaces: &EnvSpaces<'_>,
         seed: u64,
     ) -> Result<ActorCriticLearner> {
         crate::config::AlgoConfig::validate(&config)?;
         let mut rng = drl_nn::init::rng(seed);
-        let net = ActorCritic::for_spaces(
-            "actor-critic",
-            env_id,
-            obs_space,
-            action_space,
-            &config.net_arch,
-            config.log_std_init,
-            true,
-            &mut rng,
-        )?;
+        let net_arch = (&config.net_arch[..], config.log_std_init);
+        let net = ActorCritic::for_spaces("actor-critic", spaces, net_arch, true, &mut rng)?;
         let n = config.num_envs;
         Ok(ActorCriticLearner {
             optimizer: Box::new(Adam::new(config.learning_rate)),
@@ -125,12 +114,7 @@ impl ActorCriticLearner {
 }
 
 impl Learner for ActorCriticLearner {
-    fn algo(&self) -> &'static str {
-        "actor-critic"
-    }
-    fn config(&self) -> Result<toml::Table> {
-        to_table(&self.config)
-    }
+    named_config!("actor-critic", config);
     fn num_envs(&self) -> usize {
         self.config.num_envs
     }

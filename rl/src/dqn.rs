@@ -36,7 +36,7 @@
 use crate::acting::ActingCache;
 use crate::agent::PolicyAction;
 use crate::buffers::{annealed_beta, Batch, PrioritySettings, Replay};
-use crate::config::{batch_fits, config_struct, to_table, Horizon, OptimizerKind};
+use crate::config::{batch_fits, config_struct, named_config, Horizon, OptimizerKind};
 use crate::error::Result;
 use crate::exploration::{argmax, LinearSchedule};
 use crate::learner::{
@@ -47,10 +47,9 @@ pub use crate::losses::Loss;
 use crate::networks::Network;
 use crate::run_state::{decode_rng, encode_rng};
 use crate::targets::{NStepTransition, NStepWindow, QTargets};
-use crate::trainer::{EnvSource, Trainer};
+use crate::trainer::{EnvSource, EnvSpaces, Trainer};
 use drl_autograd::Tape;
 use drl_envs::snapshot::{Decoder, Encoder};
-use drl_envs::Space;
 use drl_nn::init::{uniform01, Rng};
 use drl_nn::{clip_grad_norm, Bound, Optimizer, ParamStore};
 use rand::Rng as _;
@@ -152,9 +151,7 @@ pub type Dqn = Trainer<DqnLearner>;
 impl Dqn {
     /// A fresh agent on `env` (discrete actions; flat or image observations).
     pub fn new(config: DqnConfig, env: EnvSource, seed: u64) -> Result<Dqn> {
-        Trainer::build(env, seed, |obs, action, id| {
-            DqnLearner::new(config, obs, action, id, seed)
-        })
+        Trainer::build(env, seed, |spaces| DqnLearner::new(config, spaces, seed))
     }
 }
 
@@ -191,19 +188,13 @@ struct Scratch {
 impl DqnLearner {
     /// The networks and buffers for observations of `obs_space` and the
     /// discrete `action_space` of the env `env_id`.
-    pub fn new(
-        config: DqnConfig,
-        obs_space: &Space,
-        action_space: &Space,
-        env_id: &str,
-        seed: u64,
-    ) -> Result<DqnLearner> {
+    pub fn new(config: DqnConfig, spaces: &EnvSpaces<'_>, seed: u64) -> Result<DqnLearner> {
         crate::config::AlgoConfig::validate(&config)?;
-        let num_actions = discrete_actions("dqn", env_id, action_space)?;
-        let obs_dim = obs_space.flat_dim();
+        let num_actions = discrete_actions("dqn", spaces)?;
+        let obs_dim = spaces.observation.flat_dim();
         let mut rng = drl_nn::init::rng(seed);
         let (net, online, target) =
-            Network::q_pair(obs_space, &config.net_arch, num_actions, &mut rng)?;
+            Network::q_pair(spaces.observation, &config.net_arch, num_actions, &mut rng)?;
         let priorities = config.prioritized_replay.then_some(PrioritySettings {
             alpha: config.per_alpha,
             beta_start: config.per_beta,
@@ -299,12 +290,7 @@ impl DqnLearner {
 }
 
 impl Learner for DqnLearner {
-    fn algo(&self) -> &'static str {
-        "dqn"
-    }
-    fn config(&self) -> Result<toml::Table> {
-        to_table(&self.config)
-    }
+    named_config!("dqn", config);
     fn num_envs(&self) -> usize {
         self.config.num_envs
     }

@@ -69,3 +69,14 @@ impl EnvSource {
         Ok((env.observation_space().clone(), env.action_space().clone()))
     }
 }
+
+/// An env's spaces and name: what a learner is built for.
+#[derive(Debug, Clone, Copy)]
+pub struct EnvSpaces<'a> {
+    /// The observation space.
+    pub observation: &'a Space,
+    /// The action space.
+    pub action: &'a Space,
+    /// The env's name, for errors.
+    pub id: &'a str,
+}

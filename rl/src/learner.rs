@@ -49,14 +49,14 @@ pub fn crossed(before: u64, after: u64, every: u64) -> bool {
     every > 0 && after / every > before / every
 }
 
-/// The number of actions of a discrete `space`, or the error that `algo`
-/// cannot act in the env `env_id`.
-pub fn discrete_actions(algo: &'static str, env_id: &str, space: &Space) -> Result<usize> {
-    match space {
+/// The number of actions of a discrete action space, or the error that
+/// `algo` cannot act in the env.
+pub fn discrete_actions(algo: &'static str, spaces: &crate::EnvSpaces<'_>) -> Result<usize> {
+    match spaces.action {
         Space::Discrete { n } if *n > 0 => Ok(*n),
         other => Err(crate::RlError::UnsupportedSpace {
             algo,
-            env: env_id.to_string(),
+            env: spaces.id.to_string(),
             space: other.describe(),
         }),
     }

@@ -85,4 +85,4 @@ pub use error::{Result, RlError};
 pub use learner::Learner;
 pub use registry::{algo, algos, AlgoSpec};
 pub use report::{EpisodeLog, Reporter, Silent};
-pub use trainer::{EnvSource, Trainer};
+pub use trainer::{EnvSource, EnvSpaces, Trainer};

@@ -13,6 +13,7 @@
 use crate::acting::ActingCache;
 use crate::agent::PolicyAction;
 use crate::distributions::{ActionDist, Categorical, DiagGaussian};
+use crate::env_source::EnvSpaces;
 use crate::error::{Result, RlError};
 use crate::networks::{Network, NetworkSpec, ObsShape};
 use drl_autograd::{Tape, Tensor, Var};
@@ -176,24 +177,21 @@ impl ActorCritic {
     }
 
     /// The networks of `algo` for an env's spaces, as CleanRL builds them:
-    /// tanh MLPs of `hidden` widths (the MinAtar CNN on image
+    /// tanh MLPs of `hidden` widths (a Gaussian policy's log-std starting at
+    /// `log_std_init`) (the MinAtar CNN on image
     /// observations) with orthogonal init, a value network when `critic`.
     /// An action space other than discrete or a box is an
     /// [`RlError::UnsupportedSpace`].
-    #[allow(clippy::too_many_arguments)]
     pub fn for_spaces(
         algo: &'static str,
-        env_id: &str,
-        obs_space: &Space,
-        action_space: &Space,
-        hidden: &[usize],
-        log_std_init: f64,
+        spaces: &EnvSpaces<'_>,
+        (hidden, log_std_init): (&[usize], f64),
         critic: bool,
         rng: &mut Rng,
     ) -> Result<ActorCritic> {
         ActorCritic::new(
-            ObsShape::of(obs_space),
-            ActionSpec::from_space(algo, env_id, action_space)?,
+            ObsShape::of(spaces.observation),
+            ActionSpec::from_space(algo, spaces.id, spaces.action)?,
             &NetSpec {
                 hidden: hidden.to_vec(),
                 activation: Activation::Tanh,

@@ -39,7 +39,7 @@
 //! from CleanRL `ppo_atari.py`'s settings; on the
 //! envs rl-baselines3-zoo tunes, from its settings ([`crate::presets`]).
 
-use crate::config::{config_struct, out_of_range, to_table, Horizon};
+use crate::config::{config_struct, named_config, out_of_range, Horizon};
 use crate::error::{Result, RlError};
 use crate::learner::{Context, Metrics};
 pub use crate::losses::{ppo_loss, PpoBatch, PpoLoss, PpoLossConfig};
@@ -143,18 +143,10 @@ impl Ppo {
     /// A fresh agent on `env` (discrete or box actions; flat or image observations).
     pub fn new(config: PpoConfig, env: EnvSource, seed: u64) -> Result<Ppo> {
         crate::config::AlgoConfig::validate(&config)?;
-        Trainer::build(env, seed, |obs_space, action_space, env_id| {
+        Trainer::build(env, seed, |spaces| {
             let mut rng = drl_nn::init::rng(seed);
-            let net = ActorCritic::for_spaces(
-                "ppo",
-                env_id,
-                obs_space,
-                action_space,
-                &config.net_arch,
-                config.log_std_init,
-                true,
-                &mut rng,
-            )?;
+            let net_arch = (&config.net_arch[..], config.log_std_init);
+            let net = ActorCritic::for_spaces("ppo", spaces, net_arch, true, &mut rng)?;
             let optimizer = Box::new(Adam::new(config.learning_rate).eps(config.adam_eps));
             Ok(OnPolicy::new(
                 PpoUpdate::new(config),
@@ -272,12 +264,7 @@ impl MinibatchLoss {
 }
 
 impl RolloutUpdate for PpoUpdate {
-    fn algo(&self) -> &'static str {
-        "ppo"
-    }
-    fn config(&self) -> Result<toml::Table> {
-        to_table(&self.config)
-    }
+    named_config!("ppo", config);
     fn settings(&self) -> RolloutSettings {
         let c = &self.config;
         RolloutSettings::new(

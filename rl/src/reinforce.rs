@@ -22,16 +22,15 @@
 //! a state-independent log-std (box actions, clipped at the env). Adam.
 
 use crate::agent::PolicyAction;
-use crate::config::{config_enum, config_struct, to_table};
+use crate::config::{config_enum, config_struct, named_config};
 use crate::error::Result;
 use crate::learner::{checkpoint_parts, ActionBatch, Context, Learner, Metrics, StepBatch};
 use crate::policy::{ActorCritic, PolicyActing};
 use crate::returns::{bootstrap_truncated, normalize, returns_to_go};
 use crate::run_state::{decode_rng, encode_rng};
-use crate::trainer::{EnvSource, Trainer};
+use crate::trainer::{EnvSource, EnvSpaces, Trainer};
 use drl_autograd::Tape;
 use drl_envs::snapshot::{Decoder, Encoder};
-use drl_envs::Space;
 use drl_nn::init::Rng;
 use drl_nn::{clip_grad_norm, Adam, Bound, Optimizer};
 
@@ -81,8 +80,8 @@ pub type Reinforce = Trainer<ReinforceLearner>;
 impl Reinforce {
     /// A fresh agent on `env` (discrete or box actions; flat or image observations).
     pub fn new(config: ReinforceConfig, env: EnvSource, seed: u64) -> Result<Reinforce> {
-        Trainer::build(env, seed, |obs, action, id| {
-            ReinforceLearner::new(config, obs, action, id, seed)
+        Trainer::build(env, seed, |spaces| {
+            ReinforceLearner::new(config, spaces, seed)
         })
     }
 }
@@ -116,23 +115,14 @@ impl ReinforceLearner {
     /// `obs_space` and `action_space` of the env `env_id`.
     pub fn new(
         config: ReinforceConfig,
-        obs_space: &Space,
-        action_space: &Space,
-        env_id: &str,
+        spaces: &EnvSpaces<'_>,
         seed: u64,
     ) -> Result<ReinforceLearner> {
         crate::config::AlgoConfig::validate(&config)?;
         let mut rng = drl_nn::init::rng(seed);
-        let net = ActorCritic::for_spaces(
-            "reinforce",
-            env_id,
-            obs_space,
-            action_space,
-            &config.net_arch,
-            config.log_std_init,
-            config.baseline == Baseline::Value,
-            &mut rng,
-        )?;
+        let net_arch = (&config.net_arch[..], config.log_std_init);
+        let critic = config.baseline == Baseline::Value;
+        let net = ActorCritic::for_spaces("reinforce", spaces, net_arch, critic, &mut rng)?;
         Ok(ReinforceLearner {
             optimizer: Box::new(Adam::new(config.learning_rate)),
             net,
@@ -243,12 +233,7 @@ impl ReinforceLearner {
 }
 
 impl Learner for ReinforceLearner {
-    fn algo(&self) -> &'static str {
-        "reinforce"
-    }
-    fn config(&self) -> Result<toml::Table> {
-        to_table(&self.config)
-    }
+    named_config!("reinforce", config);
 
     fn act(&mut self, obs: &[f32], _ctx: &Context, actions: &mut ActionBatch) -> Result<()> {
         self.acting.act(&self.net, obs, Some(&mut self.rng))?;

@@ -38,7 +38,7 @@
 
 use crate::acting::ActingCache;
 use crate::buffers::Batch;
-use crate::config::{config_struct, to_table};
+use crate::config::{config_struct, named_config};
 use crate::distributions::{sac_log_std, TanhGaussian};
 use crate::error::Result;
 use crate::learner::checkpoint_parts;
@@ -264,12 +264,7 @@ impl Sac {
 }
 
 impl ContinuousLearner for Sac {
-    fn algo(&self) -> &'static str {
-        "sac"
-    }
-    fn config(&self) -> Result<toml::Table> {
-        to_table(&self.config)
-    }
+    named_config!("sac", config);
     fn settings(&self) -> LoopSettings {
         self.config.settings()
     }

@@ -20,7 +20,7 @@ use crate::error::{Result, RlError};
 use crate::exploration::{ExponentialSchedule, LinearSchedule};
 use crate::learner::{discrete_actions, ActionBatch, Context, Learner, Metrics, StepBatch};
 use crate::run_state::{decode_rng, encode_rng};
-use crate::trainer::{EnvSource, Trainer};
+use crate::trainer::{EnvSource, EnvSpaces, Trainer};
 use drl_autograd::Tensor;
 use drl_envs::snapshot::{Decoder, Encoder};
 use drl_envs::Space;
@@ -100,9 +100,7 @@ impl TabularAgent {
         env: EnvSource,
         seed: u64,
     ) -> Result<TabularAgent> {
-        let (obs_space, action_space) = env.spaces()?;
-        let learner = Tabular::new(rule, config, &obs_space, &action_space, env.id(), seed)?;
-        Trainer::with_learner(learner, env, seed)
+        Trainer::build(env, seed, |spaces| Tabular::new(rule, config, spaces, seed))
     }
 
     /// The greedy action in every state.
@@ -138,13 +136,12 @@ impl Tabular {
     pub fn new(
         rule: TdRule,
         config: TabularConfig,
-        obs_space: &Space,
-        action_space: &Space,
-        env_id: &str,
+        spaces: &EnvSpaces<'_>,
         seed: u64,
     ) -> Result<Tabular> {
         crate::config::AlgoConfig::validate(&config)?;
-        let actions = discrete_actions(rule.name(), env_id, action_space)?;
+        let actions = discrete_actions(rule.name(), spaces)?;
+        let (obs_space, env_id) = (spaces.observation, spaces.id);
         let states = obs_space.flat_dim();
         let one_hot = matches!(obs_space, Space::Box { low, high, .. }
             if low.iter().all(|&v| v == 0.0) && high.iter().all(|&v| v == 1.0));

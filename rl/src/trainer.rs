@@ -11,7 +11,7 @@
 //! logs work the same for every algorithm.
 
 use crate::agent::{self, Agent, GridPolicy, PolicyAction};
-pub use crate::env_source::EnvSource;
+pub use crate::env_source::{EnvSource, EnvSpaces};
 use crate::error::{Result, RlError};
 use crate::learner::{ActionBatch, Context, Learner, Metrics, StepBatch};
 use crate::report::{MetricWindow, Reporter};
@@ -111,15 +111,20 @@ impl<L: Learner> Trainer<L> {
         })
     }
 
-    /// Builds the learner for `env`'s spaces with `make(observation space,
-    /// action space, env id)`, then runs it as [`Trainer::with_learner`] does.
+    /// Builds the learner for `env`'s spaces with `make`, then runs it as
+    /// [`Trainer::with_learner`] does.
     pub fn build(
         env: EnvSource,
         seed: u64,
-        make: impl FnOnce(&Space, &Space, &str) -> Result<L>,
+        make: impl FnOnce(&EnvSpaces<'_>) -> Result<L>,
     ) -> Result<Trainer<L>> {
-        let (obs_space, action_space) = env.spaces()?;
-        let learner = make(&obs_space, &action_space, env.id())?;
+        let (observation, action) = env.spaces()?;
+        let spaces = EnvSpaces {
+            observation: &observation,
+            action: &action,
+            id: env.id(),
+        };
+        let learner = make(&spaces)?;
         Trainer::with_learner(learner, env, seed)
     }
 

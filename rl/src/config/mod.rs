@@ -285,6 +285,21 @@ macro_rules! config_struct {
 }
 pub(crate) use config_struct;
 
+/// Writes the two methods every learner trait asks of an algorithm: its
+/// name (`algo`) and its config serialized (`config`, from the field that
+/// holds its typed config).
+macro_rules! named_config {
+    ($name:expr, $($config:ident).+) => {
+        fn algo(&self) -> &'static str {
+            $name
+        }
+        fn config(&self) -> $crate::Result<toml::Table> {
+            $crate::config::to_table(&self.$($config).+)
+        }
+    };
+}
+pub(crate) use named_config;
+
 /// Declares a closed set of values for a config field, serialized as the
 /// given lowercase names, with a `Display` that writes them.
 macro_rules! config_enum {

@@ -90,7 +90,7 @@ fn main() -> Fallible<()> {
     let continuous = EnvSource::new("LineContinuous", box_actions);
     // A small fixed entropy coefficient suits this sparse −0.01 reward.
     let mut config = SacConfig::default();
-    (config.learning_starts, config.autotune, config.alpha) = (500, false, 0.01);
+    (config.replay.learning_starts, config.autotune, config.alpha) = (500, false, 0.01);
     let sac = || Sac::agent(config.clone(), continuous.clone(), 1);
     run("sac", sac, steps / 10)
 }

@@ -30,7 +30,7 @@
 use crate::config::{config_struct, to_table};
 use crate::error::Result;
 use crate::exploration::NoiseType;
-use crate::offpolicy::{LoopSettings, OffPolicy};
+use crate::offpolicy::{OffPolicy, OffPolicySettings};
 use crate::td3::{DeterministicSettings, Td3};
 use crate::trainer::{EnvSource, Trainer};
 
@@ -39,20 +39,6 @@ config_struct! {
     pub struct DdpgConfig {
         /// Adam's step size for the actor and the critic (CleanRL: 3e-4).
         learning_rate: f64 = 1e-3 => positive,
-        /// Transitions the replay buffer holds (CleanRL: 1e6).
-        buffer_size: usize = 200_000 => positive,
-        /// Discount factor γ (CleanRL: 0.99).
-        gamma: f64 = 0.98 => unit_interval,
-        /// Target smoothing coefficient τ of the soft updates.
-        tau: f64 = 0.005 => unit_interval,
-        /// Transitions per gradient step.
-        batch_size: usize = 256 => positive,
-        /// Env steps of uniform random actions before learning (CleanRL: 25,000).
-        learning_starts: u64 = 10_000,
-        /// Env steps between training rounds (SB3).
-        train_freq: u64 = 1 => positive,
-        /// Gradient steps per training round (SB3).
-        gradient_steps: usize = 1,
         /// σ of the exploration noise, in [−1, 1] action units.
         exploration_noise: f64 = 0.1 => non_negative,
         /// The exploration noise: "normal" or "ornstein-uhlenbeck" (SB3's rl-zoo names).
@@ -62,24 +48,7 @@ config_struct! {
         /// Hidden widths of the actor and of the critic (ReLU; the paper: [400, 300]).
         net_arch: Vec<usize> = vec![256, 256],
     }
-    also check_more;
-}
-
-impl DdpgConfig {
-    fn check_more(&self) -> Result<()> {
-        crate::config::batch_fits(self.batch_size, self.buffer_size)
-    }
-
-    fn settings(&self) -> LoopSettings {
-        LoopSettings {
-            buffer_size: self.buffer_size,
-            learning_starts: self.learning_starts,
-            batch_size: self.batch_size,
-            train_freq: self.train_freq,
-            gradient_steps: self.gradient_steps,
-            gamma: self.gamma,
-        }
-    }
+    flatten replay: OffPolicySettings = OffPolicySettings::rl_zoo_pendulum();
 }
 
 /// DDPG: the [`Td3`] learner with one critic, no smoothing, no delay.
@@ -93,9 +62,9 @@ impl Ddpg {
             DeterministicSettings {
                 algo: "ddpg",
                 config: to_table(&config)?,
-                loop_settings: config.settings(),
+                loop_settings: config.replay.clone(),
                 learning_rate: config.learning_rate,
-                tau: config.tau,
+                tau: config.replay.tau,
                 n_critics: 1,
                 policy_noise: 0.0,
                 noise_clip: 0.0,

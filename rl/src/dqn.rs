@@ -36,7 +36,7 @@
 use crate::acting::ActingCache;
 use crate::agent::PolicyAction;
 use crate::buffers::{annealed_beta, Batch, PrioritySettings, Replay};
-use crate::config::{batch_fits, config_struct, named_config, Horizon, OptimizerKind};
+use crate::config::{config_struct, named_config, Horizon, OptimizerKind};
 use crate::error::Result;
 use crate::exploration::{argmax, LinearSchedule};
 use crate::learner::{
@@ -45,6 +45,7 @@ use crate::learner::{
 use crate::losses::td_loss;
 pub use crate::losses::Loss;
 use crate::networks::Network;
+use crate::offpolicy::OffPolicySettings;
 use crate::run_state::{decode_rng, encode_rng};
 use crate::targets::{NStepTransition, NStepWindow, QTargets};
 use crate::trainer::{EnvSource, EnvSpaces, Trainer};
@@ -73,22 +74,8 @@ config_struct! {
         rmsprop_alpha: f64 = 0.99 => non_negative,
         /// Centered RMSprop (divides by the gradient's running standard deviation).
         rmsprop_centered: bool = false,
-        /// Transitions the replay buffer holds.
-        buffer_size: usize = 100_000 => positive,
-        /// Env steps of pure exploration before the first update.
-        learning_starts: u64 = 1000,
-        /// Transitions per gradient step.
-        batch_size: usize = 64 => positive,
-        /// Discount factor γ.
-        gamma: f64 = 0.99 => unit_interval,
-        /// Target update coefficient: 1 copies θ into θ⁻, less averages.
-        tau: f64 = 1.0 => unit_interval,
         /// Env steps between target-net updates.
         target_update_interval: u64 = 10 => positive,
-        /// Env steps between training rounds.
-        train_freq: u64 = 256 => positive,
-        /// Gradient steps per training round.
-        gradient_steps: usize = 128,
         /// Fraction of total_timesteps over which ε falls to its final value.
         exploration_fraction: f64 = 0.16 => unit_interval,
         /// Env steps over which ε falls to its final value (0: use exploration_fraction).
@@ -116,14 +103,18 @@ config_struct! {
         /// The regression loss on δ: "huber" (smooth L1, as SB3) or "mse" (as CleanRL).
         loss: Loss = Loss::Huber,
     }
-    also check_more;
+    flatten replay: OffPolicySettings = OffPolicySettings {
+        buffer_size: 100_000,
+        learning_starts: 1000,
+        batch_size: 64,
+        gamma: 0.99,
+        tau: 1.0,
+        train_freq: 256,
+        gradient_steps: 128,
+    };
 }
 
 impl DqnConfig {
-    fn check_more(&self) -> Result<()> {
-        batch_fits(self.batch_size, self.buffer_size)
-    }
-
     fn optimizer(&self) -> Box<dyn Optimizer<f32>> {
         let (lr, eps) = (self.learning_rate, self.optimizer_eps);
         self.optimizer
@@ -200,13 +191,13 @@ impl DqnLearner {
             beta_start: config.per_beta,
             epsilon: config.per_eps,
         });
-        let replay = Replay::new(config.buffer_size, obs_dim, 1, priorities);
+        let replay = Replay::new(config.replay.buffer_size, obs_dim, 1, priorities);
         Ok(DqnLearner {
             windows: (0..config.num_envs)
-                .map(|_| NStepWindow::new(config.n_step, config.gamma, obs_dim, 1))
+                .map(|_| NStepWindow::new(config.n_step, config.replay.gamma, obs_dim, 1))
                 .collect(),
             optimizer: config.optimizer(),
-            targets: QTargets::new(config.batch_size)?,
+            targets: QTargets::new(config.replay.batch_size)?,
             config,
             num_actions,
             obs_dim,
@@ -250,7 +241,7 @@ impl DqnLearner {
         let (c, w) = (&self.config, &mut self.scratch);
         let beta = annealed_beta(c.per_beta, step, horizon);
         self.replay
-            .sample(c.batch_size, beta, &mut self.rng, &mut w.batch);
+            .sample(c.replay.batch_size, beta, &mut self.rng, &mut w.batch);
         let (net, online, target) = (&self.net, &self.online, &self.target);
         let y = self
             .targets
@@ -341,14 +332,14 @@ impl Learner for DqnLearner {
         let step = ctx.global_step;
         let before = step.saturating_sub(c.num_envs as u64);
         let horizon = ctx.horizon(c.total_timesteps);
-        let ready = step > c.learning_starts && self.replay.len() >= c.batch_size;
-        if ready && crossed(before, step, c.train_freq) {
+        let ready = step > c.replay.learning_starts && self.replay.len() >= c.replay.batch_size;
+        if ready && crossed(before, step, c.replay.train_freq) {
             if c.anneal_lr {
                 let remaining = 1.0 - step as f64 / horizon as f64;
                 self.optimizer
                     .set_lr(remaining.max(0.0) * c.learning_rate)?;
             }
-            let steps = self.config.gradient_steps;
+            let steps = self.config.replay.gradient_steps;
             let (mut loss, mut q) = (0.0, 0.0);
             for _ in 0..steps {
                 let (l, v) = self.gradient_step(step, horizon)?;
@@ -359,10 +350,10 @@ impl Learner for DqnLearner {
             metrics.push("epsilon", self.epsilon);
         }
         if crossed(before, step, self.config.target_update_interval) {
-            if self.config.tau >= 1.0 {
+            if self.config.replay.tau >= 1.0 {
                 self.target.copy_from(&self.online)?;
             } else {
-                self.target.polyak(&self.online, self.config.tau)?;
+                self.target.polyak(&self.online, self.config.replay.tau)?;
             }
         }
         Ok(())

@@ -22,6 +22,7 @@
 
 use crate::agent::PolicyAction;
 use crate::buffers::{Batch, Replay};
+use crate::config::config_struct;
 use crate::error::{Result, RlError};
 use crate::learner::{crossed, ActionBatch, Context, Learner, Metrics, StepBatch};
 pub use crate::networks::{deterministic_actor, Critics};
@@ -32,21 +33,48 @@ use drl_envs::Space;
 use drl_nn::checkpoint::{Part, PartMut};
 use drl_nn::init::{uniform01, Rng};
 
-/// The settings of the shared off-policy learner, from an algorithm's config.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LoopSettings {
-    /// Transitions the replay buffer holds.
-    pub buffer_size: usize,
-    /// Env steps of uniform random actions before the first update.
-    pub learning_starts: u64,
-    /// Transitions per gradient step.
-    pub batch_size: usize,
-    /// Env steps between training rounds.
-    pub train_freq: u64,
-    /// Gradient steps per training round.
-    pub gradient_steps: usize,
-    /// The discount γ stored with each transition.
-    pub gamma: f64,
+config_struct! {
+    /// What every replay-based algorithm sets (SB3's `OffPolicyAlgorithm`):
+    /// the buffer, when and how often to learn, the discount and the target
+    /// update coefficient. DQN, DDPG, TD3 and SAC embed it in their configs;
+    /// its defaults are SB3's SAC's (rl-zoo's Pendulum-v1 settings for SAC).
+    /// A config literal starts from the algorithm's own group
+    /// (`..DqnConfig::default().replay`), not from these.
+    pub struct OffPolicySettings {
+        /// Transitions the replay buffer holds.
+        buffer_size: usize = 1_000_000 => positive,
+        /// Env steps before the first update (uniform random actions for DDPG, TD3 and SAC).
+        learning_starts: u64 = 100,
+        /// Transitions per gradient step.
+        batch_size: usize = 256 => positive,
+        /// Discount factor γ.
+        gamma: f64 = 0.99 => unit_interval,
+        /// Target update coefficient τ: θ⁻ ← τθ + (1 − τ)θ⁻ (1: a copy).
+        tau: f64 = 0.005 => unit_interval,
+        /// Env steps between training rounds.
+        train_freq: u64 = 1 => positive,
+        /// Gradient steps per training round.
+        gradient_steps: usize = 1,
+    }
+    also batch_fits_buffer;
+}
+
+impl OffPolicySettings {
+    /// rl-zoo's Pendulum-v1 settings for SB3's DDPG and TD3: a 200k buffer,
+    /// 10k warm-up steps, batch 256, γ 0.98, τ 0.005, one gradient step per
+    /// env step.
+    pub fn rl_zoo_pendulum() -> OffPolicySettings {
+        OffPolicySettings {
+            buffer_size: 200_000,
+            learning_starts: 10_000,
+            gamma: 0.98,
+            ..OffPolicySettings::default()
+        }
+    }
+
+    fn batch_fits_buffer(&self) -> Result<()> {
+        crate::config::batch_fits(self.batch_size, self.buffer_size)
+    }
 }
 
 /// An off-policy continuous-control algorithm: its networks, optimizers and
@@ -57,7 +85,7 @@ pub trait ContinuousLearner {
     /// Its config, serialized.
     fn config(&self) -> Result<toml::Table>;
     /// The settings of the shared learner.
-    fn settings(&self) -> LoopSettings;
+    fn settings(&self) -> OffPolicySettings;
     /// The names of the metrics [`ContinuousLearner::update`] writes, in order.
     fn metric_names(&self) -> &'static [&'static str];
     /// The greedy action for one observation, into `out` (`[D]`).
@@ -149,7 +177,7 @@ impl UnitBox {
 /// A continuous-control algorithm on the shared loop (see the module doc).
 pub struct OffPolicy<L> {
     learner: L,
-    settings: LoopSettings,
+    settings: OffPolicySettings,
     unit: UnitBox,
     obs_dim: usize,
     replay: Replay,
@@ -269,7 +297,7 @@ impl<L: ContinuousLearner> Learner for OffPolicy<L> {
     }
 
     fn update(&mut self, ctx: &Context, metrics: &mut Metrics) -> Result<()> {
-        let s = self.settings;
+        let s = self.settings.clone();
         let before = ctx.global_step.saturating_sub(1);
         let ready = ctx.global_step > s.learning_starts && self.replay.len() >= s.batch_size;
         if !(ready && crossed(before, ctx.global_step, s.train_freq)) || s.gradient_steps == 0 {

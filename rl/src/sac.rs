@@ -43,7 +43,7 @@ use crate::distributions::{sac_log_std, TanhGaussian};
 use crate::error::Result;
 use crate::learner::checkpoint_parts;
 use crate::networks::{mean_of, scalar};
-use crate::offpolicy::{ContinuousLearner, Critics, LoopSettings, OffPolicy};
+use crate::offpolicy::{ContinuousLearner, Critics, OffPolicy, OffPolicySettings};
 use crate::targets::batch_targets;
 use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::{Tape, Tensor, Var};
@@ -54,20 +54,6 @@ use drl_nn::{Activation, Adam, Bound, Mlp, Optimizer, ParamStore, Sequential};
 config_struct! {
     /// Hyperparameters of SAC (CleanRL's names; rl-zoo's Pendulum-v1 defaults).
     pub struct SacConfig {
-        /// Transitions the replay buffer holds.
-        buffer_size: usize = 1_000_000 => positive,
-        /// Discount factor γ.
-        gamma: f64 = 0.99 => unit_interval,
-        /// Target smoothing coefficient τ of the Polyak updates.
-        tau: f64 = 0.005 => unit_interval,
-        /// Transitions per gradient step.
-        batch_size: usize = 256 => positive,
-        /// Env steps of uniform random actions before learning (CleanRL: 5,000).
-        learning_starts: u64 = 100,
-        /// Env steps between training rounds (SB3).
-        train_freq: u64 = 1 => positive,
-        /// Gradient steps per training round (SB3).
-        gradient_steps: usize = 1,
         /// Adam's step size for the policy (CleanRL: 3e-4).
         policy_lr: f64 = 1e-3 => positive,
         /// Adam's step size for the critics and for log α.
@@ -83,24 +69,7 @@ config_struct! {
         /// Hidden widths of the policy and of each critic (ReLU).
         net_arch: Vec<usize> = vec![256, 256],
     }
-    also check_more;
-}
-
-impl SacConfig {
-    fn check_more(&self) -> Result<()> {
-        crate::config::batch_fits(self.batch_size, self.buffer_size)
-    }
-
-    fn settings(&self) -> LoopSettings {
-        LoopSettings {
-            buffer_size: self.buffer_size,
-            learning_starts: self.learning_starts,
-            batch_size: self.batch_size,
-            train_freq: self.train_freq,
-            gradient_steps: self.gradient_steps,
-            gamma: self.gamma,
-        }
-    }
+    flatten replay: OffPolicySettings = OffPolicySettings::default();
 }
 
 /// The networks, optimizers and update of SAC.
@@ -163,7 +132,7 @@ impl Sac {
             config.alpha.ln() as f32
         };
         log_alpha.add("log_alpha", Tensor::full(&[1], start)?)?;
-        let batch = config.batch_size;
+        let batch = config.replay.batch_size;
         Ok(Sac {
             action_dim,
             target_entropy: -(action_dim as f64),
@@ -265,8 +234,8 @@ impl Sac {
 
 impl ContinuousLearner for Sac {
     named_config!("sac", config);
-    fn settings(&self) -> LoopSettings {
-        self.config.settings()
+    fn settings(&self) -> OffPolicySettings {
+        self.config.replay.clone()
     }
     fn metric_names(&self) -> &'static [&'static str] {
         &[
@@ -366,7 +335,7 @@ impl ContinuousLearner for Sac {
         if self.critic_steps % self.config.target_network_frequency == 0 {
             self.critics_target
                 .store
-                .polyak(&self.critics.store, self.config.tau)?;
+                .polyak(&self.critics.store, self.config.replay.tau)?;
         }
         self.last = [actor_loss, alpha_loss, entropy];
         metrics.copy_from_slice(&[qf_loss, q1, actor_loss, alpha, alpha_loss, entropy]);

@@ -37,7 +37,9 @@ use crate::error::Result;
 use crate::exploration::{ActionNoise, NoiseType};
 use crate::learner::checkpoint_parts;
 use crate::networks::scalar;
-use crate::offpolicy::{deterministic_actor, ContinuousLearner, Critics, LoopSettings, OffPolicy};
+use crate::offpolicy::{
+    deterministic_actor, ContinuousLearner, Critics, OffPolicy, OffPolicySettings,
+};
 use crate::targets::batch_targets;
 use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::{Tape, Tensor};
@@ -50,20 +52,6 @@ config_struct! {
     pub struct Td3Config {
         /// Adam's step size for the actor and the critics (CleanRL: 3e-4).
         learning_rate: f64 = 1e-3 => positive,
-        /// Transitions the replay buffer holds (CleanRL: 1e6).
-        buffer_size: usize = 200_000 => positive,
-        /// Discount factor γ (CleanRL: 0.99).
-        gamma: f64 = 0.98 => unit_interval,
-        /// Target smoothing coefficient τ of the Polyak updates.
-        tau: f64 = 0.005 => unit_interval,
-        /// Transitions per gradient step.
-        batch_size: usize = 256 => positive,
-        /// Env steps of uniform random actions before learning (CleanRL: 25,000).
-        learning_starts: u64 = 10_000,
-        /// Env steps between training rounds (SB3).
-        train_freq: u64 = 1 => positive,
-        /// Gradient steps per training round (SB3).
-        gradient_steps: usize = 1,
         /// σ̃ of the target policy smoothing noise, in [−1, 1] action units.
         policy_noise: f64 = 0.2 => non_negative,
         /// Clip c of the target policy smoothing noise.
@@ -77,24 +65,7 @@ config_struct! {
         /// Hidden widths of the actor and of each critic (ReLU; rl-zoo Pendulum: [400, 300]).
         net_arch: Vec<usize> = vec![256, 256],
     }
-    also check_more;
-}
-
-impl Td3Config {
-    fn check_more(&self) -> Result<()> {
-        crate::config::batch_fits(self.batch_size, self.buffer_size)
-    }
-
-    fn settings(&self) -> LoopSettings {
-        LoopSettings {
-            buffer_size: self.buffer_size,
-            learning_starts: self.learning_starts,
-            batch_size: self.batch_size,
-            train_freq: self.train_freq,
-            gradient_steps: self.gradient_steps,
-            gamma: self.gamma,
-        }
-    }
+    flatten replay: OffPolicySettings = OffPolicySettings::rl_zoo_pendulum();
 }
 
 /// The switches that make the update TD3's or DDPG's.
@@ -102,7 +73,7 @@ impl Td3Config {
 pub(crate) struct DeterministicSettings {
     pub algo: &'static str,
     pub config: toml::Table,
-    pub loop_settings: LoopSettings,
+    pub loop_settings: OffPolicySettings,
     pub learning_rate: f64,
     pub tau: f64,
     /// 2 critics with the min target (TD3) or 1 (DDPG).
@@ -149,9 +120,9 @@ impl Td3 {
         let settings = DeterministicSettings {
             algo: "td3",
             config: to_table(&config)?,
-            loop_settings: config.settings(),
+            loop_settings: config.replay.clone(),
             learning_rate: config.learning_rate,
-            tau: config.tau,
+            tau: config.replay.tau,
             n_critics: 2,
             policy_noise: config.policy_noise,
             noise_clip: config.noise_clip,
@@ -272,8 +243,8 @@ impl ContinuousLearner for Td3 {
     fn config(&self) -> Result<toml::Table> {
         Ok(self.s.config.clone())
     }
-    fn settings(&self) -> LoopSettings {
-        self.s.loop_settings
+    fn settings(&self) -> OffPolicySettings {
+        self.s.loop_settings.clone()
     }
     fn metric_names(&self) -> &'static [&'static str] {
         &["qf_loss", "qf1_values", "actor_loss"]

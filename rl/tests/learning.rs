@@ -4,6 +4,7 @@
 use drl_envs::grid_world::{action_value, value_iteration};
 use drl_envs::GridWorld;
 use drl_rl::dqn::{Dqn, DqnConfig};
+use drl_rl::offpolicy::OffPolicySettings;
 use drl_rl::tabular::{TabularAgent, TabularConfig, TdRule};
 use drl_rl::{evaluate, evaluate_on, Agent, EnvSource, EpisodeLog, Horizon};
 
@@ -129,16 +130,20 @@ fn dqn_bootstraps_through_truncation() {
         obs_space: drl_envs::Space::bounded(vec![0.0], vec![1.0]),
         action_space: drl_envs::Space::Discrete { n: 2 },
     });
+    let defaults = DqnConfig::default();
     let config = DqnConfig {
-        gamma: 0.9,
-        learning_starts: 100,
-        train_freq: 4,
-        gradient_steps: 4,
+        replay: OffPolicySettings {
+            gamma: 0.9,
+            learning_starts: 100,
+            train_freq: 4,
+            gradient_steps: 4,
+            ..defaults.replay.clone()
+        },
         target_update_interval: 100,
         net_arch: vec![16],
         learning_rate: 1e-2,
         total_timesteps: Horizon::Steps(6000),
-        ..DqnConfig::default()
+        ..defaults
     };
     let mut agent = Dqn::new(config, env, 0).unwrap();
     agent.train(6000, &mut EpisodeLog::default()).unwrap();
@@ -186,13 +191,16 @@ fn the_same_seed_gives_the_same_run() {
     assert_eq!(run(7), run(7));
     assert_ne!(run(7), run(8));
     let dqn = |seed| {
-        let config = DqnConfig {
-            learning_starts: 200,
-            train_freq: 16,
-            gradient_steps: 4,
+        let mut config = DqnConfig {
             total_timesteps: Horizon::Steps(1500),
             ..DqnConfig::default()
         };
+        let replay = &mut config.replay;
+        (
+            replay.learning_starts,
+            replay.train_freq,
+            replay.gradient_steps,
+        ) = (200, 16, 4);
         let mut agent = Dqn::new(config, env("CartPole-v1"), seed).unwrap();
         let mut log = EpisodeLog::default();
         agent.train(1500, &mut log).unwrap();

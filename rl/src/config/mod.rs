@@ -249,13 +249,16 @@ pub fn batch_fits(batch_size: usize, buffer_size: usize) -> Result<()> {
 /// `non_negative` or `unit_interval`); derives serde, `Default`, `Clone`
 /// and [`AlgoConfig`], whose `validate` checks each range and then, when
 /// the struct names one after `also`, a method of the checks that involve
-/// several fields.
+/// several fields. After the fields, `flatten name: Type = default;`
+/// embeds a group of settings several algorithms share (its keys stay at
+/// the top level, as SB3 names them).
 macro_rules! config_struct {
     (
         $(#[$meta:meta])*
         pub struct $name:ident {
             $( #[doc = $doc:literal] $field:ident : $t:ty = $default:expr $(=> $range:ident)? ),* $(,)?
         }
+        $(flatten $group:ident : $gt:ty = $gdefault:expr;)?
         $(also $check:ident;)?
     ) => {
         $(#[$meta])*
@@ -263,20 +266,33 @@ macro_rules! config_struct {
         #[serde(default)]
         pub struct $name {
             $( #[doc = $doc] pub $field: $t, )*
+            $(
+                #[doc = concat!("The settings of [`", stringify!($gt), "`], at the top level.")]
+                #[serde(flatten)]
+                pub $group: $gt,
+            )?
         }
 
         impl Default for $name {
             fn default() -> Self {
-                $name { $( $field: $default, )* }
+                $name { $( $field: $default, )* $( $group: $gdefault, )? }
             }
         }
 
         impl $crate::config::AlgoConfig for $name {
             fn docs() -> &'static [$crate::config::FieldDoc] {
-                &[$( $crate::config::FieldDoc { name: stringify!($field), doc: $doc }, )*]
+                static DOCS: std::sync::OnceLock<Vec<$crate::config::FieldDoc>> =
+                    std::sync::OnceLock::new();
+                DOCS.get_or_init(|| {
+                    #[allow(unused_mut)]
+                    let mut docs = vec![$( $crate::config::FieldDoc { name: stringify!($field), doc: $doc }, )*];
+                    $( docs.extend_from_slice(<$gt as $crate::config::AlgoConfig>::docs()); )?
+                    docs
+                })
             }
             fn validate(&self) -> $crate::Result<()> {
                 $($( $crate::config::$range(&[(stringify!($field), self.$field as f64)])?; )?)*
+                $( $crate::config::AlgoConfig::validate(&self.$group)?; )?
                 $( self.$check()?; )?
                 Ok(())
             }

@@ -59,59 +59,40 @@ fn layers_merge_in_order_and_the_struct_round_trips() {
     assert_eq!(back, toy);
 }
 
+/// The toy with one layer of `--set` pairs merged onto its defaults.
+fn toy_with(pairs: &[(&str, &str)]) -> Result<Toy> {
+    let table = set(pairs);
+    merge(
+        &Toy::default(),
+        &[Layer {
+            source: "--set",
+            table: &table,
+        }],
+    )
+}
+
 #[test]
 fn the_horizon_follows_the_run_unless_pinned() {
     assert_eq!(Horizon::Auto.resolve(3000), 3000);
     assert_eq!(Horizon::Steps(50_000).resolve(3000), 50_000);
-    let pinned = set(&[("total_timesteps", "50000")]);
-    let toy: Toy = merge(
-        &Toy::default(),
-        &[Layer {
-            source: "x",
-            table: &pinned,
-        }],
-    )
-    .unwrap();
+    let toy = toy_with(&[("total_timesteps", "50000")]).unwrap();
     assert_eq!(toy.total_timesteps, Horizon::Steps(50_000));
 }
 
 #[test]
 fn unknown_keys_suggest_and_bad_values_name_their_key() {
-    let typo = set(&[("learning_rat", "0.1")]);
-    let e = merge(
-        &Toy::default(),
-        &[Layer {
-            source: "--set",
-            table: &typo,
-        }],
-    )
-    .unwrap_err()
-    .to_string();
+    let e = toy_with(&[("learning_rat", "0.1")])
+        .unwrap_err()
+        .to_string();
     assert!(
         e.contains("learning_rat") && e.contains("learning_rate"),
         "{e}"
     );
-    let bad = set(&[("episodes", "many")]);
-    let e = merge(
-        &Toy::default(),
-        &[Layer {
-            source: "--set",
-            table: &bad,
-        }],
-    )
-    .unwrap_err()
-    .to_string();
+    let e = toy_with(&[("episodes", "many")]).unwrap_err().to_string();
     assert!(e.contains("`episodes`"), "{e}");
-    let negative = set(&[("learning_rate", "-1")]);
-    let e = merge(
-        &Toy::default(),
-        &[Layer {
-            source: "--set",
-            table: &negative,
-        }],
-    )
-    .unwrap_err()
-    .to_string();
+    let e = toy_with(&[("learning_rate", "-1")])
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("must be positive"), "{e}");
 }
 

@@ -258,14 +258,86 @@ fn toml_key(name: &str) -> String {
     }
 }
 
-/// Writes `bytes` to `path` through a temporary file and a rename, so a
-/// reader never sees half a file.
+/// Writes `bytes` to `path` through a temporary file of its own, synced,
+/// then a rename, so a reader never sees half a file and a failure leaves
+/// no temporary behind (the one atomic write, shared with checkpoints).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = PathBuf::from(tmp);
-    std::fs::write(&tmp, bytes).map_err(io_error(&tmp))?;
-    std::fs::rename(&tmp, path).map_err(io_error(path))
+    drl_nn::checkpoint::write_atomic(path, bytes).map_err(|e| match e {
+        drl_nn::Error::Io { path, source } => RunDirError::Io { path, source },
+        other => invalid(path, other.to_string()),
+    })
+}
+
+/// The bytes of `text` up to and including its last newline: a CSV file's
+/// whole rows, without a row torn by a crash or a full disk mid-write.
+fn whole_rows(text: &str) -> &str {
+    match text.rfind('\n') {
+        Some(end) => &text[..=end],
+        None => "",
+    }
+}
+
+/// Drops a torn last row of a CSV file (its bytes after the last newline),
+/// keeping every whole one; returns how many bytes were dropped.
+pub fn repair_torn_tail(path: &Path) -> Result<usize> {
+    if !path.exists() {
+        return Ok(0);
+    }
+    let text = std::fs::read_to_string(path).map_err(io_error(path))?;
+    let whole = whole_rows(&text).len();
+    if whole < text.len() {
+        write_atomic(path, &text.as_bytes()[..whole])?;
+    }
+    Ok(text.len() - whole)
+}
+
+/// An exclusive lock on a run directory, held while a run writes to it.
+/// The OS releases it when the process ends, however it ends.
+#[derive(Debug)]
+pub struct RunLock {
+    _file: File,
+}
+
+/// The lock file of a run directory.
+pub const LOCK: &str = ".lock";
+
+impl RunLock {
+    /// Takes the lock of `dir`, or says who holds it. The holder's process
+    /// id and start time are written into the lock file for that message.
+    pub fn acquire(dir: &Path) -> std::result::Result<RunLock, String> {
+        let path = dir.join(LOCK);
+        let mut file = OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&path)
+            .map_err(|e| format!("cannot open {}: {e}", path.display()))?;
+        match file.try_lock() {
+            Ok(()) => {
+                use std::io::{Seek, Write};
+                let now = std::time::SystemTime::now()
+                    .duration_since(std::time::UNIX_EPOCH)
+                    .map_or(0, |d| d.as_secs());
+                let _ = file.set_len(0);
+                let _ = file.seek(std::io::SeekFrom::Start(0));
+                let _ = writeln!(file, "pid {} since unix time {now}", std::process::id());
+                let _ = file.sync_all();
+                Ok(RunLock { _file: file })
+            }
+            Err(std::fs::TryLockError::WouldBlock) => {
+                let holder = std::fs::read_to_string(&path).unwrap_or_default();
+                Err(format!(
+                    "{} is in use by another drl run ({}); wait for it or choose another --out",
+                    dir.display(),
+                    holder.trim()
+                ))
+            }
+            Err(std::fs::TryLockError::Error(e)) => {
+                Err(format!("cannot lock {}: {e}", path.display()))
+            }
+        }
+    }
 }
 
 /// One finished episode, a row of `metrics.csv`.
@@ -343,13 +415,8 @@ impl MetricsLog {
 
 /// Reads every row of a `metrics.csv`.
 pub fn read_metrics(path: &Path) -> Result<Vec<EpisodeRow>> {
-    let mut reader = csv::Reader::from_path(path).map_err(|e| match e.into_kind() {
-        csv::ErrorKind::Io(source) => RunDirError::Io {
-            path: path.to_path_buf(),
-            source,
-        },
-        other => invalid(path, format!("{other:?}")),
-    })?;
+    let text = std::fs::read_to_string(path).map_err(io_error(path))?;
+    let mut reader = csv::Reader::from_reader(whole_rows(&text).as_bytes());
     reader
         .deserialize()
         .collect::<std::result::Result<Vec<EpisodeRow>, _>>()
@@ -485,7 +552,7 @@ pub fn read_table(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>)> {
     let mut reader = csv::ReaderBuilder::new()
         .has_headers(false)
         .flexible(true)
-        .from_reader(text.as_bytes());
+        .from_reader(whole_rows(&text).as_bytes());
     let mut records = reader.records();
     let header = match records.next() {
         Some(r) => r

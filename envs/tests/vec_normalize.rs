@@ -18,7 +18,7 @@ fn reward_at(t: usize, i: usize) -> f64 {
 }
 
 fn done_at(t: usize, i: usize) -> bool {
-    (t * 3 + i) % 4 == 0
+    (t * 3 + i).is_multiple_of(4)
 }
 
 fn obs_batch(t: usize, n: usize, d: usize) -> Vec<f32> {

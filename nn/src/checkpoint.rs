@@ -10,11 +10,22 @@
 //!   `momentum_buffer`, `square_avg`, `grad_avg`) and the step count as
 //!   `optim/step` (`I64`, 0-d); the header's metadata holds
 //!   `"format": "pt"` and `"optimizer": <name>`.
+//! * Every file written here carries a checksum in its header metadata
+//!   ([`CHECKSUM_KEY`], [`CHECKSUM_ALGORITHM_KEY`]; see [`checksum_of`]) over
+//!   every tensor (name, dtype, shape, data) and every other metadata
+//!   pair, and every reader verifies it before anything changes: an atomic
+//!   rename guards against torn writes, not against a disk, a copy or a
+//!   transfer that flips bits, and a flipped exponent bit in a weight (1e37)
+//!   parses as well as the right value. Files without it (written before
+//!   the checksum, or by PyTorch) still load; [`has_checksum`] tells them
+//!   apart so that a caller can say so.
 //! * Files are written atomically: to a temporary file in the same
 //!   directory, flushed to disk (fsync), then renamed over the target.
 //! * Loading is strict, as `load_state_dict(strict=True)`: missing names,
-//!   unexpected names, wrong shapes, wrong dtypes and truncated or corrupt
-//!   files are errors, and the store is changed only when every check passed.
+//!   unexpected names, wrong shapes, wrong dtypes, truncated or corrupt
+//!   files, checksum mismatches and NaN or infinite parameters or optimizer
+//!   buffers are errors, and the store is changed only when every check
+//!   passed.
 
 use crate::error::{invalid, Error, Result};
 use crate::optim::{Optimizer, OptimizerState};
@@ -30,6 +41,20 @@ use std::path::{Path, PathBuf};
 pub const OPTIM_PREFIX: &str = "optim/";
 /// The key of the optimizer's step count.
 pub const OPTIM_STEP_KEY: &str = "optim/step";
+/// The header metadata key of a file's checksum: 16 lowercase hex digits of
+/// [`checksum_of`]. Reserved: an `extra` pair with this key is replaced.
+pub const CHECKSUM_KEY: &str = "drl.checksum";
+/// The header metadata key naming the checksum's algorithm
+/// ([`CHECKSUM_ALGORITHM`]). Reserved as [`CHECKSUM_KEY`] is.
+///
+/// It is there so that no single flipped bit can turn a checked file into
+/// one that looks unchecked: a flip in the name of [`CHECKSUM_KEY`] leaves
+/// this key without its partner, and a flip in this key's name leaves a
+/// stray key that the checksum covers.
+pub const CHECKSUM_ALGORITHM_KEY: &str = "drl.checksum_algorithm";
+/// The value of [`CHECKSUM_ALGORITHM_KEY`]: 64-bit FNV-1a over the canonical
+/// bytes that [`checksum_of`] describes.
+pub const CHECKSUM_ALGORITHM: &str = "fnv1a-64";
 
 struct Entry {
     dtype: Dtype,
@@ -107,6 +132,79 @@ fn entry<S: Scalar>(dims: &[usize], values: &[S]) -> Entry {
     }
 }
 
+/// 64-bit FNV-1a. Any change of one byte changes the hash (each step is a
+/// bijection of the state), which is the failure a checkpoint meets most;
+/// it is no defence against deliberate tampering, and is not meant to be.
+struct Fnv1a(u64);
+
+impl Fnv1a {
+    fn new() -> Self {
+        Fnv1a(0xcbf2_9ce4_8422_2325)
+    }
+    fn bytes(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0 ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    fn len(&mut self, n: usize) {
+        self.bytes(&(n as u64).to_le_bytes());
+    }
+    /// Length-prefixed, so that no two sequences of fields hash the same
+    /// bytes (`"ab","c"` against `"a","bc"`).
+    fn field(&mut self, bytes: &[u8]) {
+        self.len(bytes.len());
+        self.bytes(bytes);
+    }
+}
+
+/// The checksum of a checkpoint's contents, independent of the order of its
+/// header's JSON and of the layout of its data section: 64-bit FNV-1a
+/// (offset basis `0xcbf29ce484222325`, prime `0x100000001b3`) over
+///
+/// * the number of tensors, then for each tensor in byte order of the
+///   names: its name, its dtype's safetensors name (`"F32"`), the number of
+///   dimensions, each dimension, and its data bytes;
+/// * the number of metadata pairs other than [`CHECKSUM_KEY`], then each
+///   pair in byte order of the keys: the key, then the value;
+///
+/// where a number is 8 bytes little-endian and a name, key, value or data
+/// is its length as a number followed by its bytes. Stored as 16 lowercase
+/// hex digits under [`CHECKSUM_KEY`]; written here so that another writer
+/// (a Python script) can reproduce it.
+pub fn checksum_of<'t>(
+    tensors: impl IntoIterator<Item = (&'t str, Dtype, &'t [usize], &'t [u8])>,
+    metadata: &HashMap<String, String>,
+) -> u64 {
+    let mut tensors: Vec<_> = tensors.into_iter().collect();
+    tensors.sort_by(|a, b| a.0.cmp(b.0));
+    let mut h = Fnv1a::new();
+    h.len(tensors.len());
+    for (name, dtype, shape, data) in tensors {
+        h.field(name.as_bytes());
+        h.field(format!("{dtype}").as_bytes());
+        h.len(shape.len());
+        for &d in shape {
+            h.len(d);
+        }
+        h.field(data);
+    }
+    let mut pairs: Vec<(&String, &String)> = metadata
+        .iter()
+        .filter(|(k, _)| *k != CHECKSUM_KEY)
+        .collect();
+    pairs.sort();
+    h.len(pairs.len());
+    for (key, value) in pairs {
+        h.field(key.as_bytes());
+        h.field(value.as_bytes());
+    }
+    h.0
+}
+
+fn checksum_hex(sum: u64) -> String {
+    format!("{sum:016x}")
+}
+
 /// The safetensors bytes of `store` and, if given, `optimizer`'s state.
 pub fn to_bytes<S: Scalar>(
     store: &ParamStore<S>,
@@ -161,7 +259,10 @@ pub struct PartMut<'a, S: Scalar> {
     pub optimizer: Option<&'a mut dyn Optimizer<S>>,
 }
 
-/// The safetensors bytes of several [`Part`]s and `extra` header metadata.
+/// The safetensors bytes of several [`Part`]s and `extra` header metadata,
+/// with the checksum ([`CHECKSUM_KEY`]; `extra` pairs under either checksum
+/// key are replaced, so that metadata read from one checkpoint can be
+/// passed on to the next).
 pub fn to_bytes_parts<S: Scalar>(
     parts: &[Part<'_, S>],
     extra: &[(&str, String)],
@@ -174,6 +275,18 @@ pub fn to_bytes_parts<S: Scalar>(
     for part in parts {
         part_entries(part, &mut entries, &mut metadata)?;
     }
+    metadata.remove(CHECKSUM_KEY);
+    metadata.insert(
+        CHECKSUM_ALGORITHM_KEY.to_string(),
+        CHECKSUM_ALGORITHM.to_string(),
+    );
+    let sum = checksum_of(
+        entries
+            .iter()
+            .map(|(n, e)| (n.as_str(), e.dtype, e.shape.as_slice(), e.bytes.as_slice())),
+        &metadata,
+    );
+    metadata.insert(CHECKSUM_KEY.to_string(), checksum_hex(sum));
     safetensors::serialize(entries.iter().map(|(n, e)| (n.as_str(), e)), Some(metadata)).map_err(
         |e| Error::Corrupt {
             origin: "serialize".to_string(),
@@ -264,15 +377,32 @@ pub fn save_with_metadata<S: Scalar>(
 }
 
 /// The `__metadata__` of the safetensors file at `path` (empty if it has
-/// none); an error if the file is missing or its header is corrupt.
+/// none), checksum keys included; an error if the file is missing, corrupt
+/// or fails its checksum (the whole file is read and checked, so that
+/// values read from a damaged file are never acted on).
 pub fn read_metadata(path: impl AsRef<Path>) -> Result<HashMap<String, String>> {
     let path = path.as_ref();
-    let bytes = read(path)?;
-    let (_, header) = SafeTensors::read_metadata(&bytes).map_err(|e| Error::Corrupt {
-        origin: path.display().to_string(),
-        message: e.to_string(),
-    })?;
-    Ok(header.metadata().clone().unwrap_or_default())
+    read_metadata_from_bytes(&path.display().to_string(), &read(path)?)
+}
+
+/// [`read_metadata`] over bytes in memory; `origin` names them in errors.
+pub fn read_metadata_from_bytes(origin: &str, bytes: &[u8]) -> Result<HashMap<String, String>> {
+    Ok(open(origin, bytes)?.metadata)
+}
+
+/// Whether the checkpoint at `path` carries a checksum, after verifying
+/// it: `Ok(true)` for a file whose checksum matched, `Ok(false)` for a
+/// file without one (written before checksums, or by another program),
+/// which loads unverified, so that a caller can tell its user; an error for
+/// a missing, corrupt or damaged file.
+pub fn has_checksum(path: impl AsRef<Path>) -> Result<bool> {
+    let path = path.as_ref();
+    has_checksum_from_bytes(&path.display().to_string(), &read(path)?)
+}
+
+/// [`has_checksum`] over bytes in memory; `origin` names them in errors.
+pub fn has_checksum_from_bytes(origin: &str, bytes: &[u8]) -> Result<bool> {
+    Ok(open(origin, bytes)?.checksum)
 }
 
 /// Saves `store` to `path` atomically.
@@ -333,18 +463,74 @@ fn read(path: &Path) -> Result<Vec<u8>> {
     })
 }
 
-fn parse<'a>(origin: &str, bytes: &'a [u8]) -> Result<SafeTensors<'a>> {
-    SafeTensors::deserialize(bytes).map_err(|e| Error::Corrupt {
+/// A parsed checkpoint whose checksum, if it has one, matched.
+struct Opened<'a> {
+    st: SafeTensors<'a>,
+    metadata: HashMap<String, String>,
+    checksum: bool,
+}
+
+/// Parses `bytes` and verifies their checksum: the one gate that every
+/// reader passes before it looks at a name or a value.
+fn open<'a>(origin: &str, bytes: &'a [u8]) -> Result<Opened<'a>> {
+    let corrupt = |message: String| Error::Corrupt {
         origin: origin.to_string(),
-        message: e.to_string(),
+        message,
+    };
+    let st = SafeTensors::deserialize(bytes).map_err(|e| corrupt(e.to_string()))?;
+    let metadata = SafeTensors::read_metadata(bytes)
+        .map_err(|e| corrupt(e.to_string()))?
+        .1
+        .metadata()
+        .clone()
+        .unwrap_or_default();
+    let damaged = |why: String| corrupt(format!("checksum mismatch: the file is damaged ({why})"));
+    let checksum = match (
+        metadata.get(CHECKSUM_KEY),
+        metadata.get(CHECKSUM_ALGORITHM_KEY),
+    ) {
+        (None, None) => false,
+        (Some(_), None) | (None, Some(_)) => {
+            let keys = format!("`{CHECKSUM_KEY}` and `{CHECKSUM_ALGORITHM_KEY}`");
+            return Err(damaged(format!(
+                "{keys} must both be present or both absent"
+            )));
+        }
+        (Some(_), Some(algorithm)) if algorithm != CHECKSUM_ALGORITHM => {
+            return Err(damaged(format!(
+                "unknown checksum algorithm {algorithm:?}, expected {CHECKSUM_ALGORITHM:?}"
+            )))
+        }
+        (Some(stored), Some(_)) => {
+            let views: Vec<(&str, safetensors::tensor::TensorView<'a>)> = st.iter().collect();
+            let computed = checksum_hex(checksum_of(
+                views
+                    .iter()
+                    .map(|(n, v)| (*n, v.dtype(), v.shape(), v.data())),
+                &metadata,
+            ));
+            if *stored != computed {
+                return Err(damaged(format!(
+                    "the header says {stored:?}, the contents hash to {computed:?}"
+                )));
+            }
+            true
+        }
+    };
+    Ok(Opened {
+        st,
+        metadata,
+        checksum,
     })
 }
 
 /// Loads the parameters of the checkpoint in `bytes` into `store` (and, if
-/// given, the optimizer state into `optimizer`). The names must be exactly
-/// the store's (keys under `optim/` belong to the optimizer and are ignored
-/// when none is given), with the store's shapes and dtype. Nothing changes
-/// unless everything checks out.
+/// given, the optimizer state into `optimizer`). The checksum must match
+/// (when the file has one), the names must be exactly the store's (keys
+/// under `optim/` belong to the optimizer and are ignored when none is
+/// given), with the store's shapes and dtype, and every value loaded must
+/// be finite ([`Error::NonFinite`] names the first that is not). Nothing
+/// changes unless everything checks out.
 pub fn from_bytes<'a, S: Scalar>(
     bytes: &[u8],
     store: &'a mut ParamStore<S>,
@@ -396,10 +582,16 @@ fn load_impl<'a, S: Scalar>(
 /// prefixes). As [`load`], strictly: every key of the file must belong to a
 /// part, every parameter of every part must be in the file with its shape
 /// and dtype, and nothing changes (no store, no optimizer) unless all of it
-/// checks out. A part without an optimizer ignores its `optim/` keys.
+/// checks out (the checksum, and the finiteness of every value loaded,
+/// included). A part without an optimizer ignores its `optim/` keys.
 pub fn load_parts<S: Scalar>(path: impl AsRef<Path>, parts: &mut [PartMut<'_, S>]) -> Result<()> {
     let path = path.as_ref();
     load_parts_impl(&path.display().to_string(), &read(path)?, parts)
+}
+
+/// [`load_parts`] over bytes in memory.
+pub fn from_bytes_parts<S: Scalar>(bytes: &[u8], parts: &mut [PartMut<'_, S>]) -> Result<()> {
+    load_parts_impl("bytes", bytes, parts)
 }
 
 fn load_parts_impl<S: Scalar>(
@@ -407,7 +599,11 @@ fn load_parts_impl<S: Scalar>(
     bytes: &[u8],
     parts: &mut [PartMut<'_, S>],
 ) -> Result<()> {
-    let st = parse(origin, bytes)?;
+    let Opened {
+        st,
+        metadata: header,
+        ..
+    } = open(origin, bytes)?;
     let file_names: Vec<String> = st.names().into_iter().map(String::from).collect();
     let mut missing: Vec<String> = Vec::new();
     for part in parts.iter() {
@@ -438,23 +634,20 @@ fn load_parts_impl<S: Scalar>(
             unexpected,
         });
     }
-    let header = SafeTensors::read_metadata(bytes)
-        .ok()
-        .and_then(|(_, m)| m.metadata().clone())
-        .unwrap_or_default();
     let mut values = Vec::with_capacity(parts.len());
     let mut states = Vec::with_capacity(parts.len());
     for part in parts.iter() {
         let mut part_values = Vec::with_capacity(part.store.len());
         for p in part.store.iter() {
             let key = format!("{}{}", part.prefix, p.name());
-            part_values.push(checked_values::<S>(&st, &key, p.dims())?);
+            part_values.push(checked_values::<S>(origin, &st, &key, p.dims())?);
         }
         values.push(part_values);
         states.push(match &part.optimizer {
             Some(opt) => {
                 let saved = header.get(&format!("{}optimizer", part.prefix));
                 Some(optimizer_state(
+                    origin,
                     &st,
                     part.prefix,
                     part.store,
@@ -494,7 +687,16 @@ fn load_parts_impl<S: Scalar>(
     Ok(())
 }
 
-fn checked_values<S: Scalar>(st: &SafeTensors<'_>, name: &str, dims: &[usize]) -> Result<Vec<S>> {
+/// The values under `name`, which must have shape `dims`, the dtype of `S`
+/// and no NaN or infinity: a checkpoint that passed its checksum may still
+/// have been saved from a run that diverged, and resuming from it would
+/// only spread the NaN.
+fn checked_values<S: Scalar>(
+    origin: &str,
+    st: &SafeTensors<'_>,
+    name: &str,
+    dims: &[usize],
+) -> Result<Vec<S>> {
     let view = st.tensor(name).map_err(|_| Error::NameMismatch {
         missing: vec![name.to_string()],
         unexpected: Vec::new(),
@@ -506,10 +708,18 @@ fn checked_values<S: Scalar>(st: &SafeTensors<'_>, name: &str, dims: &[usize]) -
             found: view.shape().to_vec(),
         });
     }
-    decode(name, view.dtype(), view.data())
+    let values = decode::<S>(name, view.dtype(), view.data())?;
+    if values.iter().any(|v| !v.to_f64().is_finite()) {
+        return Err(Error::NonFinite {
+            origin: origin.to_string(),
+            name: name.to_string(),
+        });
+    }
+    Ok(values)
 }
 
 fn optimizer_state<S: Scalar>(
+    origin: &str,
     st: &SafeTensors<'_>,
     prefix: &str,
     store: &ParamStore<S>,
@@ -573,7 +783,7 @@ fn optimizer_state<S: Scalar>(
         let mut per_param = Vec::with_capacity(store.len());
         for p in store.iter() {
             let key = format!("{optim_prefix}{}/{kind}", p.name());
-            per_param.push(checked_values::<S>(st, &key, p.dims())?);
+            per_param.push(checked_values::<S>(origin, st, &key, p.dims())?);
         }
         buffers.push((kind, per_param));
     }
@@ -582,7 +792,9 @@ fn optimizer_state<S: Scalar>(
 
 /// Every tensor of a safetensors file as `S`, sorted by name: a reader for
 /// files that are not a store's checkpoint (reference data such as
-/// `param/<name>` and `grad/<name>`). Every tensor must have `S`'s dtype.
+/// `param/<name>` and `grad/<name>`). Every tensor must have `S`'s dtype,
+/// and the checksum must match when the file has one. Values are not
+/// checked for finiteness: reference data may hold an infinity on purpose.
 pub fn read_tensors<S: Scalar>(path: impl AsRef<Path>) -> Result<Vec<(String, Tensor<S>)>> {
     let path = path.as_ref();
     read_tensors_from_bytes(&path.display().to_string(), &read(path)?)
@@ -593,7 +805,7 @@ pub fn read_tensors_from_bytes<S: Scalar>(
     origin: &str,
     bytes: &[u8],
 ) -> Result<Vec<(String, Tensor<S>)>> {
-    let st = parse(origin, bytes)?;
+    let st = open(origin, bytes)?.st;
     let mut names: Vec<&str> = st.names();
     names.sort();
     let mut out = Vec::with_capacity(names.len());

@@ -16,7 +16,9 @@ pub enum Error {
         /// The operating system's error.
         source: std::io::Error,
     },
-    /// A checkpoint is not a valid safetensors file (truncated, corrupt header).
+    /// A checkpoint is not a valid safetensors file (truncated, corrupt
+    /// header), or its contents do not match its checksum (the message then
+    /// starts with "checksum mismatch: the file is damaged").
     Corrupt {
         /// Where the bytes came from (a path, or "bytes").
         origin: String,
@@ -48,6 +50,15 @@ pub enum Error {
         expected: String,
         /// The type in the file.
         found: String,
+    },
+    /// A checkpoint tensor that would be loaded (a parameter or an optimizer
+    /// buffer) holds NaN or infinity: refused even when the file is intact,
+    /// since it was saved from a run that had already diverged.
+    NonFinite {
+        /// Where the bytes came from (a path, or "bytes").
+        origin: String,
+        /// The checkpoint key of the tensor.
+        name: String,
     },
     /// A parameter name is registered twice in one store.
     DuplicateName {
@@ -99,6 +110,9 @@ impl fmt::Display for Error {
                 expected,
                 found,
             } => write!(f, "{name}: expected dtype {expected}, found {found}"),
+            Error::NonFinite { origin, name } => {
+                write!(f, "{origin}: tensor `{name}` holds NaN or infinity")
+            }
             Error::DuplicateName { name } => {
                 write!(f, "parameter name {name:?} is already registered")
             }

@@ -17,7 +17,7 @@
 //! * [`init`]: PyTorch's default, orthogonal, Xavier and constant
 //!   initialisers from seeded PCG-64 generators.
 //! * [`optim`]: [`Sgd`], [`Adam`] (and AdamW), [`RmsProp`], [`clip_grad_norm`].
-//! * [`checkpoint`]: atomic, strict safetensors save and load.
+//! * [`checkpoint`]: atomic, checksummed, strict safetensors save and load.
 //!
 //! One training step (allocation-free once warm):
 //!

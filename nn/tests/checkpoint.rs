@@ -1,7 +1,7 @@
 //! Checkpoints: a save → load round trip reproduces every bit (parameters
 //! and optimizer state, f32 and f64); every mismatch between a file and a
 //! store is an error that names what is wrong, and leaves the store as it
-//! was; truncated and bit-flipped files never panic.
+//! was; truncated and bit-flipped files never panic and are refused.
 
 use drl_autograd::{Tape, Tensor};
 use drl_nn::checkpoint::{self, from_bytes, to_bytes};
@@ -260,53 +260,45 @@ fn truncated_files_are_errors_at_every_length() {
     }
 }
 
+/// Every single-bit flip of a checkpoint, in its length prefix, its header
+/// or its data, parameters and optimizer state alike, is refused, and
+/// leaves the store and the optimizer as they were (the checksum covers
+/// what the parser alone would accept: a flipped weight, a flipped
+/// metadata value).
 #[test]
-fn bit_flips_never_panic_and_data_flips_change_one_value() {
-    let (saved, _) = net::<f32>(12);
-    let bytes = to_bytes(&saved, None).unwrap();
+fn every_single_bit_flip_is_refused_and_changes_nothing() {
+    let mut opt = Adam::new(1e-3);
+    let (mut saved, n) = net::<f32>(12);
+    train_step(&mut saved, &n, &mut opt);
+    let bytes = to_bytes(&saved, Some(&opt)).unwrap();
     let header_end = 8 + u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
-    let mut rng = init::rng(13);
-    let (mut header_errors, mut data_flips) = (0, 0);
-    for _ in 0..3000 {
-        let mut corrupt = bytes.clone();
-        let at = (init::uniform01(&mut rng) * bytes.len() as f64) as usize;
-        let bit = (init::uniform01(&mut rng) * 8.0) as u32;
-        corrupt[at] ^= 1 << bit;
-        let (mut target, _) = net::<f32>(14);
-        match from_bytes(&corrupt, &mut target, None) {
-            Err(e) => {
-                assert!(at < header_end, "flip at data byte {at} gave {e}");
-                assert!(!e.to_string().is_empty());
-                header_errors += 1;
+    let (mut target, _) = net::<f32>(14);
+    let before = target.clone();
+    let mut adam = Adam::new(1e-3);
+    let mut checksum_errors = 0;
+    for at in 0..bytes.len() {
+        for bit in 0..8 {
+            let mut corrupt = bytes.clone();
+            corrupt[at] ^= 1 << bit;
+            let err = from_bytes(&corrupt, &mut target, Some(&mut adam))
+                .expect_err(&format!("flip of bit {bit} at byte {at} was accepted"));
+            assert!(matches!(err, Error::Corrupt { .. }), "byte {at}: {err}");
+            if at >= header_end {
+                assert!(
+                    err.to_string()
+                        .contains("checksum mismatch: the file is damaged"),
+                    "byte {at}: {err}"
+                );
             }
-            Ok(()) => {
-                // A flip that the parser accepts changed at most one value,
-                // by exactly the flipped bit.
-                let diff: Vec<(u64, u64)> = bits(&saved)
-                    .into_iter()
-                    .zip(bits(&target))
-                    .filter(|(a, b)| a != b)
-                    .collect();
-                if at >= header_end {
-                    data_flips += 1;
-                    assert!(
-                        diff.len() <= 1,
-                        "flip at {at} changed {} values",
-                        diff.len()
-                    );
-                } else {
-                    assert!(
-                        diff.is_empty(),
-                        "a header flip at {at} was accepted but changed values"
-                    );
-                }
+            if err.to_string().contains("checksum mismatch") {
+                checksum_errors += 1;
             }
+            assert!(from_bytes(&corrupt, &mut target, None).is_err());
         }
     }
-    assert!(
-        header_errors > 0 && data_flips > 0,
-        "{header_errors} header errors, {data_flips} data flips"
-    );
+    assert_eq!(target, before);
+    assert_eq!(adam.steps(), 0);
+    assert!(checksum_errors >= 8 * (bytes.len() - header_end));
 }
 
 #[test]

@@ -59,7 +59,7 @@ config_struct! {
         /// Normalise the advantages of each update.
         normalize_advantage: bool = false,
         /// Hidden widths of the actor and of the critic (tanh).
-        net_arch: Vec<usize> = vec![64, 64],
+        net_arch: Vec<usize> = vec![64, 64] => positive,
         /// Initial log-std of a Gaussian policy (continuous actions).
         log_std_init: f64 = 0.0,
         /// Normalise observations by running statistics (SB3's VecNormalize).
@@ -93,14 +93,14 @@ impl A2c {
                 bound: Bound::new(),
                 index: Vec::new(),
             };
-            Ok(OnPolicy::new(
+            OnPolicy::new(
                 update,
                 PolicyLearner {
                     net,
                     optimizer,
                     rng,
                 },
-            ))
+            )
         })
     }
 }

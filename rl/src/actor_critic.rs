@@ -43,7 +43,7 @@ config_struct! {
         /// Global gradient-norm clip (L2; 0: none).
         max_grad_norm: f64 = 0.5 => non_negative,
         /// Hidden widths of the actor and of the critic (tanh).
-        net_arch: Vec<usize> = vec![64, 64],
+        net_arch: Vec<usize> = vec![64, 64] => positive,
         /// Initial log-std of a Gaussian policy (continuous actions).
         log_std_init: f64 = 0.0,
     }

@@ -46,7 +46,7 @@ config_struct! {
         /// Critic steps per actor and target update (CleanRL: 2).
         policy_frequency: u64 = 1 => positive,
         /// Hidden widths of the actor and of the critic (ReLU; the paper: [400, 300]).
-        net_arch: Vec<usize> = vec![256, 256],
+        net_arch: Vec<usize> = vec![256, 256] => positive,
     }
     flatten replay: OffPolicySettings = OffPolicySettings::rl_zoo_pendulum();
 }

@@ -87,7 +87,7 @@ config_struct! {
         /// Global gradient-norm clip (L2; 0: no clipping).
         max_grad_norm: f64 = 10.0 => non_negative,
         /// Hidden layer widths of the Q network (ReLU between them; after the conv on image observations).
-        net_arch: Vec<usize> = vec![256, 256],
+        net_arch: Vec<usize> = vec![256, 256] => positive,
         /// Use the Double-DQN target.
         double_q: bool = false,
         /// Sample by priority (proportional PER) instead of uniformly.
@@ -191,6 +191,9 @@ impl DqnLearner {
             beta_start: config.per_beta,
             epsilon: config.per_eps,
         });
+        let row = 2 * obs_dim + 6;
+        let bytes = crate::memory::floats(&[config.replay.buffer_size, row]);
+        crate::memory::check("replay buffer", "buffer_size", bytes)?;
         let replay = Replay::new(config.replay.buffer_size, obs_dim, 1, priorities);
         Ok(DqnLearner {
             windows: (0..config.num_envs)

@@ -59,6 +59,10 @@ impl EnvSource {
 
     /// `n` fresh envs stepped together.
     pub fn make_vec(&self, n: usize) -> Result<VecEnv> {
+        // Each copy's state is small; its observation rows are what grows.
+        let obs_dim = self.make()?.obs_dim();
+        let bytes = crate::memory::floats(&[n, obs_dim.max(1), 64]);
+        crate::memory::check("vector env", "num_envs", bytes)?;
         let envs = (0..n).map(|_| self.make()).collect::<Result<Vec<_>>>()?;
         Ok(VecEnv::new(envs)?)
     }

@@ -61,6 +61,7 @@ mod error;
 pub mod exploration;
 pub mod learner;
 pub mod losses;
+pub mod memory;
 pub mod networks;
 pub mod offpolicy;
 pub mod on_policy;

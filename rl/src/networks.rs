@@ -19,6 +19,7 @@
 use crate::buffers::Batch;
 use crate::config::out_of_range;
 use crate::error::Result;
+use crate::memory::mlp_params;
 use drl_autograd::Tensor;
 use drl_autograd::{Tape, Var};
 use drl_envs::Space;
@@ -90,6 +91,22 @@ impl Network {
         prefix: &str,
         rng: &mut Rng,
     ) -> Result<Network> {
+        // Parameters, gradients, two optimizer moments, a target copy and
+        // the tapes they are bound on: ten copies of four bytes.
+        let params = match spec.obs {
+            ObsShape::Flat(d) => mlp_params(&[&[d], spec.hidden, &[spec.outputs]].concat()),
+            ObsShape::Image([c, h, w]) => {
+                let conv = (c * 9 + 1) * 16;
+                let flat = 16 * h * w;
+                mlp_params(&[&[flat], spec.hidden, &[spec.outputs]].concat())
+                    .and_then(|p| p.checked_add(conv as u64))
+            }
+        };
+        crate::memory::check(
+            "network",
+            "net_arch",
+            params.and_then(|p| p.checked_mul(40)),
+        )?;
         let layers = match spec.obs {
             ObsShape::Flat(d) => {
                 let mut sizes = vec![d];
@@ -179,6 +196,8 @@ pub fn deterministic_actor(
     let mut sizes = vec![obs_dim];
     sizes.extend(hidden);
     sizes.push(action_dim);
+    let bytes = mlp_params(&sizes).and_then(|p| p.checked_mul(20));
+    crate::memory::check("actor", "net_arch", bytes)?;
     Ok(Mlp::new(&sizes, Activation::Relu)
         .output_activation(Activation::Tanh)
         .build(store, "", rng)?)
@@ -211,6 +230,8 @@ impl Critics {
         let mut sizes = vec![obs_dim + action_dim];
         sizes.extend(hidden);
         sizes.push(1);
+        let bytes = mlp_params(&sizes).and_then(|p| p.checked_mul(40));
+        crate::memory::check("critics", "net_arch", bytes)?;
         let mut store = ParamStore::new();
         let qf1 = Mlp::new(&sizes, Activation::Relu).build(&mut store, "qf1.", rng)?;
         let qf2 = if n == 2 {

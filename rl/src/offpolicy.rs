@@ -229,14 +229,20 @@ impl<L: ContinuousLearner> OffPolicy<L> {
     }
 }
 
-/// `learner` on envs from `env` (a bounded box action space) in the shared loop.
+/// The learner `build(obs_dim, action_dim)` makes, on envs from `env` (a
+/// bounded box action space) in the shared loop; the replay buffer of
+/// `settings` is checked to fit in memory before anything is built.
 pub fn agent<L: ContinuousLearner>(
+    settings: &OffPolicySettings,
     build: impl FnOnce(usize, usize) -> Result<L>,
     env: EnvSource,
     seed: u64,
 ) -> Result<Trainer<OffPolicy<L>>> {
     let (obs_space, action_space) = env.spaces()?;
     let obs_dim = obs_space.flat_dim();
+    let row = 2 * obs_dim + action_space.flat_dim() + 4;
+    let bytes = crate::memory::floats(&[settings.buffer_size, row]);
+    crate::memory::check("replay buffer", "buffer_size", bytes)?;
     let learner = build(obs_dim, action_space.flat_dim())?;
     let learner = OffPolicy::new(learner, obs_dim, &action_space, env.id(), seed)?;
     Trainer::with_learner(learner, env, seed)

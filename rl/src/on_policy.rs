@@ -95,15 +95,18 @@ pub struct OnPolicy<U> {
 
 impl<U: RolloutUpdate> OnPolicy<U> {
     /// `update` on `policy`'s networks.
-    pub fn new(update: U, policy: PolicyLearner) -> OnPolicy<U> {
+    pub fn new(update: U, policy: PolicyLearner) -> Result<OnPolicy<U>> {
         let settings = update.settings();
-        OnPolicy {
+        let row = 2 * policy.net.obs_dim + policy.net.spec.width() + 8;
+        let bytes = crate::memory::floats(&[settings.num_envs, settings.num_steps, row]);
+        crate::memory::check("rollout buffer", "num_steps", bytes)?;
+        Ok(OnPolicy {
             rollout: Rollout::new(&policy.net, settings.num_steps, settings.num_envs),
             update,
             settings,
             policy,
             greedy: PolicyActing::new(),
-        }
+        })
     }
 
     /// The networks (for inspection).

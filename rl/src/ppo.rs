@@ -87,7 +87,7 @@ config_struct! {
         /// Stop the epochs once the approximate KL exceeds this (0: never).
         target_kl: f64 = 0.0 => non_negative,
         /// Hidden widths of the actor and of the critic (tanh).
-        net_arch: Vec<usize> = vec![64, 64],
+        net_arch: Vec<usize> = vec![64, 64] => positive,
         /// Initial log-std of a Gaussian policy (continuous actions).
         log_std_init: f64 = 0.0,
         /// Adam's ε.
@@ -148,14 +148,14 @@ impl Ppo {
             let net_arch = (&config.net_arch[..], config.log_std_init);
             let net = ActorCritic::for_spaces("ppo", spaces, net_arch, true, &mut rng)?;
             let optimizer = Box::new(Adam::new(config.learning_rate).eps(config.adam_eps));
-            Ok(OnPolicy::new(
+            OnPolicy::new(
                 PpoUpdate::new(config),
                 PolicyLearner {
                     net,
                     optimizer,
                     rng,
                 },
-            ))
+            )
         })
     }
 }

@@ -98,7 +98,7 @@ pub fn gae<S: Scalar>(
     returns: &mut [S],
 ) -> Result<()> {
     let n = input.num_envs;
-    if n == 0 || input.rewards.len() % n != 0 {
+    if n == 0 || !input.rewards.len().is_multiple_of(n) {
         return Err(length_error("rewards", input.rewards.len(), n.max(1)));
     }
     let len = input.rewards.len();

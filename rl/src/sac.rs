@@ -67,7 +67,7 @@ config_struct! {
         /// Tune α toward the target entropy −D.
         autotune: bool = true,
         /// Hidden widths of the policy and of each critic (ReLU).
-        net_arch: Vec<usize> = vec![256, 256],
+        net_arch: Vec<usize> = vec![256, 256] => positive,
     }
     flatten replay: OffPolicySettings = OffPolicySettings::default();
 }
@@ -111,6 +111,7 @@ impl Sac {
     pub fn agent(config: SacConfig, env: EnvSource, seed: u64) -> Result<Trainer<OffPolicy<Sac>>> {
         crate::config::AlgoConfig::validate(&config)?;
         crate::offpolicy::agent(
+            &config.replay.clone(),
             |obs_dim, action_dim| Sac::new(config, obs_dim, action_dim, seed),
             env,
             seed,
@@ -123,6 +124,8 @@ impl Sac {
         sizes.extend(&config.net_arch);
         sizes.push(2 * action_dim);
         let mut actor = ParamStore::new();
+        let bytes = crate::memory::mlp_params(&sizes).and_then(|p| p.checked_mul(20));
+        crate::memory::check("actor", "net_arch", bytes)?;
         let actor_net = Mlp::new(&sizes, Activation::Relu).build(&mut actor, "", &mut rng)?;
         let critics = Critics::new(obs_dim, action_dim, &config.net_arch, 2, &mut rng)?;
         let mut log_alpha = ParamStore::new();
@@ -271,7 +274,7 @@ impl ContinuousLearner for Sac {
 
     fn update(&mut self, batch: &Batch, rng: &mut Rng, metrics: &mut [f64]) -> Result<()> {
         let alpha = self.alpha();
-        let actor_turn = (self.critic_steps + 1) % self.config.policy_frequency == 0;
+        let actor_turn = (self.critic_steps + 1).is_multiple_of(self.config.policy_frequency);
         // 1–2: the policy's sample on s and the entropy step.
         let mut sample = None;
         let (mut alpha_loss, mut entropy) = (self.last[1], self.last[2]);
@@ -332,7 +335,7 @@ impl ContinuousLearner for Sac {
             self.acting.invalidate();
         }
         // 6: the targets.
-        if self.critic_steps % self.config.target_network_frequency == 0 {
+        if self.critic_steps.is_multiple_of(self.config.target_network_frequency) {
             self.critics_target
                 .store
                 .polyak(&self.critics.store, self.config.replay.tau)?;

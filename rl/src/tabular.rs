@@ -143,8 +143,11 @@ impl Tabular {
         let actions = discrete_actions(rule.name(), spaces)?;
         let (obs_space, env_id) = (spaces.observation, spaces.id);
         let states = obs_space.flat_dim();
-        let one_hot = matches!(obs_space, Space::Box { low, high, .. }
-            if low.iter().all(|&v| v == 0.0) && high.iter().all(|&v| v == 1.0));
+        // A flat box of zeros and ones; images of 0/1 cells (MinAtar) are not states.
+        let one_hot = matches!(obs_space, Space::Box { low, high, shape }
+            if shape.len() == 1
+                && low.iter().all(|&v| v == 0.0)
+                && high.iter().all(|&v| v == 1.0));
         if !one_hot {
             return Err(RlError::UnsupportedSpace {
                 algo: rule.name(),

@@ -63,7 +63,7 @@ config_struct! {
         /// Critic steps per (delayed) actor and target update.
         policy_frequency: u64 = 2 => positive,
         /// Hidden widths of the actor and of each critic (ReLU; rl-zoo Pendulum: [400, 300]).
-        net_arch: Vec<usize> = vec![256, 256],
+        net_arch: Vec<usize> = vec![256, 256] => positive,
     }
     flatten replay: OffPolicySettings = OffPolicySettings::rl_zoo_pendulum();
 }
@@ -140,6 +140,7 @@ impl Td3 {
         seed: u64,
     ) -> Result<Trainer<OffPolicy<Td3>>> {
         crate::offpolicy::agent(
+            &s.loop_settings.clone(),
             |obs_dim, action_dim| Td3::new(s, obs_dim, action_dim, seed),
             env,
             seed,
@@ -281,7 +282,7 @@ impl ContinuousLearner for Td3 {
             self.q_optimizer.as_mut(),
         )?;
         self.critic_steps += 1;
-        if self.critic_steps % self.s.policy_frequency == 0 {
+        if self.critic_steps.is_multiple_of(self.s.policy_frequency) {
             self.actor_loss = self.actor_step(batch)?;
             self.actor_target.polyak(&self.actor, self.s.tau)?;
             self.critics_target

@@ -269,16 +269,16 @@ fn run_cases(cases: &[Case], args: &BenchCaseArgs) -> Result<(), CliError> {
         )));
     }
     if !args.json {
-        println!("{:<30} {:>14} {:>12}", "case", "median", "iters");
+        outln!("{:<30} {:>14} {:>12}", "case", "median", "iters");
     }
     for (_, case) in chosen {
         let m = case()?;
         if args.json {
             let line = serde_json::to_string(&m)
                 .map_err(|e| CliError::failed(format!("cannot write JSON: {e}")))?;
-            println!("{line}");
+            outln!("{line}");
         } else {
-            println!(
+            outln!(
                 "{:<30} {:>14} {:>12}",
                 m.case,
                 human_ns(m.median_ns),
@@ -354,13 +354,18 @@ pub fn learning(args: LearningArgs) -> Result<(), CliError> {
     }
     let env = &plan.env;
     let (r, w) = (Summary::of(&returns), Summary::of(&walls));
-    println!(
+    outln!(
         "| algorithm | env | steps | seeds | final return (mean ± std) | wall time per run (s) |"
     );
-    println!("| --- | --- | ---: | ---: | ---: | ---: |");
-    println!(
+    outln!("| --- | --- | ---: | ---: | ---: | ---: |");
+    outln!(
         "| {} | {env} | {steps} | {} | {:.1} ± {:.1} | {:.1} ± {:.1} |",
-        plan.spec.name, args.seeds, r.mean, r.std, w.mean, w.std
+        plan.spec.name,
+        args.seeds,
+        r.mean,
+        r.std,
+        w.mean,
+        w.std
     );
     Ok(())
 }

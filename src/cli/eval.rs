@@ -125,9 +125,9 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
     let mean_length = stats::mean(&lengths);
     if let Some(path) = &args.gif {
         let frames = record_gif(agent.as_mut(), &run.env, args.seed, path)?;
-        println!("gif: {} ({frames} frames)", path.display());
+        outln!("gif: {} ({frames} frames)", path.display());
     }
-    println!(
+    outln!(
         "{} on {}: {} episodes, return {:.2} ± {:.2} (min {:.2}, max {:.2}), mean length {:.1}",
         run.algo,
         run.env,
@@ -151,7 +151,7 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
         };
         let text = serde_json::to_string(&line)
             .map_err(|e| CliError::failed(format!("cannot write JSON: {e}")))?;
-        println!("{text}");
+        outln!("{text}");
     }
     Ok(())
 }

@@ -54,7 +54,7 @@ pub fn envs() -> Result<(), CliError> {
             spec.description.to_string(),
         ]);
     }
-    print!("{}", table(&rows));
+    out!("{}", table(&rows));
     Ok(())
 }
 
@@ -66,29 +66,30 @@ pub fn algos(args: AlgosArgs) -> Result<(), CliError> {
         names::env(env)?;
         let preset = spec.preset(&drl_rl::EnvSource::registered(env)?)?;
         let config = spec.resolve(preset.as_ref(), &[])?;
-        println!(
+        outln!(
             "# The config of {} on {env}: {}",
-            spec.name, spec.description
+            spec.name,
+            spec.description
         );
         match &preset {
-            Some(p) => println!(
+            Some(p) => outln!(
                 "# From the {} preset on top of the algorithm's defaults.",
                 p.name
             ),
-            None => println!("# The algorithm's defaults (no preset for this env)."),
+            None => outln!("# The algorithm's defaults (no preset for this env)."),
         }
-        println!("# Use with: drl train --config FILE.toml (every key is optional; `auto` follows --steps).");
-        println!("algo = {}", toml::Value::from(spec.name));
-        println!("env = {}", toml::Value::from(env));
-        println!("seed = {}", super::train::DEFAULT_SEED);
+        outln!("# Use with: drl train --config FILE.toml (every key is optional; `auto` follows --steps).");
+        outln!("algo = {}", toml::Value::from(spec.name));
+        outln!("env = {}", toml::Value::from(env));
+        outln!("seed = {}", super::train::DEFAULT_SEED);
         let steps = preset
             .as_ref()
             .and_then(|p| p.steps)
             .unwrap_or(spec.default_steps);
-        println!("steps = {steps}");
-        println!();
-        println!("[hyperparameters]");
-        print!("{}", hyperparameters_toml(&config, spec.docs()));
+        outln!("steps = {steps}");
+        outln!();
+        outln!("[hyperparameters]");
+        out!("{}", hyperparameters_toml(&config, spec.docs()));
         return Ok(());
     }
     let mut rows = vec![vec![
@@ -107,7 +108,7 @@ pub fn algos(args: AlgosArgs) -> Result<(), CliError> {
             spec.description.to_string(),
         ]);
     }
-    print!("{}", table(&rows));
-    println!("\n`drl algos --defaults NAME [--env ID]` prints an algorithm's config on an env (its preset, if any) as TOML.");
+    out!("{}", table(&rows));
+    outln!("\n`drl algos --defaults NAME [--env ID]` prints an algorithm's config on an env (its preset, if any) as TOML.");
     Ok(())
 }

@@ -1,5 +1,22 @@
 //! The `drl` command line: argument parsing and one module per command.
 
+/// `println!` that survives a closed stdout (`drl train … | head -1`): the
+/// run goes on, and only the lost lines are lost.
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
+
+/// `print!` that survives a closed stdout.
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = write!(std::io::stdout(), $($arg)*);
+    }};
+}
+
 mod bench;
 mod error;
 mod eval;

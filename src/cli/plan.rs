@@ -186,6 +186,12 @@ impl Plan {
         let env = EnvSource::registered(&self.env)?;
         let mut agent = self.spec.build(&self.config, env, seed)?;
         let cycle = agent.steps_per_cycle().max(1);
+        if cycle > self.steps {
+            return Err(CliError::usage(format!(
+                "one update cycle of {} ({cycle} env steps: num_envs × steps per rollout) is longer than the whole run (--steps {}); use fewer envs or steps per rollout, or a longer run",
+                self.spec.name, self.steps
+            )));
+        }
         let steps = self.steps.div_ceil(cycle) * cycle;
         agent.set_run_length(steps);
         Ok(Built {

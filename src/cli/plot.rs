@@ -51,6 +51,6 @@ pub fn run(args: PlotArgs) -> Result<(), CliError> {
         "mean ± std over runs".to_string()
     };
     plots::bands(&args.out, &bands, &title).map_err(|e| CliError::usage(e.to_string()))?;
-    println!("plot: {}", args.out.display());
+    outln!("plot: {}", args.out.display());
     Ok(())
 }

@@ -147,7 +147,7 @@ impl Progress {
         } else {
             "-".to_string()
         };
-        println!(
+        outln!(
             "step {}/{} ({:.0}%) | {} | ETA {eta}",
             self.step,
             self.total,
@@ -160,7 +160,7 @@ impl Progress {
     pub fn println(&self, line: &str) {
         match &self.display {
             Display::Bar(bar) => bar.println(line),
-            Display::Lines { .. } => println!("{line}"),
+            Display::Lines { .. } => outln!("{line}"),
         }
     }
 

@@ -6,7 +6,7 @@ use super::plan::{self, Plan, Request};
 use super::progress::Progress;
 use super::{CliError, TrainArgs};
 use drl::plots;
-use drl::run_dir::{self, EpisodeRow, LossLog, MetricsLog, RunConfig, RunDirError};
+use drl::run_dir::{self, EpisodeRow, LossLog, MetricsLog, RunConfig, RunDirError, RunLock};
 use drl_rl::{Agent, Reporter, RlError};
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
@@ -294,8 +294,21 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         .div_ceil(cycle)
         * cycle;
     let checkpoint = dir.join(run_dir::CHECKPOINT);
+    if !resume {
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| CliError::usage(format!("cannot create {}: {e}", dir.display())))?;
+    }
+    // Held to the end of the run: a second run on this directory is refused.
+    let _lock = RunLock::acquire(&dir).map_err(CliError::usage)?;
     if resume {
-        load_checkpoint(agent.as_mut(), &dir)?;
+        if checkpoint.exists() {
+            load_checkpoint(agent.as_mut(), &dir)?;
+        } else {
+            eprintln!(
+                "note: {} holds no checkpoint yet (the run stopped before its first): starting it from step 0",
+                dir.display()
+            );
+        }
         if let Some(note) = agent.resume_note() {
             eprintln!("note: {note}");
         }
@@ -315,15 +328,11 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
                 agent.global_step()
             )));
         }
-    } else {
-        if dir.join(run_dir::CONFIG).exists() || checkpoint.exists() {
-            return Err(CliError::usage(format!(
-                "{} already holds a run; continue it with --resume {0} or choose another --out",
-                dir.display()
-            )));
-        }
-        std::fs::create_dir_all(&dir)
-            .map_err(|e| CliError::usage(format!("cannot create {}: {e}", dir.display())))?;
+    } else if dir.join(run_dir::CONFIG).exists() || checkpoint.exists() {
+        return Err(CliError::usage(format!(
+            "{} already holds a run; continue it with --resume {0} or choose another --out",
+            dir.display()
+        )));
     }
     let config = RunConfig {
         algo: plan.spec.name.to_string(),
@@ -340,6 +349,15 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
     let losses_path = dir.join(run_dir::LOSSES);
     let start_step = agent.global_step();
     let (metrics, losses, rows) = if resume {
+        for path in [&metrics_path, &losses_path] {
+            let dropped = run_dir::repair_torn_tail(path)?;
+            if dropped > 0 {
+                eprintln!(
+                    "note: dropped the torn last row of {} ({dropped} bytes; every whole row is kept)",
+                    path.display()
+                );
+            }
+        }
         run_dir::truncate_after(&metrics_path, start_step)?;
         run_dir::truncate_after(&losses_path, start_step)?;
         let rows = if metrics_path.exists() {
@@ -361,7 +379,7 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
     };
 
     let verb = if resume { "resuming" } else { "training" };
-    println!(
+    outln!(
         "{verb} {} on {} (seed {}) from step {start_step} to {steps}{rounding} -> {}",
         plan.spec.name,
         plan.env,
@@ -369,9 +387,10 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         dir.display()
     );
     if let Some(preset) = &plan.preset {
-        println!(
+        outln!(
             "settings: the {preset} preset (see `drl algos --defaults {} --env {}`)",
-            plan.spec.name, plan.env
+            plan.spec.name,
+            plan.env
         );
     }
     let mut reporter = RunReporter {
@@ -447,34 +466,34 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
     draw_plots(&dir, &reporter.rows, agent.as_ref(), None);
     let curve = dir.join(run_dir::REWARD_CURVE);
     match reporter.recent_mean() {
-        Some(mean) => println!(
+        Some(mean) => outln!(
             "{} episodes, {} env steps{rounding}; mean return of the last {} episodes: {mean:.2}",
             reporter.episodes,
             agent.global_step(),
             reporter.recent.len()
         ),
-        None => println!(
+        None => outln!(
             "no episode finished in {} env steps{rounding}",
             agent.global_step()
         ),
     }
     if let Some(why) = agent.budget_spent() {
         if agent.global_step() < steps {
-            println!("stopped at step {} of {steps}: {why}", agent.global_step());
+            outln!("stopped at step {} of {steps}: {why}", agent.global_step());
         }
     }
     if agent.grid_policy().is_some() {
-        println!("policy: {}", dir.join(run_dir::POLICY).display());
+        outln!("policy: {}", dir.join(run_dir::POLICY).display());
     }
     if stop.load(Ordering::SeqCst) {
-        println!(
+        outln!(
             "stopped by Ctrl-C at step {}; checkpoint saved; continue with: drl train --resume {}",
             agent.global_step(),
             dir.display()
         );
-        println!("reward curve: {}", curve.display());
+        outln!("reward curve: {}", curve.display());
         return Err(CliError::Interrupted);
     }
-    println!("reward curve: {}", curve.display());
+    outln!("reward curve: {}", curve.display());
     Ok(())
 }

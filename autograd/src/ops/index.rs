@@ -73,7 +73,7 @@ impl<S: Scalar> Tape<S> {
         let d = s.resolve_dim("gather", dim)?;
         let a = s.around(d);
         let rows = a.outer * a.inner;
-        if rows == 0 || index.len() % rows != 0 {
+        if rows == 0 || !index.len().is_multiple_of(rows) {
             return Err(invalid(
                 "gather",
                 format!(

@@ -347,7 +347,7 @@ impl VecNormalize {
     /// of `obs_dim` is an [`EnvError::InvalidConfig`], a NaN or infinite
     /// value an [`EnvError::NonFinite`]; either way `obs` is left alone.
     pub fn observation_frozen(&self, obs: &mut [f32]) -> Result<(), EnvError> {
-        if obs.len() % self.obs_dim != 0 {
+        if !obs.len().is_multiple_of(self.obs_dim) {
             return Err(EnvError::InvalidConfig(format!(
                 "observations to normalise have length {}, not a multiple of obs_dim {}",
                 obs.len(),

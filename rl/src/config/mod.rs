@@ -202,6 +202,53 @@ pub fn out_of_range(key: &str, message: impl Into<String>) -> RlError {
     config_error(key, message)
 }
 
+/// The range checks a [`config_struct!`] field can name after `=>`, for
+/// numbers and for lists of them (every element checked: `net_arch`).
+pub mod ranges {
+    use crate::error::Result;
+
+    /// The values a range check reads from a field.
+    pub trait RangeValues {
+        /// The field's values as f64.
+        fn values(&self) -> Vec<f64>;
+    }
+
+    macro_rules! scalar_values {
+        ($($t:ty),*) => {$(
+            impl RangeValues for $t {
+                fn values(&self) -> Vec<f64> {
+                    vec![*self as f64]
+                }
+            }
+        )*};
+    }
+    scalar_values!(f64, usize, u64);
+
+    impl RangeValues for Vec<usize> {
+        fn values(&self) -> Vec<f64> {
+            self.iter().map(|&v| v as f64).collect()
+        }
+    }
+
+    /// Every value of `field` is positive.
+    pub fn positive(key: &str, field: &impl RangeValues) -> Result<()> {
+        let values: Vec<(&str, f64)> = field.values().into_iter().map(|v| (key, v)).collect();
+        super::positive(&values)
+    }
+
+    /// Every value of `field` is at least 0.
+    pub fn non_negative(key: &str, field: &impl RangeValues) -> Result<()> {
+        let values: Vec<(&str, f64)> = field.values().into_iter().map(|v| (key, v)).collect();
+        super::non_negative(&values)
+    }
+
+    /// Every value of `field` lies in [0, 1].
+    pub fn unit_interval(key: &str, field: &impl RangeValues) -> Result<()> {
+        let values: Vec<(&str, f64)> = field.values().into_iter().map(|v| (key, v)).collect();
+        super::unit_interval(&values)
+    }
+}
+
 /// Checks that every `(key, value)` is positive.
 pub fn positive(fields: &[(&str, f64)]) -> Result<()> {
     // NaN fails every check: `v > 0.0` is false for it.
@@ -291,7 +338,7 @@ macro_rules! config_struct {
                 })
             }
             fn validate(&self) -> $crate::Result<()> {
-                $($( $crate::config::$range(&[(stringify!($field), self.$field as f64)])?; )?)*
+                $($( $crate::config::ranges::$range(stringify!($field), &self.$field)?; )?)*
                 $( $crate::config::AlgoConfig::validate(&self.$group)?; )?
                 $( self.$check()?; )?
                 Ok(())

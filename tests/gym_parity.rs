@@ -1,10 +1,13 @@
 //! Parity of drl's classic-control envs with Gymnasium.
 //!
-//! Reads every `*.jsonl` episode file in `$DRL_PARITY_DIR` (default
+//! Reads every `*.jsonl` file under `$DRL_PARITY_DIR` (default
 //! `tests/data/parity`, an in-repo copy of `shared/parity/public`; the format
-//! is described in `shared/parity/README.md`). Each line is one Gymnasium
-//! episode of a registered env with its reset seed, initial state, actions,
-//! and after every step the observation, state, reward and flags.
+//! is described in `shared/parity/README.md`), whatever the files are called.
+//! Each line with an `env_id` is one Gymnasium episode of a registered env
+//! with its reset seed, initial state, actions, and after every step the
+//! observation, state, reward and flags. Nothing here assumes the public
+//! set's seeds, counts or file names: seeds, draws and env ids come from the
+//! records.
 //!
 //! * Teacher-forced: for every step, the env is set to the recorded previous
 //!   state, given the recorded action, and must reproduce the recorded state
@@ -13,18 +16,25 @@
 //! * Free replay: from the recorded initial state, the whole action sequence,
 //!   with the same checks at every step.
 //! * Resets: `reset(Some(seed))` reproduces numpy's PCG64 state, raw draws
-//!   and Gymnasium's initial state bit for bit, and the statistics of 2000
-//!   resets match `reset_stats.json`.
+//!   and Gymnasium's initial state bit for bit, and the statistics of the
+//!   seeded resets of every reset-statistics document (`reset_stats.json`)
+//!   match.
 //!
-//! MinAtar and LunarLander files in the same directory belong to other envs
-//! and are skipped with a note. An env id that the registry lacks fails.
+//! MinAtar and LunarLander records in the same directory belong to other
+//! envs and are skipped with a note. An env id that the registry lacks
+//! fails. A check whose kind of record the data set lacks is skipped with a
+//! note; a data set with nothing at all for this suite fails.
+
+mod common;
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
+use common::parity_dir;
 use drl::envs::rng::{Pcg64, SeedSequence};
 use drl::envs::{make, Action, Env, StateDtype};
 use serde::Deserialize;
+use serde_json::Value;
 
 const TOLERANCE: f64 = 1e-6;
 
@@ -73,51 +83,78 @@ struct RecordedStep {
     truncated: bool,
 }
 
-fn parity_dir() -> PathBuf {
-    std::env::var_os("DRL_PARITY_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/parity"))
+/// Records of other issues' env families, recognised by their content:
+/// MinAtar episodes carry `game` instead of `env_id`, and LunarLander is
+/// checked by `tests/lunar_lander.rs`.
+fn belongs_to_another_env_family(env_id: &str) -> bool {
+    env_id.starts_with("MinAtar/") || env_id.starts_with("LunarLander")
 }
 
-/// Files of other issues' envs, recognised by name.
-fn belongs_to_another_env_family(name: &str) -> bool {
-    let lower = name.to_ascii_lowercase();
-    lower.starts_with("minatar") || lower.starts_with("lunarlander")
-}
-
-/// Every classic-control episode in the parity directory, by file name.
+/// Every classic-control episode of every `*.jsonl` file in the parity
+/// directory, whatever the files are called, by file.
 fn load_episodes() -> BTreeMap<String, Vec<Episode>> {
     let dir = parity_dir();
-    let entries = std::fs::read_dir(&dir)
-        .unwrap_or_else(|e| panic!("cannot read parity dir {}: {e}", dir.display()));
-    let mut files = BTreeMap::new();
-    for entry in entries {
-        let path = entry.expect("directory entry").path();
-        let name = path.file_name().unwrap().to_string_lossy().into_owned();
-        if !name.ends_with(".jsonl") {
-            continue;
+    let mut files: BTreeMap<String, Vec<Episode>> = BTreeMap::new();
+    let mut skipped: BTreeMap<String, usize> = BTreeMap::new();
+    for (path, line, record) in common::jsonl_records(&dir) {
+        let name = path
+            .strip_prefix(&dir)
+            .unwrap_or(&path)
+            .display()
+            .to_string();
+        match record.get("env_id").and_then(Value::as_str) {
+            Some(id) if !belongs_to_another_env_family(id) => {
+                let episode = serde_json::from_value(record)
+                    .unwrap_or_else(|e| panic!("{name} line {line}: {e}"));
+                files.entry(name).or_default().push(episode);
+            }
+            _ => *skipped.entry(name).or_default() += 1,
         }
-        if belongs_to_another_env_family(&name) {
-            eprintln!("note: skipping {name}: not a classic-control file (another issue's env)");
-            continue;
-        }
-        let text = std::fs::read_to_string(&path).unwrap();
-        let episodes = text
-            .lines()
-            .filter(|line| !line.trim().is_empty())
-            .enumerate()
-            .map(|(i, line)| {
-                serde_json::from_str(line).unwrap_or_else(|e| panic!("{name} line {}: {e}", i + 1))
-            })
-            .collect();
-        files.insert(name, episodes);
     }
-    assert!(
-        !files.is_empty(),
-        "no classic-control *.jsonl files in {}",
-        dir.display()
-    );
+    for (name, n) in skipped {
+        eprintln!("note: skipping {n} records of {name}: not classic-control episodes (another issue's env)");
+    }
     files
+}
+
+/// Every `reset_stats` document (a map from env id to the statistics of
+/// `n_resets` seeded resets) in the parity directory, whatever it is called.
+fn load_reset_stats() -> Vec<(PathBuf, BTreeMap<String, ResetStats>)> {
+    let is_reset_stats = |doc: &Value| {
+        doc.as_object().is_some_and(|m| {
+            !m.is_empty()
+                && m.values()
+                    .all(|v| v.get("n_resets").is_some() && v.get("seeds").is_some())
+        })
+    };
+    common::json_docs_where(&parity_dir(), is_reset_stats)
+        .into_iter()
+        .map(|(path, doc)| {
+            let stats =
+                serde_json::from_value(doc).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            (path, stats)
+        })
+        .collect()
+}
+
+/// Whether the data set holds anything this suite checks.
+fn suite_has_any() -> bool {
+    load_episodes().values().any(|e| !e.is_empty()) || !load_reset_stats().is_empty()
+}
+
+/// The classic-control episodes, or `None` (a note, or a failure when the
+/// data set has nothing at all for this suite) when there are none.
+fn episodes_or_skip() -> Option<BTreeMap<String, Vec<Episode>>> {
+    let episodes = load_episodes();
+    if episodes.values().all(Vec::is_empty) {
+        common::skip_or_fail(
+            &parity_dir(),
+            "classic-control episode records",
+            suite_has_any(),
+        );
+        return None;
+    }
+    Some(episodes)
 }
 
 fn make_env(id: &str) -> Box<dyn Env> {
@@ -251,7 +288,10 @@ fn start_episode(env: &mut dyn Env, episode: &Episode, obs: &mut [f32]) {
 
 #[test]
 fn every_episode_file_names_a_registered_env_with_its_time_limit() {
-    for (name, episodes) in load_episodes() {
+    let Some(all) = episodes_or_skip() else {
+        return;
+    };
+    for (name, episodes) in all {
         for episode in &episodes {
             let spec = drl::envs::registry()
                 .iter()
@@ -275,7 +315,10 @@ fn every_episode_file_names_a_registered_env_with_its_time_limit() {
 #[test]
 fn teacher_forced_steps_match_gymnasium() {
     let mut tally = Tally::default();
-    for (name, episodes) in load_episodes() {
+    let Some(all) = episodes_or_skip() else {
+        return;
+    };
+    for (name, episodes) in all {
         for episode in &episodes {
             let mut env = make_env(&episode.env_id);
             let mut obs = vec![0.0f32; env.obs_dim()];
@@ -301,7 +344,10 @@ fn teacher_forced_steps_match_gymnasium() {
 #[test]
 fn free_replay_from_the_initial_state_matches_gymnasium() {
     let mut tally = Tally::default();
-    for (name, episodes) in load_episodes() {
+    let Some(all) = episodes_or_skip() else {
+        return;
+    };
+    for (name, episodes) in all {
         for episode in &episodes {
             let mut env = make_env(&episode.env_id);
             let mut obs = vec![0.0f32; env.obs_dim()];
@@ -320,7 +366,10 @@ fn free_replay_from_the_initial_state_matches_gymnasium() {
 fn trajectories_are_bit_exact() {
     // Stricter than the 1e-6 contract: every state and reward of a free
     // replay equals Gymnasium's bit for bit.
-    for (name, episodes) in load_episodes() {
+    let Some(all) = episodes_or_skip() else {
+        return;
+    };
+    for (name, episodes) in all {
         for episode in &episodes {
             let mut env = make_env(&episode.env_id);
             let mut obs = vec![0.0f32; env.obs_dim()];
@@ -342,7 +391,14 @@ fn trajectories_are_bit_exact() {
 #[test]
 fn seeded_resets_match_gymnasium_bit_for_bit() {
     let mut tally = Tally::default();
-    for (name, episodes) in load_episodes() {
+    let Some(all) = episodes_or_skip() else {
+        return;
+    };
+    if !all.values().flatten().any(|e| e.kind == "seeded") {
+        common::skip_or_fail(&parity_dir(), "`seeded` episode records", true);
+        return;
+    }
+    for (name, episodes) in all {
         for episode in episodes.iter().filter(|e| e.kind == "seeded") {
             let label = format!("{name} episode {} reset", episode.episode);
             let rng_record = episode
@@ -381,7 +437,14 @@ fn seeded_resets_match_gymnasium_bit_for_bit() {
 #[test]
 fn custom_starts_draw_the_recorded_reset_and_observe_the_override() {
     let mut tally = Tally::default();
-    for (name, episodes) in load_episodes() {
+    let Some(all) = episodes_or_skip() else {
+        return;
+    };
+    if !all.values().flatten().any(|e| e.kind == "custom_start") {
+        common::skip_or_fail(&parity_dir(), "`custom_start` episode records", true);
+        return;
+    }
+    for (name, episodes) in all {
         for episode in episodes.iter().filter(|e| e.kind == "custom_start") {
             let label = format!("{name} episode {} custom start", episode.episode);
             let mut env = make_env(&episode.env_id);
@@ -404,19 +467,56 @@ fn custom_starts_draw_the_recorded_reset_and_observe_the_override() {
 
 #[test]
 fn unseeded_reset_continues_the_seeded_generator() {
-    // CartPole's seed-0 record holds four draws; Pendulum draws two per
-    // reset, so its unseeded second reset must use draws 3 and 4.
-    let episodes = load_episodes();
-    let cartpole = &episodes["CartPole-v1.jsonl"][0];
-    let draws = &cartpole.reset_rng.as_ref().unwrap().unit_doubles;
-    assert_eq!(cartpole.reset_seed, 0);
-    let mut pendulum = make_env("Pendulum-v1");
-    let mut obs = [0.0f32; 3];
-    pendulum.reset(Some(0), &mut obs).unwrap();
-    pendulum.reset(None, &mut obs).unwrap();
+    // Every env of the registry draws its resets from
+    // PCG64(SeedSequence(seed)), so any seeded record of any env with four
+    // or more draws (CartPole and Acrobot draw four) gives the first four
+    // draws of its seed. Pendulum draws two per reset, so after
+    // `reset(Some(seed))` its unseeded second reset must use draws 3 and 4.
+    let Some(all) = episodes_or_skip() else {
+        return;
+    };
+    let mut draws_of_seed: BTreeMap<u64, (&str, &Vec<f64>)> = BTreeMap::new();
+    for (name, episodes) in &all {
+        for episode in episodes.iter().filter(|e| e.kind == "seeded") {
+            let Some(rng) = &episode.reset_rng else {
+                continue;
+            };
+            let longest = draws_of_seed
+                .entry(episode.reset_seed)
+                .or_insert((name.as_str(), &rng.unit_doubles));
+            if rng.unit_doubles.len() > longest.1.len() {
+                *longest = (name.as_str(), &rng.unit_doubles);
+            }
+        }
+    }
+    draws_of_seed.retain(|_, (_, draws)| draws.len() >= 4);
+    if draws_of_seed.is_empty() {
+        common::skip_or_fail(
+            &parity_dir(),
+            "seeded record with four or more reset draws",
+            true,
+        );
+        return;
+    }
     let pi = std::f64::consts::PI;
-    let expected = [-pi + (pi - -pi) * draws[2], -1.0 + (1.0 - -1.0) * draws[3]];
-    assert_eq!(pendulum.state(), expected);
+    for (seed, (name, draws)) in draws_of_seed {
+        let mut pendulum = make_env("Pendulum-v1");
+        let mut obs = [0.0f32; 3];
+        pendulum.reset(Some(seed), &mut obs).unwrap();
+        let first = [-pi + (pi - -pi) * draws[0], -1.0 + (1.0 - -1.0) * draws[1]];
+        assert_eq!(
+            pendulum.state(),
+            first,
+            "seed {seed} ({name}): seeded reset"
+        );
+        pendulum.reset(None, &mut obs).unwrap();
+        let expected = [-pi + (pi - -pi) * draws[2], -1.0 + (1.0 - -1.0) * draws[3]];
+        assert_eq!(
+            pendulum.state(),
+            expected,
+            "seed {seed} ({name}): unseeded reset after the seeded one"
+        );
+    }
 }
 
 #[derive(Debug, Deserialize)]
@@ -474,36 +574,44 @@ fn assert_stats_close(label: &str, ours: &ComponentStats, theirs: &ComponentStat
 
 #[test]
 fn reset_statistics_match_reset_stats_json() {
-    let path = parity_dir().join("reset_stats.json");
-    let text = std::fs::read_to_string(&path)
-        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
-    let all: BTreeMap<String, ResetStats> = serde_json::from_str(&text).unwrap();
-    assert!(!all.is_empty());
-    for (id, reference) in &all {
-        let mut env = make_env(id);
-        let mut obs = vec![0.0f32; env.obs_dim()];
-        let mut states = Vec::new();
-        let mut observations = Vec::new();
-        for seed in reference.seeds[0]..=reference.seeds[1] {
-            env.reset(Some(seed), &mut obs).unwrap();
-            states.push(env.state().to_vec());
-            observations.push(obs.iter().map(|o| f64::from(*o)).collect::<Vec<_>>());
+    let docs = load_reset_stats();
+    if docs.is_empty() {
+        common::skip_or_fail(
+            &parity_dir(),
+            "reset statistics (reset_stats.json)",
+            suite_has_any(),
+        );
+        return;
+    }
+    for (path, all) in &docs {
+        for (id, reference) in all {
+            let id_label = format!("{} {id}", path.display());
+            let id_label = id_label.as_str();
+            let mut env = make_env(id);
+            let mut obs = vec![0.0f32; env.obs_dim()];
+            let mut states = Vec::new();
+            let mut observations = Vec::new();
+            for seed in reference.seeds[0]..=reference.seeds[1] {
+                env.reset(Some(seed), &mut obs).unwrap();
+                states.push(env.state().to_vec());
+                observations.push(obs.iter().map(|o| f64::from(*o)).collect::<Vec<_>>());
+            }
+            assert_eq!(states.len(), reference.n_resets, "{id_label}");
+            // The states are bit-exact, so only summation order separates the
+            // moments; float32 observations may differ from numpy's float32
+            // cos/sin by an ulp (Acrobot's reset), hence the looser bound there.
+            assert_stats_close(
+                &format!("{id_label} state"),
+                &summarize(&states),
+                &reference.state,
+                1e-12,
+            );
+            assert_stats_close(
+                &format!("{id_label} obs"),
+                &summarize(&observations),
+                &reference.obs,
+                1e-7,
+            );
         }
-        assert_eq!(states.len(), reference.n_resets, "{id}");
-        // The states are bit-exact, so only summation order separates the
-        // moments; float32 observations may differ from numpy's float32
-        // cos/sin by an ulp (Acrobot's reset), hence the looser bound there.
-        assert_stats_close(
-            &format!("{id} state"),
-            &summarize(&states),
-            &reference.state,
-            1e-12,
-        );
-        assert_stats_close(
-            &format!("{id} obs"),
-            &summarize(&observations),
-            &reference.obs,
-            1e-7,
-        );
     }
 }

@@ -1,7 +1,10 @@
 //! LunarLander-v3 against Gymnasium: the reset draws bit for bit, the
-//! heuristic controller's and a random policy's episode statistics over
-//! seeds 0..99 (`lunarlander_stats.json`, made with Gymnasium 1.4.0 on
-//! Box2D 2.3.10), and the rules of the game on hand-made situations.
+//! heuristic controller's and a random policy's episode statistics over the
+//! seed range each run records (`lunarlander_stats.json` under
+//! `$DRL_PARITY_DIR`, found by content; the public set's, seeds 0..99, was
+//! made with Gymnasium 1.4.0 on Box2D 2.3.10), and the rules of the game on
+//! hand-made situations (which read no data). A kind of record the data set
+//! lacks is skipped with a note; a data set with no LunarLander record fails.
 
 mod common;
 
@@ -11,10 +14,29 @@ use drl::envs::rng::Pcg64;
 use drl::envs::{make, make_with, Action, Env, EnvError};
 use serde_json::Value;
 
-fn stats() -> Value {
-    let path = parity_dir().join("lunarlander_stats.json");
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path:?}: {e}"));
-    serde_json::from_str(&text).unwrap()
+/// Every LunarLander statistics document (`lunarlander_stats.json`: the
+/// reset references per variant and the policies' runs), found by content.
+fn stats_docs() -> Vec<(std::path::PathBuf, Value)> {
+    common::json_docs_where(&parity_dir(), |doc| {
+        doc["runs"].is_object()
+            || VARIANTS
+                .iter()
+                .any(|(_, key, _)| doc["env"][key]["reset_reference"].is_array())
+    })
+}
+
+/// Whether the data set holds anything this suite checks.
+fn suite_has_any() -> bool {
+    stats_docs().iter().any(|(_, doc)| {
+        VARIANTS.iter().any(|(_, key, _)| {
+            doc["env"][key]["reset_reference"]
+                .as_array()
+                .is_some_and(|r| !r.is_empty())
+                || ["heuristic", "random"]
+                    .iter()
+                    .any(|p| doc["runs"][format!("{key}_{p}")].is_object())
+        })
+    })
 }
 
 fn f(value: &Value) -> f64 {
@@ -59,9 +81,27 @@ fn episode(id: &str, continuous: bool, policy: Policy, seed: u64) -> (f64, usize
     }
 }
 
-/// Mean return, mean length and fraction of returns ≥ 200 over seeds 0..99.
-fn summary(id: &str, continuous: bool, policy: Policy) -> (f64, f64, f64) {
-    let runs: Vec<(f64, usize)> = (0..100)
+/// The seed range of a run of the stats file (`"seeds": [first, last]`),
+/// checked against its episode count where the run records one.
+fn run_seeds(what: &str, reference: &Value) -> std::ops::RangeInclusive<u64> {
+    let seeds = reference["seeds"]
+        .as_array()
+        .unwrap_or_else(|| panic!("{what}: no seed range"));
+    let seeds = seeds[0].as_u64().unwrap()..=seeds[1].as_u64().unwrap();
+    if let Some(n) = reference["return"]["n"].as_u64() {
+        assert_eq!(seeds.clone().count() as u64, n, "{what}: seeds vs n");
+    }
+    seeds
+}
+
+/// Mean return, mean length and fraction of returns ≥ 200 over `seeds`.
+fn summary(
+    id: &str,
+    continuous: bool,
+    policy: Policy,
+    seeds: std::ops::RangeInclusive<u64>,
+) -> (f64, f64, f64) {
+    let runs: Vec<(f64, usize)> = seeds
         .map(|seed| episode(id, continuous, policy, seed))
         .collect();
     let n = runs.len() as f64;
@@ -73,88 +113,125 @@ fn summary(id: &str, continuous: bool, policy: Policy) -> (f64, f64, f64) {
 
 #[test]
 fn reset_draws_the_terrain_and_push_of_gymnasium() {
-    let stats = stats();
-    for (id, key, _) in VARIANTS {
-        for reference in stats["env"][key]["reset_reference"].as_array().unwrap() {
-            let seed = reference["seed"].as_u64().unwrap();
-            let mut env = LunarLander::new();
-            let mut obs = [0.0f32; 8];
-            env.reset(Some(seed), &mut obs).unwrap();
-            for (ours, theirs) in env
-                .terrain()
-                .iter()
-                .zip(reference["smooth_y"].as_array().unwrap())
-            {
-                assert!(
-                    (ours - f(theirs)).abs() < 1e-12,
-                    "{id} seed {seed}: terrain"
-                );
-            }
-            // One physics step after the push: position to a millimetre,
-            // velocity to 1%, as the two Box2D versions agree on free flight.
-            let theirs: Vec<f64> = reference["reset_obs"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(f)
-                .collect();
-            for i in 0..8 {
-                let tolerance = if i == 2 || i == 3 {
-                    0.01 * theirs[i].abs() + 1e-3
+    let mut checked = 0;
+    for (path, stats) in stats_docs() {
+        for (id, key, continuous) in VARIANTS {
+            let Some(references) = stats["env"][key]["reset_reference"].as_array() else {
+                continue;
+            };
+            for reference in references {
+                let seed = reference["seed"].as_u64().unwrap();
+                let what = format!("{} {id} ({key}) seed {seed}", path.display());
+                let mut env = if continuous {
+                    LunarLander::continuous()
                 } else {
-                    1e-3
+                    LunarLander::new()
                 };
-                assert!(
-                    (f64::from(obs[i]) - theirs[i]).abs() < tolerance,
-                    "{id} seed {seed}: reset obs[{i}] {} vs {}",
-                    obs[i],
-                    theirs[i]
-                );
+                let mut obs = [0.0f32; 8];
+                env.reset(Some(seed), &mut obs).unwrap();
+                let smooth_y = reference["smooth_y"].as_array().unwrap();
+                assert_eq!(env.terrain().len(), smooth_y.len(), "{what}: terrain");
+                for (ours, theirs) in env.terrain().iter().zip(smooth_y) {
+                    assert!((ours - f(theirs)).abs() < 1e-12, "{what}: terrain");
+                }
+                // One physics step after the push: position to a millimetre,
+                // velocity to 1%, as the two Box2D versions agree on free flight.
+                let theirs: Vec<f64> = reference["reset_obs"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(f)
+                    .collect();
+                assert_eq!(theirs.len(), 8, "{what}: reset obs");
+                for i in 0..8 {
+                    let tolerance = if i == 2 || i == 3 {
+                        0.01 * theirs[i].abs() + 1e-3
+                    } else {
+                        1e-3
+                    };
+                    assert!(
+                        (f64::from(obs[i]) - theirs[i]).abs() < tolerance,
+                        "{what}: reset obs[{i}] {} vs {}",
+                        obs[i],
+                        theirs[i]
+                    );
+                }
+                checked += 1;
             }
         }
     }
+    eprintln!("{checked} reset references checked");
+    if checked == 0 {
+        common::skip_or_fail(
+            &parity_dir(),
+            "LunarLander reset references",
+            suite_has_any(),
+        );
+    }
+}
+
+/// The runs of `policy` (`<variant>_<policy>` in the stats' `runs`), with
+/// their variant: (label, id, continuous, reference).
+fn runs_of(policy: &str) -> Vec<(String, &'static str, bool, Value)> {
+    let mut runs = Vec::new();
+    for (path, stats) in stats_docs() {
+        for (id, key, continuous) in VARIANTS {
+            let reference = &stats["runs"][format!("{key}_{policy}")];
+            if reference.is_object() {
+                let label = format!("{} {id} ({key}) {policy}", path.display());
+                runs.push((label, id, continuous, reference.clone()));
+            }
+        }
+    }
+    if runs.is_empty() {
+        common::skip_or_fail(
+            &parity_dir(),
+            &format!("LunarLander {policy} runs"),
+            suite_has_any(),
+        );
+    }
+    runs
 }
 
 #[test]
 fn heuristic_lands_as_often_and_as_well_as_in_gymnasium() {
-    let stats = stats();
-    for (id, key, continuous) in VARIANTS {
-        let reference = &stats["runs"][format!("{key}_heuristic")];
-        let (mean_return, mean_length, landed) = summary(id, continuous, Policy::Heuristic);
+    for (what, id, continuous, reference) in runs_of("heuristic") {
+        let seeds = run_seeds(&what, &reference);
+        let (mean_return, mean_length, landed) =
+            summary(id, continuous, Policy::Heuristic, seeds.clone());
         let their_return = f(&reference["return"]["mean"]);
         let their_landed = f(&reference["frac_return_ge_200"]);
         eprintln!(
-            "{id} heuristic: mean return {mean_return:.1} (Gymnasium {their_return:.1}), \
+            "{what}, seeds {seeds:?}: mean return {mean_return:.1} (Gymnasium {their_return:.1}), \
              landed {landed:.2} ({their_landed:.2}), mean length {mean_length:.1} ({:.1})",
             f(&reference["length"]["mean"])
         );
         assert!(
             (mean_return - their_return).abs() <= 0.10 * their_return.abs(),
-            "{id}: heuristic mean return {mean_return:.1}, Gymnasium {their_return:.1}"
+            "{what}: heuristic mean return {mean_return:.1}, Gymnasium {their_return:.1}"
         );
         assert!(
             (landed - their_landed).abs() <= 0.10,
-            "{id}: heuristic landing rate {landed:.2}, Gymnasium {their_landed:.2}"
+            "{what}: heuristic landing rate {landed:.2}, Gymnasium {their_landed:.2}"
         );
     }
 }
 
 #[test]
 fn random_policy_crashes_as_soon_and_as_badly_as_in_gymnasium() {
-    let stats = stats();
-    for (id, key, continuous) in VARIANTS {
-        let reference = &stats["runs"][format!("{key}_random")];
-        let (mean_return, mean_length, _) = summary(id, continuous, Policy::Random);
+    for (what, id, continuous, reference) in runs_of("random") {
+        let seeds = run_seeds(&what, &reference);
+        let (mean_return, mean_length, _) = summary(id, continuous, Policy::Random, seeds.clone());
         let their_return = f(&reference["return"]["mean"]);
         let their_length = f(&reference["length"]["mean"]);
-        eprintln!("{id} random: mean return {mean_return:.1} (Gymnasium {their_return:.1}), mean length {mean_length:.1} ({their_length:.1})");
+        eprintln!("{what}, seeds {seeds:?}: mean return {mean_return:.1} (Gymnasium {their_return:.1}), mean length {mean_length:.1} ({their_length:.1})");
         assert!(
             (mean_return - their_return).abs() <= 0.15 * their_return.abs(),
-            "{id}: random mean return {mean_return:.1}, Gymnasium {their_return:.1}"
+            "{what}: random mean return {mean_return:.1}, Gymnasium {their_return:.1}"
         );
         assert!(
             (mean_length - their_length).abs() <= 0.15 * their_length,
-            "{id}: random mean length {mean_length:.1}, Gymnasium {their_length:.1}"
+            "{what}: random mean length {mean_length:.1}, Gymnasium {their_length:.1}"
         );
     }
 }

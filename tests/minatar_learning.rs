@@ -2,12 +2,14 @@
 //! settings, `PpoConfig::minatar`, picked by `drl train ppo --env
 //! MinAtar/Breakout-v1`) beats the random policy on Breakout by a clear
 //! margin after 80,000 frames (about 35 s in release on the loaded 2-core
-//! machine). The random policy's mean return, 0.36 over 100 episodes with
-//! sticky actions 0.1, comes from `minatar_stats.json` (the `minatar`
+//! machine). The random policy's mean return with the env's sticky actions
+//! (0.1) comes from the MinAtar statistics under `$DRL_PARITY_DIR` (in the
+//! public `minatar_stats.json`, 0.36 over 100 episodes: the `minatar`
 //! package's own episodes, which `tests/minatar_parity.rs` reproduces).
 
 mod common;
 
+use drl::envs::minatar::MinAtarConfig;
 use drl::envs::{make, Env};
 use drl::rl::{algo, Agent, EpisodeLog};
 
@@ -35,12 +37,41 @@ fn greedy_returns(agent: &mut dyn Agent, episodes: u64, cap: usize) -> Vec<f64> 
 
 #[test]
 fn ppo_beats_the_random_policy_on_minatar_breakout() {
-    let stats = common::read_json(&common::parity_dir().join("minatar_stats.json"));
-    let random = stats["games"]["breakout"]["random_policy"]["sticky_action_prob=0.1"]
-        ["mean_return"]
-        .as_f64()
-        .unwrap();
-    assert_eq!(random, 0.36);
+    // The random policy's mean return on Breakout with the env's sticky
+    // actions, from whichever MinAtar statistics the data set holds.
+    let sticky = MinAtarConfig::default().sticky_action_prob;
+    let docs = common::json_docs_where(&common::parity_dir(), |doc| {
+        doc["games"]
+            .as_object()
+            .is_some_and(|games| games.values().any(|g| g["random_policy"].is_object()))
+    });
+    let random = docs.iter().find_map(|(path, doc)| {
+        let records = doc["games"]["breakout"]["random_policy"].as_object()?;
+        records.iter().find_map(|(key, record)| {
+            let p: f64 = key.trim_start_matches("sticky_action_prob=").parse().ok()?;
+            let mean = record["mean_return"].as_f64()?;
+            (p == sticky).then(|| {
+                eprintln!(
+                    "random policy: {} {key}: mean return {mean}",
+                    path.display()
+                );
+                mean
+            })
+        })
+    });
+    let Some(random) = random else {
+        // A note when the data set has MinAtar statistics of other games or
+        // settings, a failure when it has none at all.
+        common::skip_or_fail(
+            &common::parity_dir(),
+            &format!(
+                "random-policy record of MinAtar Breakout with sticky_action_prob={sticky} \
+                 (the baseline this test beats)"
+            ),
+            !docs.is_empty(),
+        );
+        return;
+    };
 
     let spec = algo("ppo").unwrap();
     let steps = 80_000;
@@ -59,8 +90,8 @@ fn ppo_beats_the_random_policy_on_minatar_breakout() {
         "ppo on MinAtar/Breakout-v1 after {steps} frames: greedy mean {mean:.2} over 30 episodes, last 20 training episodes {:?}, random {random}",
         log.recent_mean(20)
     );
-    // A clear margin: at least 1.0 above the random policy's mean (0.36),
-    // i.e. about four times its return.
+    // A clear margin: at least 1.0 above the random policy's mean (0.36 in
+    // the public set), i.e. about four times its return.
     assert!(
         mean >= random + 1.0,
         "greedy mean return {mean} is not 1.0 above the random policy's {random}"

@@ -1,13 +1,17 @@
 //! Parity of drl's MinAtar games with the `minatar` Python package (1.0.15).
 //!
-//! * `minatar_breakout.jsonl`: recorded Breakout episodes (seeds 0–2, no
-//!   sticky actions, actions as full-set indices). Breakout after its reset
-//!   is deterministic, and the reset's one draw comes from
-//!   `RandomState(seed)` as here, so `reset(Some(seed))` and the recorded
-//!   actions must reproduce every observation, reward and terminal flag
-//!   exactly — over 2,800 steps, two brick refills included.
-//! * `minatar_stats.json`: for each game and sticky-action probability 0.1
-//!   and 0.0, the returns and lengths of 100 random-policy episodes (seed
+//! Every data file is found by its content under `$DRL_PARITY_DIR`, and the
+//! games, seeds, sticky-action probabilities and counts come from the
+//! records; a kind of record the data set lacks is skipped with a note, and
+//! a data set with no MinAtar record at all fails.
+//!
+//! * Recorded episodes (JSON lines with a `game`, in the public set
+//!   `minatar_breakout.jsonl`: Breakout, seeds 0–2, no sticky actions,
+//!   actions as full-set indices). The env draws from `RandomState(seed)` as
+//!   the package does, so `reset(Some(seed))` and the recorded actions must
+//!   reproduce every observation, reward and terminal flag exactly.
+//! * `minatar_stats.json`: for each game and sticky-action probability, the
+//!   returns and lengths of the random-policy episodes of a seed range (seed
 //!   `s` for `env.seed(s)` and for the policy's `random.Random(s)`, choosing
 //!   uniformly from the minimal action set). The env draws from the same
 //!   `RandomState` as the package, and the policy is CPython's `random`
@@ -56,42 +60,86 @@ fn recorded_cells(value: &Value) -> Vec<[u64; 3]> {
         .collect()
 }
 
+/// Every recorded MinAtar episode (a JSON line with a `game`) of every
+/// `*.jsonl` file in the parity directory, whatever the files are called.
+fn recorded_episodes() -> Vec<(String, Value)> {
+    let dir = common::parity_dir();
+    common::jsonl_records(&dir)
+        .into_iter()
+        .filter(|(_, _, record)| record.get("game").is_some_and(Value::is_string))
+        .map(|(path, line, record)| {
+            let name = path.strip_prefix(&dir).unwrap_or(&path).display();
+            (format!("{name} line {line}"), record)
+        })
+        .collect()
+}
+
+/// Every MinAtar statistics document (`minatar_stats.json`: random-policy
+/// episodes per game), found by its content.
+fn stats_docs() -> Vec<(std::path::PathBuf, Value)> {
+    common::json_docs_where(&common::parity_dir(), |doc| {
+        doc["games"]
+            .as_object()
+            .is_some_and(|games| games.values().any(|g| g.get("random_policy").is_some()))
+    })
+}
+
+/// Whether the data set holds anything this suite checks.
+fn suite_has_any() -> bool {
+    !recorded_episodes().is_empty() || !stats_docs().is_empty()
+}
+
 #[test]
-fn breakout_replays_reproduce_every_observation() {
-    let path = common::parity_dir().join("minatar_breakout.jsonl");
-    let text = std::fs::read_to_string(&path).expect("minatar_breakout.jsonl");
-    let mut replayed_steps = 0;
-    for line in text.lines().filter(|l| !l.trim().is_empty()) {
-        let episode: Value = serde_json::from_str(line).unwrap();
-        assert_eq!(episode["game"], "breakout");
+fn recorded_replays_reproduce_every_observation() {
+    let episodes = recorded_episodes();
+    if episodes.is_empty() {
+        common::skip_or_fail(
+            &common::parity_dir(),
+            "recorded MinAtar episodes",
+            suite_has_any(),
+        );
+        return;
+    }
+    let (mut replayed_steps, mut recorded_steps) = (0, 0);
+    for (name, episode) in &episodes {
+        let game = game_of(episode["game"].as_str().unwrap());
+        let channels = game.num_channels();
+        if let Some(recorded) = episode["channels"].as_object() {
+            for (channel, index) in recorded {
+                assert_eq!(
+                    game.channel_names().get(index.as_u64().unwrap() as usize),
+                    Some(&channel.as_str()),
+                    "{name}: channel {channel}"
+                );
+            }
+        }
         let seed = episode["seed"].as_u64().unwrap();
+        let name = format!("{name} ({} seed {seed})", game.module_name());
         let config = MinAtarConfig {
             sticky_action_prob: episode["sticky_action_prob"].as_f64().unwrap(),
             difficulty_ramping: episode["difficulty_ramping"].as_bool().unwrap(),
             minimal_action_set: false,
         };
-        let words: Vec<u64> = episode["rng"]["mt19937_first_uint32"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|v| v.as_u64().unwrap())
-            .collect();
-        let mut rng = Mt19937::seed(seed as u32);
-        let ours: Vec<u64> = (0..words.len())
-            .map(|_| u64::from(rng.next_u32()))
-            .collect();
-        assert_eq!(ours, words, "seed {seed}: RandomState's first words");
+        if let Some(words) = episode["rng"]["mt19937_first_uint32"].as_array() {
+            let words: Vec<u64> = words.iter().map(|v| v.as_u64().unwrap()).collect();
+            let mut rng = Mt19937::seed(seed as u32);
+            let ours: Vec<u64> = (0..words.len())
+                .map(|_| u64::from(rng.next_u32()))
+                .collect();
+            assert_eq!(ours, words, "{name}: RandomState's first words");
+        }
 
-        let mut env = MinAtar::new(Game::Breakout, config).unwrap();
+        let mut env = MinAtar::new(game, config).unwrap();
         let mut obs = vec![0.0; env.obs_dim()];
         env.reset(Some(seed), &mut obs).unwrap();
         assert_eq!(
-            on_cells(&obs, 4),
+            on_cells(&obs, channels),
             recorded_cells(&episode["initial_obs"]),
-            "seed {seed}: initial observation"
+            "{name}: initial observation"
         );
         let steps = episode["steps"].as_array().unwrap();
         assert_eq!(steps.len() as u64, episode["length"].as_u64().unwrap());
+        recorded_steps += steps.len();
         let mut total = 0.0;
         for (t, step) in steps.iter().enumerate() {
             let action = step["action"].as_u64().unwrap() as usize;
@@ -100,24 +148,36 @@ fn breakout_replays_reproduce_every_observation() {
             assert_eq!(
                 result.reward,
                 step["reward"].as_f64().unwrap(),
-                "seed {seed}, step {t}: reward"
+                "{name}, step {t}: reward"
             );
             assert_eq!(
                 result.terminated,
                 step["terminal"].as_bool().unwrap(),
-                "seed {seed}, step {t}: terminal"
+                "{name}, step {t}: terminal"
             );
             assert!(!result.truncated);
             assert_eq!(
-                on_cells(&obs, 4),
+                on_cells(&obs, channels),
                 recorded_cells(&step["obs"]),
-                "seed {seed}, step {t}: observation"
+                "{name}, step {t}: observation"
             );
             replayed_steps += 1;
         }
-        assert_eq!(total, episode["total_reward"].as_f64().unwrap());
+        assert_eq!(total, episode["total_reward"].as_f64().unwrap(), "{name}");
+        if let (Some(terminal), Some(last)) = (episode["terminal"].as_bool(), steps.last()) {
+            assert_eq!(
+                last["terminal"].as_bool(),
+                Some(terminal),
+                "{name}: final terminal flag"
+            );
+        }
     }
-    assert!(replayed_steps > 2000, "{replayed_steps} steps replayed");
+    eprintln!(
+        "{} recorded episodes, {replayed_steps} steps replayed",
+        episodes.len()
+    );
+    assert_eq!(replayed_steps, recorded_steps);
+    assert!(replayed_steps > 0, "the recorded episodes have no steps");
 }
 
 /// CPython's `random.Random(seed)` as far as `choice` needs it.
@@ -197,55 +257,80 @@ fn random_policy_episodes(
 
 #[test]
 fn random_policy_episodes_match_the_package_exactly() {
-    let stats = common::read_json(&common::parity_dir().join("minatar_stats.json"));
-    assert_eq!(stats["minatar_version"], "1.0.15");
-    let games = stats["games"].as_object().unwrap();
-    assert_eq!(games.len(), 5);
-    for (name, entry) in games {
-        let game = game_of(name);
-        let channels: Vec<&str> = entry["channel_names_by_index"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|v| v.as_str().unwrap())
-            .collect();
-        assert_eq!(game.channel_names(), channels, "{name}: channels");
-        let minimal: Vec<usize> = entry["minimal_action_set"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|v| v.as_u64().unwrap() as usize)
-            .collect();
-        assert_eq!(
-            game.minimal_action_set(),
-            minimal,
-            "{name}: minimal action set"
+    let docs = stats_docs();
+    if docs.is_empty() {
+        common::skip_or_fail(
+            &common::parity_dir(),
+            "MinAtar random-policy statistics (minatar_stats.json)",
+            suite_has_any(),
         );
-        for (key, record) in entry["random_policy"].as_object().unwrap() {
-            let sticky: f64 = key
-                .trim_start_matches("sticky_action_prob=")
-                .parse()
-                .unwrap();
-            let seeds = numbers(&record["seeds"]);
-            let (returns, lengths) =
-                random_policy_episodes(game, sticky, seeds[0] as u64..=seeds[1] as u64);
-            assert_eq!(
-                returns,
-                numbers(&record["returns"]),
-                "{name} {key}: returns"
-            );
-            assert_eq!(
-                lengths,
-                numbers(&record["lengths"]),
-                "{name} {key}: lengths"
-            );
-            let mean = returns.iter().sum::<f64>() / returns.len() as f64;
-            let want = record["mean_return"].as_f64().unwrap();
-            assert!(
-                (mean - want).abs() < 1e-12,
-                "{name} {key}: mean {mean} vs {want}"
-            );
+        return;
+    }
+    let mut episodes = 0;
+    for (path, stats) in &docs {
+        eprintln!(
+            "{}: minatar {}",
+            path.display(),
+            stats["minatar_version"]
+                .as_str()
+                .unwrap_or("(version not recorded)")
+        );
+        let games = stats["games"].as_object().unwrap();
+        for (name, entry) in games {
+            let game = game_of(name);
+            if let Some(channels) = entry["channel_names_by_index"].as_array() {
+                let channels: Vec<&str> = channels.iter().map(|v| v.as_str().unwrap()).collect();
+                assert_eq!(game.channel_names(), channels, "{name}: channels");
+            }
+            if let Some(minimal) = entry["minimal_action_set"].as_array() {
+                let minimal: Vec<usize> = minimal
+                    .iter()
+                    .map(|v| v.as_u64().unwrap() as usize)
+                    .collect();
+                assert_eq!(
+                    game.minimal_action_set(),
+                    minimal,
+                    "{name}: minimal action set"
+                );
+            }
+            let Some(records) = entry["random_policy"].as_object() else {
+                continue;
+            };
+            for (key, record) in records {
+                let sticky: f64 = key
+                    .trim_start_matches("sticky_action_prob=")
+                    .parse()
+                    .unwrap_or_else(|e| panic!("{name} {key}: {e}"));
+                let seeds = numbers(&record["seeds"]);
+                let (returns, lengths) =
+                    random_policy_episodes(game, sticky, seeds[0] as u64..=seeds[1] as u64);
+                assert_eq!(
+                    returns,
+                    numbers(&record["returns"]),
+                    "{name} {key}: returns"
+                );
+                assert_eq!(
+                    lengths,
+                    numbers(&record["lengths"]),
+                    "{name} {key}: lengths"
+                );
+                let mean = returns.iter().sum::<f64>() / returns.len() as f64;
+                let want = record["mean_return"].as_f64().unwrap();
+                assert!(
+                    (mean - want).abs() < 1e-12,
+                    "{name} {key}: mean {mean} vs {want}"
+                );
+                episodes += returns.len();
+            }
         }
+    }
+    eprintln!("{episodes} random-policy episodes reproduced");
+    if episodes == 0 {
+        common::skip_or_fail(
+            &common::parity_dir(),
+            "random-policy episodes in the MinAtar statistics",
+            !recorded_episodes().is_empty(),
+        );
     }
 }
 

@@ -1,8 +1,12 @@
-//! drl-nn against PyTorch: every case of every `nn.json`, `optim.json` and
-//! `interop/*_io.json` under the fixtures directory (`DRL_FIXTURES_DIR`,
-//! default `tests/data/fixtures`).
+//! drl-nn against PyTorch: every case of every `nn`, `optim` and `interop`
+//! document (in the public set `nn.json`, `optim.json` and
+//! `interop/*_io.json`; found by their `"format"` field, whatever the files
+//! are called) under the fixtures directory (`DRL_FIXTURES_DIR`, default
+//! `tests/data/fixtures`). A kind of record the fixtures lack is skipped
+//! with a note; fixtures with nothing this suite checks fail.
 //!
-//! * `nn.json`: `F.linear` cases, the 4-64-64-2 tanh MLP and the MinAtar CNN
+//! * `nn.json`: `F.linear` cases, the MLP (4-64-64-2 tanh in the public set;
+//!   sizes from its parameters, activation from its `architecture`) and the MinAtar CNN
 //!   (output, loss, every parameter gradient, the input gradient) at
 //!   1e-9 relative + 1e-10 absolute.
 //! * `optim.json`: 15-step trajectories of each optimizer setting at 1e-8
@@ -12,23 +16,112 @@
 
 mod common;
 
-use common::{assert_close, assert_close_f64, find_files, fixtures_dir, read_json, tensor};
+use common::{
+    assert_close, assert_close_f64, fixture_docs, fixtures_dir, read_json, section_cases,
+    skip_or_fail, tensor,
+};
 use drl::autograd::{Tape, Tensor};
 use drl::nn::{
     checkpoint, clip_grad_norm, init, Activation, Adam, Bound, Cnn, Mlp, Optimizer, ParamStore,
     RmsProp, Sequential, Sgd,
 };
 use serde_json::Value;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-fn files(name: &str) -> Vec<std::path::PathBuf> {
-    let found = find_files(&fixtures_dir(), name);
-    assert!(
-        !found.is_empty(),
-        "no {name} under {}",
-        fixtures_dir().display()
-    );
-    found
+/// The kinds of record this suite checks: (format, section), a section
+/// being an object or a list of `cases`, or for `interop` the documents.
+const KINDS: [(&str, &str); 6] = [
+    ("nn", "linear"),
+    ("nn", "mlp"),
+    ("nn", "cnn"),
+    ("optim", "runs"),
+    ("optim", "clip_grad_norm"),
+    ("optim", "polyak"),
+];
+
+/// Whether `doc` holds a usable `section`: a non-empty `cases` list, a
+/// non-empty list, or an object without `cases`.
+fn has_section(doc: &Value, section: &str) -> bool {
+    match &doc[section] {
+        Value::Array(a) => !a.is_empty(),
+        Value::Object(o) => match o.get("cases") {
+            Some(cases) => cases.as_array().is_some_and(|c| !c.is_empty()),
+            None => !o.is_empty(),
+        },
+        _ => false,
+    }
+}
+
+/// Whether the fixtures hold anything this suite checks.
+fn suite_has_any() -> bool {
+    !fixture_docs("interop").is_empty()
+        || KINDS.iter().any(|(format, section)| {
+            fixture_docs(format)
+                .iter()
+                .any(|(_, d)| has_section(d, section))
+        })
+}
+
+/// The `section` cases of `docs`; none is a note (a failure when the
+/// fixtures hold nothing this suite checks).
+fn cases_or_skip<'a>(docs: &'a [(PathBuf, Value)], section: &str) -> Vec<(&'a Path, &'a Value)> {
+    let cases = section_cases(docs, section);
+    if cases.is_empty() {
+        skip_or_fail(
+            &fixtures_dir(),
+            &format!("`{section}` cases"),
+            suite_has_any(),
+        );
+    }
+    cases
+}
+
+/// The documents of `format` (found by their `"format"` field, whatever the
+/// files are called) that hold `section`; none is a note (a failure when the
+/// fixtures hold nothing this suite checks).
+fn docs_with(format: &str, section: &str) -> Vec<(PathBuf, Value)> {
+    let docs: Vec<(PathBuf, Value)> = fixture_docs(format)
+        .into_iter()
+        .filter(|(_, doc)| has_section(doc, section))
+        .collect();
+    if docs.is_empty() {
+        skip_or_fail(
+            &fixtures_dir(),
+            &format!("`{format}` document with `{section}`"),
+            suite_has_any(),
+        );
+    }
+    docs
+}
+
+/// The interop documents (`interop/*_io.json` in the public set, found by
+/// their `"format"` field) of a CNN (a `[B, C, H, W]` input) or of an MLP.
+fn interop_files(cnn: bool) -> Vec<PathBuf> {
+    let files: Vec<PathBuf> = fixture_docs("interop")
+        .into_iter()
+        .filter(|(_, io)| {
+            io["input"]["shape"].as_array().map(Vec::len) == Some(if cnn { 4 } else { 2 })
+        })
+        .map(|(path, _)| path)
+        .collect();
+    if files.is_empty() {
+        let what = if cnn { "CNN" } else { "MLP" };
+        skip_or_fail(
+            &fixtures_dir(),
+            &format!("{what} interop document"),
+            suite_has_any(),
+        );
+    }
+    files
+}
+
+/// The activation an `architecture` description names (ReLU, else tanh).
+fn activation_of(architecture: &Value) -> Activation {
+    if architecture.as_str().unwrap_or("").contains("ReLU") {
+        Activation::Relu
+    } else {
+        Activation::Tanh
+    }
 }
 
 fn num(v: &Value, key: &str) -> f64 {
@@ -124,73 +217,70 @@ fn check_training_step(
 
 #[test]
 fn nn_linear_cases_match_torch() {
-    for path in files("nn.json") {
-        let doc = read_json(&path);
-        for case in doc["linear"]["cases"].as_array().unwrap() {
-            let name = case["name"].as_str().unwrap();
-            let inputs = &case["inputs"];
-            let (x, w, b) = (
-                tensor(&inputs["x"]),
-                tensor(&inputs["weight"]),
-                tensor(&inputs["bias"]),
-            );
-            let (out_f, in_f) = (w.dims()[0], w.dims()[1]);
-            assert_eq!(
-                (in_f as u64, out_f as u64),
-                (
-                    case["in_features"].as_u64().unwrap(),
-                    case["out_features"].as_u64().unwrap()
-                )
-            );
-            let mut store = ParamStore::new();
-            let layer = drl::nn::Linear::new(
-                &mut store,
-                "",
-                in_f,
-                out_f,
-                true,
-                Default::default(),
-                &mut init::rng(0),
+    let docs = fixture_docs("nn");
+    for (_, case) in cases_or_skip(&docs, "linear") {
+        let name = case["name"].as_str().unwrap();
+        let inputs = &case["inputs"];
+        let (x, w, b) = (
+            tensor(&inputs["x"]),
+            tensor(&inputs["weight"]),
+            tensor(&inputs["bias"]),
+        );
+        let (out_f, in_f) = (w.dims()[0], w.dims()[1]);
+        assert_eq!(
+            (in_f as u64, out_f as u64),
+            (
+                case["in_features"].as_u64().unwrap(),
+                case["out_features"].as_u64().unwrap()
             )
+        );
+        let mut store = ParamStore::new();
+        let layer = drl::nn::Linear::new(
+            &mut store,
+            "",
+            in_f,
+            out_f,
+            true,
+            Default::default(),
+            &mut init::rng(0),
+        )
+        .unwrap();
+        store.set("weight", &w).unwrap();
+        store.set("bias", &b).unwrap();
+        let mut tape = Tape::new();
+        let bound = store.bind(&mut tape);
+        let xv = tape.leaf(x.dims(), x.data(), true).unwrap();
+        let y = layer.forward(&mut tape, &bound, xv).unwrap();
+        assert_close_f64(
+            &format!("{name} output"),
+            tape.value(y).unwrap().data(),
+            tensor(&case["output"]).data(),
+        );
+        tape.backward_with_grad(y, tensor(&case["grad_output"]).data())
             .unwrap();
-            store.set("weight", &w).unwrap();
-            store.set("bias", &b).unwrap();
-            let mut tape = Tape::new();
-            let bound = store.bind(&mut tape);
-            let xv = tape.leaf(x.dims(), x.data(), true).unwrap();
-            let y = layer.forward(&mut tape, &bound, xv).unwrap();
-            assert_close_f64(
-                &format!("{name} output"),
-                tape.value(y).unwrap().data(),
-                tensor(&case["output"]).data(),
-            );
-            tape.backward_with_grad(y, tensor(&case["grad_output"]).data())
-                .unwrap();
-            store.accumulate_grads(&tape, &bound).unwrap();
-            let g = &case["grads"];
-            assert_close_f64(
-                &format!("{name} grad x"),
-                tape.grad(xv).unwrap(),
-                tensor(&g["x"]).data(),
-            );
-            assert_close_f64(
-                &format!("{name} grad weight"),
-                store.get("weight").unwrap().grad(),
-                tensor(&g["weight"]).data(),
-            );
-            assert_close_f64(
-                &format!("{name} grad bias"),
-                store.get("bias").unwrap().grad(),
-                tensor(&g["bias"]).data(),
-            );
-        }
+        store.accumulate_grads(&tape, &bound).unwrap();
+        let g = &case["grads"];
+        assert_close_f64(
+            &format!("{name} grad x"),
+            tape.grad(xv).unwrap(),
+            tensor(&g["x"]).data(),
+        );
+        assert_close_f64(
+            &format!("{name} grad weight"),
+            store.get("weight").unwrap().grad(),
+            tensor(&g["weight"]).data(),
+        );
+        assert_close_f64(
+            &format!("{name} grad bias"),
+            store.get("bias").unwrap().grad(),
+            tensor(&g["bias"]).data(),
+        );
     }
 }
 
 #[test]
 fn nn_tanh_mlp_matches_torch() {
-    for path in files("nn.json") {
-        let doc = read_json(&path);
+    for (path, doc) in docs_with("nn", "mlp") {
         let mlp = &doc["mlp"];
         let params: Vec<(String, Tensor<f64>)> = mlp["params"]
             .as_object()
@@ -203,9 +293,10 @@ fn nn_tanh_mlp_matches_torch() {
             .map(|(n, t)| (n.clone(), t.dims().to_vec()))
             .collect();
         let sizes = mlp_sizes(&shapes);
+        let activation = activation_of(&mlp["architecture"]);
         let (mut store, net) = store_with(
             |s| {
-                Mlp::new(&sizes, Activation::Tanh)
+                Mlp::new(&sizes, activation)
                     .build(s, "", &mut init::rng(0))
                     .unwrap()
             },
@@ -224,8 +315,7 @@ fn nn_tanh_mlp_matches_torch() {
 
 #[test]
 fn nn_minatar_cnn_matches_torch() {
-    for path in files("nn.json") {
-        let doc = read_json(&path);
+    for (path, doc) in docs_with("nn", "cnn") {
         let cnn = &doc["cnn"];
         let file = path
             .parent()
@@ -326,8 +416,7 @@ fn optimizer(run: &Value) -> Box<dyn Optimizer<f64>> {
 
 #[test]
 fn optim_trajectories_match_torch() {
-    for path in files("optim.json") {
-        let doc = read_json(&path);
+    for (path, doc) in docs_with("optim", "runs") {
         let (x, y) = (tensor(&doc["x"]), tensor(&doc["y"]));
         for run in doc["runs"].as_array().unwrap() {
             let name = format!("{} {}", path.display(), run["name"].as_str().unwrap());
@@ -393,57 +482,53 @@ fn store_of(tensors: &[Tensor<f64>]) -> ParamStore<f64> {
 
 #[test]
 fn clip_grad_norm_matches_torch() {
-    for path in files("optim.json") {
-        let doc = read_json(&path);
-        for case in doc["clip_grad_norm"]["cases"].as_array().unwrap() {
-            let name = format!("{} clip {}", path.display(), case["name"].as_str().unwrap());
-            assert_eq!(
-                num(case, "norm_type"),
-                2.0,
-                "{name}: only the 2-norm is supported"
-            );
-            let grads = tensor_list(&case["grads"]);
-            let mut store = store_of(&grads);
-            for (p, g) in store.iter_mut().zip(&grads) {
-                p.grad_mut().copy_from_slice(g.data());
-            }
-            let norm = clip_grad_norm(&mut store, num(case, "max_norm")).unwrap();
-            assert_close_f64(
-                &format!("{name} total_norm"),
-                &[norm],
-                &[num(case, "total_norm")],
-            );
-            for (i, (p, want)) in store
-                .iter()
-                .zip(tensor_list(&case["clipped_grads"]))
-                .enumerate()
-            {
-                assert_close_f64(&format!("{name} clipped grad {i}"), p.grad(), want.data());
-            }
+    let docs = fixture_docs("optim");
+    for (path, case) in cases_or_skip(&docs, "clip_grad_norm") {
+        let name = format!("{} clip {}", path.display(), case["name"].as_str().unwrap());
+        assert_eq!(
+            num(case, "norm_type"),
+            2.0,
+            "{name}: only the 2-norm is supported"
+        );
+        let grads = tensor_list(&case["grads"]);
+        let mut store = store_of(&grads);
+        for (p, g) in store.iter_mut().zip(&grads) {
+            p.grad_mut().copy_from_slice(g.data());
+        }
+        let norm = clip_grad_norm(&mut store, num(case, "max_norm")).unwrap();
+        assert_close_f64(
+            &format!("{name} total_norm"),
+            &[norm],
+            &[num(case, "total_norm")],
+        );
+        for (i, (p, want)) in store
+            .iter()
+            .zip(tensor_list(&case["clipped_grads"]))
+            .enumerate()
+        {
+            assert_close_f64(&format!("{name} clipped grad {i}"), p.grad(), want.data());
         }
     }
 }
 
 #[test]
 fn polyak_matches_torch() {
-    for path in files("optim.json") {
-        let doc = read_json(&path);
-        for case in doc["polyak"]["cases"].as_array().unwrap() {
-            let name = format!(
-                "{} polyak {}",
-                path.display(),
-                case["name"].as_str().unwrap()
-            );
-            let mut target = store_of(&tensor_list(&case["target"]));
-            let source = store_of(&tensor_list(&case["source"]));
-            target.polyak(&source, num(case, "tau")).unwrap();
-            for (i, (p, want)) in target
-                .iter()
-                .zip(tensor_list(&case["new_target"]))
-                .enumerate()
-            {
-                assert_close_f64(&format!("{name} tensor {i}"), p.value().data(), want.data());
-            }
+    let docs = fixture_docs("optim");
+    for (path, case) in cases_or_skip(&docs, "polyak") {
+        let name = format!(
+            "{} polyak {}",
+            path.display(),
+            case["name"].as_str().unwrap()
+        );
+        let mut target = store_of(&tensor_list(&case["target"]));
+        let source = store_of(&tensor_list(&case["source"]));
+        target.polyak(&source, num(case, "tau")).unwrap();
+        for (i, (p, want)) in target
+            .iter()
+            .zip(tensor_list(&case["new_target"]))
+            .enumerate()
+        {
+            assert_close_f64(&format!("{name} tensor {i}"), p.value().data(), want.data());
         }
     }
 }
@@ -517,16 +602,8 @@ fn check_interop(io_path: &Path, build: &BuildNet) {
 
 #[test]
 fn interop_mlp_runs_pytorch_weights() {
-    for path in files("mlp_io.json") {
-        let arch = read_json(&path)["architecture"]
-            .as_str()
-            .unwrap_or("")
-            .to_string();
-        let act = if arch.contains("ReLU") {
-            Activation::Relu
-        } else {
-            Activation::Tanh
-        };
+    for path in interop_files(false) {
+        let act = activation_of(&read_json(&path)["architecture"]);
         check_interop(&path, &|shapes, _, store| {
             Mlp::new(&mlp_sizes(shapes), act)
                 .build(store, "", &mut init::rng(0))
@@ -537,7 +614,7 @@ fn interop_mlp_runs_pytorch_weights() {
 
 #[test]
 fn interop_cnn_runs_pytorch_weights() {
-    for path in files("cnn_io.json") {
+    for path in interop_files(true) {
         check_interop(&path, &|shapes, input, store| {
             minatar_cnn([input[1], input[2], input[3]], shapes)
                 .build(store, "", &mut init::rng(0))

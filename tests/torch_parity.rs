@@ -1,11 +1,12 @@
-//! Every case of every `ops.json` under the fixtures directory
-//! (`DRL_FIXTURES_DIR`, default `tests/data/fixtures`) against PyTorch:
+//! Every case of every `ops` fixture document (`ops.json`, found by its
+//! `"format"` field) under the fixtures directory (`DRL_FIXTURES_DIR`,
+//! default `tests/data/fixtures`) against PyTorch:
 //! forward values and the gradient of ⟨output, grad_output⟩ for every float
 //! input. An op name this test does not know fails it.
 
 mod common;
 
-use common::{assert_close_f64, find_files, fixtures_dir, indices, read_json, tensor};
+use common::{assert_close_f64, fixture_docs, fixtures_dir, indices, tensor};
 use drl::autograd::{Result, Tape, Tensor, Var};
 use serde_json::Value;
 
@@ -178,19 +179,24 @@ fn run_case(case: &Value) {
 
 #[test]
 fn every_ops_fixture_case_matches_pytorch() {
-    let files = find_files(&fixtures_dir(), "ops.json");
-    assert!(
-        !files.is_empty(),
-        "no ops.json under {}",
-        fixtures_dir().display()
-    );
+    // Every `ops` document (`"format": "ops"`, in the public set `ops.json`)
+    // under the fixtures directory, whatever it is called, and every case in
+    // it; a data set without one case fails.
+    let docs = fixture_docs("ops");
     let mut count = 0;
-    for path in files {
-        let doc = read_json(&path);
-        for case in doc["cases"].as_array().unwrap() {
+    for (path, doc) in &docs {
+        let cases = doc["cases"]
+            .as_array()
+            .unwrap_or_else(|| panic!("{}: no cases", path.display()));
+        for case in cases {
             run_case(case);
             count += 1;
         }
     }
-    assert!(count >= 135, "only {count} cases found");
+    eprintln!("{count} ops cases in {} files", docs.len());
+    assert!(
+        count > 0,
+        "no ops fixture cases under {}",
+        fixtures_dir().display()
+    );
 }

@@ -335,7 +335,10 @@ impl ContinuousLearner for Sac {
             self.acting.invalidate();
         }
         // 6: the targets.
-        if self.critic_steps.is_multiple_of(self.config.target_network_frequency) {
+        if self
+            .critic_steps
+            .is_multiple_of(self.config.target_network_frequency)
+        {
             self.critics_target
                 .store
                 .polyak(&self.critics.store, self.config.replay.tau)?;

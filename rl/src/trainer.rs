@@ -344,6 +344,19 @@ impl<L: Learner> Agent for Trainer<L> {
     /// statistics, and beside them the run state and the replay buffer
     /// ([`crate::run_state`]).
     fn save(&self, path: &Path) -> Result<()> {
+        // A diverged network is never written over the last good checkpoint.
+        for part in self.learner.parts() {
+            if part
+                .store
+                .iter()
+                .any(|p| p.value().data().iter().any(|v| !v.is_finite()))
+            {
+                return Err(RlError::NonFinite {
+                    what: "parameters",
+                    step: self.global_step,
+                });
+            }
+        }
         let mut metadata = agent::counter_metadata(self.global_step, self.episodes).to_vec();
         if let Some(norm) = &self.normalizer {
             metadata.push((

@@ -34,8 +34,13 @@ struct EvalJson<'a> {
 /// Reads a run directory's config; a missing or bad one is a usage error.
 pub fn read_run(dir: &Path) -> Result<RunConfig, CliError> {
     if !dir.is_dir() {
+        let why = if dir.exists() {
+            "it is a file; give the directory that holds config.toml"
+        } else {
+            "it does not exist"
+        };
         return Err(CliError::usage(format!(
-            "{} is not a run directory (it does not exist)",
+            "{} is not a run directory ({why})",
             dir.display()
         )));
     }

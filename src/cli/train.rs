@@ -246,7 +246,14 @@ pub fn load_checkpoint(agent: &mut dyn Agent, dir: &Path) -> Result<(), CliError
             path.display(),
             one_line(&e.to_string())
         ))
-    })
+    })?;
+    if !drl::nn::checkpoint::has_checksum(&path).unwrap_or(true) {
+        eprintln!(
+            "note: {} was written before checkpoints carried a checksum: it loaded, unverified",
+            path.display()
+        );
+    }
+    Ok(())
 }
 
 fn one_line(text: &str) -> String {

@@ -101,3 +101,108 @@ pub fn assert_close(what: &str, got: &[f64], want: &[f64], rtol: f64, atol: f64)
 pub fn assert_close_f64(what: &str, got: &[f64], want: &[f64]) {
     assert_close(what, got, want, 1e-9, 1e-10);
 }
+
+/// Every file under `dir` (recursively) whose name ends with `suffix`, sorted.
+pub fn files_ending_with(dir: &Path, suffix: &str) -> Vec<PathBuf> {
+    let mut found = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p
+                .file_name()
+                .is_some_and(|f| f.to_string_lossy().ends_with(suffix))
+            {
+                found.push(p);
+            }
+        }
+    }
+    found.sort();
+    found
+}
+
+/// Every fixture document of `format` under the fixtures directory, found by
+/// its `"format"` field whatever the file is called (a document without the
+/// field counts by name: `<format>.json`, or `*_io.json` for `interop`).
+pub fn fixture_docs(format: &str) -> Vec<(PathBuf, Value)> {
+    files_ending_with(&fixtures_dir(), ".json")
+        .into_iter()
+        .filter_map(|path| {
+            let doc = read_json(&path);
+            let matches = match doc.get("format").and_then(Value::as_str) {
+                Some(f) => f == format,
+                None => {
+                    let stem = path.file_stem().unwrap().to_string_lossy();
+                    stem == format || (format == "interop" && stem.ends_with("_io"))
+                }
+            };
+            matches.then_some((path, doc))
+        })
+        .collect()
+}
+
+/// The `cases` of section `section` over all `docs`, each with its file.
+pub fn section_cases<'a>(
+    docs: &'a [(PathBuf, Value)],
+    section: &str,
+) -> Vec<(&'a Path, &'a Value)> {
+    docs.iter()
+        .flat_map(|(path, doc)| {
+            doc[section]["cases"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .map(move |case| (path.as_path(), case))
+        })
+        .collect()
+}
+
+/// Every JSON line of every `*.jsonl` file under `dir`: (file, line number, record).
+pub fn jsonl_records(dir: &Path) -> Vec<(PathBuf, usize, Value)> {
+    let mut records = Vec::new();
+    for path in files_ending_with(dir, ".jsonl") {
+        let text = std::fs::read_to_string(&path)
+            .unwrap_or_else(|e| panic!("reading {}: {e}", path.display()));
+        for (i, line) in text.lines().enumerate() {
+            if line.trim().is_empty() {
+                continue;
+            }
+            let record = serde_json::from_str(line)
+                .unwrap_or_else(|e| panic!("{} line {}: {e}", path.display(), i + 1));
+            records.push((path.clone(), i + 1, record));
+        }
+    }
+    records
+}
+
+/// Every `*.json` document under `dir` for which `is_kind` holds.
+pub fn json_docs_where(dir: &Path, is_kind: impl Fn(&Value) -> bool) -> Vec<(PathBuf, Value)> {
+    files_ending_with(dir, ".json")
+        .into_iter()
+        .map(|path| {
+            let doc = read_json(&path);
+            (path, doc)
+        })
+        .filter(|(_, doc)| is_kind(doc))
+        .collect()
+}
+
+/// A test whose kind of record the data set lacks: a note when the suite
+/// still has records of some other kind (`suite_has_any`), a failure when it
+/// has none at all, so that an empty or foreign data set cannot pass.
+pub fn skip_or_fail(dir: &Path, missing: &str, suite_has_any: bool) {
+    assert!(
+        suite_has_any,
+        "{}: no usable records of any kind this suite checks (this test needs {missing})",
+        dir.display()
+    );
+    eprintln!(
+        "note: skipped: {} has no {missing}; other kinds of record are checked",
+        dir.display()
+    );
+}

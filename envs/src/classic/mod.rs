@@ -22,8 +22,15 @@ pub use pendulum::Pendulum;
 
 use crate::error::EnvError;
 
-/// A state of `N` values from a slice, or the error naming both lengths.
+/// A finite state of `N` values from a slice, or the error naming the NaN
+/// or both lengths.
 pub(crate) fn fixed_state<const N: usize>(state: &[f64]) -> Result<[f64; N], EnvError> {
+    if let Some(index) = state.iter().position(|v| !v.is_finite()) {
+        return Err(EnvError::NonFinite {
+            what: "state",
+            index,
+        });
+    }
     state.try_into().map_err(|_| EnvError::WrongStateLength {
         expected: N,
         got: state.len(),

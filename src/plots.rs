@@ -39,8 +39,8 @@ impl std::error::Error for PlotError {}
 /// Shorthand for results of this module.
 pub type Result<T> = std::result::Result<T, PlotError>;
 
-fn err<E: fmt::Debug>(e: E) -> PlotError {
-    PlotError(format!("{e:?}"))
+fn err<E: fmt::Display>(e: E) -> PlotError {
+    PlotError(e.to_string())
 }
 
 /// Registers the built-in font as `sans-serif` (once).
@@ -53,14 +53,25 @@ fn ensure_font() {
     });
 }
 
+/// A `.png` path that can be written: checked before drawing, so a
+/// read-only or missing folder is one clear line naming the file.
 fn check_png(path: &Path) -> Result<()> {
     match path.extension().and_then(|e| e.to_str()) {
-        Some(ext) if ext.eq_ignore_ascii_case("png") => Ok(()),
-        _ => Err(PlotError(format!(
-            "{}: the plot file must end in .png",
-            path.display()
-        ))),
+        Some(ext) if ext.eq_ignore_ascii_case("png") => {}
+        _ => {
+            return Err(PlotError(format!(
+                "{}: the plot file must end in .png",
+                path.display()
+            )))
+        }
     }
+    std::fs::OpenOptions::new()
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(path)
+        .map(drop)
+        .map_err(|e| PlotError(format!("{}: cannot write it: {e}", path.display())))
 }
 
 /// Pads a value range so a flat curve still has a visible axis.

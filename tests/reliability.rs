@@ -1,0 +1,311 @@
+//! The run directory against faults and hostile input: one run per
+//! directory (a lock held for the whole run), torn CSV rows repaired,
+//! runs killed at any moment resumable with whole rows only, a closed
+//! stdout survived, sizes refused before anything is allocated, and every
+//! refusal a one-line exit 2 that leaves the run directory as it was.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+const DRL: &str = env!("CARGO_BIN_EXE_drl");
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("reliability-{name}"));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn drl(cwd: &Path, args: &[&str]) -> Output {
+    Command::new(DRL)
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .expect("the drl binary runs")
+}
+
+fn ok(out: Output) -> String {
+    assert!(
+        out.status.success(),
+        "exit {:?}\n{}\n{}",
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// Exit code 2, one line on stderr holding every needle, no panic.
+fn refused(out: Output, needles: &[&str]) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        !err.contains("panicked") && !err.contains("internal error"),
+        "{err}"
+    );
+    assert_eq!(err.trim().lines().count(), 1, "not one line:\n{err}");
+    for needle in needles {
+        assert!(err.contains(needle), "`{needle}` not in: {err}");
+    }
+}
+
+/// Every file of a directory with a hash of its bytes, to show that
+/// nothing changed. The lock file is left out: it names whoever held the
+/// lock last, which a refused run did for a moment.
+fn contents(dir: &Path) -> Vec<(String, u64)> {
+    let hash = |bytes: Vec<u8>| {
+        bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+            (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+        })
+    };
+    let mut files: Vec<(String, u64)> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap())
+        .filter(|e| e.file_type().unwrap().is_file() && e.file_name() != ".lock")
+        .map(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            (name, hash(std::fs::read(e.path()).unwrap()))
+        })
+        .collect();
+    files.sort();
+    files
+}
+
+/// The `global_step` and `episode` columns of a metrics.csv, asserting that
+/// every row is whole.
+fn metric_rows(path: &Path) -> Vec<(u64, u64)> {
+    let text = std::fs::read_to_string(path).unwrap();
+    assert!(
+        text.is_empty() || text.ends_with('\n'),
+        "a torn row in {}",
+        path.display()
+    );
+    text.lines()
+        .skip(1)
+        .map(|l| {
+            let cells: Vec<&str> = l.split(',').collect();
+            assert_eq!(cells.len(), 5, "a torn row: {l}");
+            (cells[0].parse().unwrap(), cells[2].parse().unwrap())
+        })
+        .collect()
+}
+
+/// Steps never go back and episodes count up one by one.
+fn assert_in_order(rows: &[(u64, u64)]) {
+    for (k, w) in rows.windows(2).enumerate() {
+        assert!(w[1].0 >= w[0].0, "steps go back at row {k}: {w:?}");
+        assert_eq!(
+            w[1].1,
+            w[0].1 + 1,
+            "episodes skip or repeat at row {k}: {w:?}"
+        );
+    }
+}
+
+fn wait_for(path: &Path) {
+    let start = Instant::now();
+    while !path.exists() {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "{} never appeared",
+            path.display()
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn a_run_directory_holds_one_run_at_a_time() {
+    let dir = scratch("lock");
+    let mut first = Command::new(DRL)
+        .args(["train", "dqn", "--steps", "2000000", "--out", "run"])
+        .current_dir(&dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    wait_for(&dir.join("run/config.toml"));
+    let before = contents(&dir.join("run"));
+    refused(
+        drl(&dir, &["train", "--resume", "run", "--steps", "3000000"]),
+        &["in use by another drl run", &format!("pid {}", first.id())],
+    );
+    refused(
+        drl(&dir, &["train", "dqn", "--out", "run"]),
+        &["in use by another drl run"],
+    );
+    first.kill().unwrap();
+    first.wait().unwrap();
+    // The other runs changed nothing (the first had not checkpointed yet).
+    let after = contents(&dir.join("run"));
+    let names = |c: &[(String, u64)]| c.iter().map(|f| f.0.clone()).collect::<Vec<_>>();
+    assert_eq!(names(&after), names(&before));
+    // Killed before its first checkpoint, the run resumes from step 0.
+    let note = ok(drl(&dir, &["train", "--resume", "run", "--steps", "2000"]));
+    assert!(note.contains("starting it from step 0"), "{note}");
+}
+
+#[test]
+fn a_torn_last_row_is_repaired_on_resume_and_skipped_by_readers() {
+    let dir = scratch("torn");
+    ok(drl(
+        &dir,
+        &["train", "q-learning", "--steps", "3000", "--out", "run"],
+    ));
+    for file in ["metrics.csv", "losses.csv"] {
+        let path = dir.join("run").join(file);
+        let mut text = std::fs::read_to_string(&path).unwrap();
+        text.push_str("2990,0.1"); // a disk filling mid-row
+        std::fs::write(&path, text).unwrap();
+    }
+    ok(drl(&dir, &["plot", "run", "--out", "plot.png"]));
+    let note = ok(drl(&dir, &["train", "--resume", "run", "--steps", "6000"]));
+    assert!(note.contains("dropped the torn last row of"), "{note}");
+    assert_in_order(&metric_rows(&dir.join("run/metrics.csv")));
+}
+
+#[test]
+fn a_run_killed_at_any_moment_resumes_with_whole_rows() {
+    let dir = scratch("kill");
+    let args = |resume: bool| -> Vec<&'static str> {
+        let mut a = vec!["train"];
+        if resume {
+            a.extend(["--resume", "run"]);
+        } else {
+            a.extend(["dqn", "--out", "run"]);
+        }
+        a.extend(["--steps", "8000", "--checkpoint-every", "200"]);
+        a
+    };
+    for (k, ms) in [150u64, 400, 250, 700, 330, 550].into_iter().enumerate() {
+        let mut child = Command::new(DRL)
+            .args(args(k > 0))
+            .current_dir(&dir)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(ms));
+        child.kill().unwrap(); // SIGKILL
+        child.wait().unwrap();
+        if k == 0 {
+            wait_for(&dir.join("run/config.toml"));
+        }
+    }
+    ok(drl(&dir, &args(true)));
+    let rows = metric_rows(&dir.join("run/metrics.csv"));
+    assert!(!rows.is_empty());
+    assert_in_order(&rows);
+    ok(drl(&dir, &["eval", "run", "--episodes", "2"]));
+}
+
+#[test]
+fn a_closed_stdout_does_not_kill_a_run() {
+    let dir = scratch("pipe");
+    let mut child = Command::new(DRL)
+        .args(["train", "dqn", "--steps", "3000", "--out", "run"])
+        .current_dir(&dir)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take()); // as `| head -0` would
+    let status = child.wait().unwrap();
+    assert!(status.success(), "{status:?}");
+    assert!(dir.join("run/checkpoint.safetensors").exists());
+    assert!(dir.join("run/reward_curve.png").exists());
+}
+
+#[test]
+fn sizes_are_refused_before_anything_is_allocated() {
+    let dir = scratch("sizes");
+    for (args, needles) in [
+        (
+            vec!["dqn", "--set", "net_arch=[100000000000]"],
+            vec!["net_arch"],
+        ),
+        (
+            vec!["dqn", "--set", "net_arch=[9223372036854775807]"],
+            vec!["net_arch"],
+        ),
+        (
+            vec![
+                "sac",
+                "--set",
+                "batch_size=1000000000000",
+                "--set",
+                "buffer_size=1000000000000",
+            ],
+            vec!["buffer_size"],
+        ),
+        (
+            vec![
+                "dqn",
+                "--set",
+                "batch_size=1000000000000",
+                "--set",
+                "buffer_size=1000000000000",
+            ],
+            vec!["buffer_size"],
+        ),
+        (
+            vec![
+                "ppo",
+                "--set",
+                "num_steps=100000000000",
+                "--steps",
+                "1000000000000000",
+            ],
+            vec!["num_steps"],
+        ),
+        (
+            vec!["ppo", "--num-envs", "100000", "--steps", "1000"],
+            vec!["longer than the whole run"],
+        ),
+        (
+            vec!["dqn", "--set", "net_arch=[0]"],
+            vec!["net_arch", "positive"],
+        ),
+        (
+            vec!["dqn", "--set", "buffer_size=10", "--set", "batch_size=64"],
+            vec!["batch_size"],
+        ),
+        (
+            vec!["q-learning", "--env", "MinAtar/Breakout-v1"],
+            vec!["one-hot"],
+        ),
+    ] {
+        let mut full = vec!["train"];
+        full.extend(args.iter().copied());
+        full.extend(["--out", "run"]);
+        refused(drl(&dir, &full), &needles);
+        assert!(!dir.join("run/config.toml").exists(), "{args:?}");
+    }
+}
+
+#[test]
+fn unwritable_places_and_wrong_paths_are_input_errors() {
+    let dir = scratch("paths");
+    std::fs::write(dir.join("a-file"), "not a directory").unwrap();
+    refused(
+        drl(&dir, &["train", "q-learning", "--out", "a-file/run"]),
+        &["a-file/run"],
+    );
+    refused(drl(&dir, &["eval", "a-file"]), &["is a file"]);
+    ok(drl(
+        &dir,
+        &["train", "q-learning", "--steps", "500", "--out", "run"],
+    ));
+    refused(
+        drl(&dir, &["plot", "run", "--out", "no-such-folder/plot.png"]),
+        &["no-such-folder/plot.png", "cannot write it"],
+    );
+    // A refused resume leaves the run as it was.
+    let before = contents(&dir.join("run"));
+    refused(
+        drl(&dir, &["train", "--resume", "run", "--steps", "10"]),
+        &["past --steps 10"],
+    );
+    assert_eq!(contents(&dir.join("run")), before);
+}

@@ -700,4 +700,66 @@ mod tests {
         let text = std::fs::read_to_string(&path).unwrap();
         assert!(text.starts_with("global_step,wall_time_s,episode,episode_return,episode_length\n"));
     }
+
+    mod fuzz {
+        //! Loaders of outside data never panic, and what they accept from a
+        //! damaged file is only what was whole in it.
+        use super::super::*;
+        use proptest::prelude::*;
+
+        const CONFIG_TOML: &str = "algo = \"dqn\"\nenv = \"CartPole-v1\"\nseed = 3\nsteps = 1000\ncheckpoint_every = 100\npreset = \"none\"\n\n[hyperparameters]\nlearning_rate = 0.001\nnet_arch = [64, 64]\ntotal_timesteps = \"auto\"\n";
+
+        const METRICS_CSV: &str = "global_step,wall_time_s,episode,episode_return,episode_length\n10,0.1,1,10.0,10\n25,0.2,2,15.0,15\n40,0.3,3,15.0,15\n";
+
+        fn flip(text: &str, at: usize, bit: u8) -> Vec<u8> {
+            let mut bytes = text.as_bytes().to_vec();
+            let i = at % bytes.len();
+            bytes[i] ^= 1 << (bit % 8);
+            bytes
+        }
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(256))]
+
+            #[test]
+            fn config_files_never_panic(cut in 0usize..300, at in 0usize..300, bit in 0u8..8) {
+                let path = Path::new("config.toml");
+                let cut = cut.min(CONFIG_TOML.len());
+                let _ = RunConfig::parse(&CONFIG_TOML[..cut], path);
+                let flipped = String::from_utf8_lossy(&flip(CONFIG_TOML, at, bit)).into_owned();
+                let _ = RunConfig::parse(&flipped, path);
+                let _ = PartialConfig::parse(&flipped, path);
+            }
+
+            #[test]
+            fn a_cut_metrics_file_reads_as_its_whole_rows(cut in 0usize..200) {
+                let dir = std::env::temp_dir().join(format!("drl-fuzz-{}-{cut}", std::process::id()));
+                std::fs::create_dir_all(&dir).unwrap();
+                let path = dir.join(METRICS);
+                let cut = cut.min(METRICS_CSV.len());
+                std::fs::write(&path, &METRICS_CSV[..cut]).unwrap();
+                let whole = METRICS_CSV[..cut].matches('\n').count().saturating_sub(1);
+                match read_metrics(&path) {
+                    Ok(rows) => prop_assert_eq!(rows.len(), whole),
+                    Err(e) => prop_assert!(!e.to_string().is_empty()),
+                }
+                prop_assert!(repair_torn_tail(&path).is_ok());
+                let text = std::fs::read_to_string(&path).unwrap();
+                prop_assert!(text.is_empty() || text.ends_with('\n'));
+                std::fs::remove_dir_all(&dir).ok();
+            }
+
+            #[test]
+            fn a_damaged_metrics_file_never_panics(at in 0usize..200, bit in 0u8..8) {
+                let dir = std::env::temp_dir().join(format!("drl-fuzz-flip-{}-{at}-{bit}", std::process::id()));
+                std::fs::create_dir_all(&dir).unwrap();
+                let path = dir.join(METRICS);
+                std::fs::write(&path, flip(METRICS_CSV, at, bit)).unwrap();
+                let _ = read_metrics(&path);
+                let _ = read_table(&path);
+                let _ = truncate_after(&path, 20);
+                std::fs::remove_dir_all(&dir).ok();
+            }
+        }
+    }
 }

@@ -309,3 +309,23 @@ fn unwritable_places_and_wrong_paths_are_input_errors() {
     );
     assert_eq!(contents(&dir.join("run")), before);
 }
+
+#[test]
+fn a_damaged_checkpoint_is_refused_by_eval_and_resume() {
+    let dir = scratch("damaged");
+    ok(drl(
+        &dir,
+        &["train", "dqn", "--steps", "1500", "--out", "run"],
+    ));
+    let path = dir.join("run/checkpoint.safetensors");
+    let mut bytes = std::fs::read(&path).unwrap();
+    // A bit in the tensor data, past the header: a weight silently changed.
+    let last = bytes.len() - 5;
+    bytes[last] ^= 0x40;
+    std::fs::write(&path, bytes).unwrap();
+    refused(drl(&dir, &["eval", "run"]), &["checksum mismatch"]);
+    refused(
+        drl(&dir, &["train", "--resume", "run", "--steps", "3000"]),
+        &["checksum mismatch"],
+    );
+}

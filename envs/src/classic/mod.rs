@@ -63,3 +63,22 @@ macro_rules! spaces_observe_and_state {
     };
 }
 pub(crate) use spaces_observe_and_state;
+
+#[cfg(test)]
+mod tests {
+    use crate::{make_unwrapped, StateDtype};
+
+    #[test]
+    fn a_state_holding_nan_is_refused_and_changes_nothing() {
+        for id in ["CartPole-v1", "Pendulum-v1", "MountainCar-v0", "Acrobot-v1"] {
+            let mut env = make_unwrapped(id).unwrap();
+            let mut obs = vec![0.0; env.obs_dim()];
+            env.reset(Some(0), &mut obs).unwrap();
+            let before = env.state().to_vec();
+            let mut bad = before.clone();
+            bad[0] = f64::NAN;
+            assert!(env.set_state(&bad, StateDtype::F64).is_err(), "{id}");
+            assert_eq!(env.state(), &before[..], "{id}");
+        }
+    }
+}

@@ -9,7 +9,10 @@
 //!   reporting, stop requests, the non-finite check, normalisation and the
 //!   checkpoint's counters; an algorithm is a [`Learner`] ([`learner`]: how
 //!   it acts, what it stores, its update, its checkpoint parts). Every
-//!   `Trainer` is an [`Agent`], which the command line drives.
+//!   `Trainer` is an [`Agent`], which the command line drives. The learners
+//!   A2C and PPO share are [`on_policy`]'s, those of DDPG, TD3 and SAC
+//!   [`offpolicy`]'s; [`memory`] checks a config's sizes before anything
+//!   is allocated.
 //! * Configs: one serde-typed struct per algorithm ([`config`]), merged
 //!   from the defaults, a per-env preset ([`presets`]: rl-baselines3-zoo's
 //!   tuned settings, MinAtar's), a config file and overrides; schedules
@@ -19,7 +22,8 @@
 //!   the policy-gradient family [`reinforce`], [`actor_critic`], [`a2c`]
 //!   and [`ppo`] on [`policy`], [`rollout`], [`distributions`] and
 //!   [`returns`]; the continuous-control family [`ddpg`], [`td3`] and
-//!   [`sac`] on [`offpolicy`].
+//!   [`sac`] on [`offpolicy`] (whose [`offpolicy::OffPolicySettings`], SB3's
+//!   `OffPolicyAlgorithm` settings, DQN embeds too).
 //! * Shared math: [`buffers`] (uniform and prioritized replay), [`targets`]
 //!   (DQN, Double-DQN and n-step targets, masked by `terminated` only),
 //!   [`losses`], [`exploration`] (ε schedules, Boltzmann, action noise),

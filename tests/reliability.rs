@@ -8,32 +8,18 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
+mod common;
+
+use common::drl;
+
 const DRL: &str = env!("CARGO_BIN_EXE_drl");
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("reliability-{name}"));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn drl(cwd: &Path, args: &[&str]) -> Output {
-    Command::new(DRL)
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .expect("the drl binary runs")
+    common::scratch("reliability", name)
 }
 
 fn ok(out: Output) -> String {
-    assert!(
-        out.status.success(),
-        "exit {:?}\n{}\n{}",
-        out.status.code(),
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stderr).into_owned()
+    common::succeeded(out).1
 }
 
 /// Exit code 2, one line on stderr holding every needle, no panic.

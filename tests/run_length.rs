@@ -9,34 +9,18 @@
 //! the same `Plan` as `drl train`; its own test is in `src/cli/bench.rs`.)
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
-const DRL: &str = env!("CARGO_BIN_EXE_drl");
+mod common;
+
+use common::drl;
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("run-length-{name}"));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn drl(cwd: &Path, args: &[&str]) -> Output {
-    Command::new(DRL)
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .expect("the drl binary runs")
+    common::scratch("run-length", name)
 }
 
 fn ok(out: Output) -> String {
-    let text = String::from_utf8_lossy(&out.stdout).into_owned();
-    assert!(
-        out.status.success(),
-        "exit {:?}\n{text}\n{}",
-        out.status.code(),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    text
+    common::succeeded(out).0
 }
 
 /// The last value of column `name` in a run's losses.csv, with its step.

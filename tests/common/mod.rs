@@ -1,5 +1,6 @@
 //! Helpers shared by the integration tests: where the reference data lives,
-//! how its tensors are parsed, and how values are compared.
+//! how its tensors are parsed, how values are compared, and how the `drl`
+//! binary is run.
 #![allow(dead_code)]
 
 use drl::autograd::Tensor;
@@ -205,4 +206,36 @@ pub fn skip_or_fail(dir: &Path, missing: &str, suite_has_any: bool) {
         "note: skipped: {} has no {missing}; other kinds of record are checked",
         dir.display()
     );
+}
+
+/// A fresh, empty directory for one test, named `prefix-name`.
+pub fn scratch(prefix: &str, name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("{prefix}-{name}"));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Runs the `drl` binary with `args` in `cwd`.
+pub fn drl(cwd: &Path, args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_drl"))
+        .args(args)
+        .current_dir(cwd)
+        .env_remove("RUST_BACKTRACE")
+        .output()
+        .expect("the drl binary runs")
+}
+
+/// Asserts that a run of the binary succeeded; its (stdout, stderr).
+pub fn succeeded(out: std::process::Output) -> (String, String) {
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    );
+    assert!(
+        out.status.success(),
+        "exit {:?}\n{stdout}\n{stderr}",
+        out.status.code()
+    );
+    (stdout, stderr)
 }

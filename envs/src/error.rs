@@ -106,6 +106,26 @@ pub enum EnvError {
         /// The length given.
         got: usize,
     },
+    /// A multi-agent step without an action for a live agent.
+    MissingAgentAction {
+        /// The agent's name.
+        agent: String,
+    },
+    /// A multi-agent step with an action for an agent that is not live
+    /// (it has left the episode).
+    UnexpectedAgentAction {
+        /// The agent's name.
+        agent: String,
+    },
+    /// One agent's action was refused (the inner error says why).
+    AgentAction {
+        /// The agent's name.
+        agent: String,
+        /// What was wrong with its action.
+        error: Box<EnvError>,
+    },
+    /// A multi-agent step after every agent is done; reset first.
+    EpisodeOver,
 }
 
 impl fmt::Display for EnvError {
@@ -162,6 +182,20 @@ impl fmt::Display for EnvError {
                 expected,
                 got,
             } => write!(f, "{what} has length {got}, expected {expected}"),
+            EnvError::MissingAgentAction { agent } => {
+                write!(f, "no action was given for live agent {agent}")
+            }
+            EnvError::UnexpectedAgentAction { agent } => write!(
+                f,
+                "an action was given for agent {agent}, which is not live"
+            ),
+            EnvError::AgentAction { agent, error } => {
+                write!(f, "action of agent {agent}: {error}")
+            }
+            EnvError::EpisodeOver => write!(
+                f,
+                "step called after every agent is done; reset the env first"
+            ),
         }
     }
 }

@@ -19,6 +19,10 @@
 //! * [`minatar`]: the five MinAtar games (`MinAtar/Breakout-v1`, …), ports
 //!   of the `minatar` package with its `RandomState` generator, observing
 //!   `[C, 10, 10]` grids.
+//! * [`multi_agent`]: PettingZoo's Parallel API as [`ParallelEnv`] (all
+//!   live agents act at once, agents leave when done, a global `state()`),
+//!   and [`mpe`]: `simple_spread_v3` from mpe2, bit for bit
+//!   ([`make_parallel`]`("MPE/simple_spread-v3")`).
 //! * [`grid_world`]: a small grid world with its transition model and value
 //!   iteration.
 //! * [`VecEnv`]: N copies stepped together with same-step auto-reset.
@@ -50,6 +54,8 @@ mod env;
 mod error;
 pub mod grid_world;
 pub mod minatar;
+pub mod mpe;
+pub mod multi_agent;
 mod numerics;
 mod registry;
 pub mod rng;
@@ -62,6 +68,8 @@ pub use env::{Action, Env, StateDtype, Step};
 pub use error::EnvError;
 pub use grid_world::GridWorld;
 pub use minatar::{Game, MinAtar, MinAtarConfig};
+pub use mpe::{simple_spread, SimpleSpread, SimpleSpreadConfig};
+pub use multi_agent::{make_parallel, parallel_registry, AgentSteps, ParallelEnv};
 pub use registry::{
     env_info, make, make_unwrapped, make_with, register, registered, registry, EnvInfo,
     EnvRegistration, EnvSpec,

@@ -80,6 +80,12 @@ pub trait Agent {
     fn make_env(&self) -> Result<Box<dyn Env>>;
     /// Writes the networks, optimizer state and counters atomically.
     fn save(&self, path: &Path) -> Result<()>;
+    /// Writes the networks and counters only (no run state, no replay
+    /// buffer): a snapshot of the policy, as `best.safetensors` keeps the
+    /// best one seen by evaluation during training. [`Agent::load`] reads it.
+    fn save_policy(&self, path: &Path) -> Result<()> {
+        self.save(path)
+    }
     /// Restores what [`Agent::save`] wrote; errors on a mismatched or corrupt file.
     fn load(&mut self, path: &Path) -> Result<()>;
     /// The greedy policy as a grid, for tabular agents on the grid world.

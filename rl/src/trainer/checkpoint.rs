@@ -57,20 +57,14 @@ impl<L: Learner> Trainer<L> {
     /// Writes the networks, optimizers, counters and normalisation
     /// statistics, and beside them the run state and the replay buffer
     /// ([`crate::run_state`]).
-    pub(super) fn save_checkpoint(&self, path: &Path) -> Result<()> {
-        // A diverged network is never written over the last good checkpoint.
-        for part in self.learner.parts() {
-            if part
-                .store
-                .iter()
-                .any(|p| p.value().data().iter().any(|v| !v.is_finite()))
-            {
-                return Err(RlError::NonFinite {
-                    what: "parameters",
-                    step: self.global_step,
-                });
-            }
-        }
+    /// The learner's parts, counters and normalisation statistics alone.
+    pub(super) fn save_weights(&self, path: &Path) -> Result<()> {
+        self.check_finite()?;
+        self.learner.save(path, &self.header())
+    }
+
+    /// The checkpoint header's entries: counters and normalisation.
+    fn header(&self) -> Vec<(&'static str, String)> {
         let mut metadata = agent::counter_metadata(self.global_step, self.episodes).to_vec();
         if let Some(norm) = &self.normalizer {
             metadata.push((
@@ -78,6 +72,26 @@ impl<L: Learner> Trainer<L> {
                 agent::encode_floats(&run_state::encode_normalizer(&norm.state())),
             ));
         }
+        metadata
+    }
+
+    /// A diverged network is never written over a good checkpoint.
+    fn check_finite(&self) -> Result<()> {
+        for part in self.learner.parts() {
+            let finite = |p: &drl_nn::Param<f32>| p.value().data().iter().all(|v| v.is_finite());
+            if !part.store.iter().all(finite) {
+                return Err(RlError::NonFinite {
+                    what: "parameters",
+                    step: self.global_step,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    pub(super) fn save_checkpoint(&self, path: &Path) -> Result<()> {
+        self.check_finite()?;
+        let mut metadata = self.header();
         let replay = self
             .learner
             .replay()

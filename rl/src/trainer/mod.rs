@@ -313,6 +313,10 @@ impl<L: Learner> Agent for Trainer<L> {
         self.load_checkpoint(path)
     }
 
+    fn save_policy(&self, path: &Path) -> Result<()> {
+        self.save_weights(path)
+    }
+
     fn resume_note(&self) -> Option<String> {
         self.resume_note.clone()
     }

@@ -1,0 +1,357 @@
+//! The multi-agent contract, as PettingZoo's Parallel API.
+//!
+//! A [`ParallelEnv`] has a fixed list of possible agents (`agent_0`,
+//! `agent_1`, …, [`ParallelEnv::possible_agents`]), each with its own
+//! observation and action [`Space`]. All live agents act at once: `step`
+//! takes one action per live agent, applies them together and returns each
+//! acting agent's reward, termination and truncation, as
+//! `parallel_env.step(actions)` does. Agents that are done leave the
+//! live list ([`ParallelEnv::agents`], PettingZoo's `env.agents`); once it
+//! is empty the episode is over and only `reset` continues.
+//! [`ParallelEnv::state`] is PettingZoo's `state()`, the global state a
+//! centralised critic sees.
+//!
+//! **Layout, allocation-free.** Everything per agent is indexed by the
+//! agent's position in `possible_agents`:
+//!
+//! * Observations go into one caller's flat `&mut [f32]` holding every
+//!   possible agent's observation in agent order
+//!   ([`ParallelEnv::obs_range`] gives agent `i`'s slice, length
+//!   [`ParallelEnv::total_obs_dim`]). When all agents have the same space
+//!   this is a row-major `[N, obs_dim]` batch, ready as a shared policy's
+//!   input without a copy; agents with different spaces still fit. A flat
+//!   buffer rather than `&mut [Vec<f32>]` keeps one allocation for the
+//!   whole batch and the same shape as [`VecEnv`](crate::VecEnv)'s buffer.
+//! * Actions are `&[Option<Action>]`, one slot per possible agent: `Some`
+//!   for every live agent, `None` for an agent that has left (PettingZoo's
+//!   dict keyed by live agents, without a map). A `None` for a live agent
+//!   ([`EnvError::MissingAgentAction`]) or a `Some` for a gone one
+//!   ([`EnvError::UnexpectedAgentAction`]) is refused.
+//! * Rewards and flags go into a caller's [`AgentSteps`], made once with
+//!   [`AgentSteps::new`]; its `acted` entries say which agents acted in
+//!   the step (PettingZoo returns dict entries only for them). The entries
+//!   of the other agents are zero/false and their observation rows zeros.
+//!
+//! Every refused call leaves the env exactly as it was: the whole input is
+//! checked before anything changes.
+//!
+//! ```
+//! use drl_envs::{make_parallel, Action, AgentSteps, ParallelEnv};
+//!
+//! let mut env = make_parallel("MPE/simple_spread-v3").unwrap();
+//! let mut obs = vec![0.0f32; env.total_obs_dim()]; // [3, 18] row-major
+//! let mut out = AgentSteps::new(env.num_agents());
+//! env.reset(Some(0), &mut obs).unwrap();
+//! let joint = vec![Some(Action::Discrete(4)); env.num_agents()];
+//! let mut steps = 0;
+//! while !env.is_over() {
+//!     env.step(&joint, &mut obs, &mut out).unwrap();
+//!     steps += 1;
+//! }
+//! assert_eq!(steps, 25);
+//! assert!(out.truncations.iter().all(|t| *t));
+//! let mut state = vec![0.0f32; env.state_space().flat_dim()];
+//! env.state(&mut state).unwrap(); // every agent's observation, concatenated
+//! assert_eq!(state, obs);
+//! ```
+
+use std::ops::Range;
+
+use crate::env::Action;
+use crate::error::EnvError;
+use crate::space::Space;
+
+/// The per-agent results of one multi-agent step, indexed by the agent's
+/// position in `possible_agents`. Made once and reused, so stepping
+/// allocates nothing.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct AgentSteps {
+    /// Each agent's reward for this step (0 for agents that did not act).
+    pub rewards: Vec<f64>,
+    /// Each agent reached a terminal state.
+    pub terminations: Vec<bool>,
+    /// Each agent's episode was cut short (a time limit).
+    pub truncations: Vec<bool>,
+    /// Which agents acted in this step (were live when it began).
+    pub acted: Vec<bool>,
+}
+
+impl AgentSteps {
+    /// Buffers for `num_agents` possible agents.
+    pub fn new(num_agents: usize) -> AgentSteps {
+        AgentSteps {
+            rewards: vec![0.0; num_agents],
+            terminations: vec![false; num_agents],
+            truncations: vec![false; num_agents],
+            acted: vec![false; num_agents],
+        }
+    }
+
+    /// Whether agent `i` acted and is now done (terminated or truncated).
+    pub fn done(&self, i: usize) -> bool {
+        self.terminations[i] || self.truncations[i]
+    }
+
+    /// Checks that the buffers are sized for `num_agents` agents.
+    pub fn check_len(&self, num_agents: usize) -> Result<(), EnvError> {
+        for (what, got) in [
+            ("rewards", self.rewards.len()),
+            ("terminations", self.terminations.len()),
+            ("truncations", self.truncations.len()),
+            ("acted", self.acted.len()),
+        ] {
+            if got != num_agents {
+                return Err(EnvError::WrongLength {
+                    what,
+                    expected: num_agents,
+                    got,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Clears every entry (no agent acted).
+    pub fn clear(&mut self) {
+        self.rewards.fill(0.0);
+        self.terminations.fill(false);
+        self.truncations.fill(false);
+        self.acted.fill(false);
+    }
+}
+
+/// A multi-agent environment with PettingZoo's Parallel API semantics.
+pub trait ParallelEnv: Send {
+    /// Every agent's name, in the fixed agent order (`possible_agents`).
+    fn possible_agents(&self) -> &[String];
+
+    /// The indices (into `possible_agents`) of the live agents, in order
+    /// (PettingZoo's `env.agents`; empty before the first reset and after
+    /// the episode is over).
+    fn agents(&self) -> &[usize];
+
+    /// Agent `agent`'s observation space.
+    fn observation_space(&self, agent: usize) -> &Space;
+
+    /// Agent `agent`'s action space.
+    fn action_space(&self, agent: usize) -> &Space;
+
+    /// The space of [`state`](ParallelEnv::state).
+    fn state_space(&self) -> &Space;
+
+    /// Starts an episode: every possible agent becomes live, and their
+    /// observations are written into `obs` (length
+    /// [`total_obs_dim`](ParallelEnv::total_obs_dim)). `Some(seed)` reseeds
+    /// the env's generator as `reset(seed=seed)` does; `None` continues it.
+    fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<(), EnvError>;
+
+    /// Applies one action per live agent at once, writes the acting
+    /// agents' next observations into `obs` and their rewards and flags
+    /// into `out`; agents that are done then leave [`agents`](ParallelEnv::agents).
+    fn step(
+        &mut self,
+        actions: &[Option<Action<'_>>],
+        obs: &mut [f32],
+        out: &mut AgentSteps,
+    ) -> Result<(), EnvError>;
+
+    /// Writes every possible agent's observation of the current state into
+    /// `obs` (as the last `reset`/`step` returned them).
+    fn observe(&self, obs: &mut [f32]) -> Result<(), EnvError>;
+
+    /// Writes the global state (PettingZoo's `state()`) into `state`, of
+    /// length `state_space().flat_dim()`.
+    fn state(&self, state: &mut [f32]) -> Result<(), EnvError>;
+
+    /// The number of possible agents.
+    fn num_agents(&self) -> usize {
+        self.possible_agents().len()
+    }
+
+    /// The sum of every possible agent's observation length.
+    fn total_obs_dim(&self) -> usize {
+        (0..self.num_agents())
+            .map(|i| self.observation_space(i).flat_dim())
+            .sum()
+    }
+
+    /// Where agent `agent`'s observation lies in the flat `obs` buffer.
+    fn obs_range(&self, agent: usize) -> Range<usize> {
+        let start: usize = (0..agent)
+            .map(|i| self.observation_space(i).flat_dim())
+            .sum();
+        start..start + self.observation_space(agent).flat_dim()
+    }
+
+    /// The index of the agent called `name`, if there is one.
+    fn agent_index(&self, name: &str) -> Option<usize> {
+        self.possible_agents().iter().position(|a| a == name)
+    }
+
+    /// Whether every agent is done (no live agent left).
+    fn is_over(&self) -> bool {
+        self.agents().is_empty()
+    }
+}
+
+impl<E: ParallelEnv + ?Sized> ParallelEnv for Box<E> {
+    fn possible_agents(&self) -> &[String] {
+        (**self).possible_agents()
+    }
+    fn agents(&self) -> &[usize] {
+        (**self).agents()
+    }
+    fn observation_space(&self, agent: usize) -> &Space {
+        (**self).observation_space(agent)
+    }
+    fn action_space(&self, agent: usize) -> &Space {
+        (**self).action_space(agent)
+    }
+    fn state_space(&self) -> &Space {
+        (**self).state_space()
+    }
+    fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<(), EnvError> {
+        (**self).reset(seed, obs)
+    }
+    fn step(
+        &mut self,
+        actions: &[Option<Action<'_>>],
+        obs: &mut [f32],
+        out: &mut AgentSteps,
+    ) -> Result<(), EnvError> {
+        (**self).step(actions, obs, out)
+    }
+    fn observe(&self, obs: &mut [f32]) -> Result<(), EnvError> {
+        (**self).observe(obs)
+    }
+    fn state(&self, state: &mut [f32]) -> Result<(), EnvError> {
+        (**self).state(state)
+    }
+}
+
+/// Checks a joint action against the live agents and their action spaces
+/// (one slot per possible agent, `Some` exactly for the live ones, each
+/// action valid for its agent's space), changing nothing. For envs to call
+/// before they touch their state.
+pub fn check_joint_action<E: ParallelEnv + ?Sized>(
+    env: &E,
+    actions: &[Option<Action<'_>>],
+) -> Result<(), EnvError> {
+    let names = env.possible_agents();
+    if actions.len() != names.len() {
+        return Err(EnvError::WrongLength {
+            what: "actions (one slot per possible agent)",
+            expected: names.len(),
+            got: actions.len(),
+        });
+    }
+    let live = env.agents();
+    for (i, action) in actions.iter().enumerate() {
+        let is_live = live.contains(&i);
+        match (action, is_live) {
+            (None, true) => {
+                return Err(EnvError::MissingAgentAction {
+                    agent: names[i].clone(),
+                })
+            }
+            (Some(_), false) => {
+                return Err(EnvError::UnexpectedAgentAction {
+                    agent: names[i].clone(),
+                })
+            }
+            (Some(action), true) => {
+                env.action_space(i)
+                    .check(action)
+                    .map_err(|error| EnvError::AgentAction {
+                        agent: names[i].clone(),
+                        error: Box::new(error),
+                    })?
+            }
+            (None, false) => {}
+        }
+    }
+    Ok(())
+}
+
+/// The ids of the built-in multi-agent envs, for [`make_parallel`].
+pub fn parallel_registry() -> &'static [&'static str] {
+    &["MPE/simple_spread-v3", "MPE/simple_spread_continuous-v3"]
+}
+
+/// A built-in multi-agent env by id, with its default settings
+/// (`MPE/simple_spread-v3`: 3 agents, discrete actions;
+/// `MPE/simple_spread_continuous-v3`: the same with continuous actions).
+pub fn make_parallel(id: &str) -> Result<Box<dyn ParallelEnv>, EnvError> {
+    use crate::mpe::{simple_spread, SimpleSpreadConfig};
+    let continuous_actions = match id {
+        "MPE/simple_spread-v3" => false,
+        "MPE/simple_spread_continuous-v3" => true,
+        _ => {
+            return Err(EnvError::UnknownEnv {
+                id: id.to_string(),
+                known: parallel_registry().to_vec(),
+            })
+        }
+    };
+    Ok(Box::new(simple_spread(SimpleSpreadConfig {
+        continuous_actions,
+        ..SimpleSpreadConfig::default()
+    })?))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mpe::{simple_spread, SimpleSpreadConfig};
+
+    #[test]
+    fn joint_actions_need_exactly_the_live_agents() {
+        let mut env = simple_spread(SimpleSpreadConfig::default()).unwrap();
+        let ok = [Some(Action::Discrete(0)); 3];
+        // Before a reset no agent is live: any action is unexpected.
+        assert_eq!(
+            check_joint_action(&env, &ok),
+            Err(EnvError::UnexpectedAgentAction {
+                agent: "agent_0".into()
+            })
+        );
+        assert_eq!(check_joint_action(&env, &[None, None, None]), Ok(()));
+        let mut obs = vec![0.0; env.total_obs_dim()];
+        env.reset(Some(0), &mut obs).unwrap();
+        assert_eq!(check_joint_action(&env, &ok), Ok(()));
+        assert!(matches!(
+            check_joint_action(&env, &ok[..1]),
+            Err(EnvError::WrongLength {
+                expected: 3,
+                got: 1,
+                ..
+            })
+        ));
+        assert_eq!(
+            check_joint_action(&env, &[ok[0], ok[1], None]),
+            Err(EnvError::MissingAgentAction {
+                agent: "agent_2".into()
+            })
+        );
+    }
+
+    #[test]
+    fn agent_steps_check_their_length() {
+        let mut steps = AgentSteps::new(2);
+        assert_eq!(steps.check_len(2), Ok(()));
+        assert!(steps.check_len(3).is_err());
+        steps.truncations[1] = true;
+        assert!(steps.done(1) && !steps.done(0));
+        steps.clear();
+        assert!(!steps.done(1));
+    }
+
+    #[test]
+    fn unknown_parallel_ids_are_refused() {
+        assert!(matches!(
+            make_parallel("simple_spread"),
+            Err(EnvError::UnknownEnv { .. })
+        ));
+        assert!(make_parallel(parallel_registry()[0]).is_ok());
+    }
+}

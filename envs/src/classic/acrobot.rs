@@ -29,7 +29,7 @@
 use std::f64::consts::PI;
 use std::sync::LazyLock;
 
-use crate::classic::{fixed_state, spaces_observe_and_state};
+use crate::classic::{fixed_state, spaces_observe_and_state, state_flag_rng_snapshot};
 use crate::env::{Action, Env, StateDtype, Step};
 use crate::error::EnvError;
 use crate::numerics::pow2;
@@ -185,26 +185,5 @@ impl Env for Acrobot {
         Ok(())
     }
 
-    /// The state, whether the env was reset, and its generator (format
-    /// `Acrobot` version 1).
-    fn snapshot(&self) -> Option<Vec<u8>> {
-        let mut encoder = Encoder::new("Acrobot", 1);
-        encoder.bool(self.has_state).f64_array(&self.state);
-        encoder.env_rng(&self.rng);
-        Some(encoder.finish())
-    }
-
-    fn restore(&mut self, snapshot: &[u8]) -> Result<(), EnvError> {
-        let mut decoder = Decoder::new(snapshot, "Acrobot", 1)?;
-        let has_state = decoder.bool("reset flag")?;
-        let state = decoder.f64_array::<4>("state")?;
-        let rng = decoder.env_rng()?;
-        decoder.finish()?;
-        *self = Acrobot {
-            state,
-            has_state,
-            rng,
-        };
-        Ok(())
-    }
+    state_flag_rng_snapshot!("Acrobot", Acrobot, 4);
 }

@@ -37,6 +37,37 @@ pub(crate) fn fixed_state<const N: usize>(state: &[f64]) -> Result<[f64; N], Env
     })
 }
 
+/// Implements [`Env::snapshot`](crate::Env::snapshot) and
+/// [`Env::restore`](crate::Env::restore) for a classic env whose whole
+/// state is the fields `state: [f64; N]`, `has_state` and `rng` (format
+/// `kind` version 1: the reset flag, the state, the generator).
+macro_rules! state_flag_rng_snapshot {
+    ($kind:literal, $env:ident, $n:literal) => {
+        /// The state, whether the env was reset, and its generator.
+        fn snapshot(&self) -> Option<Vec<u8>> {
+            let mut encoder = Encoder::new($kind, 1);
+            encoder.bool(self.has_state).f64_array(&self.state);
+            encoder.env_rng(&self.rng);
+            Some(encoder.finish())
+        }
+
+        fn restore(&mut self, snapshot: &[u8]) -> Result<(), EnvError> {
+            let mut decoder = Decoder::new(snapshot, $kind, 1)?;
+            let has_state = decoder.bool("reset flag")?;
+            let state = decoder.f64_array::<$n>("state")?;
+            let rng = decoder.env_rng()?;
+            decoder.finish()?;
+            *self = $env {
+                state,
+                has_state,
+                rng,
+            };
+            Ok(())
+        }
+    };
+}
+pub(crate) use state_flag_rng_snapshot;
+
 /// Implements `observation_space`, `action_space`, `observe` and `state` of
 /// [`Env`](crate::Env) for a classic env with statics `OBSERVATION_SPACE`
 /// and `ACTION_SPACE`, the fields `state: [f64; N]` and `has_state`, and a

@@ -16,7 +16,7 @@
 
 use std::sync::LazyLock;
 
-use crate::classic::{fixed_state, spaces_observe_and_state};
+use crate::classic::{fixed_state, spaces_observe_and_state, state_flag_rng_snapshot};
 use crate::env::{Action, Env, StateDtype, Step};
 use crate::error::EnvError;
 use crate::rng::EnvRng;
@@ -102,26 +102,5 @@ impl Env for MountainCar {
         Ok(())
     }
 
-    /// The state, whether the env was reset, and its generator (format
-    /// `MountainCar` version 1).
-    fn snapshot(&self) -> Option<Vec<u8>> {
-        let mut encoder = Encoder::new("MountainCar", 1);
-        encoder.bool(self.has_state).f64_array(&self.state);
-        encoder.env_rng(&self.rng);
-        Some(encoder.finish())
-    }
-
-    fn restore(&mut self, snapshot: &[u8]) -> Result<(), EnvError> {
-        let mut decoder = Decoder::new(snapshot, "MountainCar", 1)?;
-        let has_state = decoder.bool("reset flag")?;
-        let state = decoder.f64_array::<2>("state")?;
-        let rng = decoder.env_rng()?;
-        decoder.finish()?;
-        *self = MountainCar {
-            state,
-            has_state,
-            rng,
-        };
-        Ok(())
-    }
+    state_flag_rng_snapshot!("MountainCar", MountainCar, 2);
 }

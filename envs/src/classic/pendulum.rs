@@ -21,7 +21,7 @@
 
 use std::sync::LazyLock;
 
-use crate::classic::{fixed_state, spaces_observe_and_state};
+use crate::classic::{fixed_state, spaces_observe_and_state, state_flag_rng_snapshot};
 use crate::env::{Action, Env, StateDtype, Step};
 use crate::error::EnvError;
 use crate::numerics::{pow2, pow2_f32, python_mod};
@@ -119,26 +119,5 @@ impl Env for Pendulum {
         Ok(())
     }
 
-    /// The state, whether the env was reset, and its generator (format
-    /// `Pendulum` version 1).
-    fn snapshot(&self) -> Option<Vec<u8>> {
-        let mut encoder = Encoder::new("Pendulum", 1);
-        encoder.bool(self.has_state).f64_array(&self.state);
-        encoder.env_rng(&self.rng);
-        Some(encoder.finish())
-    }
-
-    fn restore(&mut self, snapshot: &[u8]) -> Result<(), EnvError> {
-        let mut decoder = Decoder::new(snapshot, "Pendulum", 1)?;
-        let has_state = decoder.bool("reset flag")?;
-        let state = decoder.f64_array::<2>("state")?;
-        let rng = decoder.env_rng()?;
-        decoder.finish()?;
-        *self = Pendulum {
-            state,
-            has_state,
-            rng,
-        };
-        Ok(())
-    }
+    state_flag_rng_snapshot!("Pendulum", Pendulum, 2);
 }

@@ -90,14 +90,27 @@ fn padded(lo: f64, hi: f64) -> (f64, f64) {
 
 /// Draws one run's episode returns (dots) and their trailing moving average
 /// over [`MOVING_AVERAGE`] episodes (line) against env steps, into a PNG.
-pub fn reward_curve(path: &Path, rows: &[EpisodeRow], title: &str) -> Result<()> {
+pub fn reward_curve(
+    path: &Path,
+    rows: &[EpisodeRow],
+    evals: &[(u64, f64)],
+    title: &str,
+) -> Result<()> {
     check_png(path)?;
     ensure_font();
     let xs: Vec<f64> = rows.iter().map(|r| r.global_step as f64).collect();
     let ys: Vec<f64> = rows.iter().map(|r| r.episode_return).collect();
     let avg = stats::moving_average(&ys, MOVING_AVERAGE);
-    let x_max = xs.last().copied().unwrap_or(1.0).max(1.0);
-    let finite = ys.iter().copied().filter(|v| v.is_finite());
+    let x_max = xs
+        .last()
+        .copied()
+        .unwrap_or(1.0)
+        .max(evals.last().map_or(1.0, |e| e.0 as f64));
+    let finite = ys
+        .iter()
+        .copied()
+        .chain(evals.iter().map(|e| e.1))
+        .filter(|v| v.is_finite());
     let (lo, hi) = padded(
         finite.clone().fold(f64::INFINITY, f64::min),
         finite.fold(f64::NEG_INFINITY, f64::max),
@@ -141,6 +154,27 @@ pub fn reward_curve(path: &Path, rows: &[EpisodeRow], title: &str) -> Result<()>
         .map_err(err)?
         .label(format!("moving average ({MOVING_AVERAGE} episodes)"))
         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], line.stroke_width(2)));
+    if !evals.is_empty() {
+        let green = RGBColor(44, 160, 44);
+        let points: Vec<(f64, f64)> = evals
+            .iter()
+            .filter(|e| e.1.is_finite())
+            .map(|&(s, m)| (s as f64, m))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(
+                points.iter().copied(),
+                green.stroke_width(2),
+            ))
+            .map_err(err)?
+            .label("greedy evaluation (mean)")
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], green.stroke_width(2))
+            });
+        chart
+            .draw_series(points.iter().map(|&p| Circle::new(p, 4, green.filled())))
+            .map_err(err)?;
+    }
     chart
         .configure_series_labels()
         .position(SeriesLabelPosition::LowerRight)
@@ -498,7 +532,13 @@ mod tests {
                 episode_length: 20,
             })
             .collect();
-        reward_curve(&dir.join("curve.png"), &rows, "test").unwrap();
+        reward_curve(
+            &dir.join("curve.png"),
+            &rows,
+            &[(10, 1.0), (20, 2.0)],
+            "test",
+        )
+        .unwrap();
         assert!(std::fs::metadata(dir.join("curve.png")).unwrap().len() > 1000);
         let band = Band::from_runs("b", &[rows.clone(), rows], 50).unwrap();
         bands(&dir.join("bands.png"), &[band], "bands").unwrap();
@@ -510,6 +550,6 @@ mod tests {
             goal: (2, 2),
         };
         policy_map(&dir.join("policy.png"), &policy, "policy").unwrap();
-        assert!(reward_curve(&dir.join("curve.jpg"), &[], "x").is_err());
+        assert!(reward_curve(&dir.join("curve.jpg"), &[], &[], "x").is_err());
     }
 }

@@ -9,6 +9,8 @@
 //! | [`CHECKPOINT`] | the agent's networks, optimizer state and counters (written by the agent) |
 //! | [`REWARD_CURVE`] | episode return and its moving average against env steps |
 //! | [`POLICY`] | for tabular agents on the grid world: the greedy policy, coloured by value |
+//! | [`EVAL`] | one row per evaluation during training: `global_step,mean_return,std_return,mean_length` |
+//! | [`BEST`] | the policy of the best evaluation so far |
 
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -27,6 +29,10 @@ pub const CHECKPOINT: &str = "checkpoint.safetensors";
 pub const REWARD_CURVE: &str = "reward_curve.png";
 /// The policy map of a tabular agent.
 pub const POLICY: &str = "policy.png";
+/// One row per evaluation during training.
+pub const EVAL: &str = "eval.csv";
+/// The policy of the best evaluation so far.
+pub const BEST: &str = "best.safetensors";
 
 /// What went wrong reading or writing a run directory's files.
 #[derive(Debug)]
@@ -95,6 +101,10 @@ pub struct PartialConfig {
     pub steps: Option<u64>,
     /// Env steps between checkpoints.
     pub checkpoint_every: Option<u64>,
+    /// Env steps between evaluations during training (0: none).
+    pub eval_every: Option<u64>,
+    /// Episodes per evaluation during training.
+    pub eval_episodes: Option<u64>,
     /// The preset the run started from (`"none"`: no preset).
     pub preset: Option<String>,
     /// Hyperparameters, in file order.
@@ -128,6 +138,8 @@ impl PartialConfig {
                 "seed" => config.seed = Some(count(&key, &value)?),
                 "steps" => config.steps = Some(count(&key, &value)?),
                 "checkpoint_every" => config.checkpoint_every = Some(count(&key, &value)?),
+                "eval_every" => config.eval_every = Some(count(&key, &value)?),
+                "eval_episodes" => config.eval_episodes = Some(count(&key, &value)?),
                 "preset" => config.preset = Some(string(&key, &value)?),
                 "hyperparameters" => match value {
                     toml::Value::Table(inner) => config.hyperparameters.extend(inner),
@@ -171,6 +183,10 @@ pub struct RunConfig {
     pub steps: u64,
     /// Env steps between checkpoints.
     pub checkpoint_every: u64,
+    /// Env steps between evaluations during training (0: none).
+    pub eval_every: u64,
+    /// Episodes per evaluation during training.
+    pub eval_episodes: u64,
     /// The preset the run started from, if any.
     pub preset: Option<String>,
     /// Every hyperparameter of the agent: its config struct serialized.
@@ -194,6 +210,8 @@ impl RunConfig {
         out.push_str(&format!("seed = {}\n", self.seed));
         out.push_str(&format!("steps = {}\n", self.steps));
         out.push_str(&format!("checkpoint_every = {}\n", self.checkpoint_every));
+        out.push_str(&format!("eval_every = {}\n", self.eval_every));
+        out.push_str(&format!("eval_episodes = {}\n", self.eval_episodes));
         out.push_str(&format!(
             "preset = {}\n",
             toml::Value::from(self.preset.as_deref().unwrap_or(NO_PRESET))
@@ -215,6 +233,8 @@ impl RunConfig {
             checkpoint_every: partial
                 .checkpoint_every
                 .unwrap_or(partial.steps.unwrap_or(1)),
+            eval_every: partial.eval_every.unwrap_or(0),
+            eval_episodes: partial.eval_episodes.unwrap_or(10),
             preset: partial.preset.filter(|p| p != NO_PRESET),
             hyperparameters: partial.hyperparameters,
         })
@@ -626,6 +646,8 @@ mod tests {
             seed: 3,
             steps: 1000,
             checkpoint_every: 100,
+            eval_every: 0,
+            eval_episodes: 10,
             preset: Some("rl-zoo dqn CartPole-v1".into()),
             hyperparameters,
         };

@@ -2,10 +2,10 @@
 //! summarise the returns, optionally draw an episode to a GIF.
 
 use super::names;
-use super::train::load_checkpoint;
+
 use super::{CliError, EvalArgs};
 use drl::draw::{GifRecorder, Scene};
-use drl::run_dir::{RunConfig, RunDirError};
+use drl::run_dir::{self, RunConfig, RunDirError};
 use drl::stats::{self, Summary};
 use drl_rl::Agent;
 use serde::Serialize;
@@ -57,14 +57,19 @@ pub fn read_run(dir: &Path) -> Result<RunConfig, CliError> {
 }
 
 /// Builds a run's agent and loads its checkpoint.
-pub fn load_agent(dir: &Path, run: &RunConfig) -> Result<Box<dyn Agent>, CliError> {
+pub fn load_agent(dir: &Path, run: &RunConfig, best: bool) -> Result<Box<dyn Agent>, CliError> {
     let plan = super::plan::Plan::resumed(run, None, &[])
         .map_err(|e| CliError::usage(format!("cannot rebuild the run's agent: {e}")))?;
     let mut agent = plan
         .build(run.seed)
         .map_err(|e| CliError::usage(format!("cannot rebuild the run's agent: {e}")))?
         .agent;
-    load_checkpoint(agent.as_mut(), dir)?;
+    let file = if best {
+        run_dir::BEST
+    } else {
+        run_dir::CHECKPOINT
+    };
+    super::train::load_file(agent.as_mut(), dir, &dir.join(file))?;
     Ok(agent)
 }
 
@@ -121,7 +126,7 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
     if args.gif.is_some() {
         Scene::for_env(&run.env).map_err(CliError::usage)?;
     }
-    let mut agent = load_agent(&args.dir, &run)?;
+    let mut agent = load_agent(&args.dir, &run, args.best)?;
     let results = drl_rl::agent::evaluate(agent.as_mut(), args.episodes, args.seed)
         .map_err(|e| CliError::failed(format!("evaluation failed: {e}")))?;
     let returns: Vec<f64> = results.iter().map(|r| r.0).collect();

@@ -20,6 +20,7 @@ macro_rules! out {
 mod bench;
 mod error;
 mod eval;
+mod evaluation;
 mod list;
 mod names;
 mod plan;
@@ -90,6 +91,12 @@ pub struct TrainArgs {
     /// Env steps between checkpoints [default: a tenth of the run].
     #[arg(long)]
     pub checkpoint_every: Option<u64>,
+    /// Evaluate the greedy policy every N env steps on an env of its own (eval.csv, best.safetensors); 0: never [default: every twentieth of runs of 200k steps or more, else never].
+    #[arg(long, value_name = "N")]
+    pub eval_every: Option<u64>,
+    /// Episodes per evaluation during training [default: 10, or the resumed run's].
+    #[arg(long)]
+    pub eval_episodes: Option<u64>,
     /// Continue the run in DIR from its checkpoint (appends to its CSV files); --steps sets the new total.
     #[arg(long, value_name = "DIR")]
     pub resume: Option<PathBuf>,
@@ -112,6 +119,9 @@ pub struct EvalArgs {
     /// Also draw one episode (seeded by --seed) to this GIF file.
     #[arg(long, value_name = "FILE")]
     pub gif: Option<PathBuf>,
+    /// Evaluate best.safetensors (the best evaluation during training) instead of the last checkpoint.
+    #[arg(long)]
+    pub best: bool,
 }
 
 /// `drl algos`.

@@ -2,6 +2,7 @@
 //! between checkpoints while logging episodes and updates, and finish with
 //! the reward curve.
 
+use super::evaluation::Evaluator;
 use super::plan::{self, Plan, Request};
 use super::progress::Progress;
 use super::{CliError, TrainArgs};
@@ -17,6 +18,9 @@ use std::time::Instant;
 /// Episodes in the "recent mean return" of the progress display and summary.
 pub const RECENT: usize = 20;
 
+/// Runs at least this long evaluate during training unless told otherwise.
+const LONG_RUN: u64 = 200_000;
+
 /// The reward curve is redrawn at a checkpoint when it is older than this.
 const PLOT_INTERVAL: std::time::Duration = std::time::Duration::from_secs(10);
 
@@ -28,6 +32,8 @@ pub const DEFAULT_SEED: u64 = plan::DEFAULT_SEED;
 struct TrainPlan {
     plan: Plan,
     checkpoint_every: Option<u64>,
+    /// Evaluations during training: every N steps (None: the default), K episodes.
+    eval: (Option<u64>, u64),
     dir: PathBuf,
     resume: bool,
 }
@@ -72,6 +78,10 @@ impl TrainPlan {
             TrainPlan {
                 plan: Plan::resumed(&run, args.steps, &set)?,
                 checkpoint_every: args.checkpoint_every.or(Some(run.checkpoint_every)),
+                eval: (
+                    args.eval_every.or(Some(run.eval_every)),
+                    args.eval_episodes.unwrap_or(run.eval_episodes),
+                ),
                 dir: dir.clone(),
                 resume: true,
             }
@@ -90,6 +100,10 @@ impl TrainPlan {
             };
             TrainPlan {
                 checkpoint_every: args.checkpoint_every.or(file.checkpoint_every),
+                eval: (
+                    args.eval_every.or(file.eval_every),
+                    args.eval_episodes.or(file.eval_episodes).unwrap_or(10),
+                ),
                 plan,
                 dir,
                 resume: false,
@@ -232,7 +246,12 @@ pub fn set_threads(threads: Option<usize>) -> Result<(), CliError> {
 
 /// Loads `dir`'s checkpoint into `agent`; a missing or corrupt one is a usage error.
 pub fn load_checkpoint(agent: &mut dyn Agent, dir: &Path) -> Result<(), CliError> {
-    let path = dir.join(run_dir::CHECKPOINT);
+    load_file(agent, dir, &dir.join(run_dir::CHECKPOINT))
+}
+
+/// Loads the checkpoint file `path` of the run in `dir` into `agent`.
+pub fn load_file(agent: &mut dyn Agent, dir: &Path, path: &Path) -> Result<(), CliError> {
+    let path = path.to_path_buf();
     if !path.is_file() {
         return Err(CliError::usage(format!(
             "no checkpoint in {}: {} does not exist",
@@ -262,7 +281,12 @@ fn one_line(text: &str) -> String {
 
 /// Draws the reward curve (and the policy map of a tabular agent); a
 /// failure is only a warning, the run itself is fine.
-fn draw_plots(dir: &Path, rows: &[EpisodeRow], agent: &dyn Agent, progress: Option<&Progress>) {
+fn draw_plots(
+    dir: &Path,
+    (rows, evals): (&[EpisodeRow], &[(u64, f64)]),
+    agent: &dyn Agent,
+    progress: Option<&Progress>,
+) {
     let title = format!("{} on {}", agent.algo(), agent.env_id());
     let warn = |what: &str, e: &dyn std::fmt::Display| {
         let line = format!("warning: cannot draw {what}: {e}");
@@ -271,7 +295,7 @@ fn draw_plots(dir: &Path, rows: &[EpisodeRow], agent: &dyn Agent, progress: Opti
             None => eprintln!("{line}"),
         }
     };
-    if let Err(e) = plots::reward_curve(&dir.join(run_dir::REWARD_CURVE), rows, &title) {
+    if let Err(e) = plots::reward_curve(&dir.join(run_dir::REWARD_CURVE), rows, evals, &title) {
         warn("the reward curve", &e);
     }
     if let Some(policy) = agent.grid_policy() {
@@ -281,11 +305,17 @@ fn draw_plots(dir: &Path, rows: &[EpisodeRow], agent: &dyn Agent, progress: Opti
     }
 }
 
+/// The evaluations so far, for the plot.
+fn evals(evaluator: &Option<Evaluator>) -> &[(u64, f64)] {
+    evaluator.as_ref().map_or(&[], |e| &e.points)
+}
+
 /// `drl train`.
 pub fn run(args: TrainArgs) -> Result<(), CliError> {
     let TrainPlan {
         plan,
         checkpoint_every,
+        eval: (eval_every, eval_episodes),
         dir,
         resume,
     } = TrainPlan::resolve(&args)?;
@@ -298,6 +328,11 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
     // Checkpoints fall between update cycles, so none cuts a rollout.
     let checkpoint_every = checkpoint_every
         .unwrap_or((steps / 10).max(1))
+        .div_ceil(cycle)
+        * cycle;
+    // Evaluations fall between update cycles too; long runs evaluate by default.
+    let eval_every = eval_every
+        .unwrap_or(if steps >= LONG_RUN { steps / 20 } else { 0 })
         .div_ceil(cycle)
         * cycle;
     let checkpoint = dir.join(run_dir::CHECKPOINT);
@@ -347,6 +382,8 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         seed: plan.seed,
         steps,
         checkpoint_every,
+        eval_every,
+        eval_episodes,
         preset: plan.preset.clone(),
         hyperparameters: agent.config()?,
     };
@@ -418,6 +455,13 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         stop: stop.clone(),
         error: None,
     };
+    let mut evaluator = if eval_every > 0 && eval_episodes > 0 {
+        let start = resume.then_some(start_step);
+        let settings = (eval_every, eval_episodes as usize, plan.seed);
+        Some(Evaluator::new(agent.as_ref(), &dir, settings, start)?)
+    } else {
+        None
+    };
     let mut saved_at = resume.then_some(start_step);
     let mut last_plot = Instant::now();
     loop {
@@ -425,12 +469,20 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         if step >= steps || reporter.should_stop() {
             break;
         }
-        let boundary = ((step / checkpoint_every + 1) * checkpoint_every).min(steps);
+        let mut boundary = ((step / checkpoint_every + 1) * checkpoint_every).min(steps);
+        if let Some(e) = &evaluator {
+            boundary = boundary.min(e.next_after(step));
+        }
         let result = agent.train(boundary, &mut reporter);
         reporter.flush()?;
         if let Err(e) = result {
             reporter.progress.finish();
-            draw_plots(&dir, &reporter.rows, agent.as_ref(), None);
+            draw_plots(
+                &dir,
+                (&reporter.rows, evals(&evaluator)),
+                agent.as_ref(),
+                None,
+            );
             return Err(match e {
                 RlError::NonFinite { .. } => CliError::failed(format!(
                     "{e}; {}",
@@ -445,6 +497,17 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
                 other => CliError::failed(format!("training failed: {other}")),
             });
         }
+        if let Some(e) = evaluator.as_mut().filter(|e| e.due(agent.global_step())) {
+            let figures = e.evaluate(agent.as_mut())?;
+            let line = format!(
+                "evaluation at step {}: mean return {:.2} over {} episodes{}",
+                agent.global_step(),
+                figures.mean,
+                eval_episodes,
+                if figures.best { " (best so far)" } else { "" }
+            );
+            reporter.progress.println(&line);
+        }
         agent
             .save(&checkpoint)
             .map_err(|e| CliError::failed(format!("cannot save the checkpoint: {e}")))?;
@@ -452,7 +515,7 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         if last_plot.elapsed() >= PLOT_INTERVAL {
             draw_plots(
                 &dir,
-                &reporter.rows,
+                (&reporter.rows, evals(&evaluator)),
                 agent.as_ref(),
                 Some(&reporter.progress),
             );
@@ -470,7 +533,12 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
             .save(&checkpoint)
             .map_err(|e| CliError::failed(format!("cannot save the checkpoint: {e}")))?;
     }
-    draw_plots(&dir, &reporter.rows, agent.as_ref(), None);
+    draw_plots(
+        &dir,
+        (&reporter.rows, evals(&evaluator)),
+        agent.as_ref(),
+        None,
+    );
     let curve = dir.join(run_dir::REWARD_CURVE);
     match reporter.recent_mean() {
         Some(mean) => outln!(

@@ -55,6 +55,25 @@ pub fn envs() -> Result<(), CliError> {
         ]);
     }
     out!("{}", table(&rows));
+    let mut rows = vec![vec![
+        "multi-agent id".to_string(),
+        "agents".to_string(),
+        "observation (each)".to_string(),
+        "action (each)".to_string(),
+    ]];
+    for id in drl_envs::parallel_registry() {
+        let env = drl_envs::make_parallel(id).map_err(CliError::from_env)?;
+        rows.push(vec![
+            id.to_string(),
+            env.possible_agents().len().to_string(),
+            env.observation_space(0).describe(),
+            env.action_space(0).describe(),
+        ]);
+    }
+    out!(
+        "\nMulti-agent envs (PettingZoo's Parallel API; no agent trains on them yet):\n{}",
+        table(&rows)
+    );
     Ok(())
 }
 

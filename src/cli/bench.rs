@@ -180,6 +180,50 @@ fn single_env(case: &str, id: &str) -> Result<Measurement, CliError> {
     }
 }
 
+/// A multi-agent env stepped with a fixed cycle of every agent's discrete
+/// actions (one measured iteration: one step of all agents), reset when the
+/// episode is over.
+fn parallel_env(case: &str, id: &str) -> Result<Measurement, CliError> {
+    let mut env = drl::envs::make_parallel(id).map_err(CliError::from_env)?;
+    let n = env.num_agents();
+    let mut obs = vec![0.0f32; env.total_obs_dim()];
+    let mut out = drl::envs::AgentSteps::new(n);
+    env.reset(Some(0), &mut obs).map_err(CliError::from_env)?;
+    let choices = match env.action_space(0) {
+        drl::envs::Space::Discrete { n } => *n,
+        space => {
+            return Err(CliError::usage(format!(
+                "{case}: needs discrete actions, {id} has {}",
+                space.describe()
+            )))
+        }
+    };
+    let mut actions: Vec<Option<Action<'static>>> = vec![None; n];
+    let mut t = 0usize;
+    let mut failed = None;
+    let m = measure(case, 1, || {
+        t += 1;
+        for (i, a) in actions.iter_mut().enumerate() {
+            *a = Some(Action::Discrete(((t + i) / 3) % choices));
+        }
+        let result = env.step(&actions, &mut obs, &mut out).and_then(|()| {
+            if env.is_over() {
+                env.reset(None, &mut obs)
+            } else {
+                Ok(())
+            }
+        });
+        if let Err(e) = result {
+            failed.get_or_insert(e);
+        }
+        black_box(&obs);
+    });
+    match failed {
+        Some(e) => Err(CliError::from_env(e)),
+        None => Ok(m),
+    }
+}
+
 /// A `VecEnv` of 16 copies stepped with a fixed cycle of discrete actions.
 fn vec16_env(case: &str, id: &str) -> Result<Measurement, CliError> {
     let n = 16;
@@ -213,7 +257,10 @@ fn vec16_env(case: &str, id: &str) -> Result<Measurement, CliError> {
     }
 }
 
-const ENVS: [Case; 10] = [
+const ENVS: [Case; 11] = [
+    ("mpe_simple_spread_step", || {
+        parallel_env("mpe_simple_spread_step", "MPE/simple_spread-v3")
+    }),
     ("cartpole_step", || {
         single_env("cartpole_step", "CartPole-v1")
     }),

@@ -101,16 +101,24 @@ fn wait_for(path: &Path) {
     }
 }
 
-#[test]
-fn a_run_directory_holds_one_run_at_a_time() {
-    let dir = scratch("lock");
-    let mut first = Command::new(DRL)
-        .args(["train", "dqn", "--steps", "2000000", "--out", "run"])
-        .current_dir(&dir)
+/// Starts `drl args…` in `cwd` in the background, its output discarded.
+fn spawn_quiet(cwd: &Path, args: &[&str]) -> std::process::Child {
+    Command::new(DRL)
+        .args(args)
+        .current_dir(cwd)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
-        .unwrap();
+        .unwrap()
+}
+
+#[test]
+fn a_run_directory_holds_one_run_at_a_time() {
+    let dir = scratch("lock");
+    let mut first = spawn_quiet(
+        &dir,
+        &["train", "dqn", "--steps", "2000000", "--out", "run"],
+    );
     wait_for(&dir.join("run/config.toml"));
     let before = contents(&dir.join("run"));
     refused(
@@ -165,13 +173,7 @@ fn a_run_killed_at_any_moment_resumes_with_whole_rows() {
         a
     };
     for (k, ms) in [150u64, 400, 250, 700, 330, 550].into_iter().enumerate() {
-        let mut child = Command::new(DRL)
-            .args(args(k > 0))
-            .current_dir(&dir)
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
+        let mut child = spawn_quiet(&dir, &args(k > 0));
         std::thread::sleep(Duration::from_millis(ms));
         child.kill().unwrap(); // SIGKILL
         child.wait().unwrap();

@@ -26,6 +26,11 @@ fn data_dir(var: &str, default: &str) -> PathBuf {
 
 /// Every file under `dir` (recursively) whose name is `name`, sorted.
 pub fn find_files(dir: &Path, name: &str) -> Vec<PathBuf> {
+    files_where(dir, |f| f == name)
+}
+
+/// Every file under `dir` (recursively) whose name passes `keep`, sorted.
+fn files_where(dir: &Path, keep: impl Fn(&str) -> bool) -> Vec<PathBuf> {
     let mut found = Vec::new();
     let mut stack = vec![dir.to_path_buf()];
     while let Some(d) = stack.pop() {
@@ -36,7 +41,7 @@ pub fn find_files(dir: &Path, name: &str) -> Vec<PathBuf> {
             let p = e.path();
             if p.is_dir() {
                 stack.push(p);
-            } else if p.file_name().is_some_and(|f| f == name) {
+            } else if p.file_name().is_some_and(|f| keep(&f.to_string_lossy())) {
                 found.push(p);
             }
         }
@@ -105,26 +110,7 @@ pub fn assert_close_f64(what: &str, got: &[f64], want: &[f64]) {
 
 /// Every file under `dir` (recursively) whose name ends with `suffix`, sorted.
 pub fn files_ending_with(dir: &Path, suffix: &str) -> Vec<PathBuf> {
-    let mut found = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        let Ok(entries) = std::fs::read_dir(&d) else {
-            continue;
-        };
-        for e in entries.flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                stack.push(p);
-            } else if p
-                .file_name()
-                .is_some_and(|f| f.to_string_lossy().ends_with(suffix))
-            {
-                found.push(p);
-            }
-        }
-    }
-    found.sort();
-    found
+    files_where(dir, |f| f.ends_with(suffix))
 }
 
 /// Every fixture document of `format` under the fixtures directory, found by

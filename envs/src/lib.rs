@@ -36,6 +36,8 @@
 //!   (`StochasticMDP-v0`, optimal return 0.208), and [`four_rooms`], Sutton,
 //!   Precup & Singh 1999's four rooms (`FourRooms-v0`) with the geometry
 //!   that hallway options need.
+//! * [`task`]: the reward and termination rules of Pendulum, CartPole and
+//!   MountainCarContinuous as functions of observations, for planners.
 //! * [`VecEnv`]: N copies stepped together with same-step auto-reset.
 //! * Exact resume: [`Env::snapshot`]/[`Env::restore`] and
 //!   [`VecEnv::snapshot`]/[`VecEnv::restore`] save and restore the whole
@@ -75,6 +77,7 @@ pub mod rng;
 pub mod snapshot;
 mod space;
 pub mod stochastic_mdp;
+pub mod task;
 pub mod vec_env;
 pub mod wrappers;
 

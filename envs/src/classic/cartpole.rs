@@ -52,6 +52,21 @@ static OBSERVATION_SPACE: LazyLock<Space> = LazyLock::new(|| {
 });
 static ACTION_SPACE: LazyLock<Space> = LazyLock::new(|| Space::Discrete { n: 2 });
 
+/// Whether the cart or the pole has left its bounds, spelled as Gymnasium
+/// spells it (a NaN state does not terminate).
+#[allow(clippy::manual_range_contains)]
+fn out_of_bounds(x: f64, theta: f64) -> bool {
+    x < -X_THRESHOLD
+        || x > X_THRESHOLD
+        || theta < -THETA_THRESHOLD_RADIANS
+        || theta > THETA_THRESHOLD_RADIANS
+}
+
+/// Whether an observation `(x, ẋ, θ, θ̇)` is terminal ([`crate::task`]).
+pub(crate) fn termination_rule(next_obs: &[f32]) -> bool {
+    out_of_bounds(f64::from(next_obs[0]), f64::from(next_obs[2]))
+}
+
 /// The cart-pole balancing task (`CartPole-v1` without its time limit).
 #[derive(Debug, Clone, Default)]
 pub struct CartPole {
@@ -112,12 +127,7 @@ impl Env for CartPole {
             theta_dot + TAU * theta_acc,
         ];
         let [x, _, theta, _] = self.state;
-        // Spelled as Gymnasium spells it (a NaN state does not terminate).
-        #[allow(clippy::manual_range_contains)]
-        let terminated = x < -X_THRESHOLD
-            || x > X_THRESHOLD
-            || theta < -THETA_THRESHOLD_RADIANS
-            || theta > THETA_THRESHOLD_RADIANS;
+        let terminated = out_of_bounds(x, theta);
         let reward = if !terminated {
             1.0
         } else if let Some(beyond) = self.steps_beyond_terminated.as_mut() {

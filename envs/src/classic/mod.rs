@@ -9,10 +9,10 @@
 //! [`crate::wrappers::TimeLimit`] as Gymnasium's registry does.
 
 mod acrobot;
-mod cartpole;
+pub(crate) mod cartpole;
 mod mountain_car;
-mod mountain_car_continuous;
-mod pendulum;
+pub(crate) mod mountain_car_continuous;
+pub(crate) mod pendulum;
 
 pub use acrobot::Acrobot;
 pub use cartpole::CartPole;

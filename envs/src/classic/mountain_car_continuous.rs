@@ -43,6 +43,23 @@ const POWER: f64 = 0.0015;
 static ACTION_SPACE: LazyLock<Space> =
     LazyLock::new(|| Space::bounded(vec![MIN_ACTION], vec![MAX_ACTION]));
 
+/// Whether an observation `(position, velocity)` has reached the goal
+/// ([`crate::task`]).
+pub(crate) fn termination_rule(next_obs: &[f32]) -> bool {
+    f64::from(next_obs[0]) >= GOAL_POSITION && next_obs[1] >= 0.0
+}
+
+/// The step's reward from observations ([`crate::task`]): the goal bonus
+/// and the cost of the unclipped action.
+pub(crate) fn reward_rule(_obs: &[f32], action: &[f32], next_obs: &[f32]) -> f64 {
+    let goal_bonus = if termination_rule(next_obs) {
+        100.0
+    } else {
+        0.0
+    };
+    goal_bonus - pow2(f64::from(action[0])) * 0.1
+}
+
 /// How numpy holds a scalar, which decides the precision of arithmetic.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Kind {

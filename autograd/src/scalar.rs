@@ -221,9 +221,26 @@ macro_rules! impl_scalar {
                     faer::Accum::Replace
                 };
                 faer::linalg::matmul::matmul(&mut out, accum, l, r, 1.0, par);
+                clear_upper_vector_state();
             }
         }
     };
+}
+
+/// Ends a stretch of AVX-512 code with `vzeroupper`. faer's matmul
+/// kernels can return with the upper halves of the vector registers
+/// dirty; until they are cleared, every legacy-SSE instruction after them
+/// pays a state-transition penalty, and glibc's `exp`, `log1p`, `atan2` …
+/// (SSE code) ran 15–20× slower after a product than before it (an f64
+/// `exp` took about 150 ns instead of 8; measured on this machine's
+/// Xeon, 2026-12-18). Clearing costs a cycle.
+#[inline(always)]
+fn clear_upper_vector_state() {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU supports AVX, as checked on the line above.
+        unsafe { std::arch::x86_64::_mm256_zeroupper() };
+    }
 }
 
 impl_scalar!(f32, "f32", tanh_f32);

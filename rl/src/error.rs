@@ -39,6 +39,9 @@ pub enum RlError {
         /// The env id.
         env: String,
     },
+    /// Data handed to a model, or state read back for one, does not fit
+    /// it (rows of the wrong width, a corrupt standardizer).
+    Invalid(String),
     /// A loss, gradient or value became NaN or infinite.
     NonFinite {
         /// What was not finite (e.g. "td loss").
@@ -68,6 +71,7 @@ impl fmt::Display for RlError {
                 f,
                 "{algo} trains the agents of a multi-agent env, and {env} has one agent (see `drl envs`)"
             ),
+            RlError::Invalid(message) => f.write_str(message),
             RlError::NonFinite { what, step } => write!(
                 f,
                 "the {what} became NaN or infinite at step {step}; training stopped (lower the learning rate or clip gradients)"

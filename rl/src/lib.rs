@@ -75,6 +75,7 @@ pub mod hierarchical;
 pub mod learner;
 pub mod losses;
 pub mod memory;
+pub mod model_based;
 pub mod multi_agent;
 pub mod networks;
 pub mod offpolicy;

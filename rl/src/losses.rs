@@ -5,6 +5,9 @@
 //!   bonus (the equations are in [`crate::ppo`]'s module doc).
 //! * [`td_loss`]: DQN's regression of Q(s, a) on its targets, Huber or
 //!   squared, weighted per sample under prioritized replay ([`huber_terms`]).
+//! * [`bounded_log_variance`] and [`gaussian_nll`]: the probabilistic
+//!   dynamics model's soft-bounded log-variance and its negative
+//!   log-likelihood ([`crate::model_based`]).
 
 use crate::error::Result;
 use crate::returns::normalize;
@@ -180,4 +183,69 @@ pub fn td_loss(
             tape.mean_all(weighted)?
         }
     })
+}
+
+/// The soft bounds of a probabilistic model's log-variance (Chua et al.
+/// 2018, appendix A.1): from the network's raw output r and the learned
+/// bounds `max_logvar` and `min_logvar` (`[1, T]`, broadcast over rows),
+///
+/// lv = max − softplus(max − r), then lv ← min + softplus(lv − min),
+///
+/// smooth, within (min, max) and ≈ r between them. Its derivative is
+/// ∂lv/∂r = σ(max − r)·σ(lv₁ − min) (σ the logistic function, lv₁ the
+/// first line's value), and the bounds get the rest of the chain rule.
+pub fn bounded_log_variance<S: Scalar>(
+    tape: &mut Tape<S>,
+    raw: Var,
+    max_logvar: Var,
+    min_logvar: Var,
+) -> drl_autograd::Result<Var> {
+    let below_max = tape.sub(max_logvar, raw)?;
+    let below_max = tape.softplus(below_max, S::ONE, S::from_f64(20.0))?;
+    let upper = tape.sub(max_logvar, below_max)?;
+    let above_min = tape.sub(upper, min_logvar)?;
+    let above_min = tape.softplus(above_min, S::ONE, S::from_f64(20.0))?;
+    tape.add(min_logvar, above_min)
+}
+
+/// [`bounded_log_variance`] of one value, in f64, for inference. Planning
+/// reads millions of them, and a raw output far below the lower bound
+/// (common for a target the model fits well) sends libm's `exp` and
+/// `log1p` into their underflow paths, a hundred times slower; so below
+/// −40, where softplus(x) < 10⁻¹⁷ no longer moves the sum, it is 0.
+pub fn bounded_log_variance_of(raw: f32, max_logvar: f32, min_logvar: f32) -> f64 {
+    let softplus = |x: f64| {
+        if x > 20.0 {
+            x
+        } else if x < -40.0 {
+            0.0
+        } else {
+            x.exp().ln_1p()
+        }
+    };
+    let (max, min) = (f64::from(max_logvar), f64::from(min_logvar));
+    let upper = max - softplus(max - f64::from(raw));
+    min + softplus(upper - min)
+}
+
+/// The Gaussian negative log-likelihood of targets y under N(μ, e^lv),
+/// without its constant and factor ½, averaged over rows and dims (mbrl-lib's
+/// `gaussian_nll` as its ensemble averages it):
+///
+/// L = mean (μ − y)²·e^(−lv) + lv,
+///
+/// with ∂L/∂μ = 2(μ − y)e^(−lv)/n and ∂L/∂lv = (1 − (μ − y)²e^(−lv))/n.
+pub fn gaussian_nll<S: Scalar>(
+    tape: &mut Tape<S>,
+    mean: Var,
+    log_var: Var,
+    target: Var,
+) -> drl_autograd::Result<Var> {
+    let error = tape.sub(mean, target)?;
+    let squared = tape.square(error)?;
+    let neg_log_var = tape.neg(log_var)?;
+    let precision = tape.exp(neg_log_var)?;
+    let weighted = tape.mul(squared, precision)?;
+    let terms = tape.add(weighted, log_var)?;
+    tape.mean_all(terms)
 }

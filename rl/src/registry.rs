@@ -149,6 +149,7 @@ use crate::ddpg::{Ddpg, DdpgConfig};
 use crate::dqn::{Dqn, DqnConfig};
 use crate::hierarchical::{Hdqn, HdqnConfig, HierarchicalQ, HierarchicalQConfig};
 use crate::hierarchical::{OptionCritic, OptionCriticConfig, OptionQ, OptionQConfig, OptionRule};
+use crate::model_based::{Pets, PetsConfig};
 use crate::multi_agent::{
     idqn, ippo, mappo, IdqnConfig, IppoConfig, Maddpg, MaddpgConfig, MappoConfig,
 };
@@ -174,6 +175,8 @@ static ALGOS: &[AlgoSpec] = &[
         "tabular Expected SARSA (van Seijen et al. 2009): TD control on the expected next value"),
     spec!("dyna-q", "DynaMaze-v0", 200_000, TABULAR, DynaQConfig, TabularAgent::dyna_q,
         "Dyna-Q (Sutton 1990; Sutton & Barto 2018, 8.2): Q-learning plus n planning updates per step on a learned deterministic model"),
+    spec!("pets", "Pendulum-v1", 5_000, BOTH, PetsConfig, Pets::agent,
+        "PETS (Chua et al. 2018): CEM or random-shooting MPC on a bootstrapped ensemble of probabilistic dynamics models, trajectory sampling"),
     spec!("dqn", "CartPole-v1", 50_000, "discrete", DqnConfig, Dqn::new,
         "DQN (Mnih et al. 2015) with Double-DQN (van Hasselt et al. 2016) and prioritized replay (Schaul et al. 2016) switches"),
     spec!("reinforce", "CartPole-v1", 200_000, BOTH, ReinforceConfig, Reinforce::new,

@@ -55,14 +55,14 @@ fn angle_normalize(x: f64) -> f64 {
 }
 
 /// The step's reward from observations ([`crate::task`]): the cost of the
-/// angle atan2(sin θ, cos θ), the speed and the clipped torque, in the
-/// step's own arithmetic.
+/// angle atan2(sin θ, cos θ) ∈ [−π, π], the speed and the clipped torque
+/// (plain products: a planner calls it millions of times, and the step's
+/// libm `pow` agrees with them to the last bit or two).
 pub(crate) fn reward_rule(obs: &[f32], action: &[f32], _next_obs: &[f32]) -> f64 {
     let theta = f64::from(obs[1]).atan2(f64::from(obs[0]));
     let theta_dot = f64::from(obs[2]);
-    let u = action[0].clamp(-MAX_TORQUE, MAX_TORQUE);
-    let torque_cost = 0.001f32 * pow2_f32(u);
-    -(pow2(angle_normalize(theta)) + 0.1 * pow2(theta_dot) + f64::from(torque_cost))
+    let u = f64::from(action[0].clamp(-MAX_TORQUE, MAX_TORQUE));
+    -(theta * theta + 0.1 * theta_dot * theta_dot + 0.001 * u * u)
 }
 
 /// The inverted-pendulum swing-up task (`Pendulum-v1` without its time limit).

@@ -138,6 +138,21 @@ impl ReplayBuffer {
         i
     }
 
+    /// The slots of the `k` most recent transitions (at most all of them),
+    /// oldest first.
+    pub fn recent(&self, k: usize) -> impl Iterator<Item = usize> + '_ {
+        let k = k.min(self.len);
+        (0..k).map(move |j| (self.next + self.capacity - k + j) % self.capacity)
+    }
+
+    /// Copies the transitions in `slots` (each below [`ReplayBuffer::len`])
+    /// into `batch`, in that order.
+    pub fn gather_slots(&self, slots: &[usize], batch: &mut Batch) {
+        self.prepare(batch, slots.len());
+        batch.indices.extend_from_slice(slots);
+        self.gather(batch);
+    }
+
     /// Whether slot `i` ended its episode by a time limit (kept for
     /// diagnostics: the targets use `terminated` only).
     pub fn truncated(&self, i: usize) -> bool {

@@ -1,0 +1,514 @@
+//! PETS (Chua, Calandra, McAllister & Levine 2018, "Deep Reinforcement
+//! Learning in a Handful of Trials using Probabilistic Dynamics Models"):
+//! model-predictive control on a learned ensemble, on the shared loop.
+//!
+//! 1. For the first `learning_starts` env steps, act uniformly at random.
+//! 2. Every `train_freq` env steps from then on, fit the dynamics ensemble
+//!    ([`crate::model_based::ensemble`]) on every transition so far:
+//!    inputs (s, a), targets Δs = s′ − s (and r, where the reward is
+//!    learned), `model_epochs` passes over each member's bootstrap.
+//! 3. Act by planning ([`crate::model_based::planner`]): CEM (or random
+//!    shooting) over H-step action sequences, each scored by `particles`
+//!    trajectories sampled through the ensemble
+//!    ([`crate::model_based::imagination`]: TS1 or TS∞), rewarded by the
+//!    task's known rule ([`drl_envs::task`]) where there is one; the first
+//!    action is taken and the search repeats at the next step.
+//!
+//! The greedy action (evaluation) is the same search on a planner of its
+//! own, so evaluating does not disturb the training plan's warm start.
+//!
+//! Before each refit, the current model is scored on the transitions it
+//! has not been trained on yet (those since the last fit): the RMSE of its
+//! one-step prediction of s′ (`model_rmse_1step`) and of its open-loop
+//! prediction `error_horizon` steps ahead along the actions actually taken
+//! (`model_rmse_kstep`), in observation units — how model accuracy moves
+//! return is what the architecture study in docs/benchmarks.md reads off
+//! them.
+//!
+//! Chua et al.'s four architectures are settings: D (`ensemble_size = 1`,
+//! `probabilistic = false`, `particles = 1`), P (one probabilistic net), DE
+//! (a deterministic ensemble) and PE (the default: 5 probabilistic
+//! members, TS∞). The defaults are smaller than the paper's (200-wide
+//! nets, 500 × 20 particles × horizon 30) so that one action costs a few
+//! tens of milliseconds on two cores; the planning-cost table in
+//! docs/benchmarks.md has the figures.
+
+use super::ensemble::{DynamicsEnsemble, EnsembleSpec, FitSettings};
+use super::imagination::{ActionCoding, Imagination, ImaginationBuffers, Propagation};
+use super::planner::{Planner, PlannerKind, PlannerSettings};
+use crate::agent::PolicyAction;
+use crate::buffers::{Batch, Replay};
+use crate::config::{config_struct, named_config};
+use crate::error::Result;
+use crate::learner::{crossed, ActionBatch, Context, Learner, Metrics, StepBatch};
+use crate::run_state::{decode_rng, encode_rng};
+use crate::trainer::{EnvSource, Trainer};
+use drl_envs::snapshot::{Decoder, Encoder};
+use drl_envs::task::TaskRules;
+use drl_nn::checkpoint::{Part, PartMut};
+use drl_nn::init::{uniform01, Rng};
+use drl_nn::Activation;
+use std::path::Path;
+
+crate::config::config_enum! {
+    /// Where an imagined step's reward comes from.
+    pub enum RewardModel {
+        /// The env's known rule where [`drl_envs::task::task_rules`] has one, else learned.
+        Auto = "auto",
+        /// Always learned by the ensemble (an extra target column).
+        Learned = "learned",
+    }
+}
+
+config_struct! {
+    /// Hyperparameters of PETS (defaults: the Pendulum-v1 run of
+    /// docs/benchmarks.md; Chua et al.'s names where they have one).
+    pub struct PetsConfig {
+        /// The search: "cem" (the cross-entropy method) or "random" (random shooting).
+        planner: PlannerKind = PlannerKind::Cem,
+        /// Steps H of each planned action sequence.
+        horizon: usize = 15 => positive,
+        /// Candidate sequences per search iteration.
+        population: usize = 100 => positive,
+        /// CEM iterations per action (random shooting uses one).
+        cem_iterations: usize = 5 => positive,
+        /// CEM's fraction of the population kept as elites.
+        elite_fraction: f64 = 0.1 => positive,
+        /// CEM's α: the weight of the old mean and variance in each update.
+        cem_momentum: f64 = 0.1 => unit_interval,
+        /// Trajectories sampled per candidate.
+        particles: usize = 5 => positive,
+        /// Trajectory sampling: "tsinf" (one member per particle) or "ts1" (a fresh member per step).
+        propagation: Propagation = Propagation::TsInf,
+        /// Members of the dynamics ensemble (1: a single network).
+        ensemble_size: usize = 5 => positive,
+        /// Gaussian members trained on the NLL (true) or point predictions on the MSE (false).
+        probabilistic: bool = true,
+        /// Hidden widths of each member (ReLU).
+        net_arch: Vec<usize> = vec![64, 64] => positive,
+        /// Adam's step size for the model.
+        learning_rate: f64 = 1e-3 => positive,
+        /// Adam's L2 weight decay on the model.
+        weight_decay: f64 = 5e-5 => non_negative,
+        /// Passes over each member's bootstrap per refit.
+        model_epochs: usize = 20 => positive,
+        /// Rows per member per model gradient step.
+        model_batch_size: usize = 64 => positive,
+        /// Fraction of the data held out for the validation loss.
+        validation_fraction: f64 = 0.1 => unit_interval,
+        /// Env steps of uniform random actions before the first model.
+        learning_starts: u64 = 200 => positive,
+        /// Env steps between refits of the model.
+        train_freq: u64 = 200 => positive,
+        /// Transitions kept (the oldest are forgotten).
+        buffer_size: usize = 100_000 => positive,
+        /// The imagined reward: "auto" (the env's rule where known) or "learned".
+        reward_model: RewardModel = RewardModel::Auto,
+        /// Steps ahead of the open-loop prediction error `model_rmse_kstep`.
+        error_horizon: usize = 25 => positive,
+    }
+}
+
+/// Model-predictive control on a learned dynamics ensemble.
+pub struct Pets {
+    config: PetsConfig,
+    coding: ActionCoding,
+    obs_dim: usize,
+    rules: Option<TaskRules>,
+    ensemble: DynamicsEnsemble,
+    replay: Replay,
+    planner: Planner,
+    eval_planner: Planner,
+    buffers: ImaginationBuffers,
+    rng: Rng,
+    eval_rng: Rng,
+    /// Model fits so far (0: act at random).
+    fits: u64,
+    /// The last actions, in [−1, 1]ᴰ.
+    chosen: Vec<f32>,
+    features: Vec<f32>,
+    batch: Batch,
+}
+
+impl Pets {
+    /// PETS on `env`, with the task's rules from the registry where
+    /// `reward_model` is `auto` and [`drl_envs::task::task_rules`] knows
+    /// the env's id.
+    pub fn agent(config: PetsConfig, env: EnvSource, seed: u64) -> Result<Trainer<Pets>> {
+        let rules = match config.reward_model {
+            RewardModel::Auto => drl_envs::task::task_rules(env.id()),
+            RewardModel::Learned => None,
+        };
+        Self::with_rules(config, env, rules, seed)
+    }
+
+    /// PETS on `env` with the reward and termination rules `rules` (a
+    /// user's env whose reward is known), or a learned reward for `None`.
+    pub fn with_rules(
+        config: PetsConfig,
+        env: EnvSource,
+        rules: Option<TaskRules>,
+        seed: u64,
+    ) -> Result<Trainer<Pets>> {
+        crate::config::AlgoConfig::validate(&config)?;
+        let (obs_space, action_space) = env.spaces()?;
+        let obs_dim = obs_space.flat_dim();
+        let coding = ActionCoding::of("pets", env.id(), &action_space)?;
+        let features = coding.feature_dim();
+        let row = 2 * obs_dim + features + 4;
+        let bytes = crate::memory::floats(&[config.buffer_size, row]);
+        crate::memory::check("replay buffer", "buffer_size", bytes)?;
+        let mut rng = drl_nn::init::rng(seed);
+        let ensemble = DynamicsEnsemble::new(
+            EnsembleSpec {
+                members: config.ensemble_size,
+                inputs: obs_dim + features,
+                targets: obs_dim + usize::from(rules.is_none()),
+                hidden: config.net_arch.clone(),
+                activation: Activation::Relu,
+                probabilistic: config.probabilistic,
+                learning_rate: config.learning_rate,
+                weight_decay: config.weight_decay,
+            },
+            &mut rng,
+        )?;
+        let settings = PlannerSettings {
+            kind: config.planner,
+            horizon: config.horizon,
+            population: config.population,
+            iterations: match config.planner {
+                PlannerKind::Cem => config.cem_iterations,
+                PlannerKind::Random => 1,
+            },
+            elite_fraction: config.elite_fraction,
+            momentum: config.cem_momentum,
+            particles: config.particles,
+            action_dim: coding.unit_dim(),
+        };
+        let learner = Pets {
+            replay: Replay::new(config.buffer_size, obs_dim, features, None),
+            planner: Planner::new(settings),
+            eval_planner: Planner::new(settings),
+            buffers: ImaginationBuffers::default(),
+            rng: drl_nn::init::rng(seed ^ 0x9e75_0a11),
+            eval_rng: drl_nn::init::rng(seed ^ 0x9e75_e7a1),
+            fits: 0,
+            chosen: Vec::new(),
+            features: vec![0.0; features],
+            batch: Batch::default(),
+            config,
+            coding,
+            obs_dim,
+            rules,
+            ensemble,
+        };
+        Trainer::with_learner(learner, env, seed)
+    }
+
+    /// The dynamics ensemble, for inspection.
+    pub fn ensemble(&self) -> &DynamicsEnsemble {
+        &self.ensemble
+    }
+
+    /// Plans from `obs` with the training planner (`eval = false`) or the
+    /// evaluation one, into `unit` (`[D]`, in [−1, 1]).
+    fn plan(&mut self, obs: &[f32], eval: bool, unit: &mut [f32]) -> Result<()> {
+        let mut model = Imagination {
+            ensemble: &mut self.ensemble,
+            rules: self.rules,
+            coding: &self.coding,
+            propagation: self.config.propagation,
+            obs_dim: self.obs_dim,
+            buffers: &mut self.buffers,
+        };
+        if eval {
+            self.eval_planner
+                .act(&mut model, obs, &mut self.eval_rng, unit)
+        } else {
+            self.planner.act(&mut model, obs, &mut self.rng, unit)
+        }
+    }
+
+    /// Every stored transition as model inputs (s, features(a)) and targets
+    /// (Δs, and r where learned).
+    fn dataset(&mut self) -> (Vec<f32>, Vec<f32>) {
+        let Replay::Uniform(buffer) = &self.replay else {
+            unreachable!("PETS keeps a uniform buffer")
+        };
+        let slots: Vec<usize> = buffer.recent(buffer.len()).collect();
+        buffer.gather_slots(&slots, &mut self.batch);
+        let (o, f) = (self.obs_dim, self.coding.feature_dim());
+        let t = self.ensemble.spec().targets;
+        let (mut inputs, mut targets) = (Vec::with_capacity(slots.len() * (o + f)), Vec::new());
+        targets.reserve(slots.len() * t);
+        let b = &self.batch;
+        for k in 0..slots.len() {
+            let s = &b.obs.data()[k * o..(k + 1) * o];
+            let next = &b.next_obs.data()[k * o..(k + 1) * o];
+            inputs.extend_from_slice(s);
+            inputs.extend_from_slice(&b.actions.data()[k * f..(k + 1) * f]);
+            targets.extend(next.iter().zip(s).map(|(n, x)| n - x));
+            if t > o {
+                targets.push(b.rewards.data()[k]);
+            }
+        }
+        (inputs, targets)
+    }
+
+    /// The current model's RMSE on the `count` newest transitions, one step
+    /// ahead and `k` steps ahead open loop along the actions taken (windows
+    /// within one episode only); NaN where no window fits.
+    fn prediction_errors(&mut self, count: usize, k: usize) -> Result<(f64, f64)> {
+        let Replay::Uniform(buffer) = &self.replay else {
+            unreachable!("PETS keeps a uniform buffer")
+        };
+        let slots: Vec<usize> = buffer.recent(count).collect();
+        let ended: Vec<bool> = slots.iter().map(|&i| buffer.truncated(i)).collect();
+        buffer.gather_slots(&slots, &mut self.batch);
+        let (o, f) = (self.obs_dim, self.coding.feature_dim());
+        let b = &self.batch;
+        let done: Vec<bool> = (0..slots.len())
+            .map(|j| ended[j] || b.terminated.data()[j] > 0.5)
+            .collect();
+        let obs = b.obs.data().to_vec();
+        let next_obs = b.next_obs.data().to_vec();
+        let actions = b.actions.data().to_vec();
+        let mut errors = [f64::NAN; 2];
+        for (slot, horizon) in [1, k].into_iter().enumerate() {
+            // Windows t..t+horizon with no episode end before their last step.
+            let starts: Vec<usize> = (0..slots.len().saturating_sub(horizon - 1))
+                .filter(|&t| !done[t..t + horizon - 1].iter().any(|&d| d))
+                .collect();
+            if starts.is_empty() {
+                continue;
+            }
+            let mut state: Vec<f32> = starts
+                .iter()
+                .flat_map(|&t| obs[t * o..(t + 1) * o].iter().copied())
+                .collect();
+            let t_dim = self.ensemble.spec().targets;
+            let mut inputs = vec![0.0; starts.len() * (o + f)];
+            let mut delta = vec![0.0; starts.len() * t_dim];
+            for step in 0..horizon {
+                for (w, &t) in starts.iter().enumerate() {
+                    let row = &mut inputs[w * (o + f)..(w + 1) * (o + f)];
+                    row[..o].copy_from_slice(&state[w * o..(w + 1) * o]);
+                    row[o..].copy_from_slice(&actions[(t + step) * f..(t + step + 1) * f]);
+                }
+                self.ensemble.mean_prediction(&inputs, &mut delta)?;
+                for w in 0..starts.len() {
+                    for j in 0..o {
+                        state[w * o + j] += delta[w * t_dim + j];
+                    }
+                }
+            }
+            let squares: f64 = starts
+                .iter()
+                .enumerate()
+                .flat_map(|(w, &t)| {
+                    let real = &next_obs[(t + horizon - 1) * o..(t + horizon) * o];
+                    let predicted = &state[w * o..(w + 1) * o];
+                    real.iter()
+                        .zip(predicted)
+                        .map(|(r, p)| f64::from(r - p).powi(2))
+                        .collect::<Vec<_>>()
+                })
+                .sum();
+            errors[slot] = (squares / (starts.len() * o) as f64).sqrt();
+        }
+        Ok((errors[0], errors[1]))
+    }
+}
+
+impl Learner for Pets {
+    named_config!("pets", config);
+
+    fn act(&mut self, obs: &[f32], ctx: &Context, actions: &mut ActionBatch) -> Result<()> {
+        let d = self.coding.unit_dim();
+        let n = obs.len() / self.obs_dim.max(1);
+        self.chosen.resize(n * d, 0.0);
+        let mut chosen = std::mem::take(&mut self.chosen);
+        let result = obs
+            .chunks_exact(self.obs_dim)
+            .zip(chosen.chunks_exact_mut(d))
+            .try_for_each(|(row, unit)| {
+                if self.fits == 0 || ctx.global_step < self.config.learning_starts {
+                    for u in unit.iter_mut() {
+                        *u = (2.0 * uniform01(&mut self.rng) - 1.0) as f32;
+                    }
+                    Ok(())
+                } else {
+                    self.plan(row, false, unit)
+                }
+            });
+        self.chosen = chosen;
+        result?;
+        write_env_actions(&self.coding, &self.chosen, actions);
+        Ok(())
+    }
+
+    fn observe(&mut self, step: &StepBatch<'_>, _ctx: &Context) -> Result<()> {
+        let (o, d) = (self.obs_dim, self.coding.unit_dim());
+        for e in 0..step.num_envs() {
+            self.coding
+                .features(&self.chosen[e * d..(e + 1) * d], &mut self.features);
+            self.replay.push_one(
+                &step.obs[e * o..(e + 1) * o],
+                &self.features,
+                step.rewards[e] as f32,
+                &step.real_next_obs[e * o..(e + 1) * o],
+                (step.terminated[e], step.truncated[e]),
+                1.0,
+            );
+            if step.done(e) {
+                self.planner.reset();
+            }
+        }
+        Ok(())
+    }
+
+    fn update(&mut self, ctx: &Context, metrics: &mut Metrics) -> Result<()> {
+        let c = &self.config;
+        let before = ctx.global_step.saturating_sub(1);
+        if ctx.global_step < c.learning_starts || !crossed(before, ctx.global_step, c.train_freq) {
+            return Ok(());
+        }
+        if self.fits > 0 {
+            let unseen = c.train_freq as usize;
+            let (one, k) = self.prediction_errors(unseen, c.error_horizon)?;
+            if one.is_finite() {
+                metrics.push("model_rmse_1step", one);
+            }
+            if k.is_finite() {
+                metrics.push("model_rmse_kstep", k);
+            }
+        }
+        let settings = FitSettings {
+            epochs: self.config.model_epochs,
+            batch_size: self.config.model_batch_size,
+            validation_fraction: self.config.validation_fraction,
+        };
+        let (inputs, targets) = self.dataset();
+        let report = self
+            .ensemble
+            .fit(&inputs, &targets, &settings, &mut self.rng)
+            .map_err(|e| match e {
+                crate::RlError::NonFinite { what, .. } => crate::RlError::NonFinite {
+                    what,
+                    step: ctx.global_step,
+                },
+                other => other,
+            })?;
+        self.fits += 1;
+        metrics.push("model_loss", report.train_loss);
+        if report.validation_mse.is_finite() {
+            metrics.push("model_val_mse", report.validation_mse);
+        }
+        Ok(())
+    }
+
+    fn greedy(&mut self, obs: &[f32]) -> Result<PolicyAction> {
+        let mut unit = vec![0.0; self.coding.unit_dim()];
+        self.plan(obs, true, &mut unit)?;
+        let mut batch = ActionBatch::default();
+        write_env_actions(&self.coding, &unit, &mut batch);
+        Ok(match self.coding {
+            ActionCoding::Discrete(_) => PolicyAction::Discrete(batch.discrete[0]),
+            ActionCoding::Box(_) => PolicyAction::Continuous(batch.continuous),
+        })
+    }
+
+    fn begin_episode(&mut self) {
+        self.eval_planner.reset();
+    }
+
+    fn parts(&self) -> Vec<Part<'_, f32>> {
+        vec![
+            Part {
+                prefix: "model.",
+                store: self.ensemble.store(),
+                optimizer: Some(self.ensemble.optimizer()),
+            },
+            Part {
+                prefix: "normalizer.",
+                store: self.ensemble.norm_store(),
+                optimizer: None,
+            },
+        ]
+    }
+
+    fn parts_mut(&mut self) -> Vec<PartMut<'_, f32>> {
+        let (store, optimizer, norm) = self.ensemble.parts_mut();
+        vec![
+            PartMut {
+                prefix: "model.",
+                store,
+                optimizer: Some(optimizer),
+            },
+            PartMut {
+                prefix: "normalizer.",
+                store: norm,
+                optimizer: None,
+            },
+        ]
+    }
+
+    fn loaded(&mut self, _ctx: &Context) {}
+
+    fn load(&mut self, path: &Path) -> Result<()> {
+        drl_nn::checkpoint::load_parts(path, &mut self.parts_mut())?;
+        self.ensemble.parameters_changed()
+    }
+
+    fn save_state(&self, out: &mut Encoder) {
+        encode_rng(&self.rng, out);
+        encode_rng(&self.eval_rng, out);
+        out.u64(self.fits)
+            .f32s(&self.chosen)
+            .f64s(self.planner.plan())
+            .f64s(self.eval_planner.plan());
+    }
+
+    fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
+        self.rng = decode_rng(input)?;
+        self.eval_rng = decode_rng(input)?;
+        self.fits = input.u64("model fits")?;
+        self.chosen = input.f32s(None, "actions")?;
+        let plan_len = self.planner.plan().len();
+        let plan = input.f64s(Some(plan_len), "plan")?;
+        self.planner.set_plan(&plan);
+        let plan = input.f64s(Some(plan_len), "evaluation plan")?;
+        self.eval_planner.set_plan(&plan);
+        Ok(())
+    }
+
+    fn replay(&self) -> Option<&Replay> {
+        Some(&self.replay)
+    }
+
+    fn replay_mut(&mut self) -> Option<&mut Replay> {
+        Some(&mut self.replay)
+    }
+}
+
+/// The env's actions of the planner's `[N, D]` actions in [−1, 1].
+fn write_env_actions(coding: &ActionCoding, unit: &[f32], actions: &mut ActionBatch) {
+    let d = coding.unit_dim();
+    match coding {
+        ActionCoding::Discrete(n) => {
+            actions.discrete.clear();
+            actions
+                .discrete
+                .extend(unit.iter().map(|&u| ActionCoding::bin(*n, u)));
+        }
+        ActionCoding::Box(b) => {
+            actions.continuous.resize(unit.len(), 0.0);
+            for (u, out) in unit
+                .chunks_exact(d)
+                .zip(actions.continuous.chunks_exact_mut(d))
+            {
+                b.to_env(u, out);
+            }
+        }
+    }
+}

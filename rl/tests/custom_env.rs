@@ -126,6 +126,18 @@ fn settings(algo: &str) -> (u64, &'static [(&'static str, &'static str)]) {
             &[("learning_starts", "300"), ("net_arch", "[32, 32]")],
         ),
         "ppo" => (8_000, &[("num_envs", "4"), ("num_steps", "64")]),
+        // Random exploration rarely walks the corridor's ten cells, so the
+        // warm-up is long; the reward (unknown for a user's env) is learned.
+        "pets" => (
+            1_500,
+            &[
+                ("learning_starts", "1000"),
+                ("train_freq", "250"),
+                ("horizon", "12"),
+                ("population", "100"),
+                ("particles", "5"),
+            ],
+        ),
         // Goals are the corridor's cells; the meta-controller's ε anneals
         // within the short run.
         "h-dqn" | "hierarchical-q" => (
@@ -175,9 +187,11 @@ fn every_algorithm_trains_on_a_user_env() {
     // The multi-agent ones train on a user's multi-agent env in multi_agent.rs.
     // SMDP-Q and intra-option Q plan their hallway options on FourRooms' map
     // and refuse other envs (rl/tests/options.rs).
+    let only = std::env::var("DRL_ONLY_ALGO").ok();
     for spec in drl_rl::algos()
         .iter()
         .filter(|s| !s.multi_agent() && !s.action_spaces.contains("FourRooms"))
+        .filter(|s| only.as_deref().is_none_or(|o| o == s.name))
     {
         let (steps, set) = settings(spec.name);
         let pairs: Vec<(String, String)> = set

@@ -63,6 +63,28 @@ fn cases() -> Vec<Case> {
                 ("net_arch", "[32]"),
             ]),
         ),
+        (
+            "pets",
+            "Pendulum-v1",
+            700,
+            set(&[
+                ("learning_starts", "200"),
+                ("train_freq", "200"),
+                ("population", "20"),
+                ("model_epochs", "3"),
+            ]),
+        ),
+        (
+            "pets",
+            "CartPole-v1",
+            500,
+            set(&[
+                ("learning_starts", "100"),
+                ("train_freq", "100"),
+                ("population", "20"),
+                ("model_epochs", "3"),
+            ]),
+        ),
         ("reinforce", "CartPole-v1", 3_000, vec![]),
         ("actor-critic", "CartPole-v1", 2_000, vec![]),
         ("a2c", "CartPole-v1", 3_200, vec![]),

@@ -373,16 +373,12 @@ impl Learner for Pets {
         if ctx.global_step < c.learning_starts || !crossed(before, ctx.global_step, c.train_freq) {
             return Ok(());
         }
-        if self.fits > 0 {
-            let unseen = c.train_freq as usize;
-            let (one, k) = self.prediction_errors(unseen, c.error_horizon)?;
-            if one.is_finite() {
-                metrics.push("model_rmse_1step", one);
-            }
-            if k.is_finite() {
-                metrics.push("model_rmse_kstep", k);
-            }
-        }
+        // Scored before the refit, on transitions the model has not seen.
+        let errors = if self.fits > 0 {
+            Some(self.prediction_errors(c.train_freq as usize, c.error_horizon)?)
+        } else {
+            None
+        };
         let settings = FitSettings {
             epochs: self.config.model_epochs,
             batch_size: self.config.model_batch_size,
@@ -403,6 +399,13 @@ impl Learner for Pets {
         metrics.push("model_loss", report.train_loss);
         if report.validation_mse.is_finite() {
             metrics.push("model_val_mse", report.validation_mse);
+        }
+        if let Some((one, k)) = errors {
+            for (name, value) in [("model_rmse_1step", one), ("model_rmse_kstep", k)] {
+                if value.is_finite() {
+                    metrics.push(name, value);
+                }
+            }
         }
         Ok(())
     }

@@ -2,8 +2,9 @@
 //! tape reset → bind → forward → MSE → backward → accumulate → Adam step of
 //! the 4→64→64→2 tanh MLP at batch 64 performs zero heap allocations
 //! (counted by a global allocator wrapping the system one). So do the
-//! MinAtar CNN step (taking its gradients with `take_grads`) and a
-//! Double-DQN update (gather, Huber loss, Polyak).
+//! MinAtar CNN step (taking its gradients with `take_grads`), a
+//! Double-DQN update (gather, Huber loss, Polyak) and a whole PETS action
+//! (CEM's iterations, every candidate's particles through the ensemble).
 
 use drl::autograd::{Tape, Tensor};
 use drl::nn::{
@@ -220,4 +221,66 @@ fn double_dqn_update_allocates_nothing_after_warm_up() {
         n, 0,
         "a steady-state Double-DQN update made {n} allocations"
     );
+}
+
+#[test]
+fn a_pets_action_allocates_nothing_after_warm_up() {
+    use drl::envs::{task::task_rules, Space};
+    use drl::rl::model_based::ensemble::{DynamicsEnsemble, EnsembleSpec, FitSettings};
+    use drl::rl::model_based::imagination::{
+        ActionCoding, Imagination, ImaginationBuffers, Propagation,
+    };
+    use drl::rl::model_based::planner::{Planner, PlannerKind, PlannerSettings};
+
+    let mut rng = init::rng(0);
+    let spec = EnsembleSpec {
+        members: 5,
+        inputs: 4,
+        targets: 3,
+        hidden: vec![32, 32],
+        activation: Activation::Relu,
+        probabilistic: true,
+        learning_rate: 1e-3,
+        weight_decay: 0.0,
+    };
+    let mut ensemble = DynamicsEnsemble::new(spec, &mut rng).unwrap();
+    let inputs: Vec<f32> = (0..400).map(|i| (i % 13) as f32 / 6.0 - 1.0).collect();
+    let targets: Vec<f32> = (0..300).map(|i| (i % 7) as f32 / 30.0).collect();
+    let fit = FitSettings {
+        epochs: 1,
+        batch_size: 32,
+        validation_fraction: 0.1,
+    };
+    ensemble.fit(&inputs, &targets, &fit, &mut rng).unwrap();
+    let torque = Space::bounded(vec![-2.0], vec![2.0]);
+    let coding = ActionCoding::of("pets", "Pendulum-v1", &torque).unwrap();
+    let mut buffers = ImaginationBuffers::default();
+    let mut planner = Planner::new(PlannerSettings {
+        kind: PlannerKind::Cem,
+        horizon: 10,
+        population: 40,
+        iterations: 3,
+        elite_fraction: 0.1,
+        momentum: 0.1,
+        particles: 5,
+        action_dim: 1,
+    });
+    let (obs, mut action) = ([1.0f32, 0.0, 0.0], [0.0f32]);
+    let mut act = || {
+        let mut model = Imagination {
+            ensemble: &mut ensemble,
+            rules: task_rules("Pendulum-v1"),
+            coding: &coding,
+            propagation: Propagation::TsInf,
+            obs_dim: 3,
+            buffers: &mut buffers,
+        };
+        planner
+            .act(&mut model, &obs, &mut rng, &mut action)
+            .unwrap();
+    };
+    act();
+    act();
+    let n = allocations_of(act);
+    assert_eq!(n, 0, "a steady-state PETS action made {n} allocations");
 }

@@ -168,7 +168,7 @@ fn best_indices(scores: &[f64], k: usize, order: &mut Vec<usize>) {
             scores[i]
         }
     };
-    order.sort_by(|&a, &b| key(b).total_cmp(&key(a)).then(a.cmp(&b)));
+    order.sort_unstable_by(|&a, &b| key(b).total_cmp(&key(a)).then(a.cmp(&b)));
     order.truncate(k.max(1));
 }
 

@@ -4,8 +4,9 @@
 //!
 //! * [`reward_curve`]: one run's episode returns and their moving average
 //!   against env steps.
-//! * [`bands`] (with [`Band::from_runs`]): several runs — usually seeds of one
-//!   config — as their mean moving-average curve with a ± std band.
+//! * [`bands`] (with [`Band::from_curves`]): several runs — usually seeds of
+//!   one config — as their mean moving-average curve with a ± std band.
+//! * [`finals`]: each group's final return as a bar, its runs as points.
 //! * [`policy_map`]: a tabular agent's greedy policy on the grid world, an
 //!   arrow per cell on a colour given by the cell's value.
 
@@ -216,22 +217,22 @@ pub struct Band {
 }
 
 impl Band {
-    /// Interpolates each run's moving-average return onto `points` steps
-    /// spanning the range every run covers, then takes the mean and std
-    /// across runs. `None` if no run has an episode.
-    pub fn from_runs(
+    /// Smooths each run's curve (`xs`, `ys`: x values ascending and their
+    /// returns) by a moving average over `smooth` points and interpolates it
+    /// onto `points` x values spanning every run's range, from the earliest
+    /// start to the latest end; at each x the mean and std are over the runs
+    /// that reach it, so a longer run is drawn to its end rather than cut to
+    /// the shortest. `None` if no run has a point.
+    pub fn from_curves(
         label: impl Into<String>,
-        runs: &[Vec<EpisodeRow>],
+        runs: &[(Vec<f64>, Vec<f64>)],
         points: usize,
+        smooth: usize,
     ) -> Option<Band> {
         let curves: Vec<(Vec<f64>, Vec<f64>)> = runs
             .iter()
-            .filter(|r| !r.is_empty())
-            .map(|rows| {
-                let xs: Vec<f64> = rows.iter().map(|r| r.global_step as f64).collect();
-                let ys: Vec<f64> = rows.iter().map(|r| r.episode_return).collect();
-                (xs, stats::moving_average(&ys, MOVING_AVERAGE))
-            })
+            .filter(|(xs, _)| !xs.is_empty())
+            .map(|(xs, ys)| (xs.clone(), stats::moving_average(ys, smooth)))
             .collect();
         if curves.is_empty() {
             return None;
@@ -239,25 +240,29 @@ impl Band {
         let start = curves
             .iter()
             .map(|(xs, _)| xs[0])
-            .fold(f64::NEG_INFINITY, f64::max);
+            .fold(f64::INFINITY, f64::min);
         let end = curves
             .iter()
             .map(|(xs, _)| xs[xs.len() - 1])
-            .fold(f64::INFINITY, f64::min);
+            .fold(f64::NEG_INFINITY, f64::max);
         let points = points.max(2);
-        let steps: Vec<f64> = if end > start {
+        let grid: Vec<f64> = if end > start {
             (0..points)
                 .map(|i| start + (end - start) * i as f64 / (points - 1) as f64)
                 .collect()
         } else {
             vec![start]
         };
-        let (mut mean, mut std) = (Vec::new(), Vec::new());
-        for &s in &steps {
+        let (mut steps, mut mean, mut std) = (Vec::new(), Vec::new(), Vec::new());
+        for &s in &grid {
             let at: Vec<f64> = curves
                 .iter()
                 .filter_map(|(xs, ys)| stats::interpolate(xs, ys, s))
                 .collect();
+            if at.is_empty() {
+                continue;
+            }
+            steps.push(s);
             mean.push(stats::mean(&at));
             std.push(stats::std(&at));
         }
@@ -279,8 +284,10 @@ const PALETTE: [RGBColor; 6] = [
     RGBColor(23, 190, 207),
 ];
 
-/// Draws each band as its mean line and a shaded ± std area, into a PNG.
-pub fn bands(path: &Path, bands: &[Band], title: &str) -> Result<()> {
+/// Draws each band as its mean line and a shaded ± std area, into a PNG,
+/// against `x_desc` (env steps, episodes or seconds), the returns smoothed
+/// over `smooth` episodes.
+pub fn bands(path: &Path, bands: &[Band], title: &str, x_desc: &str, smooth: usize) -> Result<()> {
     check_png(path)?;
     ensure_font();
     let x_max = bands
@@ -310,10 +317,8 @@ pub fn bands(path: &Path, bands: &[Band], title: &str) -> Result<()> {
         .map_err(err)?;
     chart
         .configure_mesh()
-        .x_desc("env steps")
-        .y_desc(format!(
-            "episode return (moving average of {MOVING_AVERAGE})"
-        ))
+        .x_desc(x_desc)
+        .y_desc(format!("episode return (moving average of {smooth})"))
         .x_label_formatter(&|v| short_number(*v))
         .label_style(("sans-serif", 15))
         .axis_desc_style(("sans-serif", 17))
@@ -346,6 +351,98 @@ pub fn bands(path: &Path, bands: &[Band], title: &str) -> Result<()> {
         .border_style(BLACK.mix(0.4))
         .draw()
         .map_err(err)?;
+    root.present().map_err(err)
+}
+
+/// One bar of [`finals`]: a group's label and each of its runs' value.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FinalBar {
+    /// The group's label.
+    pub label: String,
+    /// One value per run (the bar is their mean).
+    pub values: Vec<f64>,
+}
+
+/// Draws each group's mean as a bar and its runs as points (a results
+/// table's picture), into a PNG.
+pub fn finals(path: &Path, bars: &[FinalBar], title: &str, y_desc: &str) -> Result<()> {
+    check_png(path)?;
+    ensure_font();
+    let all = bars.iter().flat_map(|b| b.values.iter().copied());
+    let (lo, hi) = padded(all.clone().fold(0.0, f64::min), all.fold(0.0, f64::max));
+    let n = bars.len().max(1);
+    // The labels go in a key below the chart: config labels are long.
+    let key_height = 24 * bars.len() as u32 + 16;
+    let root = BitMapBackend::new(path, (960, 480 + key_height)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let (plot_area, key_area) = root.split_vertically(480);
+    let mut chart = ChartBuilder::on(&plot_area)
+        .caption(title, ("sans-serif", 24))
+        .margin(16)
+        .x_label_area_size(24)
+        .y_label_area_size(72)
+        .build_cartesian_2d(-0.5..(n as f64 - 0.5), lo..hi)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .x_labels(n)
+        .x_label_formatter(&|v| {
+            let i = v.round();
+            if (v - i).abs() < 1e-6 && i >= 0.0 {
+                format!("{}", i as usize + 1)
+            } else {
+                String::new()
+            }
+        })
+        .y_desc(y_desc)
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 17))
+        .draw()
+        .map_err(err)?;
+    for (i, bar) in bars.iter().enumerate() {
+        let color = PALETTE[i % PALETTE.len()];
+        let y = 8 + 24 * i as i32;
+        key_area
+            .draw(&Rectangle::new(
+                [(88, y + 2), (104, y + 18)],
+                color.filled(),
+            ))
+            .map_err(err)?;
+        let line = format!(
+            "{}: {} ({} runs, mean {:.1})",
+            i + 1,
+            bar.label,
+            bar.values.len(),
+            stats::mean(&bar.values)
+        );
+        key_area
+            .draw(&Text::new(line, (112, y + 2), ("sans-serif", 15)))
+            .map_err(err)?;
+    }
+    for (i, bar) in bars.iter().enumerate() {
+        let color = PALETTE[i % PALETTE.len()];
+        let x = i as f64;
+        let mean = stats::mean(&bar.values);
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(x - 0.35, 0.0), (x + 0.35, mean)],
+                color.mix(0.35).filled(),
+            )))
+            .map_err(err)?;
+        let k = bar.values.len().max(1) as f64;
+        chart
+            .draw_series(bar.values.iter().enumerate().map(|(j, &v)| {
+                // Spread the points across the bar so equal values stay visible.
+                let dx = if k > 1.0 {
+                    -0.2 + 0.4 * j as f64 / (k - 1.0)
+                } else {
+                    0.0
+                };
+                Circle::new((x + dx, v), 5, color.filled())
+            }))
+            .map_err(err)?;
+    }
     root.present().map_err(err)
 }
 
@@ -501,22 +598,19 @@ mod tests {
     }
 
     #[test]
-    fn bands_average_runs_on_a_common_grid() {
-        let run = |offset: f64| -> Vec<EpisodeRow> {
-            (1..=10)
-                .map(|i| EpisodeRow {
-                    global_step: i * 10,
-                    wall_time_s: 0.0,
-                    episode: i,
-                    episode_return: offset,
-                    episode_length: 10,
-                })
-                .collect()
+    fn bands_average_runs_on_a_common_grid_and_keep_the_longer_run() {
+        let run = |offset: f64, episodes: u32| -> (Vec<f64>, Vec<f64>) {
+            let xs = (1..=episodes).map(|i| f64::from(i) * 10.0).collect();
+            (xs, vec![offset; episodes as usize])
         };
-        let band = Band::from_runs("x", &[run(1.0), run(3.0)], 5).unwrap();
+        let band = Band::from_curves("x", &[run(1.0, 10), run(3.0, 10)], 5, 20).unwrap();
         assert_eq!(band.steps, vec![10.0, 32.5, 55.0, 77.5, 100.0]);
         assert!(band.mean.iter().all(|m| (m - 2.0).abs() < 1e-12));
         assert!(band.std.iter().all(|s| (s - 1.0).abs() < 1e-12));
+        // A run twice as long is drawn to its end, alone past the shorter one.
+        let band = Band::from_curves("y", &[run(1.0, 10), run(3.0, 20)], 3, 1).unwrap();
+        assert_eq!(band.steps, vec![10.0, 105.0, 200.0]);
+        assert_eq!(band.mean, vec![2.0, 3.0, 3.0]);
     }
 
     #[test]
@@ -540,8 +634,19 @@ mod tests {
         )
         .unwrap();
         assert!(std::fs::metadata(dir.join("curve.png")).unwrap().len() > 1000);
-        let band = Band::from_runs("b", &[rows.clone(), rows], 50).unwrap();
-        bands(&dir.join("bands.png"), &[band], "bands").unwrap();
+        let curve: (Vec<f64>, Vec<f64>) = rows
+            .iter()
+            .map(|r| (r.global_step as f64, r.episode_return))
+            .unzip();
+        let band = Band::from_curves("b", &[curve.clone(), curve], 50, MOVING_AVERAGE).unwrap();
+        bands(
+            &dir.join("bands.png"),
+            &[band],
+            "bands",
+            "env steps",
+            MOVING_AVERAGE,
+        )
+        .unwrap();
         let policy = GridPolicy {
             rows: 3,
             cols: 3,

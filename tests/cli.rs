@@ -665,3 +665,69 @@ fn ctrl_c_stops_after_a_final_checkpoint() {
     let eval = ok(drl_in(&cwd, &["eval", "run", "--episodes", "1", "--json"]));
     assert_eval_json(&eval, "dqn", "CartPole-v1", 1);
 }
+
+#[test]
+fn plot_groups_runs_by_config_and_keeps_runs_of_different_lengths() {
+    let cwd = scratch("plot-groups");
+    let train = |out: &str, steps: &str, seed: &str, set: Option<&str>| {
+        let mut args = vec![
+            "train",
+            "q-learning",
+            "--steps",
+            steps,
+            "--seed",
+            seed,
+            "--out",
+            out,
+        ];
+        if let Some(s) = set {
+            args.extend(["--set", s]);
+        }
+        ok(drl_in(&cwd, &args));
+    };
+    train("a1", "2000", "1", None);
+    train("a2", "4000", "2", None);
+    train("b1", "2000", "1", Some("gamma=0.5"));
+    let out = ok(drl_in(&cwd, &["plot", "a1", "a2", "b1", "--smooth", "5"]));
+    let lines: Vec<&str> = out.lines().collect();
+    assert!(
+        lines[0].starts_with("gamma=0.9: 2 runs (2000 to 4000 steps"),
+        "{out}"
+    );
+    assert!(
+        lines[1].starts_with("gamma=0.5: 1 run (2000 steps)"),
+        "{out}"
+    );
+    assert_png(&cwd.join("plot.png"));
+    let out = ok(drl_in(
+        &cwd,
+        &[
+            "plot",
+            "a1",
+            "a2",
+            "b1",
+            "--kind",
+            "final",
+            "--x",
+            "episodes",
+            "--label",
+            "default",
+            "--label",
+            "short-sighted",
+            "--out",
+            "final.png",
+        ],
+    ));
+    assert!(
+        out.contains("default: 2 runs") && out.contains("short-sighted: 1 run"),
+        "{out}"
+    );
+    assert_png(&cwd.join("final.png"));
+    let err = drl_in(&cwd, &["plot", "a1", "--label", "x", "--label", "y"]);
+    assert!(!err.status.success());
+    assert!(
+        stderr(&err).contains("2 labels for 1 groups"),
+        "{}",
+        stderr(&err)
+    );
+}

@@ -196,12 +196,44 @@ pub struct LearningArgs {
 /// `drl plot`.
 #[derive(Debug, Args)]
 pub struct PlotArgs {
-    /// Run directories; runs of the same algorithm and env form one band.
+    /// Run directories; runs of one config (algorithm, env and hyperparameters; any seed or length) form one band.
     #[arg(required = true)]
     pub dirs: Vec<PathBuf>,
     /// The PNG file to write.
     #[arg(long, default_value = "plot.png")]
     pub out: PathBuf,
+    /// Episodes in the moving average of each run's returns (and, for `--kind final`, the episodes averaged at the end).
+    #[arg(long, default_value_t = drl::plots::MOVING_AVERAGE)]
+    pub smooth: usize,
+    /// The label of each group, in order of first appearance (repeatable); default: what differs between groups.
+    #[arg(long)]
+    pub label: Vec<String>,
+    /// The x axis of curves: env steps, episodes, or wall time.
+    #[arg(long, value_enum, default_value_t = PlotX::Steps)]
+    pub x: PlotX,
+    /// Return curves as bands, or each group's final return as a bar with its runs as points.
+    #[arg(long, value_enum, default_value_t = PlotKind::Curve)]
+    pub kind: PlotKind,
+}
+
+/// The x axis of `drl plot`'s curves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PlotX {
+    /// Env steps.
+    Steps,
+    /// Episodes.
+    Episodes,
+    /// Wall-clock seconds.
+    Time,
+}
+
+/// What `drl plot` draws.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PlotKind {
+    /// Mean ± std bands of the return curves.
+    Curve,
+    /// Final return per group: a bar, and a point per run.
+    Final,
 }
 
 /// Parses `key=value`.

@@ -1,56 +1,257 @@
-//! `drl plot`: several runs as mean ± std bands, one band per algorithm and env.
+//! `drl plot`: several runs as mean ± std bands (or final-return bars), one
+//! per config.
+//!
+//! Runs form one group when they share the algorithm, the env and every
+//! hyperparameter: only the seed and the run's length settings (`steps`,
+//! `checkpoint_every`, evaluation cadence) may differ, so a default run
+//! and a `gamma=0.98` run are never averaged into one band. Each group is
+//! labelled by what differs between the groups (`gamma=0.98`), or by its
+//! algorithm and env when there is one group.
 
 use super::eval::read_run;
-use super::{CliError, PlotArgs};
-use drl::plots::{self, Band};
-use drl::run_dir::{self, EpisodeRow};
+use super::{CliError, PlotArgs, PlotKind, PlotX};
+use drl::plots::{self, Band, FinalBar};
+use drl::run_dir::{self, EpisodeRow, RunConfig};
+use drl::stats;
 
-/// The runs of one algorithm on one env, keyed by `(algo, env)`.
-type Group = ((String, String), Vec<Vec<EpisodeRow>>);
-
-/// Points of each band's step grid.
+/// Points of each band's grid.
 const POINTS: usize = 200;
+
+/// The runs of one config.
+struct Group {
+    algo: String,
+    env: String,
+    hyperparameters: toml::Table,
+    runs: Vec<Vec<EpisodeRow>>,
+    /// Each run's length in env steps (its config's `steps`).
+    lengths: Vec<u64>,
+}
+
+/// Groups `(config, episodes)` runs by config, in order of first appearance.
+fn group(runs: Vec<(RunConfig, Vec<EpisodeRow>)>) -> Vec<Group> {
+    let mut groups: Vec<Group> = Vec::new();
+    for (config, rows) in runs {
+        let same = |g: &Group| {
+            g.algo == config.algo
+                && g.env == config.env
+                && g.hyperparameters == config.hyperparameters
+        };
+        match groups.iter_mut().find(|g| same(g)) {
+            Some(g) => {
+                g.runs.push(rows);
+                g.lengths.push(config.steps);
+            }
+            None => groups.push(Group {
+                algo: config.algo,
+                env: config.env,
+                hyperparameters: config.hyperparameters,
+                runs: vec![rows],
+                lengths: vec![config.steps],
+            }),
+        }
+    }
+    groups
+}
+
+/// Each group's label: what differs between the groups (the algorithm, the
+/// env, `key=value` of each hyperparameter not shared by all), or
+/// `algo on env` for a single group.
+fn labels(groups: &[Group]) -> Vec<String> {
+    let differs = |f: &dyn Fn(&Group) -> String| groups.iter().any(|g| f(g) != f(&groups[0]));
+    let algo_differs = differs(&|g| g.algo.clone());
+    let env_differs = differs(&|g| g.env.clone());
+    let mut keys: Vec<&String> = groups
+        .iter()
+        .flat_map(|g| g.hyperparameters.keys())
+        .collect();
+    keys.sort();
+    keys.dedup();
+    let keys: Vec<&String> = keys
+        .into_iter()
+        .filter(|k| {
+            groups
+                .iter()
+                .any(|g| g.hyperparameters.get(*k) != groups[0].hyperparameters.get(*k))
+        })
+        .collect();
+    groups
+        .iter()
+        .map(|g| {
+            let mut parts = Vec::new();
+            if algo_differs {
+                parts.push(g.algo.clone());
+            }
+            if env_differs {
+                parts.push(g.env.clone());
+            }
+            for k in &keys {
+                let value = g
+                    .hyperparameters
+                    .get(*k)
+                    .map_or_else(|| "unset".to_string(), |v| v.to_string());
+                parts.push(format!("{k}={}", value.trim_matches('"')));
+            }
+            if parts.is_empty() {
+                format!("{} on {}", g.algo, g.env)
+            } else {
+                parts.join(", ")
+            }
+        })
+        .collect()
+}
+
+/// A run's (x, return) points on the chosen axis.
+fn curve(rows: &[EpisodeRow], x: PlotX) -> (Vec<f64>, Vec<f64>) {
+    rows.iter()
+        .map(|r| {
+            let at = match x {
+                PlotX::Steps => r.global_step as f64,
+                PlotX::Episodes => r.episode as f64,
+                PlotX::Time => r.wall_time_s,
+            };
+            (at, r.episode_return)
+        })
+        .unzip()
+}
 
 /// `drl plot`.
 pub fn run(args: PlotArgs) -> Result<(), CliError> {
-    // (algo, env) in order of first appearance, with their runs.
-    let mut groups: Vec<Group> = Vec::new();
+    let mut runs = Vec::new();
     for dir in &args.dirs {
         let config = read_run(dir)?;
         let path = dir.join(run_dir::METRICS);
         let rows = run_dir::read_metrics(&path)
             .map_err(|e| CliError::usage(format!("cannot read the run's metrics: {e}")))?;
-        let key = (config.algo, config.env);
-        match groups.iter_mut().find(|(k, _)| *k == key) {
-            Some((_, runs)) => runs.push(rows),
-            None => groups.push((key, vec![rows])),
-        }
+        runs.push((config, rows));
     }
-    let bands: Vec<Band> = groups
-        .iter()
-        .filter_map(|((algo, env), runs)| {
-            let label = format!(
-                "{algo} on {env} ({} run{})",
-                runs.len(),
-                if runs.len() == 1 { "" } else { "s" }
-            );
-            Band::from_runs(label, runs, POINTS)
-        })
-        .collect();
-    if bands.is_empty() {
-        return Err(CliError::usage(
-            "no episode finished in any of these runs: nothing to plot",
-        ));
+    let groups = group(runs);
+    let mut names = labels(&groups);
+    if args.label.len() > groups.len() {
+        return Err(CliError::usage(format!(
+            "{} labels for {} groups of runs",
+            args.label.len(),
+            groups.len()
+        )));
+    }
+    for (name, given) in names.iter_mut().zip(&args.label) {
+        name.clone_from(given);
+    }
+    let smooth = args.smooth.max(1);
+    for (g, name) in groups.iter().zip(&names) {
+        let (shortest, longest) = (
+            g.lengths.iter().min().copied().unwrap_or(0),
+            g.lengths.iter().max().copied().unwrap_or(0),
+        );
+        let span = if shortest == longest {
+            format!("{longest} steps")
+        } else {
+            format!("{shortest} to {longest} steps; the band past {shortest} has fewer runs")
+        };
+        outln!(
+            "{name}: {} run{} ({span})",
+            g.runs.len(),
+            if g.runs.len() == 1 { "" } else { "s" }
+        );
     }
     let title = if groups.len() == 1 {
         format!(
             "{} on {}: mean ± std over runs",
-            groups[0].0 .0, groups[0].0 .1
+            groups[0].algo, groups[0].env
         )
     } else {
         "mean ± std over runs".to_string()
     };
-    plots::bands(&args.out, &bands, &title).map_err(|e| CliError::usage(e.to_string()))?;
-    outln!("plot: {}", args.out.display());
-    Ok(())
+    let drawn = match args.kind {
+        PlotKind::Curve => {
+            let bands: Vec<Band> = groups
+                .iter()
+                .zip(&names)
+                .filter_map(|(g, name)| {
+                    let curves: Vec<_> = g.runs.iter().map(|r| curve(r, args.x)).collect();
+                    let label = format!("{name} ({} runs)", g.runs.len());
+                    Band::from_curves(label, &curves, POINTS, smooth)
+                })
+                .collect();
+            if bands.is_empty() {
+                None
+            } else {
+                let x_desc = match args.x {
+                    PlotX::Steps => "env steps",
+                    PlotX::Episodes => "episodes",
+                    PlotX::Time => "wall time (s)",
+                };
+                Some(plots::bands(&args.out, &bands, &title, x_desc, smooth))
+            }
+        }
+        PlotKind::Final => {
+            let bars: Vec<FinalBar> = groups
+                .iter()
+                .zip(&names)
+                .map(|(g, name)| FinalBar {
+                    label: name.clone(),
+                    values: g
+                        .runs
+                        .iter()
+                        .filter(|r| !r.is_empty())
+                        .map(|r| {
+                            let tail = &r[r.len().saturating_sub(smooth)..];
+                            stats::mean(&tail.iter().map(|e| e.episode_return).collect::<Vec<_>>())
+                        })
+                        .collect(),
+                })
+                .filter(|b| !b.values.is_empty())
+                .collect();
+            (!bars.is_empty()).then(|| {
+                let y = format!("mean return of the last {smooth} episodes");
+                let title = title.replace("mean ± std over runs", "final return per config");
+                plots::finals(&args.out, &bars, &title, &y)
+            })
+        }
+    };
+    match drawn {
+        None => Err(CliError::usage(
+            "no episode finished in any of these runs: nothing to plot",
+        )),
+        Some(result) => {
+            result.map_err(|e| CliError::usage(e.to_string()))?;
+            outln!("plot: {}", args.out.display());
+            Ok(())
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn config(gamma: f64, seed: u64, steps: u64) -> RunConfig {
+        let mut hyperparameters = toml::Table::new();
+        hyperparameters.insert("gamma".into(), toml::Value::Float(gamma));
+        hyperparameters.insert("learning_rate".into(), toml::Value::Float(1e-3));
+        RunConfig {
+            algo: "dqn".into(),
+            env: "CartPole-v1".into(),
+            seed,
+            steps,
+            checkpoint_every: steps / 10,
+            eval_every: 0,
+            eval_episodes: 10,
+            preset: None,
+            hyperparameters,
+        }
+    }
+
+    #[test]
+    fn runs_group_by_config_not_by_seed_or_length_and_are_labelled_by_what_differs() {
+        let groups = group(vec![
+            (config(0.99, 1, 1000), vec![]),
+            (config(0.98, 1, 1000), vec![]),
+            (config(0.99, 2, 5000), vec![]),
+        ]);
+        assert_eq!(groups.len(), 2);
+        assert_eq!(groups[0].runs.len(), 2);
+        assert_eq!(labels(&groups), vec!["gamma=0.99", "gamma=0.98"]);
+        let one = group(vec![(config(0.99, 1, 1000), vec![])]);
+        assert_eq!(labels(&one), vec!["dqn on CartPole-v1"]);
+    }
 }

@@ -10,6 +10,7 @@
 //!   and the policy map of a tabular agent on the grid world.
 //! * [`draw`]: pictures of env states, and GIF animations of episodes.
 //! * [`stats`]: means, standard deviations and moving averages.
+//! * [`tensorboard`]: the run's TensorBoard event file, under SB3's tag names.
 //! * [`bench_cases`]: the timed network steps, shared by `benches/nn.rs` and `drl bench`.
 
 #![warn(missing_docs)]
@@ -24,3 +25,4 @@ pub mod draw;
 pub mod plots;
 pub mod run_dir;
 pub mod stats;
+pub mod tensorboard;

@@ -31,6 +31,8 @@ pub struct Evaluator {
 pub struct Figures {
     /// Mean return over the episodes.
     pub mean: f64,
+    /// Mean length of the episodes.
+    pub mean_length: f64,
     /// Whether it is the best so far (its policy was kept).
     pub best: bool,
 }
@@ -101,12 +103,13 @@ impl Evaluator {
         let returns: Vec<f64> = results.iter().map(|r| r.0).collect();
         let lengths: Vec<f64> = results.iter().map(|r| r.1 as f64).collect();
         let summary = Summary::of(&returns);
+        let mean_length = stats::mean(&lengths);
         self.log.push(
             step,
             &[
                 ("mean_return", summary.mean),
                 ("std_return", summary.std),
-                ("mean_length", stats::mean(&lengths)),
+                ("mean_length", mean_length),
             ],
         )?;
         self.log.flush()?;
@@ -120,6 +123,7 @@ impl Evaluator {
         }
         Ok(Figures {
             mean: summary.mean,
+            mean_length,
             best,
         })
     }

@@ -100,6 +100,9 @@ pub struct TrainArgs {
     /// Continue the run in DIR from its checkpoint (appends to its CSV files); --steps sets the new total.
     #[arg(long, value_name = "DIR")]
     pub resume: Option<PathBuf>,
+    /// Do not write TensorBoard event files (by default the run dir's `tensorboard/` gets SB3's tags: rollout/ep_rew_mean, train/…, eval/mean_reward, time/fps).
+    #[arg(long)]
+    pub no_tensorboard: bool,
 }
 
 /// `drl eval`.

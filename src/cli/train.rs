@@ -8,6 +8,7 @@ use super::progress::Progress;
 use super::{CliError, TrainArgs};
 use drl::plots;
 use drl::run_dir::{self, EpisodeRow, LossLog, MetricsLog, RunConfig, RunDirError, RunLock};
+use drl::tensorboard::TensorBoard;
 use drl_rl::{Agent, Reporter, RlError};
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
@@ -151,6 +152,7 @@ struct RunReporter {
     progress: Progress,
     stop: Arc<AtomicBool>,
     error: Option<RunDirError>,
+    tensorboard: Option<TensorBoard>,
 }
 
 impl RunReporter {
@@ -175,6 +177,16 @@ impl RunReporter {
             self.error.get_or_insert(e);
         }
     }
+
+    /// Writes to the TensorBoard log, if there is one; keeps the first error.
+    fn tensorboard(&mut self, write: impl FnOnce(&mut TensorBoard) -> std::io::Result<()>) {
+        if let Some(tb) = self.tensorboard.as_mut() {
+            if let Err(source) = write(tb) {
+                let path = tb.dir().to_path_buf();
+                self.error.get_or_insert(RunDirError::Io { path, source });
+            }
+        }
+    }
 }
 
 impl Reporter for RunReporter {
@@ -197,6 +209,7 @@ impl Reporter for RunReporter {
         let result = self.metrics.push(&row, &self.agent_returns);
         self.agent_returns.clear();
         self.keep(result);
+        self.tensorboard(|tb| tb.episode(global_step, episode_return, length as u64));
         self.rows.push(row);
         if self.recent.len() == RECENT {
             self.recent.pop_front();
@@ -210,6 +223,7 @@ impl Reporter for RunReporter {
     fn update(&mut self, global_step: u64, metrics: &[(&'static str, f64)]) {
         let result = self.losses.push(global_step, metrics);
         self.keep(result);
+        self.tensorboard(|tb| tb.update(global_step, metrics));
     }
 
     fn progress(&mut self, global_step: u64) {
@@ -450,7 +464,22 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
             plan.env
         );
     }
+    let tensorboard = if args.no_tensorboard {
+        None
+    } else {
+        let recent: Vec<(f64, u64)> = rows
+            .iter()
+            .map(|r| (r.episode_return, r.episode_length))
+            .collect();
+        Some(TensorBoard::create(&dir, start_step, &recent).map_err(|e| {
+            CliError::failed(format!(
+                "cannot write the TensorBoard log in {}: {e}",
+                dir.join(drl::tensorboard::DIR).display()
+            ))
+        })?)
+    };
     let mut reporter = RunReporter {
+        tensorboard,
         agent_returns: Vec::new(),
         metrics,
         losses,
@@ -513,6 +542,8 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         }
         if let Some(e) = evaluator.as_mut().filter(|e| e.due(agent.global_step())) {
             let figures = e.evaluate(agent.as_mut())?;
+            let at = agent.global_step();
+            reporter.tensorboard(|tb| tb.evaluation(at, figures.mean, figures.mean_length));
             let line = format!(
                 "evaluation at step {}: mean return {:.2} over {} episodes{}",
                 agent.global_step(),

@@ -28,12 +28,15 @@ const SLOW: Duration = Duration::from_millis(100);
 struct Measurement {
     case: String,
     median_ns: f64,
+    /// What one `median_ns` is the time of (`call`, `env step`, …).
+    per: &'static str,
     iters: u64,
 }
 
-/// Times `f`, which performs `per_call` units of work per call: warm-up,
-/// calibration to [`REPEAT_TIME`] per repeat, then the median per unit.
-fn measure(case: &str, per_call: u64, mut f: impl FnMut()) -> Measurement {
+/// Times `f`, which performs `per_call` units of work (each a `per`) per
+/// call: warm-up, calibration to [`REPEAT_TIME`] per repeat, then the
+/// median per unit.
+fn measure(case: &str, per_call: u64, per: &'static str, mut f: impl FnMut()) -> Measurement {
     let start = Instant::now();
     f();
     let first = start.elapsed().max(Duration::from_nanos(1));
@@ -57,6 +60,7 @@ fn measure(case: &str, per_call: u64, mut f: impl FnMut()) -> Measurement {
     Measurement {
         case: case.to_string(),
         median_ns: per_unit[per_unit.len() / 2],
+        per,
         iters: calls * per_call * repeats as u64,
     }
 }
@@ -72,7 +76,7 @@ fn timed(
 ) -> Result<Measurement, CliError> {
     step().map_err(nn_err)?;
     let mut failed = None;
-    let m = measure(case, 1, || {
+    let m = measure(case, 1, "call", || {
         if let Err(e) = step() {
             failed.get_or_insert(e);
         }
@@ -155,7 +159,7 @@ fn single_env(case: &str, id: &str) -> Result<Measurement, CliError> {
     let continuous = vec![0.5f32; width];
     let mut t = 0usize;
     let mut failed = None;
-    let m = measure(case, 1, || {
+    let m = measure(case, 1, "env step", || {
         t += 1;
         let action = match discrete {
             Some(n) => Action::Discrete((t / 3) % n),
@@ -201,7 +205,7 @@ fn parallel_env(case: &str, id: &str) -> Result<Measurement, CliError> {
     let mut actions: Vec<Option<Action<'static>>> = vec![None; n];
     let mut t = 0usize;
     let mut failed = None;
-    let m = measure(case, 1, || {
+    let m = measure(case, 1, "joint step (all agents)", || {
         t += 1;
         for (i, a) in actions.iter_mut().enumerate() {
             *a = Some(Action::Discrete(((t + i) / 3) % choices));
@@ -241,7 +245,7 @@ fn vec16_env(case: &str, id: &str) -> Result<Measurement, CliError> {
     let mut actions = vec![0usize; n];
     let mut t = 0usize;
     let mut failed = None;
-    let m = measure(case, n as u64, || {
+    let m = measure(case, n as u64, "env step (of a 16-env batch)", || {
         t += 1;
         for (i, a) in actions.iter_mut().enumerate() {
             *a = ((t + i) / 3) % choices;
@@ -319,7 +323,13 @@ fn run_cases(cases: &[Case], args: &BenchCaseArgs) -> Result<(), CliError> {
         )));
     }
     if !args.json {
-        outln!("{:<30} {:>14} {:>12}", "case", "median", "iters");
+        outln!(
+            "{:<30} {:>14}  {:<30} {:>12}",
+            "case",
+            "median",
+            "per",
+            "iters"
+        );
     }
     for (_, case) in chosen {
         let m = case()?;
@@ -329,9 +339,10 @@ fn run_cases(cases: &[Case], args: &BenchCaseArgs) -> Result<(), CliError> {
             outln!("{line}");
         } else {
             outln!(
-                "{:<30} {:>14} {:>12}",
+                "{:<30} {:>14}  {:<30} {:>12}",
                 m.case,
                 human_ns(m.median_ns),
+                m.per,
                 m.iters
             );
         }

@@ -49,6 +49,9 @@ impl From<drl_rl::RlError> for CliError {
     /// handle are usage errors; a diverged loss and everything else fail.
     fn from(e: drl_rl::RlError) -> CliError {
         use drl_rl::RlError;
+        if let RlError::UnsupportedSpace { env, .. } = &e {
+            return CliError::Usage(format!("{e}{}", fitting_algorithms(env)));
+        }
         match &e {
             RlError::UnknownAlgo { .. }
             | RlError::Config { .. }
@@ -57,6 +60,32 @@ impl From<drl_rl::RlError> for CliError {
             | RlError::Env(drl_envs::EnvError::InvalidConfig(_)) => CliError::Usage(e.to_string()),
             _ => CliError::Failed(e.to_string()),
         }
+    }
+}
+
+/// `; algorithms for its discrete actions: dqn, ppo, …` for a registered
+/// env, read off each algorithm's declared action spaces; empty when the
+/// env cannot be made.
+fn fitting_algorithms(env_id: &str) -> String {
+    let Ok(env) = drl_envs::make(env_id) else {
+        return String::new();
+    };
+    let multi_agent = env.agents().is_some();
+    let kind = match env.action_space() {
+        drl_envs::Space::Discrete { .. } => "discrete",
+        drl_envs::Space::MultiDiscrete { .. } => "discrete",
+        drl_envs::Space::Box { .. } => "continuous",
+    };
+    let names: Vec<&str> = drl_rl::algos()
+        .iter()
+        .filter(|a| a.multi_agent() == multi_agent)
+        .filter(|a| a.action_spaces.split(", ").any(|s| s == kind))
+        .map(|a| a.name)
+        .collect();
+    if names.is_empty() {
+        String::new()
+    } else {
+        format!("; algorithms for its {kind} actions: {}", names.join(", "))
     }
 }
 

@@ -36,7 +36,7 @@ impl Progress {
         let display = if std::io::stdout().is_terminal() {
             let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stdout());
             let style = ProgressStyle::with_template(
-                "{wide_bar:.cyan/blue} {pos}/{len} | {msg} | ETA {eta}",
+                "{wide_bar:.cyan/blue} {pos}/{len} ({percent}%) | {msg} | elapsed {elapsed} | ETA {eta}",
             )
             .unwrap_or_else(|_| ProgressStyle::default_bar())
             .progress_chars("=> ");
@@ -81,9 +81,10 @@ impl Progress {
             None => "-".to_string(),
         };
         format!(
-            "{:.0} steps/s | {} ep | return {recent}",
+            "{:.0} steps/s | {} ep | return (last {}) {recent}",
             self.rate(),
             self.episodes,
+            super::train::RECENT
         )
     }
 
@@ -140,19 +141,17 @@ impl Progress {
     fn print_line(&mut self) {
         self.printed_step = Some(self.step);
         let eta = if self.rate() > 0.0 {
-            format!(
-                "{:.0}s",
-                self.total.saturating_sub(self.step) as f64 / self.rate()
-            )
+            clock(self.total.saturating_sub(self.step) as f64 / self.rate())
         } else {
             "-".to_string()
         };
         outln!(
-            "step {}/{} ({:.0}%) | {} | ETA {eta}",
+            "step {}/{} ({:.0}%) | {} | elapsed {} | ETA {eta}",
             self.step,
             self.total,
             100.0 * self.step as f64 / self.total.max(1) as f64,
-            self.message()
+            self.message(),
+            clock(self.started.elapsed().as_secs_f64())
         );
     }
 
@@ -175,8 +174,30 @@ impl Progress {
     }
 }
 
+/// Seconds as `42s`, `3m07s` or `1h02m`.
+fn clock(seconds: f64) -> String {
+    let s = seconds.max(0.0).round() as u64;
+    match s {
+        0..60 => format!("{s}s"),
+        60..3600 => format!("{}m{:02}s", s / 60, s % 60),
+        _ => format!("{}h{:02}m", s / 3600, s % 3600 / 60),
+    }
+}
+
 /// The first multiple of a tenth of `total` above `step`.
 fn next_mark_after(step: u64, total: u64) -> u64 {
     let tenth = (total / LINE_FRACTION).max(1);
     (step / tenth + 1) * tenth
+}
+
+#[cfg(test)]
+mod tests {
+    use super::clock;
+
+    #[test]
+    fn clock_reads_as_seconds_minutes_and_hours() {
+        assert_eq!(clock(42.4), "42s");
+        assert_eq!(clock(187.0), "3m07s");
+        assert_eq!(clock(3720.0), "1h02m");
+    }
 }

@@ -36,7 +36,9 @@ fn cases() -> Vec<(&'static str, PetsConfig)> {
             c.particles = 1;
         }),
         ("probabilistic=false", |c| c.probabilistic = false),
-        ("net_arch=[200,200,200]", |c| c.net_arch = vec![200, 200, 200]),
+        ("net_arch=[200,200,200]", |c| {
+            c.net_arch = vec![200, 200, 200]
+        }),
         ("planner=random", |c| c.planner = PlannerKind::Random),
     ];
     changed

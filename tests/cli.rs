@@ -731,3 +731,29 @@ fn plot_groups_runs_by_config_and_keeps_runs_of_different_lengths() {
         stderr(&err)
     );
 }
+
+#[test]
+fn record_every_saves_a_gif_of_a_greedy_episode_at_each_multiple() {
+    let cwd = scratch("record-every");
+    let out = ok(drl_in(
+        &cwd,
+        &[
+            "train",
+            "q-learning",
+            "--steps",
+            "2000",
+            "--record-every",
+            "1000",
+            "--out",
+            "run",
+        ],
+    ));
+    assert!(out.contains("video at step 1000"), "{out}");
+    for step in [1000, 2000] {
+        assert_gif(&cwd.join(format!("run/videos/step-{step}.gif")));
+    }
+    assert_eq!(
+        std::fs::read_dir(cwd.join("run/videos")).unwrap().count(),
+        2
+    );
+}

@@ -98,7 +98,7 @@ pub fn load_agent(dir: &Path, run: &RunConfig, best: bool) -> Result<Box<dyn Age
 }
 
 /// Runs one greedy episode, seeded by `seed`, drawing each state.
-fn record_gif(
+pub(super) fn record_gif(
     agent: &mut dyn Agent,
     env_id: &str,
     seed: u64,

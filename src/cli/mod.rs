@@ -100,6 +100,9 @@ pub struct TrainArgs {
     /// Continue the run in DIR from its checkpoint (appends to its CSV files); --steps sets the new total.
     #[arg(long, value_name = "DIR")]
     pub resume: Option<PathBuf>,
+    /// Save a GIF of one greedy episode every N env steps, into the run dir's `videos/step-<N>.gif` (CleanRL's --capture-video); 0: never.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub record_every: u64,
     /// Do not write TensorBoard event files (by default the run dir's `tensorboard/` gets SB3's tags: rollout/ep_rew_mean, train/…, eval/mean_reward, time/fps).
     #[arg(long)]
     pub no_tensorboard: bool,

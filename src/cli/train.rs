@@ -505,6 +505,11 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
     } else {
         None
     };
+    let record_every = args.record_every;
+    if record_every > 0 {
+        drl::draw::Scene::for_env(&plan.env)
+            .map_err(|e| CliError::usage(format!("--record-every: {e}")))?;
+    }
     let mut saved_at = resume.then_some(start_step);
     let mut last_plot = Instant::now();
     loop {
@@ -515,6 +520,9 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         let mut boundary = ((step / checkpoint_every + 1) * checkpoint_every).min(steps);
         if let Some(e) = &evaluator {
             boundary = boundary.min(e.next_after(step));
+        }
+        if let Some(k) = step.checked_div(record_every) {
+            boundary = boundary.min((k + 1) * record_every);
         }
         let result = agent.train(boundary, &mut reporter);
         reporter.flush()?;
@@ -552,6 +560,20 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
                 if figures.best { " (best so far)" } else { "" }
             );
             reporter.progress.println(&line);
+        }
+        let now = agent.global_step();
+        if record_every > 0 && now / record_every > step / record_every {
+            let videos = dir.join("videos");
+            std::fs::create_dir_all(&videos).map_err(|e| {
+                CliError::failed(format!("cannot create {}: {e}", videos.display()))
+            })?;
+            let path = videos.join(format!("step-{now}.gif"));
+            let seed = plan.seed.wrapping_add(now);
+            let frames = super::eval::record_gif(agent.as_mut(), &plan.env, seed, &path)?;
+            reporter.progress.println(&format!(
+                "video at step {now}: {} ({frames} frames)",
+                path.display()
+            ));
         }
         agent
             .save(&checkpoint)

@@ -157,6 +157,52 @@ impl Canvas {
         }
     }
 
+    /// Writes `text` with its top-left corner at `(x, y)`, glyphs `size`
+    /// pixels tall (DejaVu Sans, the plots' font), in `color` wherever a
+    /// glyph covers at least half a pixel; returns the width written.
+    pub fn text(&mut self, (x, y): (f64, f64), text: &str, size: f32, color: u8) -> f64 {
+        use ab_glyph::{Font, FontRef, ScaleFont};
+        let Ok(font) = FontRef::try_from_slice(crate::plots::FONT) else {
+            return 0.0;
+        };
+        let scaled = font.as_scaled(size);
+        let mut caret = x as f32;
+        let baseline = y as f32 + scaled.ascent();
+        let mut previous = None;
+        for c in text.chars() {
+            let id = scaled.glyph_id(c);
+            if let Some(p) = previous {
+                caret += scaled.kern(p, id);
+            }
+            let glyph = id.with_scale_and_position(size, ab_glyph::point(caret, baseline));
+            caret += scaled.h_advance(id);
+            previous = Some(id);
+            let Some(outline) = font.outline_glyph(glyph) else {
+                continue;
+            };
+            let bounds = outline.px_bounds();
+            let (w, h) = (self.width as i64, self.height as i64);
+            outline.draw(|gx, gy, coverage| {
+                let px = bounds.min.x as i64 + i64::from(gx);
+                let py = bounds.min.y as i64 + i64::from(gy);
+                if coverage >= 0.5 && (0..w).contains(&px) && (0..h).contains(&py) {
+                    self.pixels[py as usize * self.width + px as usize] = color;
+                }
+            });
+        }
+        f64::from(caret) - x
+    }
+
+    /// Writes `text` on a pale box in the top-left corner, below the
+    /// progress bar: the caption of a frame.
+    pub fn caption(&mut self, text: &str) {
+        let size = 14.0;
+        // Measure first (drawn off the canvas), then box, then write.
+        let width = self.text((-10_000.0, -10_000.0), text, size, BLACK);
+        self.rect((4.0, 8.0), (width + 12.0, 28.0), PALE);
+        self.text((8.0, 10.0), text, size, BLACK);
+    }
+
     /// Fills a polygon (even-odd rule).
     pub fn polygon(&mut self, points: &[(f64, f64)], color: u8) {
         if points.len() < 3 {
@@ -331,6 +377,20 @@ impl Scene {
                 use drl_envs::dyna_maze::{COLUMNS, ROWS};
                 (MAZE_CELL * COLUMNS + 16, MAZE_CELL * ROWS + 24)
             }
+        }
+    }
+
+    /// Whether the body the picture follows is on it: a LunarLander's hull
+    /// can fly off the top or sides and keep falling for hundreds of steps
+    /// of empty sky; every other scene keeps its subject in view.
+    pub fn in_view(&self, state: &[f64]) -> bool {
+        match self {
+            Scene::LunarLander => {
+                use drl_envs::box2d::lunar_lander::{CHUNKS, WORLD_H, WORLD_W};
+                let (x, y) = (state.get(CHUNKS), state.get(CHUNKS + 1));
+                matches!((x, y), (Some(&x), Some(&y)) if (0.0..=WORLD_W).contains(&x) && (0.0..=WORLD_H).contains(&y))
+            }
+            _ => true,
         }
     }
 
@@ -781,7 +841,21 @@ impl GifRecorder {
 
     /// Draws `state` and appends it as a frame (see [`Scene::draw`] for `progress`).
     pub fn push(&mut self, state: &[f64], progress: Option<f64>) -> Result<(), GifError> {
+        self.push_captioned(state, progress, None)
+    }
+
+    /// [`GifRecorder::push`] with a caption in the frame's top-left corner
+    /// (the step, the return so far, the action).
+    pub fn push_captioned(
+        &mut self,
+        state: &[f64],
+        progress: Option<f64>,
+        caption: Option<&str>,
+    ) -> Result<(), GifError> {
         self.scene.draw(state, progress, &mut self.canvas);
+        if let Some(text) = caption {
+            self.canvas.caption(text);
+        }
         let frame = gif::Frame {
             width: self.canvas.width() as u16,
             height: self.canvas.height() as u16,
@@ -838,6 +912,38 @@ mod tests {
         assert!((count(&c, RED) as f64 - 800.0).abs() < 30.0);
         c.rect((-50.0, -50.0), (500.0, 500.0), BLUE);
         assert_eq!(count(&c, BLUE), 10_000);
+    }
+
+    #[test]
+    fn captions_write_dark_glyphs_on_a_pale_box_in_the_corner() {
+        let mut c = Canvas::new(200, 100);
+        c.caption("t 12  return 3.5");
+        let dark_in_corner = (8..28)
+            .flat_map(|y| (0..200).map(move |x| (x, y)))
+            .filter(|&(x, y)| c.pixels()[y * 200 + x] == BLACK)
+            .count();
+        assert!(dark_in_corner > 40, "{dark_in_corner} glyph pixels");
+        assert_eq!(count(&c, BLACK), dark_in_corner, "text outside the caption");
+        assert!(count(&c, PALE) > 500);
+        // A longer caption is wider.
+        let mut d = Canvas::new(10, 10);
+        let short = d.text((0.0, 0.0), "t 1", 14.0, BLACK);
+        let long = d.text((0.0, 0.0), "t 1  return 1.0", 14.0, BLACK);
+        assert!(short > 5.0 && long > 2.0 * short, "{short} {long}");
+    }
+
+    #[test]
+    fn a_lander_off_the_picture_is_out_of_view() {
+        use drl_envs::box2d::lunar_lander::{CHUNKS, WORLD_H, WORLD_W};
+        let mut state = vec![0.0; CHUNKS + 9];
+        (state[CHUNKS], state[CHUNKS + 1]) = (WORLD_W / 2.0, WORLD_H / 2.0);
+        assert!(Scene::LunarLander.in_view(&state));
+        state[CHUNKS + 1] = WORLD_H * 1.5;
+        assert!(!Scene::LunarLander.in_view(&state));
+        state[CHUNKS + 1] = WORLD_H / 2.0;
+        state[CHUNKS] = -1.0;
+        assert!(!Scene::LunarLander.in_view(&state));
+        assert!(Scene::CartPole.in_view(&[9.0, 0.0, 0.0, 0.0]));
     }
 
     #[test]

@@ -20,7 +20,7 @@ use std::path::Path;
 use std::sync::Once;
 
 /// The font every plot's text is drawn in (DejaVu Sans, see `assets/fonts`).
-static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
+pub(crate) static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
 
 /// Episodes in the trailing moving average of the reward curves.
 pub const MOVING_AVERAGE: usize = 20;

@@ -97,7 +97,29 @@ pub fn load_agent(dir: &Path, run: &RunConfig, best: bool) -> Result<Box<dyn Age
     Ok(agent)
 }
 
-/// Runs one greedy episode, seeded by `seed`, drawing each state.
+/// Frames in a row with the subject off the picture after which a GIF is
+/// cut (its last frame says so).
+const OUT_OF_VIEW_FRAMES: usize = 10;
+
+/// An action as a caption shows it: `2`, `[0.53, -1.00]`.
+fn describe(action: &drl_rl::PolicyAction) -> String {
+    use drl_rl::PolicyAction;
+    match action {
+        PolicyAction::Discrete(a) => a.to_string(),
+        PolicyAction::Continuous(v) => format!(
+            "[{}]",
+            v.iter()
+                .map(|x| format!("{x:.2}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        PolicyAction::MultiDiscrete(v) => format!("{v:?}"),
+    }
+}
+
+/// Runs one greedy episode, seeded by `seed`, drawing each state with a
+/// caption (step, return so far, action); an episode whose subject leaves
+/// the picture is cut after [`OUT_OF_VIEW_FRAMES`] frames.
 pub(super) fn record_gif(
     agent: &mut dyn Agent,
     env_id: &str,
@@ -126,14 +148,31 @@ pub(super) fn record_gif(
             env.state().to_vec()
         }
     };
-    recorder.push(&picture(env.as_ref(), &obs), Some(0.0))?;
+    recorder.push_captioned(
+        &picture(env.as_ref(), &obs),
+        Some(0.0),
+        Some("t 0  return 0.0"),
+    )?;
+    let (mut total, mut out_of_view) = (0.0, 0);
     for t in 1..=limit {
         let action = agent.act(&obs).map_err(CliError::from)?;
         let step = env
             .step(action.as_env_action(), &mut obs)
             .map_err(CliError::from_env)?;
-        recorder.push(&picture(env.as_ref(), &obs), Some(t as f64 / limit as f64))?;
-        if step.terminated || step.truncated {
+        total += step.reward;
+        let state = picture(env.as_ref(), &obs);
+        out_of_view = if scene.in_view(&state) {
+            0
+        } else {
+            out_of_view + 1
+        };
+        let caption = if out_of_view >= OUT_OF_VIEW_FRAMES {
+            format!("t {t}  return {total:.1}  left the screen: cut here")
+        } else {
+            format!("t {t}  return {total:.1}  action {}", describe(&action))
+        };
+        recorder.push_captioned(&state, Some(t as f64 / limit as f64), Some(&caption))?;
+        if step.terminated || step.truncated || out_of_view >= OUT_OF_VIEW_FRAMES {
             break;
         }
     }

@@ -329,8 +329,12 @@ impl Scene {
         Ok(match base {
             "CartPole" => Scene::CartPole,
             "Pendulum" => Scene::Pendulum,
-            "MountainCar" => Scene::MountainCar { goal: 0.5 },
-            "MountainCarContinuous" => Scene::MountainCar { goal: 0.45 },
+            "MountainCar" => Scene::MountainCar {
+                goal: drl_envs::classic::geometry::MOUNTAIN_CAR_GOAL,
+            },
+            "MountainCarContinuous" => Scene::MountainCar {
+                goal: drl_envs::classic::geometry::MOUNTAIN_CAR_CONTINUOUS_GOAL,
+            },
             "Acrobot" => Scene::Acrobot,
             "LunarLander" | "LunarLanderContinuous" => Scene::LunarLander,
             "FourRooms" => Scene::FourRooms {
@@ -427,7 +431,8 @@ impl Scene {
         let (w, h) = (canvas.width() as f64, canvas.height() as f64);
         match *self {
             Scene::CartPole => {
-                let scale = w / 4.8;
+                use drl_envs::classic::geometry::{CARTPOLE_POLE_LENGTH, CARTPOLE_X_THRESHOLD};
+                let scale = w / (2.0 * CARTPOLE_X_THRESHOLD);
                 let (x, theta) = (at(0), at(2));
                 let track = h - 90.0;
                 canvas.line((0.0, track), (w, track), 1.0, BLACK);
@@ -439,7 +444,7 @@ impl Scene {
                     BLACK,
                 );
                 let pivot = (cx, track - ch / 4.0);
-                let len = scale;
+                let len = CARTPOLE_POLE_LENGTH * scale;
                 let tip = (pivot.0 + len * theta.sin(), pivot.1 - len * theta.cos());
                 canvas.line(pivot, tip, 0.08 * scale, POLE);
                 canvas.disc(pivot, 0.04 * scale, AXLE);
@@ -453,9 +458,11 @@ impl Scene {
                 canvas.disc(centre, 0.02 * w, BLACK);
             }
             Scene::MountainCar { goal } => {
-                let (min_x, max_x) = (-1.2, 0.6);
+                use drl_envs::classic::geometry::{
+                    mountain_car_height as height, MOUNTAIN_CAR_POSITIONS,
+                };
+                let (min_x, max_x) = MOUNTAIN_CAR_POSITIONS;
                 let scale = w / (max_x - min_x);
-                let height = |p: f64| (3.0 * p).sin() * 0.45 + 0.55;
                 let to_px = |p: f64, y: f64| ((p - min_x) * scale, h - 10.0 - y * scale);
                 let curve: Vec<(f64, f64)> = (0..=100)
                     .map(|i| min_x + (max_x - min_x) * i as f64 / 100.0)
@@ -499,14 +506,21 @@ impl Scene {
                 }
             }
             Scene::Acrobot => {
-                let scale = w / 4.4;
+                use drl_envs::classic::geometry::ACROBOT_LINKS;
+                let (l1, l2) = ACROBOT_LINKS;
+                // Gymnasium's bound: both links and a margin of 0.2.
+                let scale = w / (2.0 * (l1 + l2 + 0.2));
                 let centre = (w / 2.0, h / 2.0);
                 let (t1, t2) = (at(0), at(1));
-                let p1 = (centre.0 + scale * t1.sin(), centre.1 + scale * t1.cos());
-                let p2 = (
-                    p1.0 + scale * (t1 + t2).sin(),
-                    p1.1 + scale * (t1 + t2).cos(),
+                let p1 = (
+                    centre.0 + scale * l1 * t1.sin(),
+                    centre.1 + scale * l1 * t1.cos(),
                 );
+                let p2 = (
+                    p1.0 + scale * l2 * (t1 + t2).sin(),
+                    p1.1 + scale * l2 * (t1 + t2).cos(),
+                );
+                // The goal height: the tip 1 above the pivot.
                 let target = centre.1 - scale;
                 canvas.line((0.1 * w, target), (0.9 * w, target), 1.0, BLACK);
                 canvas.line(centre, p1, 0.1 * scale, CYAN);

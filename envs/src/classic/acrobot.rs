@@ -38,7 +38,10 @@ use crate::snapshot::{Decoder, Encoder};
 use crate::space::{check_obs_len, check_ready, Space};
 
 const DT: f64 = 0.2;
-const LINK_LENGTH_1: f64 = 1.0;
+pub(crate) const LINK_LENGTH_1: f64 = 1.0;
+/// Gymnasium's `LINK_LENGTH_2`: only its renderer reads it (the dynamics
+/// use the centre of mass).
+pub(crate) const LINK_LENGTH_2: f64 = 1.0;
 const LINK_MASS_1: f64 = 1.0;
 const LINK_MASS_2: f64 = 1.0;
 const LINK_COM_POS_1: f64 = 0.5;

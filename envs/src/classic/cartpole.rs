@@ -32,13 +32,13 @@ const GRAVITY: f64 = 9.8;
 const MASS_CART: f64 = 1.0;
 const MASS_POLE: f64 = 0.1;
 const TOTAL_MASS: f64 = MASS_POLE + MASS_CART;
-const HALF_POLE_LENGTH: f64 = 0.5;
+pub(crate) const HALF_POLE_LENGTH: f64 = 0.5;
 const POLE_MASS_LENGTH: f64 = MASS_POLE * HALF_POLE_LENGTH;
 const FORCE_MAGNITUDE: f64 = 10.0;
 const TAU: f64 = 0.02;
 /// `12 * 2 * math.pi / 360`, evaluated left to right as in Python.
 const THETA_THRESHOLD_RADIANS: f64 = 12.0 * 2.0 * std::f64::consts::PI / 360.0;
-const X_THRESHOLD: f64 = 2.4;
+pub(crate) const X_THRESHOLD: f64 = 2.4;
 const RESET_BOUND: f64 = 0.05;
 
 static OBSERVATION_SPACE: LazyLock<Space> = LazyLock::new(|| {

@@ -8,9 +8,9 @@
 //! limits are not part of the envs: [`crate::make`] wraps them in
 //! [`crate::wrappers::TimeLimit`] as Gymnasium's registry does.
 
-mod acrobot;
+pub(crate) mod acrobot;
 pub(crate) mod cartpole;
-mod mountain_car;
+pub(crate) mod mountain_car;
 pub(crate) mod mountain_car_continuous;
 pub(crate) mod pendulum;
 
@@ -21,6 +21,32 @@ pub use mountain_car_continuous::MountainCarContinuous;
 pub use pendulum::Pendulum;
 
 use crate::error::EnvError;
+
+/// What a picture of the classic envs needs, taken from the envs' own
+/// constants (Gymnasium's renderers read the same ones), so a renderer
+/// holds no copies of them.
+pub mod geometry {
+    /// CartPole: the cart's position limit; the picture spans ±it.
+    pub const CARTPOLE_X_THRESHOLD: f64 = super::cartpole::X_THRESHOLD;
+    /// CartPole: the pole's full length (twice Gymnasium's `length`).
+    pub const CARTPOLE_POLE_LENGTH: f64 = 2.0 * super::cartpole::HALF_POLE_LENGTH;
+    /// MountainCar (both variants): the track's ends.
+    pub const MOUNTAIN_CAR_POSITIONS: (f64, f64) = (
+        super::mountain_car::MIN_POSITION,
+        super::mountain_car::MAX_POSITION,
+    );
+    /// MountainCar-v0: the flag's position.
+    pub const MOUNTAIN_CAR_GOAL: f64 = super::mountain_car::GOAL_POSITION;
+    /// MountainCarContinuous-v0: the flag's position.
+    pub const MOUNTAIN_CAR_CONTINUOUS_GOAL: f64 = super::mountain_car_continuous::GOAL_POSITION;
+    /// MountainCar: the track's height at `position` (Gymnasium's `_height`).
+    pub fn mountain_car_height(position: f64) -> f64 {
+        (3.0 * position).sin() * 0.45 + 0.55
+    }
+    /// Acrobot: the two links' lengths.
+    pub const ACROBOT_LINKS: (f64, f64) =
+        (super::acrobot::LINK_LENGTH_1, super::acrobot::LINK_LENGTH_2);
+}
 
 /// A finite state of `N` values from a slice, or the error naming the NaN
 /// or both lengths.

@@ -37,7 +37,7 @@ use crate::space::{check_obs_len, check_ready, Space};
 
 const MIN_ACTION: f32 = -1.0;
 const MAX_ACTION: f32 = 1.0;
-const GOAL_POSITION: f64 = 0.45;
+pub(crate) const GOAL_POSITION: f64 = 0.45;
 const POWER: f64 = 0.0015;
 
 static ACTION_SPACE: LazyLock<Space> =

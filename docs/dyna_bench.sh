@@ -26,3 +26,5 @@ for n in 0 5 50; do
 done
 cargo run --release --quiet --example dyna_maze_greedy -- "$seeds" > "$out/greedy.csv"
 python3 "$(dirname "$0")/dyna_summary.py" "$out"
+"$drl" plot "$out"/dyna-q-n*-s* --x episodes --y length --smooth 1 \
+  --out "$(dirname "$0")/figures/dyna_maze.png"

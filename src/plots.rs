@@ -285,9 +285,9 @@ const PALETTE: [RGBColor; 6] = [
 ];
 
 /// Draws each band as its mean line and a shaded ± std area, into a PNG,
-/// against `x_desc` (env steps, episodes or seconds), the returns smoothed
-/// over `smooth` episodes.
-pub fn bands(path: &Path, bands: &[Band], title: &str, x_desc: &str, smooth: usize) -> Result<()> {
+/// against `x_desc` (env steps, episodes or seconds), the y axis labelled
+/// `y_desc`.
+pub fn bands(path: &Path, bands: &[Band], title: &str, x_desc: &str, y_desc: &str) -> Result<()> {
     check_png(path)?;
     ensure_font();
     let x_max = bands
@@ -318,7 +318,7 @@ pub fn bands(path: &Path, bands: &[Band], title: &str, x_desc: &str, smooth: usi
     chart
         .configure_mesh()
         .x_desc(x_desc)
-        .y_desc(format!("episode return (moving average of {smooth})"))
+        .y_desc(y_desc)
         .x_label_formatter(&|v| short_number(*v))
         .label_style(("sans-serif", 15))
         .axis_desc_style(("sans-serif", 17))

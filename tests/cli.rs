@@ -699,6 +699,13 @@ fn plot_groups_runs_by_config_and_keeps_runs_of_different_lengths() {
         "{out}"
     );
     assert_png(&cwd.join("plot.png"));
+    ok(drl_in(
+        &cwd,
+        &[
+            "plot", "a1", "b1", "--x", "episodes", "--y", "length", "--out", "len.png",
+        ],
+    ));
+    assert_png(&cwd.join("len.png"));
     let out = ok(drl_in(
         &cwd,
         &[

@@ -217,6 +217,9 @@ pub struct PlotArgs {
     /// The x axis of curves: env steps, episodes, or wall time.
     #[arg(long, value_enum, default_value_t = PlotX::Steps)]
     pub x: PlotX,
+    /// The y axis: episode returns, or episode lengths (steps per episode, as Sutton & Barto's Dyna-Q figure).
+    #[arg(long, value_enum, default_value_t = PlotY::Return)]
+    pub y: PlotY,
     /// Return curves as bands, or each group's final return as a bar with its runs as points.
     #[arg(long, value_enum, default_value_t = PlotKind::Curve)]
     pub kind: PlotKind,
@@ -231,6 +234,15 @@ pub enum PlotX {
     Episodes,
     /// Wall-clock seconds.
     Time,
+}
+
+/// The y axis of `drl plot`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PlotY {
+    /// The episode's return.
+    Return,
+    /// The episode's length in steps.
+    Length,
 }
 
 /// What `drl plot` draws.

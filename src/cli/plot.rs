@@ -9,7 +9,7 @@
 //! algorithm and env when there is one group.
 
 use super::eval::read_run;
-use super::{CliError, PlotArgs, PlotKind, PlotX};
+use super::{CliError, PlotArgs, PlotKind, PlotX, PlotY};
 use drl::plots::{self, Band, FinalBar};
 use drl::run_dir::{self, EpisodeRow, RunConfig};
 use drl::stats;
@@ -100,8 +100,16 @@ fn labels(groups: &[Group]) -> Vec<String> {
         .collect()
 }
 
-/// A run's (x, return) points on the chosen axis.
-fn curve(rows: &[EpisodeRow], x: PlotX) -> (Vec<f64>, Vec<f64>) {
+/// An episode's value on the y axis.
+fn y_value(r: &EpisodeRow, y: PlotY) -> f64 {
+    match y {
+        PlotY::Return => r.episode_return,
+        PlotY::Length => r.episode_length as f64,
+    }
+}
+
+/// A run's (x, y) points on the chosen axes.
+fn curve(rows: &[EpisodeRow], x: PlotX, y: PlotY) -> (Vec<f64>, Vec<f64>) {
     rows.iter()
         .map(|r| {
             let at = match x {
@@ -109,7 +117,7 @@ fn curve(rows: &[EpisodeRow], x: PlotX) -> (Vec<f64>, Vec<f64>) {
                 PlotX::Episodes => r.episode as f64,
                 PlotX::Time => r.wall_time_s,
             };
-            (at, r.episode_return)
+            (at, y_value(r, y))
         })
         .unzip()
 }
@@ -167,7 +175,7 @@ pub fn run(args: PlotArgs) -> Result<(), CliError> {
                 .iter()
                 .zip(&names)
                 .filter_map(|(g, name)| {
-                    let curves: Vec<_> = g.runs.iter().map(|r| curve(r, args.x)).collect();
+                    let curves: Vec<_> = g.runs.iter().map(|r| curve(r, args.x, args.y)).collect();
                     let label = format!("{name} ({} runs)", g.runs.len());
                     Band::from_curves(label, &curves, POINTS, smooth)
                 })
@@ -180,7 +188,11 @@ pub fn run(args: PlotArgs) -> Result<(), CliError> {
                     PlotX::Episodes => "episodes",
                     PlotX::Time => "wall time (s)",
                 };
-                Some(plots::bands(&args.out, &bands, &title, x_desc, smooth))
+                let y_desc = match args.y {
+                    PlotY::Return => format!("episode return (moving average of {smooth})"),
+                    PlotY::Length => format!("steps per episode (moving average of {smooth})"),
+                };
+                Some(plots::bands(&args.out, &bands, &title, x_desc, &y_desc))
             }
         }
         PlotKind::Final => {
@@ -195,14 +207,20 @@ pub fn run(args: PlotArgs) -> Result<(), CliError> {
                         .filter(|r| !r.is_empty())
                         .map(|r| {
                             let tail = &r[r.len().saturating_sub(smooth)..];
-                            stats::mean(&tail.iter().map(|e| e.episode_return).collect::<Vec<_>>())
+                            stats::mean(
+                                &tail.iter().map(|e| y_value(e, args.y)).collect::<Vec<_>>(),
+                            )
                         })
                         .collect(),
                 })
                 .filter(|b| !b.values.is_empty())
                 .collect();
             (!bars.is_empty()).then(|| {
-                let y = format!("mean return of the last {smooth} episodes");
+                let what = match args.y {
+                    PlotY::Return => "return",
+                    PlotY::Length => "length",
+                };
+                let y = format!("mean {what} of the last {smooth} episodes");
                 let title = title.replace("mean ± std over runs", "final return per config");
                 plots::finals(&args.out, &bars, &title, &y)
             })

@@ -644,7 +644,7 @@ mod tests {
             &[band],
             "bands",
             "env steps",
-            MOVING_AVERAGE,
+            "episode return",
         )
         .unwrap();
         let policy = GridPolicy {

@@ -9,7 +9,7 @@
 //!   terminates.
 //! * `CartPole-v1`: r = 1 per step, the terminating one included;
 //!   terminated when |x| > 2.4 or |θ| > 12° in the next observation.
-//! * `MountainCarContinuous-v0`: r = 100·[terminated] − 0.1·u²; terminated
+//! * `MountainCarContinuous-v0`: r = 100·𝟙(terminated) − 0.1·u²; terminated
 //!   when the next position ≥ 0.45 with velocity ≥ 0.
 //!
 //! Each rule sits beside its env's constants ([`crate::classic`]); a test

@@ -15,7 +15,11 @@
 //! steps, fully (τ = 1) or by Polyak averaging θ⁻ ← τθ + (1 − τ)θ⁻.
 //! Actions are ε-greedy with ε decayed linearly over the first
 //! `exploration_fraction` of training (or over the first
-//! `exploration_steps` env steps). The defaults are rl-zoo's tuned
+//! `exploration_steps` env steps); `exploration = "epsilon-exponential"`
+//! decays it as ε_f + (ε_0 − ε_f)·e^(−t/τ) with τ = that span / ln 100 (so
+//! it is within 1 % of the way at the same step), and `"boltzmann"` samples
+//! a ∝ exp(Q(s, a)/T) at the constant temperature `exploration_temperature`
+//! (exercise 16.1's comparison). The defaults are rl-zoo's tuned
 //! CartPole-v1 settings for SB3's DQN (the names are SB3's) with one
 //! addition: the learning rate falls linearly to 0 over the run
 //! (`anneal_lr`, as PPO's). With rl-zoo's constant rate CartPole runs reach
@@ -38,7 +42,7 @@ use crate::agent::PolicyAction;
 use crate::buffers::{annealed_beta, Batch, PrioritySettings, Replay};
 use crate::config::{config_struct, named_config, Horizon, OptimizerKind};
 use crate::error::Result;
-use crate::exploration::{argmax, LinearSchedule};
+use crate::exploration::{argmax, boltzmann, ExponentialSchedule, LinearSchedule};
 use crate::learner::{
     checkpoint_parts, crossed, discrete_actions, ActionBatch, Context, Learner, Metrics, StepBatch,
 };
@@ -84,6 +88,10 @@ config_struct! {
         exploration_initial_eps: f64 = 1.0 => unit_interval,
         /// ε after the decay.
         exploration_final_eps: f64 = 0.04 => unit_interval,
+        /// The exploring policy: "epsilon-linear", "epsilon-exponential" or "boltzmann".
+        exploration: Exploration = Exploration::EpsilonLinear,
+        /// Boltzmann's temperature T, in units of Q (only for exploration = "boltzmann").
+        exploration_temperature: f64 = 1.0 => positive,
         /// Global gradient-norm clip (L2; 0: no clipping).
         max_grad_norm: f64 = 10.0 => non_negative,
         /// Hidden layer widths of the Q network (ReLU between them; after the conv on image observations).
@@ -114,6 +122,18 @@ config_struct! {
     };
 }
 
+crate::config::config_enum! {
+    /// How DQN explores.
+    pub enum Exploration {
+        /// ε-greedy, ε decayed linearly.
+        EpsilonLinear = "epsilon-linear",
+        /// ε-greedy, ε decayed exponentially.
+        EpsilonExponential = "epsilon-exponential",
+        /// Softmax over Q at a constant temperature.
+        Boltzmann = "boltzmann",
+    }
+}
+
 impl DqnConfig {
     fn optimizer(&self) -> Box<dyn Optimizer<f32>> {
         let (lr, eps) = (self.learning_rate, self.optimizer_eps);
@@ -121,18 +141,30 @@ impl DqnConfig {
             .build(lr, eps, self.rmsprop_alpha, self.rmsprop_centered)
     }
 
-    /// ε at `step` of a run whose schedules span `horizon` steps.
+    /// ε at `step` of a run whose schedules span `horizon` steps (0 under
+    /// Boltzmann exploration).
     fn epsilon(&self, step: u64, horizon: u64) -> f64 {
-        LinearSchedule {
-            start: self.exploration_initial_eps,
-            end: self.exploration_final_eps,
-            duration: if self.exploration_steps > 0 {
-                self.exploration_steps as f64
-            } else {
-                self.exploration_fraction * horizon as f64
-            },
+        let duration = if self.exploration_steps > 0 {
+            self.exploration_steps as f64
+        } else {
+            self.exploration_fraction * horizon as f64
+        };
+        let (start, end) = (self.exploration_initial_eps, self.exploration_final_eps);
+        match self.exploration {
+            Exploration::EpsilonLinear => LinearSchedule {
+                start,
+                end,
+                duration,
+            }
+            .value(step),
+            Exploration::EpsilonExponential => ExponentialSchedule {
+                start,
+                end,
+                decay: duration / 100f64.ln(),
+            }
+            .value(step),
+            Exploration::Boltzmann => 0.0,
         }
-        .value(step)
     }
 }
 
@@ -295,8 +327,16 @@ impl Learner for DqnLearner {
             .config
             .epsilon(ctx.global_step, ctx.horizon(self.config.total_timesteps));
         actions.discrete.clear();
+        let temperature = self.config.exploration_temperature;
         for row in obs.chunks_exact(self.obs_dim) {
-            let action = if uniform01(&mut self.rng) < self.epsilon {
+            let action = if self.config.exploration == Exploration::Boltzmann {
+                // q_values' body, so that Q (on the acting tape) and the
+                // generator are borrowed apart.
+                let (tape, bound) = self.acting.begin(&self.online);
+                let x = tape.leaf(&[1, row.len()], row, false)?;
+                let q = self.net.forward(tape, bound, x)?;
+                boltzmann(tape.value(q)?.data(), temperature, &mut self.rng)
+            } else if uniform01(&mut self.rng) < self.epsilon {
                 self.rng.random_range(0..self.num_actions)
             } else {
                 argmax(self.q_values(row)?)
@@ -399,5 +439,41 @@ impl Learner for DqnLearner {
 
     fn replay_mut(&mut self) -> Option<&mut Replay> {
         Some(&mut self.replay)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{DqnConfig, Exploration};
+
+    #[test]
+    fn the_exponential_schedule_is_within_one_percent_where_the_linear_one_ends() {
+        let exponential = DqnConfig {
+            exploration: Exploration::EpsilonExponential,
+            exploration_steps: 1000,
+            ..DqnConfig::default()
+        };
+        let (start, end) = (
+            exponential.exploration_initial_eps,
+            exponential.exploration_final_eps,
+        );
+        assert_eq!(exponential.epsilon(0, 50_000), start);
+        let at_span = exponential.epsilon(1000, 50_000);
+        assert!(
+            (at_span - (end + 0.01 * (start - end))).abs() < 1e-12,
+            "{at_span}"
+        );
+        let linear = DqnConfig {
+            exploration_steps: 1000,
+            ..DqnConfig::default()
+        };
+        assert!((linear.epsilon(1000, 50_000) - end).abs() < 1e-12);
+        // Early on the exponential decay explores less than the linear one.
+        assert!(exponential.epsilon(200, 50_000) < linear.epsilon(200, 50_000));
+        let boltzmann = DqnConfig {
+            exploration: Exploration::Boltzmann,
+            ..DqnConfig::default()
+        };
+        assert_eq!(boltzmann.epsilon(0, 50_000), 0.0);
     }
 }

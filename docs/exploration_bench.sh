@@ -37,5 +37,7 @@ for case in "${cases[@]}"; do
   done
 done | xargs -P "${JOBS:-2}" -d '\n' -I{} bash -c 'IFS="|" read -r n s k <<< "{}"; run "$n" "$s" "$k"'
 python3 "$(dirname "$0")/exploration_summary.py" "$out"
-"$drl" plot "$out"/eps-linear-s* "$out"/eps-exponential-s* "$out"/boltzmann-t1-s* "$out"/boltzmann-t0.1-s* \
-  --smooth 10 --out "$(dirname "$0")/figures/dqn_exploration.png"
+"$drl" plot "$out"/eps-linear-s*/ "$out"/eps-exponential-s*/ "$out"/boltzmann-t1-s*/ "$out"/boltzmann-t0.1-s*/ \
+  --smooth 10 --label "ε-greedy, linear decay" --label "ε-greedy, exponential decay" \
+  --label "Boltzmann, T = 1" --label "Boltzmann, T = 0.1" \
+  --out "$(dirname "$0")/figures/dqn_exploration.png"

@@ -47,7 +47,7 @@ for case in "${cases[@]}"; do
   done
 done | xargs -P "$jobs" -d '\n' -I{} bash -c 'IFS="|" read -r n e s k <<< "{}"; run "$n" "$e" "$s" "$k"'
 python3 "$(dirname "$0")/pets_summary.py" "$out"
-"$drl" plot "$out"/pendulum-{d,p,de,pe-cem,pe-random}-s* --smooth 3 \
+"$drl" plot "$out"/pendulum-{d,p,de,pe-cem,pe-random}-s*/ --smooth 3 \
   --label "D: one deterministic net" --label "P: one probabilistic net" \
   --label "DE: deterministic ensemble" --label "PE: probabilistic ensemble (defaults)" \
   --label "PE, random shooting" --out "$(dirname "$0")/figures/pets_architectures.png"

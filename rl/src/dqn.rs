@@ -42,7 +42,8 @@ use crate::agent::PolicyAction;
 use crate::buffers::{annealed_beta, Batch, PrioritySettings, Replay};
 use crate::config::{config_struct, named_config, Horizon, OptimizerKind};
 use crate::error::Result;
-use crate::exploration::{argmax, boltzmann, ExponentialSchedule, LinearSchedule};
+pub use crate::exploration::Exploration;
+use crate::exploration::{argmax, boltzmann};
 use crate::learner::{
     checkpoint_parts, crossed, discrete_actions, ActionBatch, Context, Learner, Metrics, StepBatch,
 };
@@ -122,18 +123,6 @@ config_struct! {
     };
 }
 
-crate::config::config_enum! {
-    /// How DQN explores.
-    pub enum Exploration {
-        /// ε-greedy, ε decayed linearly.
-        EpsilonLinear = "epsilon-linear",
-        /// ε-greedy, ε decayed exponentially.
-        EpsilonExponential = "epsilon-exponential",
-        /// Softmax over Q at a constant temperature.
-        Boltzmann = "boltzmann",
-    }
-}
-
 impl DqnConfig {
     fn optimizer(&self) -> Box<dyn Optimizer<f32>> {
         let (lr, eps) = (self.learning_rate, self.optimizer_eps);
@@ -149,22 +138,12 @@ impl DqnConfig {
         } else {
             self.exploration_fraction * horizon as f64
         };
-        let (start, end) = (self.exploration_initial_eps, self.exploration_final_eps);
-        match self.exploration {
-            Exploration::EpsilonLinear => LinearSchedule {
-                start,
-                end,
-                duration,
-            }
-            .value(step),
-            Exploration::EpsilonExponential => ExponentialSchedule {
-                start,
-                end,
-                decay: duration / 100f64.ln(),
-            }
-            .value(step),
-            Exploration::Boltzmann => 0.0,
-        }
+        self.exploration.epsilon(
+            self.exploration_initial_eps,
+            self.exploration_final_eps,
+            duration,
+            step,
+        )
     }
 }
 
@@ -439,41 +418,5 @@ impl Learner for DqnLearner {
 
     fn replay_mut(&mut self) -> Option<&mut Replay> {
         Some(&mut self.replay)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::{DqnConfig, Exploration};
-
-    #[test]
-    fn the_exponential_schedule_is_within_one_percent_where_the_linear_one_ends() {
-        let exponential = DqnConfig {
-            exploration: Exploration::EpsilonExponential,
-            exploration_steps: 1000,
-            ..DqnConfig::default()
-        };
-        let (start, end) = (
-            exponential.exploration_initial_eps,
-            exponential.exploration_final_eps,
-        );
-        assert_eq!(exponential.epsilon(0, 50_000), start);
-        let at_span = exponential.epsilon(1000, 50_000);
-        assert!(
-            (at_span - (end + 0.01 * (start - end))).abs() < 1e-12,
-            "{at_span}"
-        );
-        let linear = DqnConfig {
-            exploration_steps: 1000,
-            ..DqnConfig::default()
-        };
-        assert!((linear.epsilon(1000, 50_000) - end).abs() < 1e-12);
-        // Early on the exponential decay explores less than the linear one.
-        assert!(exponential.epsilon(200, 50_000) < linear.epsilon(200, 50_000));
-        let boltzmann = DqnConfig {
-            exploration: Exploration::Boltzmann,
-            ..DqnConfig::default()
-        };
-        assert_eq!(boltzmann.epsilon(0, 50_000), 0.0);
     }
 }

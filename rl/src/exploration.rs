@@ -47,6 +47,41 @@ impl ExponentialSchedule {
     }
 }
 
+crate::config::config_enum! {
+    /// How a value-based agent explores (DQN's `exploration`).
+    pub enum Exploration {
+        /// ε-greedy, ε decayed linearly.
+        EpsilonLinear = "epsilon-linear",
+        /// ε-greedy, ε decayed exponentially.
+        EpsilonExponential = "epsilon-exponential",
+        /// Softmax over Q at a constant temperature.
+        Boltzmann = "boltzmann",
+    }
+}
+
+impl Exploration {
+    /// ε at `step` when it goes from `start` to `end` over `duration`
+    /// steps: linearly, or exponentially with time constant duration/ln 100
+    /// (within 1 % of `end` where the linear one arrives); 0 for Boltzmann.
+    pub fn epsilon(self, start: f64, end: f64, duration: f64, step: u64) -> f64 {
+        match self {
+            Exploration::EpsilonLinear => LinearSchedule {
+                start,
+                end,
+                duration,
+            }
+            .value(step),
+            Exploration::EpsilonExponential => ExponentialSchedule {
+                start,
+                end,
+                decay: duration / 100f64.ln(),
+            }
+            .value(step),
+            Exploration::Boltzmann => 0.0,
+        }
+    }
+}
+
 /// The index of the largest value (the first of ties).
 pub fn argmax(values: &[f32]) -> usize {
     let mut best = 0;
@@ -186,6 +221,19 @@ impl ActionNoise {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_exponential_decay_is_within_one_percent_where_the_linear_one_ends() {
+        let (start, end, span) = (1.0, 0.04, 1000.0);
+        let exponential = |t| Exploration::EpsilonExponential.epsilon(start, end, span, t);
+        let linear = |t| Exploration::EpsilonLinear.epsilon(start, end, span, t);
+        assert_eq!(exponential(0), start);
+        assert!((exponential(1000) - (end + 0.01 * (start - end))).abs() < 1e-12);
+        assert!((linear(1000) - end).abs() < 1e-12);
+        // Early on the exponential decay explores less than the linear one.
+        assert!(exponential(200) < linear(200));
+        assert_eq!(Exploration::Boltzmann.epsilon(start, end, span, 0), 0.0);
+    }
 
     #[test]
     fn schedules_start_and_end_where_they_say() {

@@ -562,7 +562,7 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
             reporter.progress.println(&line);
         }
         let now = agent.global_step();
-        if record_every > 0 && now / record_every > step / record_every {
+        if drl_rl::learner::crossed(step, now, record_every) {
             let videos = dir.join("videos");
             std::fs::create_dir_all(&videos).map_err(|e| {
                 CliError::failed(format!("cannot create {}: {e}", videos.display()))

@@ -399,13 +399,7 @@ impl FourRooms {
 }
 
 impl Env for FourRooms {
-    fn observation_space(&self) -> &Space {
-        &self.observation_space
-    }
-
-    fn action_space(&self) -> &Space {
-        &self.action_space
-    }
+    crate::classic::spaces_observe_and_state!(fields);
 
     fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<(), EnvError> {
         check_obs_len(&self.observation_space, obs)?;
@@ -441,16 +435,6 @@ impl Env for FourRooms {
             terminated,
             truncated: false,
         })
-    }
-
-    fn observe(&self, obs: &mut [f32]) -> Result<(), EnvError> {
-        check_ready(&self.observation_space, obs, self.has_state)?;
-        self.write_obs(obs);
-        Ok(())
-    }
-
-    fn state(&self) -> &[f64] {
-        &self.state
     }
 
     /// Places the agent at `(row, column)`, which must be an open cell of

@@ -239,13 +239,7 @@ impl GridWorld {
 }
 
 impl Env for GridWorld {
-    fn observation_space(&self) -> &Space {
-        &self.observation_space
-    }
-
-    fn action_space(&self) -> &Space {
-        &self.action_space
-    }
+    crate::classic::spaces_observe_and_state!(fields);
 
     fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<(), EnvError> {
         check_obs_len(&self.observation_space, obs)?;
@@ -277,16 +271,6 @@ impl Env for GridWorld {
             terminated,
             truncated: false,
         })
-    }
-
-    fn observe(&self, obs: &mut [f32]) -> Result<(), EnvError> {
-        check_ready(&self.observation_space, obs, self.has_state)?;
-        self.write_obs(obs);
-        Ok(())
-    }
-
-    fn state(&self) -> &[f64] {
-        &self.state
     }
 
     /// Places the agent at `(row, column)`; both must be whole numbers in

@@ -269,13 +269,7 @@ pub fn optimal_values(gamma: f64, horizon: usize) -> OptimalValues {
 }
 
 impl Env for StochasticMdp {
-    fn observation_space(&self) -> &Space {
-        &self.observation_space
-    }
-
-    fn action_space(&self) -> &Space {
-        &self.action_space
-    }
+    crate::classic::spaces_observe_and_state!(fields);
 
     fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<(), EnvError> {
         check_obs_len(&self.observation_space, obs)?;
@@ -318,16 +312,6 @@ impl Env for StochasticMdp {
             terminated,
             truncated: false,
         })
-    }
-
-    fn observe(&self, obs: &mut [f32]) -> Result<(), EnvError> {
-        check_ready(&self.observation_space, obs, self.has_state)?;
-        self.write_obs(obs);
-        Ok(())
-    }
-
-    fn state(&self) -> &[f64] {
-        &self.state
     }
 
     /// Puts the env in state `[index, visited]`: a whole index in `0..6`

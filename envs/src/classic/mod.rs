@@ -92,10 +92,12 @@ macro_rules! state_flag_rng_snapshot {
 pub(crate) use state_flag_rng_snapshot;
 
 /// Implements `observation_space`, `action_space`, `observe` and `state` of
-/// [`Env`](crate::Env) for a classic env with statics `OBSERVATION_SPACE`
-/// and `ACTION_SPACE`, the fields `state: [f64; N]` and `has_state`, and a
-/// `write_obs` method.
+/// [`Env`](crate::Env) for an env with statics `OBSERVATION_SPACE` and
+/// `ACTION_SPACE` (the classic envs) or, with `fields`, the fields
+/// `observation_space` and `action_space` (the grid envs); either way the
+/// fields `state` and `has_state` and a `write_obs` method.
 macro_rules! spaces_observe_and_state {
+    // Spaces in statics `OBSERVATION_SPACE` and `ACTION_SPACE` (the classic envs).
     () => {
         fn observation_space(&self) -> &Space {
             &OBSERVATION_SPACE
@@ -107,6 +109,28 @@ macro_rules! spaces_observe_and_state {
 
         fn observe(&self, obs: &mut [f32]) -> Result<(), EnvError> {
             $crate::space::check_ready(&OBSERVATION_SPACE, obs, self.has_state)?;
+            self.write_obs(obs);
+            Ok(())
+        }
+
+        fn state(&self) -> &[f64] {
+            &self.state
+        }
+    };
+    // Spaces in fields (the grid envs, sized by their config). The two
+    // arms cannot share a body: a macro may not write `self.` for a method
+    // another arm defines.
+    (fields) => {
+        fn observation_space(&self) -> &Space {
+            &self.observation_space
+        }
+
+        fn action_space(&self) -> &Space {
+            &self.action_space
+        }
+
+        fn observe(&self, obs: &mut [f32]) -> Result<(), EnvError> {
+            $crate::space::check_ready(&self.observation_space, obs, self.has_state)?;
             self.write_obs(obs);
             Ok(())
         }

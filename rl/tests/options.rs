@@ -3,10 +3,13 @@
 //! learn FourRooms-v0 (greedy steps to the goal far below a random walk's);
 //! training is deterministic and resumes exactly.
 
+mod common;
+
+use common::Log;
 use drl_envs::four_rooms::{Room, NUM_ACTIONS, NUM_CELLS};
 use drl_envs::{Env, FourRooms};
 use drl_rl::hierarchical::options::{HallwayOptions, OptionQ, OptionQConfig, OptionRule};
-use drl_rl::{evaluate, Agent, EnvSource, EpisodeLog, Reporter};
+use drl_rl::{evaluate, Agent, EnvSource, EpisodeLog};
 
 fn agent(algo: &str, seed: u64, set: &[(&str, &str)]) -> Box<dyn Agent> {
     let pairs: Vec<(String, String)> = set
@@ -158,22 +161,6 @@ fn option_learners_are_deterministic() {
             (log.episodes, evaluate(a.as_mut(), 20, 3).unwrap())
         };
         assert_eq!(run(), run(), "{algo}");
-    }
-}
-
-/// Everything a run reports.
-#[derive(Default, Debug, PartialEq)]
-struct Log {
-    episodes: Vec<(u64, f64, usize)>,
-    updates: Vec<(u64, Vec<(&'static str, f64)>)>,
-}
-
-impl Reporter for Log {
-    fn episode(&mut self, step: u64, episode_return: f64, length: usize) {
-        self.episodes.push((step, episode_return, length));
-    }
-    fn update(&mut self, step: u64, metrics: &[(&'static str, f64)]) {
-        self.updates.push((step, metrics.to_vec()));
     }
 }
 

@@ -5,24 +5,10 @@
 //! snapshots, partial windows and the replay buffer all travel in the
 //! checkpoint and the files beside it).
 
-use drl_rl::Reporter;
+mod common;
+
+use common::Log;
 use std::path::PathBuf;
-
-/// Everything a run reports.
-#[derive(Default, Debug, PartialEq)]
-struct Log {
-    episodes: Vec<(u64, f64, usize)>,
-    updates: Vec<(u64, Vec<(&'static str, f64)>)>,
-}
-
-impl Reporter for Log {
-    fn episode(&mut self, step: u64, episode_return: f64, length: usize) {
-        self.episodes.push((step, episode_return, length));
-    }
-    fn update(&mut self, step: u64, metrics: &[(&'static str, f64)]) {
-        self.updates.push((step, metrics.to_vec()));
-    }
-}
 
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("drl-resume-{}-{name}", std::process::id()));

@@ -101,6 +101,21 @@ fn assert_gif(path: &Path) {
     assert!(bytes.len() > 500, "{} is tiny", path.display());
 }
 
+/// The frames of a GIF as RGB rows, and its size.
+fn read_gif(path: &Path) -> ((usize, usize), Vec<Vec<u8>>) {
+    let mut options = gif::DecodeOptions::new();
+    options.set_color_output(gif::ColorOutput::RGBA);
+    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut decoder = options.read_info(file).unwrap();
+    let size = (usize::from(decoder.width()), usize::from(decoder.height()));
+    let mut frames = Vec::new();
+    while let Some(frame) = decoder.read_next_frame().unwrap() {
+        assert_eq!((usize::from(frame.width), usize::from(frame.height)), size);
+        frames.push(frame.buffer.to_vec());
+    }
+    (size, frames)
+}
+
 fn assert_eval_json(text: &str, algo: &str, env: &str, episodes: u64) -> serde_json::Value {
     let json = last_json(text);
     assert_eq!(json["algo"], algo);
@@ -542,6 +557,43 @@ fn dqn_run_trains_evaluates_plots_and_draws() {
     ));
     assert_eval_json(&eval, "dqn", "CartPole-v1", 5);
     assert_gif(&cwd.join("cartpole.gif"));
+    // One frame per state of the episode (the reset and every step), at
+    // the scene's size, each captioned: dark glyphs on a pale box in the
+    // top-left corner, and anti-aliased edges (grey blends of the black
+    // cart and track) below it.
+    let said: usize = eval
+        .lines()
+        .find_map(|l| l.strip_prefix("gif: cartpole.gif ("))
+        .and_then(|rest| rest.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no frame count in\n{eval}"));
+    let ((w, h), frames) = read_gif(&cwd.join("cartpole.gif"));
+    assert_eq!((w, h), (480, 320));
+    assert_eq!(frames.len(), said);
+    assert!(said >= 2, "{said} frames");
+    let pixel = |frame: &[u8], x: usize, y: usize| {
+        let i = 4 * (y * w + x);
+        [frame[i], frame[i + 1], frame[i + 2]]
+    };
+    for frame in [&frames[0], &frames[said - 1]] {
+        let caption = (10..28).flat_map(|y| (8..60).map(move |x| (x, y)));
+        let (dark, pale) = caption.fold((0, 0), |(dark, pale), (x, y)| {
+            let [r, g, b] = pixel(frame, x, y);
+            (
+                dark + usize::from(r < 80 && g < 80 && b < 80),
+                pale + usize::from(r > 220 && b > 235 && b > r),
+            )
+        });
+        assert!(dark > 30 && pale > 300, "caption: {dark} dark, {pale} pale");
+        let greys = (40..h)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .filter(|&(x, y)| {
+                let [r, g, b] = pixel(frame, x, y);
+                r == g && g == b && (30..220).contains(&r)
+            })
+            .count();
+        assert!(greys > 20, "{greys} blended edge pixels");
+    }
     ok(drl_in(&cwd, &["plot", "run"]));
     assert_png(&cwd.join("plot.png"));
 

@@ -1,237 +1,12 @@
-//! Pictures of env states and GIF animations of episodes.
-//!
-//! The env crate stays free of drawing code: a [`Scene`] draws an env's
-//! physical state (what `Env::state()` returns, Gymnasium's
-//! `env.unwrapped.state`) onto a small paletted [`Canvas`], after the
-//! pictures of Gymnasium's `render_mode="rgb_array"`, and a [`GifRecorder`]
-//! writes the frames of an episode to an animated GIF (fixed palette, no
-//! colour quantisation, so encoding is cheap). Drawable: CartPole,
-//! Pendulum, MountainCar, MountainCarContinuous, Acrobot, the grid world,
-//! the Dyna maze, the four rooms, the stochastic MDP, LunarLander (both variants), the MPE multi-agent envs and the MinAtar games (drawn from the observation, which is the package's
-//! state: each cell in the colour of the highest channel on there, as
-//! `minatar`'s `display_state`).
+//! What each env looks like: a [`Scene`] draws an env's state with the
+//! geometry the env exports (its constants, its terrain, its bodies).
 
-use std::borrow::Cow;
+use super::palette::{
+    AXLE, BACKGROUND, BLACK, BLUE, CYAN, DARK, GREEN, LIGHT, OLIVE, PALE, PALE_GREEN, POLE, RED,
+    YELLOW,
+};
+use super::Canvas;
 use std::fmt;
-use std::fs::File;
-use std::io::BufWriter;
-use std::path::Path;
-
-/// The colours of every picture, indexed by the canvas's pixels.
-pub const PALETTE: [[u8; 3]; 16] = [
-    [255, 255, 255], // 0 background
-    [0, 0, 0],       // 1 black
-    [90, 90, 90],    // 2 dark grey
-    [200, 200, 200], // 3 light grey
-    [202, 152, 101], // 4 pole
-    [129, 132, 203], // 5 axle
-    [204, 77, 77],   // 6 red
-    [40, 160, 60],   // 7 green
-    [40, 90, 200],   // 8 blue
-    [230, 200, 40],  // 9 yellow
-    [0, 204, 204],   // 10 cyan
-    [204, 204, 0],   // 11 olive
-    [235, 235, 245], // 12 pale
-    [120, 80, 40],   // 13 brown
-    [160, 220, 160], // 14 pale green
-    [245, 245, 245], // 15 near white
-];
-
-/// Palette index of the background.
-pub const BACKGROUND: u8 = 0;
-const BLACK: u8 = 1;
-const DARK: u8 = 2;
-const LIGHT: u8 = 3;
-const POLE: u8 = 4;
-const AXLE: u8 = 5;
-const RED: u8 = 6;
-const GREEN: u8 = 7;
-const BLUE: u8 = 8;
-const YELLOW: u8 = 9;
-const CYAN: u8 = 10;
-const OLIVE: u8 = 11;
-const PALE: u8 = 12;
-const PALE_GREEN: u8 = 14;
-
-/// A picture of palette indices, row-major, y pointing down.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Canvas {
-    width: usize,
-    height: usize,
-    pixels: Vec<u8>,
-}
-
-impl Canvas {
-    /// A canvas filled with the background colour.
-    pub fn new(width: usize, height: usize) -> Canvas {
-        Canvas {
-            width,
-            height,
-            pixels: vec![BACKGROUND; width * height],
-        }
-    }
-
-    /// Its width in pixels.
-    pub fn width(&self) -> usize {
-        self.width
-    }
-
-    /// Its height in pixels.
-    pub fn height(&self) -> usize {
-        self.height
-    }
-
-    /// The palette index of every pixel, row-major.
-    pub fn pixels(&self) -> &[u8] {
-        &self.pixels
-    }
-
-    /// Fills the canvas with one colour.
-    pub fn clear(&mut self, color: u8) {
-        self.pixels.fill(color);
-    }
-
-    /// The pixel rows and columns whose centres lie in `[lo, hi]`, clipped.
-    fn span(&self, lo: f64, hi: f64, len: usize) -> std::ops::Range<usize> {
-        let a = (lo - 0.5).ceil().max(0.0);
-        let b = ((hi - 0.5).floor() + 1.0).min(len as f64);
-        if !(a.is_finite() && b.is_finite()) || b <= a {
-            return 0..0;
-        }
-        a as usize..b as usize
-    }
-
-    fn paint_where(&mut self, bbox: [f64; 4], color: u8, inside: impl Fn(f64, f64) -> bool) {
-        let ys = self.span(bbox[1], bbox[3], self.height);
-        let xs = self.span(bbox[0], bbox[2], self.width);
-        for y in ys {
-            for x in xs.clone() {
-                if inside(x as f64 + 0.5, y as f64 + 0.5) {
-                    self.pixels[y * self.width + x] = color;
-                }
-            }
-        }
-    }
-
-    /// Fills the axis-aligned rectangle between two corners.
-    pub fn rect(&mut self, (x0, y0): (f64, f64), (x1, y1): (f64, f64), color: u8) {
-        let bbox = [x0.min(x1), y0.min(y1), x0.max(x1), y0.max(y1)];
-        self.paint_where(bbox, color, |_, _| true);
-    }
-
-    /// Fills a disc.
-    pub fn disc(&mut self, (cx, cy): (f64, f64), radius: f64, color: u8) {
-        let bbox = [cx - radius, cy - radius, cx + radius, cy + radius];
-        let r2 = radius * radius;
-        self.paint_where(bbox, color, |x, y| {
-            (x - cx).powi(2) + (y - cy).powi(2) <= r2
-        });
-    }
-
-    /// Draws a segment `width` pixels thick, with round ends.
-    pub fn line(&mut self, a: (f64, f64), b: (f64, f64), width: f64, color: u8) {
-        let h = (width / 2.0).max(0.5);
-        let bbox = [
-            a.0.min(b.0) - h,
-            a.1.min(b.1) - h,
-            a.0.max(b.0) + h,
-            a.1.max(b.1) + h,
-        ];
-        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
-        let len2 = dx * dx + dy * dy;
-        self.paint_where(bbox, color, |x, y| {
-            let t = if len2 > 0.0 {
-                (((x - a.0) * dx + (y - a.1) * dy) / len2).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            let (px, py) = (a.0 + t * dx - x, a.1 + t * dy - y);
-            px * px + py * py <= h * h
-        });
-    }
-
-    /// Draws consecutive segments through `points`.
-    pub fn polyline(&mut self, points: &[(f64, f64)], width: f64, color: u8) {
-        for pair in points.windows(2) {
-            self.line(pair[0], pair[1], width, color);
-        }
-    }
-
-    /// Writes `text` with its top-left corner at `(x, y)`, glyphs `size`
-    /// pixels tall (DejaVu Sans, the plots' font), in `color` wherever a
-    /// glyph covers at least half a pixel; returns the width written.
-    pub fn text(&mut self, (x, y): (f64, f64), text: &str, size: f32, color: u8) -> f64 {
-        use ab_glyph::{Font, FontRef, ScaleFont};
-        let Ok(font) = FontRef::try_from_slice(crate::plots::FONT) else {
-            return 0.0;
-        };
-        let scaled = font.as_scaled(size);
-        let mut caret = x as f32;
-        let baseline = y as f32 + scaled.ascent();
-        let mut previous = None;
-        for c in text.chars() {
-            let id = scaled.glyph_id(c);
-            if let Some(p) = previous {
-                caret += scaled.kern(p, id);
-            }
-            let glyph = id.with_scale_and_position(size, ab_glyph::point(caret, baseline));
-            caret += scaled.h_advance(id);
-            previous = Some(id);
-            let Some(outline) = font.outline_glyph(glyph) else {
-                continue;
-            };
-            let bounds = outline.px_bounds();
-            let (w, h) = (self.width as i64, self.height as i64);
-            outline.draw(|gx, gy, coverage| {
-                let px = bounds.min.x as i64 + i64::from(gx);
-                let py = bounds.min.y as i64 + i64::from(gy);
-                if coverage >= 0.5 && (0..w).contains(&px) && (0..h).contains(&py) {
-                    self.pixels[py as usize * self.width + px as usize] = color;
-                }
-            });
-        }
-        f64::from(caret) - x
-    }
-
-    /// Writes `text` on a pale box in the top-left corner, below the
-    /// progress bar: the caption of a frame.
-    pub fn caption(&mut self, text: &str) {
-        let size = 14.0;
-        // Measure first (drawn off the canvas), then box, then write.
-        let width = self.text((-10_000.0, -10_000.0), text, size, BLACK);
-        self.rect((4.0, 8.0), (width + 12.0, 28.0), PALE);
-        self.text((8.0, 10.0), text, size, BLACK);
-    }
-
-    /// Fills a polygon (even-odd rule).
-    pub fn polygon(&mut self, points: &[(f64, f64)], color: u8) {
-        if points.len() < 3 {
-            return;
-        }
-        let bbox = points.iter().fold(
-            [
-                f64::INFINITY,
-                f64::INFINITY,
-                f64::NEG_INFINITY,
-                f64::NEG_INFINITY,
-            ],
-            |b, p| [b[0].min(p.0), b[1].min(p.1), b[2].max(p.0), b[3].max(p.1)],
-        );
-        self.paint_where(bbox, color, |x, y| {
-            let mut inside = false;
-            let mut j = points.len() - 1;
-            for i in 0..points.len() {
-                let (pi, pj) = (points[i], points[j]);
-                if (pi.1 > y) != (pj.1 > y) && x < (pj.0 - pi.0) * (y - pi.1) / (pj.1 - pi.1) + pi.0
-                {
-                    inside = !inside;
-                }
-                j = i;
-            }
-            inside
-        });
-    }
-}
 
 /// How to draw one env.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -808,142 +583,22 @@ fn draw_lunar_lander(state: &[f64], canvas: &mut Canvas) {
     for (body, corners) in [(1, &leg[..]), (2, &leg[..]), (0, &hull[..])] {
         let outline = place(body, corners);
         canvas.polygon(&outline, AXLE);
-        let mut closed = outline.clone();
-        closed.push(outline[0]);
-        canvas.polyline(&closed, 1.5, DARK);
-    }
-}
-
-/// Writing a GIF failed.
-#[derive(Debug)]
-pub struct GifError(pub String);
-
-impl fmt::Display for GifError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "gif: {}", self.0)
-    }
-}
-
-impl std::error::Error for GifError {}
-
-/// Writes an episode, one env state per frame, to an animated GIF that loops.
-pub struct GifRecorder {
-    scene: Scene,
-    canvas: Canvas,
-    encoder: gif::Encoder<BufWriter<File>>,
-    frames: usize,
-}
-
-impl GifRecorder {
-    /// Creates the file and writes the GIF header.
-    pub fn create(path: &Path, scene: Scene) -> Result<GifRecorder, GifError> {
-        let (w, h) = scene.size();
-        let file = File::create(path).map_err(|e| GifError(format!("{}: {e}", path.display())))?;
-        let palette: Vec<u8> = PALETTE.iter().flatten().copied().collect();
-        let mut encoder = gif::Encoder::new(BufWriter::new(file), w as u16, h as u16, &palette)
-            .map_err(|e| GifError(e.to_string()))?;
-        encoder
-            .set_repeat(gif::Repeat::Infinite)
-            .map_err(|e| GifError(e.to_string()))?;
-        Ok(GifRecorder {
-            scene,
-            canvas: Canvas::new(w, h),
-            encoder,
-            frames: 0,
-        })
-    }
-
-    /// Draws `state` and appends it as a frame (see [`Scene::draw`] for `progress`).
-    pub fn push(&mut self, state: &[f64], progress: Option<f64>) -> Result<(), GifError> {
-        self.push_captioned(state, progress, None)
-    }
-
-    /// [`GifRecorder::push`] with a caption in the frame's top-left corner
-    /// (the step, the return so far, the action).
-    pub fn push_captioned(
-        &mut self,
-        state: &[f64],
-        progress: Option<f64>,
-        caption: Option<&str>,
-    ) -> Result<(), GifError> {
-        self.scene.draw(state, progress, &mut self.canvas);
-        if let Some(text) = caption {
-            self.canvas.caption(text);
-        }
-        let frame = gif::Frame {
-            width: self.canvas.width() as u16,
-            height: self.canvas.height() as u16,
-            delay: self.scene.frame_delay(),
-            buffer: Cow::Borrowed(self.canvas.pixels()),
-            ..gif::Frame::default()
-        };
-        self.encoder
-            .write_frame(&frame)
-            .map_err(|e| GifError(e.to_string()))?;
-        self.frames += 1;
-        Ok(())
-    }
-
-    /// Frames written so far.
-    pub fn frames(&self) -> usize {
-        self.frames
-    }
-
-    /// Writes the trailer and closes the file.
-    pub fn finish(self) -> Result<(), GifError> {
-        let writer = self
-            .encoder
-            .into_inner()
-            .map_err(|e| GifError(e.to_string()))?;
-        writer
-            .into_inner()
-            .map_err(|e| GifError(e.to_string()))?
-            .sync_all()
-            .map_err(|e| GifError(e.to_string()))
+        canvas.outline(&outline, 1.5, DARK);
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::f64::consts::PI;
 
+    /// Pixels of exactly the named colour `color`.
     fn count(canvas: &Canvas, color: u8) -> usize {
-        canvas.pixels().iter().filter(|&&p| p == color).count()
-    }
-
-    #[test]
-    fn primitives_paint_about_their_area() {
-        let mut c = Canvas::new(100, 100);
-        c.rect((10.0, 10.0), (20.0, 30.0), RED);
-        assert_eq!(count(&c, RED), 200);
-        c.clear(BACKGROUND);
-        c.disc((50.0, 50.0), 10.0, RED);
-        let area = count(&c, RED) as f64;
-        assert!((area - PI * 100.0).abs() < 20.0, "{area}");
-        c.clear(BACKGROUND);
-        c.polygon(&[(0.0, 0.0), (40.0, 0.0), (0.0, 40.0)], RED);
-        assert!((count(&c, RED) as f64 - 800.0).abs() < 30.0);
-        c.rect((-50.0, -50.0), (500.0, 500.0), BLUE);
-        assert_eq!(count(&c, BLUE), 10_000);
-    }
-
-    #[test]
-    fn captions_write_dark_glyphs_on_a_pale_box_in_the_corner() {
-        let mut c = Canvas::new(200, 100);
-        c.caption("t 12  return 3.5");
-        let dark_in_corner = (8..28)
-            .flat_map(|y| (0..200).map(move |x| (x, y)))
-            .filter(|&(x, y)| c.pixels()[y * 200 + x] == BLACK)
-            .count();
-        assert!(dark_in_corner > 40, "{dark_in_corner} glyph pixels");
-        assert_eq!(count(&c, BLACK), dark_in_corner, "text outside the caption");
-        assert!(count(&c, PALE) > 500);
-        // A longer caption is wider.
-        let mut d = Canvas::new(10, 10);
-        let short = d.text((0.0, 0.0), "t 1", 14.0, BLACK);
-        let long = d.text((0.0, 0.0), "t 1  return 1.0", 14.0, BLACK);
-        assert!(short > 5.0 && long > 2.0 * short, "{short} {long}");
+        let c = super::super::palette::rgb(color);
+        canvas
+            .rgba()
+            .chunks_exact(4)
+            .filter(|p| p[..3] == c)
+            .count()
     }
 
     #[test]
@@ -1001,14 +656,13 @@ mod tests {
         env.set_state(&[2.0, 3.0], StateDtype::F64).unwrap();
         scene.draw(env.state(), None, &mut c);
         let cell = FOUR_ROOMS_CELL;
-        let centre = |(r, col): (usize, usize)| {
-            c.pixels()[(16 + r * cell + cell / 2) * w + 8 + col * cell + cell / 2]
-        };
-        assert_eq!(centre((2, 3)), BLUE);
-        assert_eq!(centre(FourRooms::coordinates(DEFAULT_GOAL)), GREEN);
-        assert_eq!(centre((0, 0)), DARK);
-        assert_eq!(centre((1, 6)), DARK);
-        assert_eq!(centre((3, 6)), PALE);
+        let centre =
+            |(r, col): (usize, usize)| (8 + col * cell + cell / 2, 16 + r * cell + cell / 2);
+        assert!(c.is(centre((2, 3)), BLUE));
+        assert!(c.is(centre(FourRooms::coordinates(DEFAULT_GOAL)), GREEN));
+        assert!(c.is(centre((0, 0)), DARK));
+        assert!(c.is(centre((1, 6)), DARK));
+        assert!(c.is(centre((3, 6)), PALE));
         let walls = (0..SIDE * SIDE)
             .filter(|i| FourRooms::is_wall(i / SIDE, i % SIDE))
             .count();
@@ -1023,15 +677,13 @@ mod tests {
         let mut obs = [0.0f32; 6];
         env.reset(Some(0), &mut obs).unwrap();
         scene.draw(env.state(), None, &mut c);
-        let centre = |c: &Canvas, s: usize| {
-            c.pixels()[(16 + MDP_CELL / 2) * w + 8 + s * MDP_CELL + MDP_CELL / 2]
-        };
-        assert_eq!(centre(&c, 1), BLUE);
+        let centre = |s: usize| (8 + s * MDP_CELL + MDP_CELL / 2, 16 + MDP_CELL / 2);
+        assert!(c.is(centre(1), BLUE));
         assert_eq!(count(&c, YELLOW), 0, "s6 not visited yet");
         scene.draw(&[3.0, 1.0], None, &mut c);
-        assert_eq!(centre(&c, 3), BLUE);
-        assert_eq!(centre(&c, 5), YELLOW);
-        assert_eq!(centre(&c, 0), LIGHT);
+        assert!(c.is(centre(3), BLUE));
+        assert!(c.is(centre(5), YELLOW));
+        assert!(c.is(centre(0), LIGHT));
     }
 
     #[test]
@@ -1052,21 +704,19 @@ mod tests {
         .unwrap();
         scene.draw(env.state(), None, &mut c);
         let cell = MAZE_CELL;
-        let pixel = |(r, col): (usize, usize), dx: usize| {
-            c.pixels()[(16 + r * cell + cell / 2) * w + 8 + col * cell + dx]
-        };
-        assert_eq!(
-            pixel((3, 0), cell / 2),
-            BLUE,
+        let pixel =
+            |(r, col): (usize, usize), dx: usize| (8 + col * cell + dx, 16 + r * cell + cell / 2);
+        assert!(
+            c.is(pixel((3, 0), cell / 2), BLUE),
             "the agent one below the start"
         );
-        assert_eq!(pixel(START, cell / 2), LIGHT);
-        assert_eq!(pixel(GOAL, cell / 2), GREEN);
-        assert_eq!(pixel(GOAL, 4), PALE_GREEN);
+        assert!(c.is(pixel(START, cell / 2), LIGHT));
+        assert!(c.is(pixel(GOAL, cell / 2), GREEN));
+        assert!(c.is(pixel(GOAL, 4), PALE_GREEN));
         for wall in WALLS {
-            assert_eq!(pixel(wall, cell / 2), DARK, "{wall:?}");
+            assert!(c.is(pixel(wall, cell / 2), DARK), "{wall:?}");
         }
-        assert_eq!(pixel((5, 8), cell / 2), PALE);
+        assert!(c.is(pixel((5, 8), cell / 2), PALE));
         assert_eq!(count(&c, DARK), WALLS.len() * cell * cell);
         assert!(w >= 8 + COLUMNS * cell && h >= 16 + ROWS * cell);
     }
@@ -1084,9 +734,7 @@ mod tests {
             scene.draw(env.state(), None, &mut c);
             // The lander starts at the top centre; the flags stand on the pad.
             let lilac = (0..60).flat_map(|y| (260..340).map(move |x| (x, y)));
-            let lander = lilac
-                .filter(|&(x, y)| c.pixels()[y * w + x] == AXLE)
-                .count();
+            let lander = lilac.filter(|&(x, y)| c.is((x, y), AXLE)).count();
             assert!(
                 lander > 300,
                 "{id}: {lander} lander pixels at the top centre"
@@ -1102,24 +750,24 @@ mod tests {
         let scene = Scene::for_env("MPE/simple_spread-v3").unwrap();
         assert_eq!(scene, Scene::Mpe);
         let (w, h) = scene.size();
-        let pixel = |c: &Canvas, (x, y): (f64, f64)| {
+        let pixel = |c: &Canvas, (x, y): (f64, f64), color: u8| {
             // The camera spans ±1 here (every body is within it).
             let (px, py) = (
                 w as f64 / 2.0 + x * 0.45 * w as f64,
                 h as f64 / 2.0 - y * 0.45 * w as f64,
             );
-            c.pixels()[py as usize * w + px as usize]
+            c.is((px as usize, py as usize), color)
         };
         // An agent (blue) at the origin, a landmark (dark) up right.
         let mut c = Canvas::new(w, h);
         scene.draw(&[0.0, 0.0, 0.15, 0.0, 0.5, 0.5, 0.05, 2.0], None, &mut c);
-        assert_eq!(pixel(&c, (0.0, 0.0)), BLUE);
-        assert_eq!(pixel(&c, (0.5, 0.5)), DARK);
-        assert_eq!(pixel(&c, (-0.5, -0.5)), BACKGROUND);
+        assert!(pixel(&c, (0.0, 0.0), BLUE));
+        assert!(pixel(&c, (0.5, 0.5), DARK));
+        assert!(pixel(&c, (-0.5, -0.5), BACKGROUND));
         // With predators about, agents are prey (green), predators red.
         scene.draw(&[0.0, 0.0, 0.05, 0.0, -0.5, 0.5, 0.075, 1.0], None, &mut c);
-        assert_eq!(pixel(&c, (0.0, 0.0)), GREEN);
-        assert_eq!(pixel(&c, (-0.5, 0.5)), RED);
+        assert!(pixel(&c, (0.0, 0.0), GREEN));
+        assert!(pixel(&c, (-0.5, 0.5), RED));
         // The env's own state draws: three agents and three landmarks.
         let mut env = drl_envs::make("MPE/simple_spread-v3").unwrap();
         let mut obs = vec![0.0; env.obs_dim()];
@@ -1142,13 +790,11 @@ mod tests {
         let mut c = Canvas::new(w, h);
         scene.draw(&obs, None, &mut c);
         let cell = MINATAR_CELL * MINATAR_CELL;
-        let at = |row: usize, col: usize| {
-            c.pixels()[(8 + row * MINATAR_CELL + 16) * w + col * MINATAR_CELL + 16]
-        };
-        assert_eq!(at(9, 4), MINATAR_COLORS[0]);
-        assert_eq!(at(3, 0), MINATAR_COLORS[2]);
-        assert_eq!(at(0, 0), BLACK);
-        let coloured = c.pixels().iter().filter(|&&p| p != BLACK).count();
+        let at = |row: usize, col: usize| (col * MINATAR_CELL + 16, 8 + row * MINATAR_CELL + 16);
+        assert!(c.is(at(9, 4), MINATAR_COLORS[0]));
+        assert!(c.is(at(3, 0), MINATAR_COLORS[2]));
+        assert!(c.is(at(0, 0), BLACK));
+        let coloured = c.width() * c.height() - count(&c, BLACK);
         assert!(coloured > cell && coloured < 2 * cell, "{coloured}");
     }
 
@@ -1157,23 +803,7 @@ mod tests {
         let mut c = Canvas::new(480, 320);
         Scene::CartPole.draw(&[0.0, 0.0, 0.5, 0.0], None, &mut c);
         let right = (0..320).flat_map(|y| (260..480).map(move |x| (x, y)));
-        let pole_right = right
-            .filter(|&(x, y)| c.pixels()[y * 480 + x] == POLE)
-            .count();
+        let pole_right = right.filter(|&(x, y)| c.is((x, y), POLE)).count();
         assert!(pole_right > 100, "{pole_right}");
-    }
-
-    #[test]
-    fn gif_is_written() {
-        let path = std::env::temp_dir().join(format!("drl-draw-{}.gif", std::process::id()));
-        let mut rec = GifRecorder::create(&path, Scene::Acrobot).unwrap();
-        for i in 0..5 {
-            rec.push(&[i as f64 * 0.3, 0.1, 0.0, 0.0], Some(i as f64 / 5.0))
-                .unwrap();
-        }
-        assert_eq!(rec.frames(), 5);
-        rec.finish().unwrap();
-        let bytes = std::fs::read(&path).unwrap();
-        assert_eq!(&bytes[..6], b"GIF89a");
     }
 }

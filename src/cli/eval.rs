@@ -166,10 +166,12 @@ pub(super) fn record_gif(
         } else {
             out_of_view + 1
         };
+        // A return that rounds to zero reads "0.0", not "-0.0".
+        let shown = if total.abs() < 0.05 { 0.0 } else { total };
         let caption = if out_of_view >= OUT_OF_VIEW_FRAMES {
-            format!("t {t}  return {total:.1}  left the screen: cut here")
+            format!("t {t}  return {shown:.1}  left the screen: cut here")
         } else {
-            format!("t {t}  return {total:.1}  action {}", describe(&action))
+            format!("t {t}  return {shown:.1}  action {}", describe(&action))
         };
         recorder.push_captioned(&state, Some(t as f64 / limit as f64), Some(&caption))?;
         if step.terminated || step.truncated || out_of_view >= OUT_OF_VIEW_FRAMES {

@@ -12,7 +12,9 @@
 //!
 //! with the global gradient norm clipped to `max_grad_norm`, by RMSprop
 //! (α 0.99, ε 1e-5, as SB3) or Adam. Actor and critic are separate tanh
-//! MLPs with orthogonal init (SB3's `ortho_init`). The defaults are SB3's
+//! MLPs with orthogonal init (SB3's `ortho_init`); a Gaussian policy's
+//! noise is state-independent, or with `use_sde` gSDE's
+//! ([`crate::distributions::gsde`]). The defaults are SB3's
 //! `A2C` except `num_envs` 16 (the chapter), `ent_coef` 0.01 (the paper's
 //! entropy bonus; SB3's default is 0) and `learning_rate` 1e-3. On image
 //! observations both nets are the MinAtar CNN ([`crate::networks`]) and
@@ -22,7 +24,7 @@ use crate::config::{config_struct, named_config, Horizon, OptimizerKind};
 use crate::error::{Result, RlError};
 use crate::learner::{Context, Metrics};
 use crate::on_policy::{OnPolicy, PolicyLearner, RolloutSettings, RolloutUpdate};
-use crate::policy::ActorCritic;
+use crate::policy::{ActorCritic, NetSpec};
 use crate::returns::normalize;
 use crate::rollout::RolloutBuffer;
 use crate::trainer::{EnvSource, Trainer};
@@ -62,6 +64,10 @@ config_struct! {
         net_arch: Vec<usize> = vec![64, 64] => positive,
         /// Initial log-std of a Gaussian policy (continuous actions).
         log_std_init: f64 = 0.0,
+        /// State-dependent exploration (gSDE, Raffin et al. 2022) for a Gaussian policy: log-std becomes an [H, D] matrix over the actor's last hidden features, noise held over several steps.
+        use_sde: bool = false,
+        /// With use_sde: env steps between draws of the exploration matrices (0: once per rollout, SB3's -1).
+        sde_sample_freq: usize = 0,
         /// Normalise observations by running statistics (SB3's VecNormalize).
         normalize_obs: bool = false,
         /// Scale rewards by the running std of the discounted return (SB3's VecNormalize).
@@ -78,8 +84,11 @@ impl A2c {
         crate::config::AlgoConfig::validate(&config)?;
         Trainer::build(env, seed, |spaces| {
             let mut rng = drl_nn::init::rng(seed);
-            let net_arch = (&config.net_arch[..], config.log_std_init);
-            let net = ActorCritic::for_spaces("a2c", spaces, net_arch, true, &mut rng)?;
+            let net_arch = NetSpec {
+                gsde: config.use_sde,
+                ..NetSpec::cleanrl(&config.net_arch, config.log_std_init, true)
+            };
+            let net = ActorCritic::for_spaces("a2c", spaces, &net_arch, &mut rng)?;
             // RMSprop's ε is the config's (SB3: 1e-5), Adam's PyTorch's 1e-8.
             let eps = match config.optimizer {
                 OptimizerKind::Adam => 1e-8,
@@ -122,6 +131,7 @@ impl RolloutUpdate for A2cUpdate {
             (c.gamma, c.gae_lambda),
             (c.normalize_obs, c.normalize_reward),
         )
+        .sde_sample_freq(c.sde_sample_freq)
     }
 
     /// L = −mean(Â·log π) − c_ent·mean H + c_v·mean (R − V)², one step.

@@ -19,7 +19,7 @@ use crate::config::{config_struct, named_config};
 use crate::distributions::ActionDist;
 use crate::error::{Result, RlError};
 use crate::learner::{checkpoint_parts, ActionBatch, Context, Learner, Metrics, StepBatch};
-use crate::policy::{ActorCritic, Forward, PolicyActing};
+use crate::policy::{ActorCritic, Forward, NetSpec, PolicyActing};
 use crate::run_state::{decode_rng, encode_rng};
 use crate::trainer::{EnvSource, EnvSpaces, Trainer};
 use drl_autograd::Tape;
@@ -90,8 +90,8 @@ impl ActorCriticLearner {
     ) -> Result<ActorCriticLearner> {
         crate::config::AlgoConfig::validate(&config)?;
         let mut rng = drl_nn::init::rng(seed);
-        let net_arch = (&config.net_arch[..], config.log_std_init);
-        let net = ActorCritic::for_spaces("actor-critic", spaces, net_arch, true, &mut rng)?;
+        let net_arch = NetSpec::cleanrl(&config.net_arch, config.log_std_init, true);
+        let net = ActorCritic::for_spaces("actor-critic", spaces, &net_arch, &mut rng)?;
         let n = config.num_envs;
         Ok(ActorCriticLearner {
             optimizer: Box::new(Adam::new(config.learning_rate)),

@@ -18,7 +18,7 @@
 
 use crate::buffers::Batch;
 use crate::config::out_of_range;
-use crate::error::Result;
+use crate::error::{Result, RlError};
 use crate::memory::mlp_params;
 use drl_autograd::Tensor;
 use drl_autograd::{Tape, Var};
@@ -147,13 +147,47 @@ impl Network {
 
     /// The outputs `[B, outputs]` of observations `x` (`[B, obs_dim]`).
     pub fn forward(&self, tape: &mut Tape<f32>, params: &Bound, x: Var) -> Result<Var> {
-        let x = match self.obs {
+        let x = self.shaped(tape, x)?;
+        Ok(self.layers.forward(tape, params, x)?)
+    }
+
+    /// The input of the head `[B, latent]` (the last hidden layer's
+    /// activations, gSDE's features) and the outputs `[B, outputs]`.
+    pub fn forward_with_features(
+        &self,
+        tape: &mut Tape<f32>,
+        params: &Bound,
+        x: Var,
+    ) -> Result<(Var, Var)> {
+        let mut h = self.shaped(tape, x)?;
+        let layers = self.layers.layers();
+        let (head, body) = layers.split_last().ok_or_else(|| RlError::Config {
+            key: "net_arch".into(),
+            message: "a network without layers has no features".into(),
+        })?;
+        for layer in body {
+            h = layer.forward(tape, params, h)?;
+        }
+        let out = head.forward(tape, params, h)?;
+        Ok((h, out))
+    }
+
+    /// The width of the head's input (what
+    /// [`Network::forward_with_features`] returns first).
+    pub fn latent_width(&self) -> usize {
+        match self.layers.layers().last() {
+            Some(drl_nn::Layer::Linear(l)) => l.in_features(),
+            _ => 0,
+        }
+    }
+
+    fn shaped(&self, tape: &mut Tape<f32>, x: Var) -> Result<Var> {
+        Ok(match self.obs {
             ObsShape::Flat(_) => x,
             ObsShape::Image([c, h, w]) => {
                 tape.reshape(x, &[-1, c as isize, h as isize, w as isize])?
             }
-        };
-        Ok(self.layers.forward(tape, params, x)?)
+        })
     }
 }
 

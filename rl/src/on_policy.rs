@@ -29,6 +29,9 @@ pub struct RolloutSettings {
     pub gae_lambda: f64,
     /// Normalisation inside the loop.
     pub normalization: Normalization,
+    /// With gSDE: steps between draws of the exploration matrices (0: once
+    /// per rollout, SB3's −1; they are also drawn at each rollout's start).
+    pub sde_sample_freq: usize,
 }
 
 impl RolloutSettings {
@@ -50,6 +53,16 @@ impl RolloutSettings {
                 reward: normalize_reward,
                 gamma,
             },
+            sde_sample_freq: 0,
+        }
+    }
+
+    /// With gSDE, the exploration matrices are drawn every `steps` steps
+    /// (0: once per rollout).
+    pub fn sde_sample_freq(self, steps: usize) -> RolloutSettings {
+        RolloutSettings {
+            sde_sample_freq: steps,
+            ..self
         }
     }
 }
@@ -102,7 +115,8 @@ impl<U: RolloutUpdate> OnPolicy<U> {
         let bytes = crate::memory::floats(&[settings.num_envs, settings.num_steps, row]);
         crate::memory::check("rollout buffer", "num_steps", bytes)?;
         Ok(OnPolicy {
-            rollout: Rollout::new(&policy.net, settings.num_steps, settings.num_envs),
+            rollout: Rollout::new(&policy.net, settings.num_steps, settings.num_envs)
+                .sde_sample_freq(settings.sde_sample_freq),
             update,
             settings,
             policy,

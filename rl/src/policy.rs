@@ -2,7 +2,9 @@
 //!
 //! * [`ActorCritic`]: a policy network (a categorical head for discrete
 //!   actions, a diagonal Gaussian mean with a state-independent log-std
-//!   parameter `actor_logstd` `[1, D]` for continuous ones) and optionally a
+//!   parameter `actor_logstd` `[1, D]` for continuous ones, or gSDE's
+//!   `[H, D]` matrix over the policy's last hidden features,
+//!   [`crate::distributions::gsde`]) and optionally a
 //!   separate value network, as CleanRL's PPO `Agent` (`actor.*`,
 //!   `critic.*`, orthogonal init with gains √2 / 0.01 / 1). Each is an MLP,
 //!   or on image observations the MinAtar CNN ([`crate::networks`]).
@@ -12,7 +14,7 @@
 
 use crate::acting::ActingCache;
 use crate::agent::PolicyAction;
-use crate::distributions::{ActionDist, Categorical, DiagGaussian};
+use crate::distributions::{gsde_log_std, ActionDist, Categorical, DiagGaussian, ExplorationNoise};
 use crate::env_source::EnvSpaces;
 use crate::error::{Result, RlError};
 use crate::networks::{Network, NetworkSpec, ObsShape};
@@ -90,6 +92,26 @@ pub struct NetSpec {
     pub critic: bool,
     /// The initial log-std of a Gaussian policy.
     pub log_std_init: f64,
+    /// A Gaussian policy's noise is state-dependent (gSDE): its log-std is
+    /// an `[H, D]` matrix over the actor's last hidden features.
+    pub gsde: bool,
+}
+
+impl NetSpec {
+    /// CleanRL's networks: tanh MLPs of `hidden` widths (after the MinAtar
+    /// convolution on image observations) with orthogonal init, a Gaussian
+    /// policy's log-std starting at `log_std_init` with noise independent
+    /// of the state, a value network when `critic`.
+    pub fn cleanrl(hidden: &[usize], log_std_init: f64, critic: bool) -> NetSpec {
+        NetSpec {
+            hidden: hidden.to_vec(),
+            activation: Activation::Tanh,
+            orthogonal: true,
+            critic,
+            log_std_init,
+            gsde: false,
+        }
+    }
 }
 
 /// A policy network and an optional separate value network in one store.
@@ -100,8 +122,10 @@ pub struct ActorCritic {
     pub actor: Network,
     /// obs → V(s) `[B, 1]`, when built.
     pub critic: Option<Network>,
-    /// The state-independent log-std `[1, D]` of a Gaussian policy.
+    /// The log-std of a Gaussian policy: `[1, D]`, or with gSDE `[H, D]`.
     pub log_std: Option<ParamId>,
+    /// Whether the Gaussian's noise is state-dependent (gSDE).
+    pub gsde: bool,
     /// Every parameter: `actor.*`, `critic.*`, `actor_logstd`.
     pub store: ParamStore<f32>,
     /// Observation width.
@@ -124,6 +148,8 @@ pub struct Forward {
     pub dist: ActionDist,
     /// V(s) of each row, `[B]`, when there is a critic.
     pub value: Option<Var>,
+    /// The actor's last hidden features `[B, H]`, with gSDE.
+    pub features: Option<Var>,
 }
 
 impl ActorCritic {
@@ -222,11 +248,21 @@ impl ActorCritic {
             "actor.",
             rng,
         )?;
+        let gsde = net.gsde;
+        if gsde && !matches!(spec, ActionSpec::Continuous { .. }) {
+            return Err(RlError::Config {
+                key: "use_sde".into(),
+                message: "state-dependent exploration (gSDE) needs continuous (box) actions".into(),
+            });
+        }
         let log_std = match &spec {
-            ActionSpec::Continuous { low, .. } => Some(store.add(
-                "actor_logstd",
-                Tensor::full(&[1, low.len()], net.log_std_init as f32)?,
-            )?),
+            ActionSpec::Continuous { low, .. } => {
+                let rows = if gsde { actor.latent_width() } else { 1 };
+                Some(store.add(
+                    "actor_logstd",
+                    Tensor::full(&[rows, low.len()], net.log_std_init as f32)?,
+                )?)
+            }
             ActionSpec::Discrete(_) => None,
         };
         Ok(ActorCritic {
@@ -234,6 +270,7 @@ impl ActorCritic {
             actor,
             critic,
             log_std,
+            gsde,
             store,
             obs_dim,
             actor_input,
@@ -251,29 +288,19 @@ impl ActorCritic {
         Ok(tape.narrow(obs, 1, range.start, range.len())?)
     }
 
-    /// The networks of `algo` for an env's spaces, as CleanRL builds them:
-    /// tanh MLPs of `hidden` widths (a Gaussian policy's log-std starting at
-    /// `log_std_init`) (the MinAtar CNN on image
-    /// observations) with orthogonal init, a value network when `critic`.
+    /// The networks of `algo` for an env's spaces (see [`NetSpec::cleanrl`]).
     /// An action space other than discrete or a box is an
     /// [`RlError::UnsupportedSpace`].
     pub fn for_spaces(
         algo: &'static str,
         spaces: &EnvSpaces<'_>,
-        (hidden, log_std_init): (&[usize], f64),
-        critic: bool,
+        net: &NetSpec,
         rng: &mut Rng,
     ) -> Result<ActorCritic> {
         ActorCritic::new(
             ObsShape::of(spaces.observation),
             ActionSpec::from_space(algo, spaces.id, spaces.action)?,
-            &NetSpec {
-                hidden: hidden.to_vec(),
-                activation: Activation::Tanh,
-                orthogonal: true,
-                critic,
-                log_std_init,
-            },
+            net,
             rng,
         )
     }
@@ -281,16 +308,28 @@ impl ActorCritic {
     /// The policy (and value, if any) of a batch of observations `[B, obs_dim]`.
     pub fn forward(&self, tape: &mut Tape<f32>, bound: &Bound, obs: Var) -> Result<Forward> {
         let actor_obs = self.columns(tape, obs, &self.actor_input.clone())?;
-        let head = self.actor.forward(tape, bound, actor_obs)?;
+        let (features, head) = if self.gsde {
+            let (z, head) = self.actor.forward_with_features(tape, bound, actor_obs)?;
+            (Some(z), head)
+        } else {
+            (None, self.actor.forward(tape, bound, actor_obs)?)
+        };
         let dist = match self.log_std {
             None => ActionDist::Categorical(Categorical::new(tape, head)?),
             Some(id) => {
-                let log_std = bound.var(id)?;
+                let log_std = match features {
+                    Some(z) => gsde_log_std(tape, z, bound.var(id)?)?,
+                    None => bound.var(id)?,
+                };
                 ActionDist::Gaussian(DiagGaussian::new(tape, head, log_std)?)
             }
         };
         let value = self.value(tape, bound, obs)?;
-        Ok(Forward { dist, value })
+        Ok(Forward {
+            dist,
+            value,
+            features,
+        })
     }
 
     /// V(s) `[B]` of a batch of observations, when there is a critic.
@@ -344,6 +383,18 @@ pub struct PolicyActing {
     pub log_probs: Vec<f32>,
     /// V(s) per row (empty without a critic).
     pub values: Vec<f32>,
+    /// gSDE's features per row (empty without gSDE).
+    pub features: Vec<f32>,
+}
+
+/// How [`PolicyActing`] picks an action from the policy.
+enum Sampling<'a> {
+    /// The mode.
+    Greedy,
+    /// A fresh draw per row (for gSDE: a fresh θ_ε per row).
+    Independent(&'a mut Rng),
+    /// The mean plus the held gSDE noise of each row's env.
+    Held(&'a ExplorationNoise),
 }
 
 impl PolicyActing {
@@ -360,15 +411,46 @@ impl PolicyActing {
     /// Acts on `obs` (`[rows, obs_dim]`): samples with `rng`, or takes the
     /// mode (greedy) without one. Fills the action, log-prob and value fields.
     pub fn act(&mut self, net: &ActorCritic, obs: &[f32], rng: Option<&mut Rng>) -> Result<()> {
+        let sampling = match rng {
+            Some(rng) => Sampling::Independent(rng),
+            None => Sampling::Greedy,
+        };
+        self.act_by(net, obs, sampling)
+    }
+
+    /// Acts on `obs` (one row per env) with gSDE's held noise: the mean
+    /// plus θ_εᵀ z(s) of each row's env.
+    pub fn act_with_noise(
+        &mut self,
+        net: &ActorCritic,
+        obs: &[f32],
+        noise: &ExplorationNoise,
+    ) -> Result<()> {
+        self.act_by(net, obs, Sampling::Held(noise))
+    }
+
+    fn act_by(&mut self, net: &ActorCritic, obs: &[f32], sampling: Sampling<'_>) -> Result<()> {
         let rows = obs.len() / net.obs_dim.max(1);
         let (tape, bound) = self.cache.begin(&net.store);
         let x = tape.leaf(&[rows, net.obs_dim], obs, false)?;
         let f = net.forward(tape, bound, x)?;
-        match (&f.dist, rng) {
-            (ActionDist::Categorical(c), Some(rng)) => c.sample(tape, rng, &mut self.discrete)?,
-            (ActionDist::Categorical(c), None) => c.mode(tape, &mut self.discrete)?,
-            (ActionDist::Gaussian(g), Some(rng)) => g.sample(tape, rng, &mut self.continuous)?,
-            (ActionDist::Gaussian(g), None) => g.mode(tape, &mut self.continuous)?,
+        self.features.clear();
+        if let Some(z) = f.features {
+            self.features.extend_from_slice(tape.value(z)?.data());
+        }
+        match (&f.dist, sampling) {
+            (ActionDist::Categorical(c), Sampling::Independent(rng)) => {
+                c.sample(tape, rng, &mut self.discrete)?
+            }
+            (ActionDist::Categorical(c), _) => c.mode(tape, &mut self.discrete)?,
+            (ActionDist::Gaussian(g), Sampling::Independent(rng)) => {
+                g.sample(tape, rng, &mut self.continuous)?
+            }
+            (ActionDist::Gaussian(g), Sampling::Greedy) => g.mode(tape, &mut self.continuous)?,
+            (ActionDist::Gaussian(g), Sampling::Held(noise)) => {
+                g.mode(tape, &mut self.continuous)?;
+                noise.perturb(&self.features, &mut self.continuous);
+            }
         }
         self.actions.clear();
         match &f.dist {

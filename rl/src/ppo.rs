@@ -22,7 +22,9 @@
 //! KL mean((ρ − 1) − log ρ) exceeds it. Actor and critic are separate
 //! 64-64 tanh MLPs with orthogonal init (gains √2, 0.01 policy head, 1
 //! value head); continuous actions use a Gaussian with a state-independent
-//! log-std, clipped to the action bounds at the env.
+//! log-std, or with `use_sde` gSDE's state-dependent noise held for
+//! `sde_sample_freq` steps ([`crate::distributions::gsde`]), clipped to the
+//! action bounds at the env.
 //!
 //! The names are CleanRL's. The defaults are rl-zoo's tuned CartPole-v1
 //! settings for SB3's PPO (8 envs × 32 steps, one minibatch of 256, 20
@@ -44,7 +46,7 @@ use crate::error::{Result, RlError};
 use crate::learner::{Context, Metrics};
 pub use crate::losses::{ppo_loss, PpoBatch, PpoLoss, PpoLossConfig};
 use crate::on_policy::{OnPolicy, PolicyLearner, RolloutSettings, RolloutUpdate};
-use crate::policy::ActorCritic;
+use crate::policy::{ActorCritic, NetSpec};
 use crate::returns::explained_variance;
 use crate::rollout::{permutation, Minibatch, RolloutBuffer};
 use crate::trainer::{EnvSource, Trainer};
@@ -91,6 +93,10 @@ config_struct! {
         net_arch: Vec<usize> = vec![64, 64] => positive,
         /// Initial log-std of a Gaussian policy (continuous actions).
         log_std_init: f64 = 0.0,
+        /// State-dependent exploration (gSDE, Raffin et al. 2022) for a Gaussian policy: log-std becomes an [H, D] matrix over the actor's last hidden features, noise held over several steps.
+        use_sde: bool = false,
+        /// With use_sde: env steps between draws of the exploration matrices (0: once per rollout, SB3's -1).
+        sde_sample_freq: usize = 0,
         /// Adam's ε.
         adam_eps: f64 = 1e-5 => positive,
         /// Let the critic learn normalised returns (MAPPO's ValueNorm; its outputs are denormalised for GAE).
@@ -148,8 +154,11 @@ impl Ppo {
         crate::config::AlgoConfig::validate(&config)?;
         Trainer::build(env, seed, |spaces| {
             let mut rng = drl_nn::init::rng(seed);
-            let net_arch = (&config.net_arch[..], config.log_std_init);
-            let mut net = ActorCritic::for_spaces("ppo", spaces, net_arch, true, &mut rng)?;
+            let net_arch = NetSpec {
+                gsde: config.use_sde,
+                ..NetSpec::cleanrl(&config.net_arch, config.log_std_init, true)
+            };
+            let mut net = ActorCritic::for_spaces("ppo", spaces, &net_arch, &mut rng)?;
             net.value_norm = config.value_norm.then(ValueNorm::new);
             let optimizer = Box::new(Adam::new(config.learning_rate).eps(config.adam_eps));
             OnPolicy::new(
@@ -276,6 +285,7 @@ impl RolloutUpdate for PpoUpdate {
             (c.gamma, c.gae_lambda),
             (c.normalize_obs, c.normalize_reward),
         )
+        .sde_sample_freq(c.sde_sample_freq)
     }
 
     /// The learning rate of this iteration, then `update_epochs` passes of

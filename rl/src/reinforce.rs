@@ -25,7 +25,7 @@ use crate::agent::PolicyAction;
 use crate::config::{config_enum, config_struct, named_config};
 use crate::error::Result;
 use crate::learner::{checkpoint_parts, ActionBatch, Context, Learner, Metrics, StepBatch};
-use crate::policy::{ActorCritic, PolicyActing};
+use crate::policy::{ActorCritic, NetSpec, PolicyActing};
 use crate::returns::{bootstrap_truncated, normalize, returns_to_go};
 use crate::run_state::{decode_rng, encode_rng};
 use crate::trainer::{EnvSource, EnvSpaces, Trainer};
@@ -120,9 +120,9 @@ impl ReinforceLearner {
     ) -> Result<ReinforceLearner> {
         crate::config::AlgoConfig::validate(&config)?;
         let mut rng = drl_nn::init::rng(seed);
-        let net_arch = (&config.net_arch[..], config.log_std_init);
         let critic = config.baseline == Baseline::Value;
-        let net = ActorCritic::for_spaces("reinforce", spaces, net_arch, critic, &mut rng)?;
+        let net_arch = NetSpec::cleanrl(&config.net_arch, config.log_std_init, critic);
+        let net = ActorCritic::for_spaces("reinforce", spaces, &net_arch, &mut rng)?;
         Ok(ReinforceLearner {
             optimizer: Box::new(Adam::new(config.learning_rate)),
             net,

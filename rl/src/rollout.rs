@@ -10,9 +10,10 @@
 //!
 //! [`crate::on_policy`] runs them as the learner A2C and PPO share.
 
+use crate::distributions::ExplorationNoise;
 use crate::error::Result;
 use crate::learner::{ActionBatch, StepBatch};
-use crate::policy::{ActorCritic, PolicyActing};
+use crate::policy::{ActionSpec, ActorCritic, PolicyActing};
 use crate::returns::{bootstrap_truncated, gae, GaeInput};
 use drl_envs::snapshot::{Decoder, Encoder};
 use drl_envs::EnvError;
@@ -179,6 +180,9 @@ pub struct Rollout {
     final_rows: Vec<f32>,
     final_index: Vec<usize>,
     final_values: Vec<f32>,
+    /// gSDE's exploration matrices, one per env, when the policy has them.
+    noise: Option<ExplorationNoise>,
+    sde_sample_freq: usize,
 }
 
 impl Rollout {
@@ -194,6 +198,24 @@ impl Rollout {
             final_rows: Vec::new(),
             final_index: Vec::new(),
             final_values: Vec::new(),
+            noise: match (&net.spec, net.gsde) {
+                (ActionSpec::Continuous { low, .. }, true) => Some(ExplorationNoise::new(
+                    num_envs,
+                    net.actor.latent_width(),
+                    low.len(),
+                )),
+                _ => None,
+            },
+            sde_sample_freq: 0,
+        }
+    }
+
+    /// With gSDE, draws the exploration matrices every `steps` steps of a
+    /// rollout (0: only at its start).
+    pub fn sde_sample_freq(self, steps: usize) -> Rollout {
+        Rollout {
+            sde_sample_freq: steps,
+            ..self
         }
     }
 
@@ -210,7 +232,19 @@ impl Rollout {
         let row = self.t * n;
         b.obs[row * d..(row + n) * d].copy_from_slice(obs);
         b.dones[row..row + n].copy_from_slice(&self.next_done);
-        self.acting.act(net, obs, Some(rng))?;
+        match &mut self.noise {
+            Some(noise) => {
+                // At each rollout's start, and every `sde_sample_freq`
+                // steps after (x.is_multiple_of(0) is x == 0).
+                if self.t.is_multiple_of(self.sde_sample_freq) {
+                    if let Some(id) = net.log_std {
+                        noise.resample(net.store.value(id)?.data(), rng);
+                    }
+                }
+                self.acting.act_with_noise(net, obs, noise)?;
+            }
+            None => self.acting.act(net, obs, Some(rng))?,
+        }
         b.actions[row * w..(row + n) * w].copy_from_slice(&self.acting.actions);
         b.log_probs[row..row + n].copy_from_slice(&self.acting.log_probs);
         if self.acting.values.len() == n {
@@ -288,6 +322,9 @@ impl Rollout {
         ] {
             out.f32s(v);
         }
+        if let Some(noise) = &self.noise {
+            noise.encode(out);
+        }
     }
 
     /// Restores what [`Rollout::encode`] wrote into a rollout of the same
@@ -314,6 +351,14 @@ impl Rollout {
         ] {
             arrays.push(input.f32s(Some(len), what)?);
         }
+        let noise = match &self.noise {
+            Some(held) => {
+                let mut noise = held.clone();
+                noise.decode(input)?;
+                Some(noise)
+            }
+            None => None,
+        };
         let b = &mut self.buffer;
         for (v, a) in [
             &mut b.obs,
@@ -329,6 +374,7 @@ impl Rollout {
             *v = a;
         }
         (self.t, self.next_done, self.next_obs) = (t, next_done, next_obs);
+        self.noise = noise;
         Ok(())
     }
 }

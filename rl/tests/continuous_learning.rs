@@ -1,5 +1,6 @@
-//! Seeded learning tests of the continuous-control agents (DDPG, TD3, SAC)
-//! on Pendulum-v1, their determinism, checkpoints and errors.
+//! Seeded learning tests of the continuous-control agents (DDPG, TD3, SAC,
+//! and PPO with gSDE) on Pendulum-v1, their determinism, checkpoints and
+//! errors.
 
 use drl_rl::sac::{Sac, SacConfig};
 use drl_rl::{evaluate, Agent, EnvSource, EpisodeLog};
@@ -59,6 +60,35 @@ fn td3_learns_pendulum() {
     let ret = mean(&evaluate(agent.as_mut(), 10, 100).unwrap());
     eprintln!("td3 eval {ret:.1} in {:?}", t0.elapsed());
     assert!(ret >= -600.0, "td3 eval {ret}");
+}
+
+/// PPO from rl-zoo's Pendulum preset (gSDE, its matrices drawn every 4
+/// steps) swings the pendulum up within 40,000 steps (rl-zoo: −172 at
+/// 100k), the same seed giving the same run; a plain state-independent
+/// Gaussian is a different run; gSDE on discrete actions is refused.
+#[test]
+fn ppo_with_gsde_learns_pendulum() {
+    let spec = drl_rl::algo("ppo").unwrap();
+    let run = |overrides: &[(&str, &str)]| {
+        let t0 = Instant::now();
+        let mut agent = spec.make("Pendulum-v1", 11, &set(overrides)).unwrap();
+        agent.set_run_length(40_000);
+        let mut log = EpisodeLog::default();
+        agent.train(40_000, &mut log).unwrap();
+        let ret = mean(&evaluate(agent.as_mut(), 10, 100).unwrap());
+        eprintln!("ppo {overrides:?} eval {ret:.1} in {:?}", t0.elapsed());
+        (log.episodes, ret)
+    };
+    let (episodes, ret) = run(&[]);
+    assert!(ret >= -400.0, "ppo with gSDE eval {ret}");
+    assert_eq!(run(&[]), (episodes.clone(), ret), "same seed, same run");
+    let (plain, _) = run(&[("use_sde", "false")]);
+    assert_ne!(plain, episodes);
+    let err = spec
+        .make("CartPole-v1", 1, &set(&[("use_sde", "true")]))
+        .err()
+        .expect("gSDE on discrete actions");
+    assert!(err.to_string().contains("use_sde"), "{err}");
 }
 
 /// Every agent: the same seed gives the same episodes and policy; a

@@ -81,6 +81,20 @@ fn cases() -> Vec<Case> {
             4_096,
             set(&[("normalize_obs", "true"), ("normalize_reward", "true")]),
         ),
+        // gSDE drawn once per rollout (the presets' use_sde): the cut falls
+        // inside a rollout, so the held exploration matrices must travel.
+        (
+            "a2c",
+            "Pendulum-v1",
+            1_000,
+            set(&[("sde_sample_freq", "0")]),
+        ),
+        (
+            "ppo",
+            "MountainCarContinuous-v0",
+            1_000,
+            set(&[("num_steps", "48"), ("sde_sample_freq", "0")]),
+        ),
         (
             "ddpg",
             "MountainCarContinuous-v0",

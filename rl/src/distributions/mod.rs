@@ -10,6 +10,9 @@
 //!   log π(x|s) = Σ_d −(x − μ)²/(2σ²) − log σ − ½ log 2π,
 //!   H = Σ_d ½ + ½ log 2π + log σ.
 //!
+//! * [`gsde`]: a [`DiagGaussian`] whose σ̂(s) comes from the policy's
+//!   features and a learned `[H, D]` matrix, with noise held over several
+//!   steps (Raffin et al. 2022's state-dependent exploration).
 //! * [`TanhGaussian`], SAC's squashed policy (Haarnoja et al. 2018,
 //!   "Soft Actor-Critic", appendix C): u ~ N(μ, σ²) drawn by
 //!   reparameterisation u = μ + σ·ε, the action a = s·tanh(u) + b (scale s
@@ -32,10 +35,12 @@
 //! tests against PyTorch (`distributions.json`).
 mod categorical;
 mod gaussian;
+pub mod gsde;
 mod tanh_gaussian;
 
 pub use categorical::Categorical;
 pub use gaussian::DiagGaussian;
+pub use gsde::{gsde_log_std, ExplorationNoise};
 pub use tanh_gaussian::{sac_log_std, Squash, TanhGaussian, SAC_LOG_STD_MAX, SAC_LOG_STD_MIN};
 
 /// ½·log(2π).

@@ -207,6 +207,7 @@ fn multi_ppo(
                         orthogonal: true,
                         critic: true,
                         log_std_init: ppo.log_std_init,
+                        gsde: ppo.use_sde,
                     },
                     &mut rng,
                 )?;

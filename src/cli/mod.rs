@@ -26,6 +26,7 @@ mod names;
 mod plan;
 mod plot;
 mod progress;
+mod sweep;
 mod train;
 
 pub use error::CliError;
@@ -57,6 +58,8 @@ pub enum Command {
     Bench(BenchArgs),
     /// Plot runs (e.g. several seeds) as a mean ± std band.
     Plot(PlotArgs),
+    /// Train a grid of hyperparameter values × seeds as separate processes, then tabulate and plot them.
+    Sweep(SweepArgs),
 }
 
 /// `drl train`.
@@ -199,6 +202,43 @@ pub struct LearningArgs {
     pub set: Vec<(String, String)>,
 }
 
+/// `drl sweep`.
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    /// The algorithm (optional with a --config that names it).
+    pub algo: Option<String>,
+    /// The env id; default: the algorithm's own.
+    #[arg(long)]
+    pub env: Option<String>,
+    /// Env steps per run; default: the preset's or the algorithm's own.
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// The seeds: numbers and ranges, e.g. 1-5 or 101,103,105-107.
+    #[arg(long, default_value = "1-3")]
+    pub seeds: String,
+    /// A TOML config file, as `drl train --config` takes it.
+    #[arg(long, value_name = "FILE.toml")]
+    pub config: Option<PathBuf>,
+    /// A hyperparameter every run shares (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_key_value)]
+    pub set: Vec<(String, String)>,
+    /// A hyperparameter's values to sweep, e.g. gamma=0.9,0.99 or 'net_arch=[64,64],[256,256]' (repeatable: every combination runs).
+    #[arg(long = "grid", value_name = "KEY=V1,V2,...", value_parser = sweep::parse_grid)]
+    pub grid: Vec<(String, Vec<String>)>,
+    /// Runs at a time, each its own `drl train` process.
+    #[arg(long, default_value_t = 1)]
+    pub jobs: usize,
+    /// Threads of each run's compute pool.
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
+    /// Episodes of the greedy evaluation after each run.
+    #[arg(long, default_value_t = 10)]
+    pub eval_episodes: usize,
+    /// The sweep's directory: a run dir per grid point and seed, logs/, sweep.md, sweep.png, finals.png; a sweep run again skips finished runs and resumes interrupted ones [default: sweeps/<algo>-<env>-<unix time>].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
 /// `drl plot`.
 #[derive(Debug, Args)]
 pub struct PlotArgs {
@@ -275,5 +315,6 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             BenchCommand::Learning(a) => bench::learning(a),
         },
         Command::Plot(args) => plot::run(args),
+        Command::Sweep(args) => sweep::run(args),
     }
 }

@@ -16,6 +16,14 @@
 //! * `value`: a learned V_φ(sₜ) (held constant in the policy term, fitted
 //!   by the squared error).
 //!
+//! With `measure_grad_variance`, each update also reports `grad_variance`,
+//! the variance of the single-episode estimate of the policy gradient:
+//! with ĝₖ = −∇θ mean_{t∈k}((Gₜ − bₜ)·log π_θ(aₜ|sₜ)) for each of the K
+//! episodes of the update and ḡ their mean, Σₖ ‖ĝₖ − ḡ‖² / (K − 1), the
+//! trace of the estimate's covariance (one more backward pass per episode;
+//! it needs K ≥ 2). This is what a baseline is for: it leaves the expected
+//! gradient unchanged and lowers this number.
+//!
 //! An episode cut by the time limit has its last reward bootstrapped with
 //! γ·V_φ(s_final) under the learned baseline; otherwise it is cut off with
 //! 0. Policies are categorical (discrete actions) or diagonal Gaussian with
@@ -59,6 +67,8 @@ config_struct! {
         net_arch: Vec<usize> = vec![64, 64] => positive,
         /// Initial log-std of a Gaussian policy (continuous actions).
         log_std_init: f64 = 0.0,
+        /// Report grad_variance, the variance of the single-episode policy-gradient estimate across each update's episodes (one more backward pass per episode).
+        measure_grad_variance: bool = false,
     }
 }
 
@@ -108,6 +118,8 @@ pub struct ReinforceLearner {
     tape: Tape<f32>,
     bound: Bound,
     index: Vec<usize>,
+    /// The per-episode gradients of `measure_grad_variance`, flattened.
+    episode_grads: Vec<Vec<f32>>,
 }
 
 impl ReinforceLearner {
@@ -141,6 +153,7 @@ impl ReinforceLearner {
             tape: Tape::new(),
             bound: Bound::new(),
             index: Vec::new(),
+            episode_grads: Vec::new(),
             config,
         })
     }
@@ -178,6 +191,12 @@ impl ReinforceLearner {
         if self.config.normalize_advantage {
             normalize(&mut self.advantages);
         }
+        if self.config.measure_grad_variance {
+            if let Some(variance) = self.episode_gradient_variance()? {
+                metrics.push("grad_variance", variance);
+            }
+        }
+        let tape = &mut self.tape;
         let adv = tape.leaf(&[m], &self.advantages, false)?;
         let weighted = tape.mul(lp, adv)?;
         let pg = tape.mean_all(weighted)?;
@@ -218,6 +237,69 @@ impl ReinforceLearner {
 }
 
 impl ReinforceLearner {
+    /// Σₖ ‖ĝₖ − ḡ‖² / (K − 1) over the stored episodes' policy gradients
+    /// (with the advantages already computed); `None` for fewer than two
+    /// episodes. Runs on its own tape and leaves the parameters unchanged
+    /// (the store's gradients are overwritten by the step that follows).
+    fn episode_gradient_variance(&mut self) -> Result<Option<f64>> {
+        let d = self.net.obs_dim;
+        let width = self.net.spec.width();
+        let mut tape = Tape::new();
+        let mut bound = Bound::new();
+        let mut start = 0;
+        let mut count = 0;
+        for (t, &end) in self.ends.iter().enumerate() {
+            if end < 0.5 {
+                continue;
+            }
+            let rows = start..t + 1;
+            start = t + 1;
+            tape.reset();
+            self.net.store.bind_into(&mut tape, &mut bound);
+            let n = rows.len();
+            let obs = tape.leaf(&[n, d], &self.obs[rows.start * d..rows.end * d], false)?;
+            let f = self.net.forward(&mut tape, &bound, obs)?;
+            let actions = &self.actions[rows.start * width..rows.end * width];
+            let (lp, _) =
+                ActorCritic::log_prob_entropy(&mut tape, &f.dist, actions, &mut self.index)?;
+            let adv = tape.leaf(&[n], &self.advantages[rows], false)?;
+            let weighted = tape.mul(lp, adv)?;
+            let pg = tape.mean_all(weighted)?;
+            let pg_loss = tape.neg(pg)?;
+            tape.backward(pg_loss)?;
+            self.net.store.take_grads(&mut tape, &bound)?;
+            if self.episode_grads.len() <= count {
+                self.episode_grads.push(Vec::new());
+            }
+            let g = &mut self.episode_grads[count];
+            g.clear();
+            for p in self.net.store.iter() {
+                g.extend_from_slice(p.grad());
+            }
+            count += 1;
+        }
+        if count < 2 {
+            return Ok(None);
+        }
+        let grads = &self.episode_grads[..count];
+        let mut mean = vec![0.0f64; grads[0].len()];
+        for g in grads {
+            for (m, &x) in mean.iter_mut().zip(g) {
+                *m += f64::from(x) / count as f64;
+            }
+        }
+        let spread: f64 = grads
+            .iter()
+            .map(|g| {
+                g.iter()
+                    .zip(&mean)
+                    .map(|(&x, m)| (f64::from(x) - m).powi(2))
+                    .sum::<f64>()
+            })
+            .sum();
+        Ok(Some(spread / (count - 1) as f64))
+    }
+
     /// Drops the stored episodes.
     fn forget_episodes(&mut self) {
         for v in [

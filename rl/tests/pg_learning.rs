@@ -8,6 +8,9 @@ use drl_rl::ppo::{Ppo, PpoConfig};
 use drl_rl::reinforce::{Baseline, Reinforce, ReinforceConfig};
 use drl_rl::{evaluate, Agent, EnvSource, EpisodeLog};
 
+mod common;
+use common::Log;
+
 fn cartpole() -> EnvSource {
     EnvSource::registered("CartPole-v1").unwrap()
 }
@@ -87,6 +90,39 @@ fn reinforce_runs_with_every_baseline() {
         let mut log = EpisodeLog::default();
         agent.train(5_000, &mut log).unwrap();
         assert!(log.episodes.len() > 10, "{baseline}");
+    }
+}
+
+/// Measuring the gradient's variance reports it for every update of two
+/// episodes or more and changes nothing of the run: the same episodes and
+/// the same losses as without it.
+#[test]
+fn reinforce_measures_its_gradient_variance_without_disturbing_the_run() {
+    for baseline in [Baseline::None, Baseline::Mean, Baseline::Value] {
+        let run = |measure: bool| {
+            let config = ReinforceConfig {
+                baseline,
+                measure_grad_variance: measure,
+                ..ReinforceConfig::default()
+            };
+            let mut agent = Reinforce::new(config, cartpole(), 3).unwrap();
+            let mut log = Log::default();
+            agent.train(3_000, &mut log).unwrap();
+            log
+        };
+        let (plain, measured) = (run(false), run(true));
+        assert_eq!(plain.episodes, measured.episodes, "{baseline}");
+        assert!(!measured.updates.is_empty());
+        for ((_, without), (_, with)) in plain.updates.iter().zip(&measured.updates) {
+            let variance = with.iter().find(|(k, _)| *k == "grad_variance");
+            let variance = variance.map(|(_, v)| *v).expect("grad_variance");
+            assert!(
+                variance.is_finite() && variance > 0.0,
+                "{baseline}: {variance}"
+            );
+            let rest: Vec<_> = with.iter().filter(|(k, _)| *k != "grad_variance").collect();
+            assert_eq!(rest, without.iter().collect::<Vec<_>>(), "{baseline}");
+        }
     }
 }
 

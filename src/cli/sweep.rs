@@ -9,7 +9,9 @@
 //! point) and `finals.png` (the final returns, a point per seed). A run is
 //! finished when its `final_eval.json` is written; running the same sweep
 //! again skips finished runs and resumes interrupted ones from their
-//! checkpoints, so a long sweep can span sessions.
+//! checkpoints (and finished ones to a larger `--steps`), so a long sweep
+//! can span sessions. The wall time reported is that of this sweep's
+//! training of the run.
 
 use super::plan::{Plan, Request};
 use super::{CliError, PlotArgs, PlotKind, PlotX, PlotY, SweepArgs};
@@ -143,6 +145,8 @@ struct Job {
 struct Outcome {
     label: String,
     seed: u64,
+    /// The `--steps` the run was trained to (none: its default).
+    steps: Option<u64>,
     mean_return: f64,
     std_return: f64,
     train_wall_s: f64,
@@ -264,7 +268,10 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
     out!("{table}");
     if !finished.is_empty() {
         let dirs: Vec<PathBuf> = finished.iter().map(|(job, _)| job.dir.clone()).collect();
-        for (kind, file) in [(PlotKind::Curve, "sweep.png"), (PlotKind::Final, "finals.png")] {
+        for (kind, file) in [
+            (PlotKind::Curve, "sweep.png"),
+            (PlotKind::Final, "finals.png"),
+        ] {
             super::plot::run(PlotArgs {
                 dirs: dirs.clone(),
                 out: out.join(file),
@@ -292,9 +299,13 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
 fn run_job(exe: &Path, args: &SweepArgs, label: &str, job: &Job) -> Result<Outcome, String> {
     let name = format!("{label} seed {}", job.seed);
     let marker = job.dir.join(FINAL_EVAL);
+    // Finished at this length: done. At another length (a sweep run
+    // again with more --steps), it resumes to the new length below.
     if let Ok(text) = std::fs::read_to_string(&marker) {
         if let Ok(outcome) = serde_json::from_str::<Outcome>(&text) {
-            return Ok(outcome);
+            if outcome.steps == args.steps {
+                return Ok(outcome);
+            }
         }
     }
     let log = std::fs::OpenOptions::new()
@@ -371,6 +382,7 @@ fn run_job(exe: &Path, args: &SweepArgs, label: &str, job: &Job) -> Result<Outco
     let outcome = Outcome {
         label: label.to_string(),
         seed: job.seed,
+        steps: args.steps,
         mean_return: number("mean_return"),
         std_return: number("std_return"),
         train_wall_s,
@@ -422,7 +434,10 @@ mod tests {
     #[test]
     fn seeds_are_lists_and_ranges() {
         assert_eq!(parse_seeds("1-3").unwrap(), vec![1, 2, 3]);
-        assert_eq!(parse_seeds("101, 103,105-106").unwrap(), vec![101, 103, 105, 106]);
+        assert_eq!(
+            parse_seeds("101, 103,105-106").unwrap(),
+            vec![101, 103, 105, 106]
+        );
         assert!(parse_seeds("3-1").is_err());
         assert!(parse_seeds("1,1").is_err());
         assert!(parse_seeds("x").is_err());
@@ -432,7 +447,10 @@ mod tests {
     fn grid_values_keep_their_brackets() {
         assert_eq!(
             parse_grid("net_arch=[64,64], [256,256]").unwrap(),
-            ("net_arch".into(), vec!["[64,64]".into(), "[256,256]".into()])
+            (
+                "net_arch".into(),
+                vec!["[64,64]".into(), "[256,256]".into()]
+            )
         );
         assert_eq!(
             parse_grid("gamma=0.9,0.99").unwrap().1,
@@ -446,7 +464,10 @@ mod tests {
     #[test]
     fn the_grid_is_every_combination_named_for_the_file_system() {
         let grid = vec![
-            ("gamma".to_string(), vec!["0.9".to_string(), "0.99".to_string()]),
+            (
+                "gamma".to_string(),
+                vec!["0.9".to_string(), "0.99".to_string()],
+            ),
             ("net_arch".to_string(), vec!["[8]".to_string()]),
         ];
         let points = combinations(&grid);

@@ -12,6 +12,8 @@
 //! * [`stats`]: means, standard deviations and moving averages.
 //! * [`tensorboard`]: the run's TensorBoard event file, under SB3's tag names.
 //! * [`bench_cases`]: the timed network steps, shared by `benches/nn.rs` and `drl bench`.
+//! * [`cli`]: the `drl` command line itself (parsed arguments → a run), so
+//!   that other front ends (the Python package) run exactly what it runs.
 
 #![warn(missing_docs)]
 
@@ -21,6 +23,7 @@ pub use drl_nn as nn;
 pub use drl_rl as rl;
 
 pub mod bench_cases;
+pub mod cli;
 pub mod draw;
 pub mod plots;
 pub mod run_dir;

@@ -4,9 +4,8 @@
 //! bad values, unreadable configs or checkpoints), 1 when the work itself
 //! fails (e.g. a diverged loss), 130 after a clean stop by Ctrl-C.
 
-mod cli;
-
 use clap::Parser;
+use drl::cli;
 
 fn main() {
     std::panic::set_hook(Box::new(|info| {

@@ -6,10 +6,10 @@
 
 use super::plan::{Plan, Request};
 use super::{BenchCaseArgs, CliError, LearningArgs};
-use drl::bench_cases::{self, mlp, DdqnUpdate, GreedyAct, TrainStep};
-use drl::envs::{Action, VecAction, VecEnv};
-use drl::nn::{init, Activation, Cnn, ParamStore};
-use drl::stats::{self, Summary};
+use crate::bench_cases::{self, mlp, DdqnUpdate, GreedyAct, TrainStep};
+use crate::envs::{Action, VecAction, VecEnv};
+use crate::nn::{init, Activation, Cnn, ParamStore};
+use crate::stats::{self, Summary};
 use serde::Serialize;
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -65,14 +65,14 @@ fn measure(case: &str, per_call: u64, per: &'static str, mut f: impl FnMut()) ->
     }
 }
 
-fn nn_err(e: drl::nn::Error) -> CliError {
+fn nn_err(e: crate::nn::Error) -> CliError {
     CliError::failed(format!("bench: {e}"))
 }
 
 /// Runs `step` once to surface errors, then times it.
 fn timed(
     case: &str,
-    mut step: impl FnMut() -> drl::nn::Result<()>,
+    mut step: impl FnMut() -> crate::nn::Result<()>,
 ) -> Result<Measurement, CliError> {
     step().map_err(nn_err)?;
     let mut failed = None;
@@ -90,7 +90,7 @@ fn timed(
 type Case = (&'static str, fn() -> Result<Measurement, CliError>);
 
 /// A bench input, with setup errors reported like the cases' own.
-fn filled(dims: &[usize], seed: u64) -> Result<drl::autograd::Tensor<f32>, CliError> {
+fn filled(dims: &[usize], seed: u64) -> Result<crate::autograd::Tensor<f32>, CliError> {
     bench_cases::filled(dims, seed).map_err(nn_err)
 }
 
@@ -149,11 +149,11 @@ const OPS: [Case; 6] = [
 
 /// One env stepped with a fixed cycle of actions, reset when an episode ends.
 fn single_env(case: &str, id: &str) -> Result<Measurement, CliError> {
-    let mut env = drl::envs::make(id).map_err(CliError::from_env)?;
+    let mut env = crate::envs::make(id).map_err(CliError::from_env)?;
     let mut obs = vec![0.0f32; env.obs_dim()];
     env.reset(Some(0), &mut obs).map_err(CliError::from_env)?;
     let (discrete, width) = match env.action_space() {
-        drl::envs::Space::Discrete { n } => (Some(*n), 0),
+        crate::envs::Space::Discrete { n } => (Some(*n), 0),
         space => (None, space.flat_dim()),
     };
     let continuous = vec![0.5f32; width];
@@ -188,13 +188,13 @@ fn single_env(case: &str, id: &str) -> Result<Measurement, CliError> {
 /// actions (one measured iteration: one step of all agents), reset when the
 /// episode is over.
 fn parallel_env(case: &str, id: &str) -> Result<Measurement, CliError> {
-    let mut env = drl::envs::make_parallel(id).map_err(CliError::from_env)?;
+    let mut env = crate::envs::make_parallel(id).map_err(CliError::from_env)?;
     let n = env.num_agents();
     let mut obs = vec![0.0f32; env.total_obs_dim()];
-    let mut out = drl::envs::AgentSteps::new(n);
+    let mut out = crate::envs::AgentSteps::new(n);
     env.reset(Some(0), &mut obs).map_err(CliError::from_env)?;
     let choices = match env.action_space(0) {
-        drl::envs::Space::Discrete { n } => *n,
+        crate::envs::Space::Discrete { n } => *n,
         space => {
             return Err(CliError::usage(format!(
                 "{case}: needs discrete actions, {id} has {}",
@@ -234,7 +234,7 @@ fn vec16_env(case: &str, id: &str) -> Result<Measurement, CliError> {
     let mut vec = VecEnv::make(id, n).map_err(CliError::from_env)?;
     vec.reset(Some(0)).map_err(CliError::from_env)?;
     let choices = match vec.single_action_space() {
-        drl::envs::Space::Discrete { n } => *n,
+        crate::envs::Space::Discrete { n } => *n,
         space => {
             return Err(CliError::usage(format!(
                 "{case}: needs a discrete env, {id} has {}",

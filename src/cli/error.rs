@@ -89,20 +89,20 @@ fn fitting_algorithms(env_id: &str) -> String {
     }
 }
 
-impl From<drl::run_dir::RunDirError> for CliError {
-    fn from(e: drl::run_dir::RunDirError) -> CliError {
+impl From<crate::run_dir::RunDirError> for CliError {
+    fn from(e: crate::run_dir::RunDirError) -> CliError {
         CliError::Failed(e.to_string())
     }
 }
 
-impl From<drl::plots::PlotError> for CliError {
-    fn from(e: drl::plots::PlotError) -> CliError {
+impl From<crate::plots::PlotError> for CliError {
+    fn from(e: crate::plots::PlotError) -> CliError {
         CliError::Failed(e.to_string())
     }
 }
 
-impl From<drl::draw::GifError> for CliError {
-    fn from(e: drl::draw::GifError) -> CliError {
+impl From<crate::draw::GifError> for CliError {
+    fn from(e: crate::draw::GifError) -> CliError {
         CliError::Failed(e.to_string())
     }
 }

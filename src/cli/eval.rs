@@ -4,9 +4,9 @@
 use super::names;
 
 use super::{CliError, EvalArgs};
-use drl::draw::{GifRecorder, Scene};
-use drl::run_dir::{self, RunConfig, RunDirError};
-use drl::stats::{self, Summary};
+use crate::draw::{GifRecorder, Scene};
+use crate::run_dir::{self, RunConfig, RunDirError};
+use crate::stats::{self, Summary};
 use drl_rl::Agent;
 use serde::Serialize;
 use std::path::Path;

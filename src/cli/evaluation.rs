@@ -5,8 +5,8 @@
 //! `best.safetensors` (written atomically, as checkpoints are).
 
 use super::CliError;
-use drl::run_dir::{self, LossLog};
-use drl::stats::{self, Summary};
+use crate::run_dir::{self, LossLog};
+use crate::stats::{self, Summary};
 use drl_rl::agent::{evaluate_on, EVAL_MAX_STEPS};
 use drl_rl::Agent;
 use std::path::{Path, PathBuf};
@@ -19,7 +19,7 @@ pub struct Evaluator {
     every: u64,
     episodes: usize,
     seed: u64,
-    env: Box<dyn drl::envs::Env>,
+    env: Box<dyn crate::envs::Env>,
     log: LossLog,
     best_path: PathBuf,
     best: Option<f64>,

@@ -1,7 +1,7 @@
 //! `drl envs` and `drl algos`: what can be trained on what.
 
 use super::{names, AlgosArgs, CliError};
-use drl::run_dir::hyperparameters_toml;
+use crate::run_dir::hyperparameters_toml;
 
 /// Pads the columns of `rows` (the first row is the header) into lines.
 pub fn table(rows: &[Vec<String>]) -> String {

@@ -249,7 +249,7 @@ pub struct PlotArgs {
     #[arg(long, default_value = "plot.png")]
     pub out: PathBuf,
     /// Episodes in the moving average of each run's returns (and, for `--kind final`, the episodes averaged at the end).
-    #[arg(long, default_value_t = drl::plots::MOVING_AVERAGE)]
+    #[arg(long, default_value_t = crate::plots::MOVING_AVERAGE)]
     pub smooth: usize,
     /// The label of each group, in order of first appearance (repeatable); default: what differs between groups.
     #[arg(long)]

@@ -9,7 +9,7 @@
 //! them, so that the last rollout is learned from — and says so.
 
 use super::{names, CliError};
-use drl::run_dir::{PartialConfig, RunConfig, NO_PRESET};
+use crate::run_dir::{PartialConfig, RunConfig, NO_PRESET};
 use drl_rl::config::{overrides_table, Layer};
 use drl_rl::presets::Preset;
 use drl_rl::{Agent, AlgoSpec, EnvSource};
@@ -76,9 +76,9 @@ pub struct Request<'a> {
     pub set: Vec<(String, String)>,
 }
 
-fn read_error(what: &str, e: drl::run_dir::RunDirError) -> CliError {
+fn read_error(what: &str, e: crate::run_dir::RunDirError) -> CliError {
     match e {
-        drl::run_dir::RunDirError::Io { path, source }
+        crate::run_dir::RunDirError::Io { path, source }
             if source.kind() == std::io::ErrorKind::NotFound =>
         {
             CliError::usage(format!("{what}: {} does not exist", path.display()))

@@ -10,9 +10,9 @@
 
 use super::eval::read_run;
 use super::{CliError, PlotArgs, PlotKind, PlotX, PlotY};
-use drl::plots::{self, Band, FinalBar};
-use drl::run_dir::{self, EpisodeRow, RunConfig};
-use drl::stats;
+use crate::plots::{self, Band, FinalBar};
+use crate::run_dir::{self, EpisodeRow, RunConfig};
+use crate::stats;
 
 /// Points of each band's grid.
 const POINTS: usize = 200;

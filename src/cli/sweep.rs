@@ -15,7 +15,7 @@
 
 use super::plan::{Plan, Request};
 use super::{CliError, PlotArgs, PlotKind, PlotX, PlotY, SweepArgs};
-use drl::stats::Summary;
+use crate::stats::Summary;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -263,7 +263,7 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
         }
     }
     let table = summary_table(&points, &finished);
-    drl::run_dir::write_atomic(&out.join("sweep.md"), table.as_bytes())
+    crate::run_dir::write_atomic(&out.join("sweep.md"), table.as_bytes())
         .map_err(|e| CliError::failed(format!("cannot write sweep.md: {e}")))?;
     out!("{table}");
     if !finished.is_empty() {
@@ -275,7 +275,7 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
             super::plot::run(PlotArgs {
                 dirs: dirs.clone(),
                 out: out.join(file),
-                smooth: drl::plots::MOVING_AVERAGE,
+                smooth: crate::plots::MOVING_AVERAGE,
                 label: Vec::new(),
                 x: PlotX::Steps,
                 y: PlotY::Return,
@@ -320,7 +320,7 @@ fn run_job(exe: &Path, args: &SweepArgs, label: &str, job: &Job) -> Result<Outco
     };
     let mut train = Command::new(exe);
     train.arg("train");
-    if job.dir.join(drl::run_dir::CONFIG).exists() {
+    if job.dir.join(crate::run_dir::CONFIG).exists() {
         // Interrupted: continue from its checkpoint.
         train.arg("--resume").arg(&job.dir);
         if let Some(steps) = args.steps {
@@ -388,7 +388,7 @@ fn run_job(exe: &Path, args: &SweepArgs, label: &str, job: &Job) -> Result<Outco
         train_wall_s,
     };
     let text = serde_json::to_string(&outcome).map_err(|e| format!("{name}: {e}"))?;
-    drl::run_dir::write_atomic(&marker, text.as_bytes())
+    crate::run_dir::write_atomic(&marker, text.as_bytes())
         .map_err(|e| format!("{name}: cannot write {}: {e}", marker.display()))?;
     Ok(outcome)
 }

@@ -6,9 +6,9 @@ use super::evaluation::Evaluator;
 use super::plan::{self, Plan, Request};
 use super::progress::Progress;
 use super::{CliError, TrainArgs};
-use drl::plots;
-use drl::run_dir::{self, EpisodeRow, LossLog, MetricsLog, RunConfig, RunDirError, RunLock};
-use drl::tensorboard::TensorBoard;
+use crate::plots;
+use crate::run_dir::{self, EpisodeRow, LossLog, MetricsLog, RunConfig, RunDirError, RunLock};
+use crate::tensorboard::TensorBoard;
 use drl_rl::{Agent, Reporter, RlError};
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
@@ -288,7 +288,7 @@ pub fn load_file(agent: &mut dyn Agent, dir: &Path, path: &Path) -> Result<(), C
             one_line(&e.to_string())
         ))
     })?;
-    if !drl::nn::checkpoint::has_checksum(&path).unwrap_or(true) {
+    if !crate::nn::checkpoint::has_checksum(&path).unwrap_or(true) {
         eprintln!(
             "note: {} was written before checkpoints carried a checksum: it loaded, unverified",
             path.display()
@@ -474,7 +474,7 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         Some(TensorBoard::create(&dir, start_step, &recent).map_err(|e| {
             CliError::failed(format!(
                 "cannot write the TensorBoard log in {}: {e}",
-                dir.join(drl::tensorboard::DIR).display()
+                dir.join(crate::tensorboard::DIR).display()
             ))
         })?)
     };
@@ -507,7 +507,7 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
     };
     let record_every = args.record_every;
     if record_every > 0 {
-        drl::draw::Scene::for_env(&plan.env)
+        crate::draw::Scene::for_env(&plan.env)
             .map_err(|e| CliError::usage(format!("--record-every: {e}")))?;
     }
     let mut saved_at = resume.then_some(start_step);

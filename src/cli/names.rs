@@ -34,18 +34,17 @@ pub fn nearest<'a>(name: &str, known: impl IntoIterator<Item = &'a str>) -> Vec<
         .collect()
 }
 
-/// The registered env `id`, or a usage error suggesting the nearest ids.
-pub fn env(id: &str) -> Result<&'static drl_envs::EnvSpec, CliError> {
-    let registry = drl_envs::registry();
-    if let Some(spec) = registry.iter().find(|s| s.id == id) {
-        return Ok(spec);
+/// The registered env `id` (built in, or added with
+/// `drl_envs::register`, as the Python package does for a user's env), or
+/// a usage error suggesting the nearest ids.
+pub fn env(id: &str) -> Result<drl_envs::EnvInfo, CliError> {
+    if let Ok(info) = drl_envs::env_info(id) {
+        return Ok(info);
     }
-    let suggestions = nearest(id, registry.iter().map(|s| s.id));
+    let known: Vec<&'static str> = drl_envs::registered().iter().map(|i| i.id).collect();
+    let suggestions = nearest(id, known.iter().copied());
     let hint = if suggestions.is_empty() {
-        format!(
-            "known envs: {}",
-            registry.iter().map(|s| s.id).collect::<Vec<_>>().join(", ")
-        )
+        format!("known envs: {}", known.join(", "))
     } else {
         format!("did you mean {}?", suggestions.join(", "))
     };

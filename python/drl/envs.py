@@ -1,0 +1,135 @@
+"""drl's envs as ``gymnasium.Env`` and ``gymnasium.vector.VectorEnv``."""
+
+import numpy as np
+import gymnasium as gym
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from . import _drl
+from .spaces import from_dict
+
+
+def _options(kwargs):
+    """Gymnasium keyword arguments as the text pairs drl's ``make_with`` takes."""
+    def text(v):
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        return str(v)
+
+    return [(k, text(v)) for k, v in kwargs.items()]
+
+
+class DrlEnv(gym.Env):
+    """One of drl's registered envs, stepped in Rust (``drl.make``).
+
+    Observations are float32 arrays of the observation space's shape;
+    ``reset(seed=s)`` seeds the env's generator as Gymnasium's
+    ``PCG64(SeedSequence(s))``, so an exact port gives the observations
+    ``gymnasium.make(id)`` gives for the same seed and actions.
+    ``render_mode="rgb_array"`` draws the state with drl's pictures.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+
+    def __init__(self, env_id, render_mode=None, **kwargs):
+        self._env = _drl.Env(env_id, _options(kwargs))
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', not {render_mode!r}")
+        if render_mode == "rgb_array" and not self._env.can_render:
+            raise ValueError(f"{env_id} has no picture")
+        self.render_mode = render_mode
+        self.env_id = env_id
+        self.observation_space = from_dict(self._env.observation_space)
+        self.action_space = from_dict(self._env.action_space)
+        self.max_episode_steps = self._env.max_episode_steps
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        return self._env.reset(seed), {}
+
+    def step(self, action):
+        obs, reward, terminated, truncated = self._env.step(action)
+        return obs, reward, terminated, truncated, {}
+
+    def render(self):
+        if self.render_mode == "rgb_array":
+            return self._env.render()
+        return None
+
+    def __repr__(self):
+        return f"<DrlEnv {self.env_id}>"
+
+
+class DrlVectorEnv(VectorEnv):
+    """``num_envs`` of drl's envs as one batch (``drl.make_vec``).
+
+    Rust writes each step's batch into numpy arrays in place (no per-env
+    Python objects); with ``copy=False`` those very arrays are returned,
+    to be read before the next step, with ``copy=True`` (Gymnasium's
+    default) copies of them. ``autoreset_mode`` is Gymnasium 1.x's:
+    ``NEXT_STEP`` (default), ``SAME_STEP`` (``infos["final_obs"]`` and
+    ``infos["_final_obs"]`` hold the last observations) or ``DISABLED``
+    (``reset(options={"reset_mask": mask})``).
+    """
+
+    def __init__(self, env_id, num_envs, autoreset_mode=AutoresetMode.NEXT_STEP, copy=True,
+                 parallel=None, **kwargs):
+        mode = AutoresetMode(autoreset_mode)
+        names = {AutoresetMode.NEXT_STEP: "next_step", AutoresetMode.SAME_STEP: "same_step",
+                 AutoresetMode.DISABLED: "disabled"}
+        self._env = _drl.VecEnv(env_id, int(num_envs), names[mode], _options(kwargs), parallel)
+        self.env_id = env_id
+        self.num_envs = int(num_envs)
+        self.copy = copy
+        self.metadata = {"autoreset_mode": mode, "render_modes": []}
+        self.render_mode = None
+        self.single_observation_space = from_dict(self._env.single_observation_space)
+        self.single_action_space = from_dict(self._env.single_action_space)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._discrete = isinstance(self.single_action_space, gym.spaces.Discrete)
+        self._empty = {}
+
+    def _out(self, array):
+        return array.copy() if self.copy else array
+
+    def reset(self, *, seed=None, options=None):
+        seeds = None
+        if isinstance(seed, (list, tuple)):
+            if len(seed) != self.num_envs:
+                raise ValueError(f"{len(seed)} seeds for {self.num_envs} envs")
+            seeds, seed = list(seed), None
+        mask = None
+        if options and "reset_mask" in options:
+            mask = [bool(m) for m in np.asarray(options["reset_mask"]).ravel()]
+        if seed is not None:
+            self._np_random, self._np_random_seed = gym.utils.seeding.np_random(seed)
+        obs = self._env.reset(seed, seeds, mask)
+        return self._out(obs), {}
+
+    def step(self, actions):
+        if self._discrete:
+            actions = np.ascontiguousarray(actions, dtype=np.int64).reshape(self.num_envs)
+            out = self._env.step_discrete(actions)
+        else:
+            actions = np.ascontiguousarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
+            out = self._env.step_continuous(actions)
+        obs, rewards, terminated, truncated, final_obs, final_mask = out
+        infos = self._empty
+        if final_mask.any():
+            infos = {"final_obs": final_obs.copy(), "_final_obs": final_mask.copy()}
+        return (self._out(obs), self._out(rewards), self._out(terminated),
+                self._out(truncated), infos)
+
+    def __repr__(self):
+        return f"<DrlVectorEnv {self.env_id} x{self.num_envs}>"
+
+
+def make(env_id, render_mode=None, **kwargs):
+    """The drl env ``env_id`` as a ``gymnasium.Env`` (``drl.env_ids()`` lists them)."""
+    return DrlEnv(env_id, render_mode=render_mode, **kwargs)
+
+
+def make_vec(env_id, num_envs, autoreset_mode=AutoresetMode.NEXT_STEP, copy=True, **kwargs):
+    """``num_envs`` drl envs as a ``gymnasium.vector.VectorEnv``."""
+    return DrlVectorEnv(env_id, num_envs, autoreset_mode=autoreset_mode, copy=copy, **kwargs)

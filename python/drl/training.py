@@ -1,0 +1,138 @@
+"""Training from Python: ``drl.train`` runs what ``drl train`` runs."""
+
+import copy
+import itertools
+import pathlib
+import re
+import time
+
+import numpy as np
+import gymnasium as gym
+
+from . import _drl
+from .spaces import to_dict
+
+_registered = itertools.count(1)
+
+
+def _text(value):
+    """A hyperparameter as ``--set`` takes it (TOML-like)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_text(v) for v in value) + "]"
+    return str(value)
+
+
+class _Adapter:
+    """A ``gymnasium.Env`` seen through drl's env contract (flat float32
+    observations as lists, actions from drl)."""
+
+    def __init__(self, env):
+        self.env = env
+        self._obs = to_dict(env.observation_space)
+        self._act = to_dict(env.action_space)
+        self._discrete = isinstance(env.action_space, gym.spaces.Discrete)
+        self._shape = getattr(env.action_space, "shape", None)
+
+    def observation_space(self):
+        return self._obs
+
+    def action_space(self):
+        return self._act
+
+    def reset(self, seed):
+        obs, _ = self.env.reset(seed=seed)
+        return np.asarray(obs, dtype=np.float32).ravel().tolist()
+
+    def step(self, action):
+        if self._discrete:
+            action = int(action)
+        else:
+            action = np.asarray(action, dtype=self.env.action_space.dtype).reshape(self._shape)
+        obs, reward, terminated, truncated, _ = self.env.step(action)
+        flat = np.asarray(obs, dtype=np.float32).ravel().tolist()
+        return flat, float(reward), bool(terminated), bool(truncated)
+
+
+def register(env, env_id=None):
+    """Registers a user's env under a drl id and returns the id.
+
+    ``env`` is a ``gymnasium.Env`` (each copy drl makes beyond the first is
+    a ``copy.deepcopy`` of it) or a callable that returns a new one. Its
+    time limit, if any, is its own (wrap it in ``TimeLimit``)."""
+    if isinstance(env, gym.Env):
+        first = [env]
+
+        def factory():
+            return _Adapter(first.pop() if first else copy.deepcopy(env))
+
+        name = type(env.unwrapped).__name__
+    elif callable(env):
+        def factory():
+            return _Adapter(env())
+
+        name = getattr(env, "__name__", "env")
+    else:
+        raise TypeError("env must be a drl id, a gymnasium.Env or a callable returning one")
+    env_id = env_id or f"python/{name}-{next(_registered)}"
+    _drl.register_env(env_id, factory, None, f"the Python env {name}")
+    return env_id
+
+
+def train(algo, env=None, steps=None, seed=1, out=None, num_envs=None, threads=None,
+          checkpoint_every=None, eval_every=None, eval_episodes=None, tensorboard=True,
+          **hyperparameters):
+    """Trains ``algo`` as ``drl train`` does and returns the run directory.
+
+    ``env`` is a drl id (default: the algorithm's own), a ``gymnasium.Env``
+    or a callable returning one (stepped through Python: slower, but every
+    agent trains on it). Keyword arguments are hyperparameters
+    (``learning_rate=1e-3``, ``net_arch=[64, 64]``), as ``--set`` takes
+    them. Bad input raises ``ValueError`` with drl's message, a failed run
+    ``RuntimeError``; the GIL is released while Rust trains.
+    """
+    args = ["train", algo]
+    env_id = None
+    if isinstance(env, str):
+        env_id = env
+    elif env is not None:
+        env_id = register(env)
+    if env_id is not None:
+        args += ["--env", env_id]
+    if out is None:
+        label = re.sub(r"[^A-Za-z0-9._-]", "-", env_id or "default")
+        out = pathlib.Path("runs") / f"{algo}-{label}-{seed}-{int(time.time() * 1000)}"
+    args += ["--seed", str(int(seed)), "--out", str(out)]
+    for flag, value in [("--steps", steps), ("--num-envs", num_envs), ("--threads", threads),
+                        ("--checkpoint-every", checkpoint_every), ("--eval-every", eval_every),
+                        ("--eval-episodes", eval_episodes)]:
+        if value is not None:
+            args += [flag, str(int(value))]
+    if not tensorboard:
+        args.append("--no-tensorboard")
+    for key, value in hyperparameters.items():
+        args += ["--set", f"{key}={_text(value)}"]
+    _drl.run_cli(args)
+    return pathlib.Path(out)
+
+
+class Policy:
+    """A trained run's greedy policy: ``act(obs)`` is the action ``drl eval``
+    takes (an int for discrete actions, a float32 array for a box)."""
+
+    def __init__(self, run_dir, best=False):
+        self._policy = _drl.Policy(str(run_dir), best)
+        self.env_id = self._policy.env_id
+
+    def act(self, obs):
+        action = self._policy.act(np.asarray(obs, dtype=np.float32))
+        if isinstance(action, list):
+            return np.asarray(action)
+        return action
+
+
+def load(run_dir, best=False):
+    """The greedy policy of the run in ``run_dir`` (``best``: of its best
+    evaluation during training)."""
+    return Policy(run_dir, best=best)

@@ -1,0 +1,301 @@
+//! `drl._drl`: the Rust half of drl's Python package.
+//!
+//! * [`Env`]: one of drl's registered envs, stepped from Python
+//!   (`drl.make` wraps it as a `gymnasium.Env`).
+//! * [`VecEnv`]: `num_envs` of them whose batch Rust writes into numpy
+//!   arrays in place, with Gymnasium 1.x's autoreset modes
+//!   (`drl.make_vec` wraps it as a `gymnasium.vector.VectorEnv`).
+//! * [`run_cli`]: runs `drl` command lines (`drl.train`), the GIL released.
+//! * [`register_env`]: a Python env factory as a drl env id, so every agent
+//!   trains on a user's `gymnasium.Env` (stepped through Python).
+//! * [`Policy`]: a trained run's greedy policy (`drl.load`).
+//!
+//! Errors are Python exceptions carrying drl's own message: `ValueError`
+//! for bad input (an unknown id, an action out of range), `RuntimeError`
+//! when the work fails.
+
+mod policy;
+mod user_env;
+mod vec_env;
+
+use drl::draw::{Canvas, Scene};
+use drl::envs::{Action, EnvError, Space};
+use numpy::{PyArray1, PyArray3, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+pub use policy::Policy;
+pub use vec_env::VecEnv;
+
+/// An env error as Python's `ValueError`, with drl's message.
+pub(crate) fn env_error(e: EnvError) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// A space as a dict the Python side turns into a Gymnasium space:
+/// `{"kind": "discrete", "n"}`, `{"kind": "box", "low", "high", "shape"}`
+/// or `{"kind": "multi_discrete", "nvec"}`.
+pub(crate) fn space_dict<'py>(py: Python<'py>, space: &Space) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    match space {
+        Space::Discrete { n } => {
+            d.set_item("kind", "discrete")?;
+            d.set_item("n", *n)?;
+        }
+        Space::Box { low, high, shape } => {
+            d.set_item("kind", "box")?;
+            d.set_item("low", PyArray1::from_slice(py, low))?;
+            d.set_item("high", PyArray1::from_slice(py, high))?;
+            d.set_item("shape", shape.clone())?;
+        }
+        Space::MultiDiscrete { nvec } => {
+            d.set_item("kind", "multi_discrete")?;
+            d.set_item("nvec", nvec.clone())?;
+        }
+    }
+    Ok(d)
+}
+
+/// The shape of a space's elements as numpy holds them.
+pub(crate) fn element_shape(space: &Space) -> Vec<usize> {
+    match space {
+        Space::Box { shape, .. } => shape.clone(),
+        Space::Discrete { .. } => vec![],
+        Space::MultiDiscrete { nvec } => vec![nvec.len()],
+    }
+}
+
+/// An action read from Python for a space: an integer (a numpy integer
+/// too) for `Discrete`, a sequence or array of numbers for a box, of
+/// integers for `MultiDiscrete`.
+#[derive(Debug, Default, Clone)]
+pub(crate) struct ActionBuffer {
+    discrete: usize,
+    continuous: Vec<f32>,
+    indices: Vec<usize>,
+}
+
+impl ActionBuffer {
+    /// Reads `value` as an action of `space`.
+    pub(crate) fn read(&mut self, space: &Space, value: &Bound<'_, PyAny>) -> PyResult<()> {
+        match space {
+            Space::Discrete { .. } => {
+                let a: i64 = value
+                    .extract()
+                    .map_err(|_| PyValueError::new_err("a discrete action is one integer"))?;
+                self.discrete = usize::try_from(a)
+                    .map_err(|_| PyValueError::new_err(format!("action {a} is negative")))?;
+            }
+            Space::Box { .. } => {
+                self.continuous = value
+                    .extract::<Vec<f32>>()
+                    .or_else(|_| value.extract::<f32>().map(|x| vec![x]))
+                    .or_else(|_| {
+                        value
+                            .call_method0("tolist")
+                            .and_then(|l| l.extract::<Vec<f32>>())
+                    })
+                    .map_err(|_| PyValueError::new_err("a box action is a sequence of numbers"))?;
+            }
+            Space::MultiDiscrete { .. } => {
+                self.indices = value
+                    .extract::<Vec<usize>>()
+                    .or_else(|_| {
+                        value
+                            .call_method0("tolist")
+                            .and_then(|l| l.extract::<Vec<usize>>())
+                    })
+                    .map_err(|_| {
+                        PyValueError::new_err("a multi-discrete action is a sequence of integers")
+                    })?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The action last read, for `space`.
+    pub(crate) fn action(&self, space: &Space) -> Action<'_> {
+        match space {
+            Space::Discrete { .. } => Action::Discrete(self.discrete),
+            Space::Box { .. } => Action::Continuous(&self.continuous),
+            Space::MultiDiscrete { .. } => Action::MultiDiscrete(&self.indices),
+        }
+    }
+}
+
+/// One drl env, as `drl.make` steps it.
+// Unsendable: an env lives on the Python thread that made it (drl's envs
+// are `Send` but not `Sync`); its steps still release the GIL.
+#[pyclass(module = "drl._drl", unsendable)]
+pub struct Env {
+    id: String,
+    env: Box<dyn drl::envs::Env>,
+    obs: Vec<f32>,
+    obs_shape: Vec<usize>,
+    action: ActionBuffer,
+    scene: Option<Scene>,
+    canvas: Option<Canvas>,
+}
+
+#[pymethods]
+impl Env {
+    /// `Env(id, options=None)`: the env `id` with its time limit, built with
+    /// Gymnasium keyword arguments given as `(key, value)` text pairs.
+    #[new]
+    #[pyo3(signature = (id, options = None))]
+    fn new(id: &str, options: Option<Vec<(String, String)>>) -> PyResult<Env> {
+        let options = options.unwrap_or_default();
+        let pairs: Vec<(&str, &str)> = options
+            .iter()
+            .map(|(k, v)| (k.as_str(), v.as_str()))
+            .collect();
+        let env = drl::envs::make_with(id, &pairs).map_err(env_error)?;
+        let obs_shape = element_shape(env.observation_space());
+        Ok(Env {
+            id: id.to_string(),
+            obs: vec![0.0; env.obs_dim()],
+            obs_shape,
+            env,
+            action: ActionBuffer::default(),
+            scene: Scene::for_env(id).ok(),
+            canvas: None,
+        })
+    }
+
+    /// The env id.
+    #[getter]
+    fn id(&self) -> &str {
+        &self.id
+    }
+
+    /// The observation space, as a dict (see `drl.spaces`).
+    #[getter]
+    fn observation_space<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        space_dict(py, self.env.observation_space())
+    }
+
+    /// The action space, as a dict.
+    #[getter]
+    fn action_space<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        space_dict(py, self.env.action_space())
+    }
+
+    /// The time limit, if the env has one.
+    #[getter]
+    fn max_episode_steps(&self) -> PyResult<Option<usize>> {
+        Ok(drl::envs::env_info(&self.id)
+            .map_err(env_error)?
+            .max_episode_steps)
+    }
+
+    /// Whether `render()` can draw this env.
+    #[getter]
+    fn can_render(&self) -> bool {
+        self.scene.is_some()
+    }
+
+    /// Starts an episode (`seed`: the env's generator becomes
+    /// `PCG64(SeedSequence(seed))`, as Gymnasium's); the first observation.
+    #[pyo3(signature = (seed = None))]
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seed: Option<u64>,
+    ) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
+        let (env, obs) = (&mut self.env, &mut self.obs);
+        py.detach(|| env.reset(seed, obs)).map_err(env_error)?;
+        self.observation(py)
+    }
+
+    /// One step: `(observation, reward, terminated, truncated)`.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        action: &Bound<'py, PyAny>,
+    ) -> PyResult<(Bound<'py, PyArrayDyn<f32>>, f64, bool, bool)> {
+        self.action.read(self.env.action_space(), action)?;
+        let (env, obs, buffer) = (&mut self.env, &mut self.obs, &self.action);
+        let step = py
+            .detach(|| {
+                let space = env.action_space().clone();
+                env.step(buffer.action(&space), obs)
+            })
+            .map_err(env_error)?;
+        Ok((
+            self.observation(py)?,
+            step.reward,
+            step.terminated,
+            step.truncated,
+        ))
+    }
+
+    /// The picture of the current state, `[height, width, 3]` `uint8`.
+    fn render<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<u8>>> {
+        let scene = self
+            .scene
+            .ok_or_else(|| PyValueError::new_err(format!("{} cannot be drawn", self.id)))?;
+        let (w, h) = scene.size();
+        let canvas = self.canvas.get_or_insert_with(|| Canvas::new(w, h));
+        let state: Vec<f64> = if scene.draws_observation() {
+            self.obs.iter().map(|&v| f64::from(v)).collect()
+        } else {
+            self.env.state().to_vec()
+        };
+        scene.draw(&state, None, canvas);
+        let rgb: Vec<u8> = canvas
+            .rgba()
+            .chunks_exact(4)
+            .flat_map(|p| [p[0], p[1], p[2]])
+            .collect();
+        PyArray1::from_vec(py, rgb)
+            .reshape([h, w, 3])
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))
+    }
+}
+
+impl Env {
+    fn observation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
+        let flat = PyArray1::from_slice(py, &self.obs);
+        let array = flat
+            .reshape(self.obs_shape.clone())
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        debug_assert_eq!(array.len(), self.obs.len());
+        Ok(array)
+    }
+}
+
+/// Runs one `drl` command line (`args` without the program name, e.g.
+/// `["train", "ppo", "--steps", "1000"]`) with the GIL released, as the
+/// `drl` binary would; its error as a Python exception with drl's message.
+#[pyfunction]
+fn run_cli(py: Python<'_>, args: Vec<String>) -> PyResult<()> {
+    match py.detach(|| drl::cli::run_args(args)) {
+        Ok(()) => Ok(()),
+        Err(drl::cli::CliError::Interrupted) => {
+            Err(pyo3::exceptions::PyKeyboardInterrupt::new_err(
+                "interrupted: the run saved its checkpoint",
+            ))
+        }
+        Err(e) if e.exit_code() == 2 => Err(PyValueError::new_err(e.to_string())),
+        Err(e) => Err(PyRuntimeError::new_err(e.to_string())),
+    }
+}
+
+/// The ids of every registered env.
+#[pyfunction]
+fn env_ids() -> Vec<&'static str> {
+    drl::envs::registered().into_iter().map(|i| i.id).collect()
+}
+
+/// The Python module.
+#[pymodule]
+fn _drl(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Env>()?;
+    m.add_class::<VecEnv>()?;
+    m.add_class::<Policy>()?;
+    m.add_function(wrap_pyfunction!(run_cli, m)?)?;
+    m.add_function(wrap_pyfunction!(env_ids, m)?)?;
+    m.add_function(wrap_pyfunction!(user_env::register_env, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,180 @@
+//! A Python env as a drl env: `register_env(id, factory)` puts a factory
+//! of Gymnasium-style envs into drl's registry, so `drl train` (and every
+//! agent) trains on it. Each step calls into Python under the GIL: slower
+//! than a Rust env, but any `gymnasium.Env` with a `Discrete` or flat `Box`
+//! action space and a `Box` observation space works.
+//!
+//! The Python side (`drl.register`) hands over an adapter object with
+//! `observation_space()` and `action_space()` (the dicts of
+//! `drl.spaces.to_dict`), `reset(seed) -> list[float]` and
+//! `step(action) -> (list[float], reward, terminated, truncated)`.
+
+use drl::envs::{Action, Env, EnvError, Space, Step};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+/// A space from the dict form.
+fn space_from(d: &Bound<'_, PyAny>) -> PyResult<Space> {
+    let d = d.cast::<PyDict>()?;
+    let get = |key: &str| -> PyResult<Bound<'_, PyAny>> {
+        d.get_item(key)?.ok_or_else(|| {
+            pyo3::exceptions::PyValueError::new_err(format!("a space dict needs {key}"))
+        })
+    };
+    let kind: String = get("kind")?.extract()?;
+    Ok(match kind.as_str() {
+        "discrete" => Space::Discrete {
+            n: get("n")?.extract()?,
+        },
+        "box" => Space::Box {
+            low: get("low")?.extract()?,
+            high: get("high")?.extract()?,
+            shape: get("shape")?.extract()?,
+        },
+        "multi_discrete" => Space::MultiDiscrete {
+            nvec: get("nvec")?.extract()?,
+        },
+        other => {
+            return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                "unknown space kind {other}"
+            )))
+        }
+    })
+}
+
+/// A drl env stepping a Python adapter.
+struct PythonEnv {
+    adapter: Py<PyAny>,
+    observation_space: Space,
+    action_space: Space,
+}
+
+fn python_error(e: PyErr) -> EnvError {
+    EnvError::InvalidConfig(format!("the Python env raised: {e}"))
+}
+
+impl PythonEnv {
+    fn new(factory: &Py<PyAny>) -> PyResult<PythonEnv> {
+        Python::attach(|py| {
+            let adapter = factory.call0(py)?;
+            let observation_space = space_from(
+                &adapter
+                    .call_method0(py, "observation_space")?
+                    .into_bound(py),
+            )?;
+            let action_space =
+                space_from(&adapter.call_method0(py, "action_space")?.into_bound(py))?;
+            Ok(PythonEnv {
+                adapter,
+                observation_space,
+                action_space,
+            })
+        })
+    }
+
+    fn write_obs(values: Vec<f32>, obs: &mut [f32]) -> Result<(), EnvError> {
+        if values.len() != obs.len() {
+            return Err(EnvError::InvalidConfig(format!(
+                "the Python env returned {} observation values for a space of {}",
+                values.len(),
+                obs.len()
+            )));
+        }
+        obs.copy_from_slice(&values);
+        Ok(())
+    }
+}
+
+impl Env for PythonEnv {
+    fn observation_space(&self) -> &Space {
+        &self.observation_space
+    }
+
+    fn action_space(&self) -> &Space {
+        &self.action_space
+    }
+
+    fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<(), EnvError> {
+        let values: Vec<f32> = Python::attach(|py| {
+            self.adapter
+                .call_method1(py, "reset", (seed,))
+                .and_then(|o| o.extract(py))
+        })
+        .map_err(python_error)?;
+        Self::write_obs(values, obs)
+    }
+
+    fn step(&mut self, action: Action<'_>, obs: &mut [f32]) -> Result<Step, EnvError> {
+        let (values, reward, terminated, truncated): (Vec<f32>, f64, bool, bool) =
+            Python::attach(|py| {
+                let action = match action {
+                    Action::Discrete(a) => a.into_pyobject(py)?.into_any().unbind(),
+                    Action::Continuous(v) => v.to_vec().into_pyobject(py)?.into_any().unbind(),
+                    Action::MultiDiscrete(v) => v.to_vec().into_pyobject(py)?.into_any().unbind(),
+                };
+                self.adapter
+                    .call_method1(py, "step", (action,))
+                    .and_then(|o| o.extract(py))
+            })
+            .map_err(python_error)?;
+        Self::write_obs(values, obs)?;
+        Ok(Step {
+            reward,
+            terminated,
+            truncated,
+        })
+    }
+
+    fn observe(&self, _obs: &mut [f32]) -> Result<(), EnvError> {
+        Err(EnvError::InvalidConfig(
+            "a Python env cannot be observed between steps".into(),
+        ))
+    }
+}
+
+/// Registers `factory` (a callable returning an adapter, see the module
+/// doc) under `id`, with the time limit `max_episode_steps`.
+#[pyfunction]
+#[pyo3(signature = (id, factory, max_episode_steps = None, description = "a Python env"))]
+pub fn register_env(
+    id: &str,
+    factory: Py<PyAny>,
+    max_episode_steps: Option<usize>,
+    description: &str,
+) -> PyResult<()> {
+    // Build one now, so that a broken factory fails here, not in training.
+    PythonEnv::new(&factory)?;
+    drl::envs::register(
+        id,
+        description,
+        max_episode_steps,
+        move || match PythonEnv::new(&factory) {
+            Ok(env) => Box::new(env) as Box<dyn Env>,
+            Err(e) => Box::new(BrokenEnv(e.to_string())),
+        },
+    )
+    .map_err(crate::env_error)
+}
+
+/// What a factory that failed after its first success builds: every call
+/// says why.
+struct BrokenEnv(String);
+
+impl Env for BrokenEnv {
+    fn observation_space(&self) -> &Space {
+        static EMPTY: std::sync::OnceLock<Space> = std::sync::OnceLock::new();
+        EMPTY.get_or_init(|| Space::Discrete { n: 1 })
+    }
+    fn action_space(&self) -> &Space {
+        self.observation_space()
+    }
+    fn reset(&mut self, _seed: Option<u64>, _obs: &mut [f32]) -> Result<(), EnvError> {
+        Err(EnvError::InvalidConfig(self.0.clone()))
+    }
+    fn step(&mut self, _action: Action<'_>, _obs: &mut [f32]) -> Result<Step, EnvError> {
+        Err(EnvError::InvalidConfig(self.0.clone()))
+    }
+    fn observe(&self, _obs: &mut [f32]) -> Result<(), EnvError> {
+        Err(EnvError::InvalidConfig(self.0.clone()))
+    }
+}

@@ -1,0 +1,62 @@
+"""drl.make: Gymnasium's env checker passes, and every exact port gives
+gymnasium.make's observations, rewards and flags for the same seeds and
+actions."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import drl
+from conftest import CLASSIC
+
+
+@pytest.mark.parametrize("env_id", CLASSIC)
+def test_the_env_checker_passes(env_id):
+    env = drl.make(env_id, render_mode="rgb_array")
+    check_env(env, skip_render_check=False)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+    assert frame.std() > 0, "the picture is not blank"
+
+
+@pytest.mark.parametrize("env_id", CLASSIC)
+@pytest.mark.parametrize("seed", [0, 1, 123])
+def test_the_same_seed_and_actions_give_gymnasiums_episode(env_id, seed):
+    ours, theirs = drl.make(env_id), gym.make(env_id)
+    assert ours.observation_space == theirs.observation_space
+    assert ours.action_space == theirs.action_space
+    actions = theirs.action_space
+    actions.seed(seed)
+    a, _ = ours.reset(seed=seed)
+    b, _ = theirs.reset(seed=seed)
+    np.testing.assert_array_equal(a, b)
+    for t in range(300):
+        action = actions.sample()
+        a, ra, ta, ua, _ = ours.step(action)
+        b, rb, tb, ub, _ = theirs.step(action)
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-6, err_msg=f"{env_id} step {t}")
+        assert (ta, ua) == (tb, ub), f"{env_id} step {t}"
+        assert ra == pytest.approx(rb, rel=1e-6, abs=1e-6), f"{env_id} step {t}"
+        if ta or ua:
+            a, _ = ours.reset()
+            b, _ = theirs.reset()
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-6)
+
+
+def test_bad_input_is_a_value_error_with_drls_message():
+    with pytest.raises(ValueError, match="unknown env"):
+        drl.make("CartPole-v9")
+    env = drl.make("CartPole-v1")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action"):
+        env.step(5)
+    with pytest.raises(ValueError):
+        drl.make("CartPole-v1", render_mode="human")
+
+
+def test_options_are_gymnasium_keyword_arguments():
+    env = drl.make("LunarLander-v3", continuous=True)
+    assert isinstance(env.action_space, gym.spaces.Box)
+    assert "CartPole-v1" in drl.env_ids()

@@ -1,0 +1,107 @@
+"""drl.train runs what `drl train` runs, on drl's envs and on a user's
+gymnasium.Env; drl.load gives the greedy policy; errors carry drl's text."""
+
+import csv
+import os
+import pathlib
+import shutil
+import subprocess
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import drl
+
+
+def metrics(run):
+    """metrics.csv without its wall-time column."""
+    with open(pathlib.Path(run) / "metrics.csv") as f:
+        return [row[:1] + row[2:] for row in csv.reader(f)]
+
+
+def drl_binary():
+    """The `drl` command line: $DRL_BIN, or `drl` on the PATH."""
+    return os.environ.get("DRL_BIN") or shutil.which("drl")
+
+
+def test_train_gives_the_cli_s_run_number_for_number(scratch):
+    settings = ["--set", "learning_starts=200", "--set", "train_freq=50", "--set", "net_arch=[32]"]
+    run = drl.train("dqn", env="CartPole-v1", steps=1500, seed=4, out="py", learning_starts=200,
+                    train_freq=50, net_arch=[32])
+    assert run == pathlib.Path("py") and (run / "checkpoint.safetensors").exists()
+    binary = drl_binary()
+    if binary is None:
+        pytest.skip("set DRL_BIN to the drl binary to compare with it")
+    subprocess.run([binary, "train", "dqn", "--env", "CartPole-v1", "--steps", "1500", "--seed",
+                    "4", "--out", "cli", *settings], check=True, capture_output=True)
+    assert metrics("py") == metrics("cli")
+    with open("py/losses.csv") as a, open("cli/losses.csv") as b:
+        assert a.read() == b.read()
+
+
+def test_load_acts_as_drl_eval_does(scratch):
+    run = drl.train("ppo", env="CartPole-v1", steps=30_000, seed=2, out="ppo")
+    policy = drl.load(run)
+    assert policy.env_id == "CartPole-v1"
+    env = drl.make("CartPole-v1")
+    obs, _ = env.reset(seed=0)
+    total, done = 0.0, False
+    while not done:
+        action = policy.act(obs)
+        assert isinstance(action, int)
+        obs, reward, terminated, truncated, _ = env.step(action)
+        total += reward
+        done = terminated or truncated
+    assert total > 100, total
+
+
+class Corridor(gym.Env):
+    """Walk right from cell 0 to cell 5 (reward 1); 30 steps at most."""
+
+    def __init__(self):
+        self.observation_space = gym.spaces.Box(0.0, 5.0, shape=(1,), dtype=np.float32)
+        self.action_space = gym.spaces.Discrete(2)
+        self.position, self.t = 0, 0
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.position, self.t = 0, 0
+        return np.array([0.0], dtype=np.float32), {}
+
+    def step(self, action):
+        self.position = max(0, self.position + (1 if action == 1 else -1))
+        self.t += 1
+        at_goal = self.position == 5
+        obs = np.array([self.position], dtype=np.float32)
+        return obs, float(at_goal), at_goal, self.t >= 30 and not at_goal, {}
+
+
+def test_every_agent_trains_on_a_users_gymnasium_env(scratch):
+    run = drl.train("dqn", env=Corridor(), steps=3000, seed=1, out="corridor",
+                    learning_starts=300, train_freq=10, net_arch=[32], exploration_fraction=0.3)
+    policy = drl.load(run)
+    env = Corridor()
+    obs, _ = env.reset(seed=0)
+    for _ in range(30):
+        obs, reward, terminated, truncated, _ = env.step(policy.act(obs))
+        if terminated or truncated:
+            break
+    assert terminated and reward == 1.0, "the greedy policy walks to the goal"
+    # A factory works too, for agents that make several copies.
+    run = drl.train("ppo", env=Corridor, steps=2048, seed=1, out="factory", num_envs=2,
+                    num_steps=64)
+    assert (run / "metrics.csv").exists()
+
+
+def test_errors_are_python_exceptions_with_drls_message(scratch):
+    with pytest.raises(ValueError, match="unknown env"):
+        drl.train("ppo", env="CartPole-v9", steps=100)
+    with pytest.raises(ValueError, match="no_such_setting"):
+        drl.train("ppo", env="CartPole-v1", steps=100, no_such_setting=1)
+    with pytest.raises(ValueError, match="algorithm"):
+        drl.train("no-such-algo", steps=100)
+    with pytest.raises(ValueError, match="not a run directory"):
+        drl.load("missing")
+    with pytest.raises(TypeError):
+        drl.train("ppo", env=42)

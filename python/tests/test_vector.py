@@ -1,0 +1,75 @@
+"""drl.make_vec: the batch of gymnasium's SyncVectorEnv over gymnasium.make,
+step for step, in each autoreset mode; arrays filled in place."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode, SyncVectorEnv
+
+import drl
+
+
+def reference(env_id, n, mode):
+    return SyncVectorEnv([lambda: gym.make(env_id) for _ in range(n)], autoreset_mode=mode)
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+@pytest.mark.parametrize("env_id", ["CartPole-v1", "Pendulum-v1", "MountainCar-v0"])
+def test_autoreset_matches_gymnasiums_vector_env(env_id, mode):
+    n = 4
+    ours, theirs = drl.make_vec(env_id, n, autoreset_mode=mode), reference(env_id, n, mode)
+    assert ours.single_observation_space == theirs.single_observation_space
+    assert ours.action_space == theirs.action_space
+    a, _ = ours.reset(seed=5)
+    b, _ = theirs.reset(seed=5)
+    np.testing.assert_array_equal(a, b)
+    theirs.action_space.seed(5)
+    finished = 0
+    for t in range(600):
+        actions = theirs.action_space.sample()
+        oa, ra, ta, ua, ia = ours.step(actions)
+        ob, rb, tb, ub, ib = theirs.step(actions)
+        np.testing.assert_allclose(oa, ob, rtol=0, atol=1e-6, err_msg=f"step {t}")
+        np.testing.assert_allclose(ra, rb, rtol=1e-6, atol=1e-6)
+        np.testing.assert_array_equal(ta, tb)
+        np.testing.assert_array_equal(ua, ub)
+        if mode == AutoresetMode.SAME_STEP and "_final_obs" in ib:
+            np.testing.assert_array_equal(ia["_final_obs"], ib["_final_obs"])
+            for i in np.flatnonzero(ib["_final_obs"]):
+                np.testing.assert_allclose(ia["final_obs"][i], ib["final_obs"][i], atol=1e-6)
+        finished += int(np.sum(ta | ua))
+    assert finished > 0, "no episode ended: autoreset was not exercised"
+
+
+def test_disabled_autoreset_resets_only_the_masked_envs():
+    envs = drl.make_vec("CartPole-v1", 3, autoreset_mode=AutoresetMode.DISABLED)
+    first, _ = envs.reset(seed=0)
+    for _ in range(5):
+        envs.step(np.array([1, 1, 1]))
+    moved, _, _, _, _ = envs.step(np.array([1, 1, 1]))
+    again, _ = envs.reset(seed=0, options={"reset_mask": np.array([True, False, True])})
+    np.testing.assert_array_equal(again[0], first[0])
+    np.testing.assert_array_equal(again[1], moved[1])
+
+
+def test_without_copies_the_arrays_are_filled_in_place():
+    envs = drl.make_vec("CartPole-v1", 8, copy=False)
+    obs, _ = envs.reset(seed=0)
+    nxt, rewards, _, _, _ = envs.step(np.zeros(8, dtype=np.int64))
+    assert nxt is obs, "the same array, refilled"
+    assert rewards.dtype == np.float64 and nxt.dtype == np.float32
+    copied = drl.make_vec("CartPole-v1", 8)
+    o1, _ = copied.reset(seed=0)
+    o2, *_ = copied.step(np.zeros(8, dtype=np.int64))
+    assert o1 is not o2 and not np.array_equal(o1, o2)
+
+
+def test_seeds_per_env_and_bad_actions():
+    envs = drl.make_vec("CartPole-v1", 2)
+    a, _ = envs.reset(seed=[3, 9])
+    single = drl.make("CartPole-v1")
+    np.testing.assert_array_equal(a[1], single.reset(seed=9)[0])
+    with pytest.raises(ValueError):
+        envs.step(np.array([0, -1]))
+    with pytest.raises(ValueError):
+        envs.step(np.array([0, 7]))

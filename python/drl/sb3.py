@@ -1,0 +1,75 @@
+"""drl's vector envs as a Stable-Baselines3 ``VecEnv``, so SB3's agents
+train on them unchanged::
+
+    from stable_baselines3 import PPO
+    import drl.sb3
+    model = PPO("MlpPolicy", drl.sb3.VecEnv("CartPole-v1", 8)).learn(100_000)
+
+SB3 resets an env in the step that ends its episode; the last observation
+is in ``infos[i]["terminal_observation"]`` and a time-limit cut is marked
+``infos[i]["TimeLimit.truncated"]``, as SB3's own ``DummyVecEnv`` reports
+them. Importing this module needs stable-baselines3.
+"""
+
+import numpy as np
+from gymnasium.vector import AutoresetMode
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv as _Sb3VecEnv
+
+from .envs import DrlVectorEnv
+
+
+class VecEnv(_Sb3VecEnv):
+    """``num_envs`` copies of the drl env ``env_id`` for SB3."""
+
+    def __init__(self, env_id, num_envs, **kwargs):
+        self._envs = DrlVectorEnv(env_id, num_envs, autoreset_mode=AutoresetMode.SAME_STEP,
+                                  copy=False, **kwargs)
+        super().__init__(num_envs, self._envs.single_observation_space,
+                         self._envs.single_action_space)
+        self._actions = None
+        self._seed = None
+        self.env_id = env_id
+
+    def reset(self):
+        obs, _ = self._envs.reset(seed=self._seed)
+        self._seed = None
+        return obs.copy()
+
+    def seed(self, seed=None):
+        self._seed = seed
+        return [None if seed is None else seed + i for i in range(self.num_envs)]
+
+    def step_async(self, actions):
+        self._actions = actions
+
+    def step_wait(self):
+        obs, rewards, terminated, truncated, info = self._envs.step(self._actions)
+        dones = terminated | truncated
+        infos = [{} for _ in range(self.num_envs)]
+        if info:
+            for i in np.flatnonzero(info["_final_obs"]):
+                infos[i]["terminal_observation"] = info["final_obs"][i]
+                infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+        return obs.copy(), rewards.astype(np.float32), dones, infos
+
+    def close(self):
+        pass
+
+    def get_attr(self, attr_name, indices=None):
+        return [getattr(self, attr_name, None) for _ in self._indices(indices)]
+
+    def set_attr(self, attr_name, value, indices=None):
+        setattr(self, attr_name, value)
+
+    def env_method(self, method_name, *args, indices=None, **kwargs):
+        raise AttributeError(f"drl's envs have no per-env method {method_name}")
+
+    def env_is_wrapped(self, wrapper_class, indices=None):
+        return [False for _ in self._indices(indices)]
+
+    def _indices(self, indices):
+        if indices is None:
+            return range(self.num_envs)
+        if isinstance(indices, int):
+            return [indices]
+        return indices

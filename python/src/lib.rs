@@ -9,11 +9,14 @@
 //! * [`register_env`]: a Python env factory as a drl env id, so every agent
 //!   trains on a user's `gymnasium.Env` (stepped through Python).
 //! * [`Policy`]: a trained run's greedy policy (`drl.load`).
+//! * [`ParallelEnv`]: the multi-agent envs with PettingZoo's Parallel API
+//!   semantics (`drl.pettingzoo.parallel_env`).
 //!
 //! Errors are Python exceptions carrying drl's own message: `ValueError`
 //! for bad input (an unknown id, an action out of range), `RuntimeError`
 //! when the work fails.
 
+mod parallel_env;
 mod policy;
 mod user_env;
 mod vec_env;
@@ -25,6 +28,7 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+pub use parallel_env::ParallelEnv;
 pub use policy::Policy;
 pub use vec_env::VecEnv;
 
@@ -294,6 +298,7 @@ fn _drl(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Env>()?;
     m.add_class::<VecEnv>()?;
     m.add_class::<Policy>()?;
+    m.add_class::<ParallelEnv>()?;
     m.add_function(wrap_pyfunction!(run_cli, m)?)?;
     m.add_function(wrap_pyfunction!(env_ids, m)?)?;
     m.add_function(wrap_pyfunction!(user_env::register_env, m)?)?;

@@ -45,6 +45,17 @@ def test_the_same_seed_and_actions_give_gymnasiums_episode(env_id, seed):
             np.testing.assert_allclose(a, b, rtol=0, atol=1e-6)
 
 
+@pytest.mark.parametrize("env_id", ["LunarLander-v3", "LunarLanderContinuous-v3",
+                                    "MinAtar/Breakout-v1", "MinAtar/SpaceInvaders-v1",
+                                    "GridWorld-5x5", "FourRooms-v0"])
+def test_the_other_envs_pass_the_checker_and_draw(env_id):
+    env = drl.make(env_id, render_mode="rgb_array")
+    check_env(env, skip_render_check=False)
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == env.observation_space.shape and obs.dtype == np.float32
+    assert env.render().shape[2] == 3
+
+
 def test_bad_input_is_a_value_error_with_drls_message():
     with pytest.raises(ValueError, match="unknown env"):
         drl.make("CartPole-v9")

@@ -27,6 +27,7 @@ use crate::on_policy::{OnPolicy, PolicyLearner, RolloutSettings, RolloutUpdate};
 use crate::policy::{ActorCritic, NetSpec};
 use crate::returns::normalize;
 use crate::rollout::RolloutBuffer;
+use crate::schedule::annealed_rate;
 use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::Tape;
 use drl_nn::{clip_grad_norm, Bound};
@@ -146,8 +147,10 @@ impl RolloutUpdate for A2cUpdate {
         if c.anneal_lr {
             // The fraction left at the start of this rollout.
             let start = ctx.global_step - b.len() as u64;
-            let frac = 1.0 - start as f64 / ctx.horizon(c.total_timesteps) as f64;
-            policy.optimizer.set_lr(frac.max(0.0) * c.learning_rate)?;
+            let horizon = ctx.horizon(c.total_timesteps);
+            policy
+                .optimizer
+                .set_lr(annealed_rate(c.learning_rate, start, horizon))?;
         }
         if c.normalize_advantage {
             normalize(&mut b.advantages);

@@ -11,16 +11,25 @@
 //! where sg stops the gradient (the actor's loss is −δ·log π, not a squared
 //! difference) and V_φ(s′) is a constant of the update (semi-gradient TD(0)).
 //! The I = γᵗ factor of the book's pseudocode is left out, as in practice.
-//! Separate tanh MLPs for the actor and the critic, Adam, optional gradient
-//! clipping; categorical or Gaussian policies.
+//! Separate tanh MLPs for the actor and the critic, Adam (its rate annealed
+//! to 0 over the run with `anneal_lr`), optional gradient clipping;
+//! categorical or Gaussian policies.
+//!
+//! The defaults (16 envs, lr 1e-3 annealed, over the registry's 200,000
+//! steps) reach 500 on CartPole-v1 on every seed tried that was not used to
+//! choose them (901–905: 500, 500, 500, 500, 497; docs/benchmarks.md).
+//! With 4 envs and a constant rate, the first defaults, a run's last policy
+//! was often one that had collapsed (9 to 500 over five seeds): the TD error
+//! of 4 transitions is a noisy step, and a constant rate keeps taking it.
 
 use crate::agent::PolicyAction;
-use crate::config::{config_struct, named_config};
+use crate::config::{config_struct, named_config, Horizon};
 use crate::distributions::ActionDist;
 use crate::error::{Result, RlError};
 use crate::learner::{checkpoint_parts, ActionBatch, Context, Learner, Metrics, StepBatch};
 use crate::policy::{ActorCritic, Forward, NetSpec, PolicyActing};
 use crate::run_state::{decode_rng, encode_rng};
+use crate::schedule::annealed_rate;
 use crate::trainer::{EnvSource, EnvSpaces, Trainer};
 use drl_autograd::Tape;
 use drl_envs::snapshot::{Decoder, Encoder};
@@ -30,10 +39,14 @@ use drl_nn::{clip_grad_norm, Adam, Bound, Optimizer};
 config_struct! {
     /// Hyperparameters of the one-step actor-critic.
     pub struct ActorCriticConfig {
+        /// Env steps the learning rate anneals over ("auto": the run's length).
+        total_timesteps: Horizon = Horizon::Auto,
         /// Adam's step size (both networks).
         learning_rate: f64 = 1e-3 => positive,
+        /// Anneal the learning rate linearly to 0 over total_timesteps.
+        anneal_lr: bool = true,
         /// Parallel envs N (each step updates on N transitions).
-        num_envs: usize = 4 => positive,
+        num_envs: usize = 16 => positive,
         /// Discount factor γ.
         gamma: f64 = 0.99 => unit_interval,
         /// Entropy bonus coefficient.
@@ -149,11 +162,17 @@ impl Learner for ActorCriticLearner {
     }
 
     /// δ = r + γ(1 − terminated)·V(s′) − V(s) and one gradient step.
-    fn observe(&mut self, step: &StepBatch<'_>, _ctx: &Context) -> Result<()> {
+    fn observe(&mut self, step: &StepBatch<'_>, ctx: &Context) -> Result<()> {
         let Some(f) = self.forward.take() else {
             return Ok(());
         };
         let (n, d) = (step.num_envs(), self.net.obs_dim);
+        if self.config.anneal_lr {
+            let start = ctx.global_step.saturating_sub(n as u64);
+            let horizon = ctx.horizon(self.config.total_timesteps);
+            self.optimizer
+                .set_lr(annealed_rate(self.config.learning_rate, start, horizon))?;
+        }
         for e in 0..n {
             self.rewards[e] = step.rewards[e] as f32;
             self.not_terminal[e] = f32::from(u8::from(!step.terminated[e]));

@@ -52,6 +52,7 @@ pub use crate::losses::Loss;
 use crate::networks::Network;
 use crate::offpolicy::OffPolicySettings;
 use crate::run_state::{decode_rng, encode_rng};
+use crate::schedule::annealed_rate;
 use crate::targets::{NStepTransition, NStepWindow, QTargets};
 use crate::trainer::{EnvSource, EnvSpaces, Trainer};
 use drl_autograd::Tape;
@@ -357,9 +358,8 @@ impl Learner for DqnLearner {
         let ready = step > c.replay.learning_starts && self.replay.len() >= c.replay.batch_size;
         if ready && crossed(before, step, c.replay.train_freq) {
             if c.anneal_lr {
-                let remaining = 1.0 - step as f64 / horizon as f64;
                 self.optimizer
-                    .set_lr(remaining.max(0.0) * c.learning_rate)?;
+                    .set_lr(annealed_rate(c.learning_rate, step, horizon))?;
             }
             let steps = self.config.replay.gradient_steps;
             let (mut loss, mut q) = (0.0, 0.0);

@@ -4,48 +4,7 @@
 use drl_nn::init::{standard_normal, uniform01, Rng};
 use rand::Rng as _;
 
-/// ε(t) from `start` to `end` in a straight line over `duration` steps, then
-/// constant (CleanRL's `linear_schedule`, SB3's `exploration_fraction`).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LinearSchedule {
-    /// Value at step 0.
-    pub start: f64,
-    /// Value from `duration` on.
-    pub end: f64,
-    /// Steps to go from start to end.
-    pub duration: f64,
-}
-
-impl LinearSchedule {
-    /// The value at `step`.
-    pub fn value(&self, step: u64) -> f64 {
-        if self.duration <= 0.0 {
-            return self.end;
-        }
-        let frac = (step as f64 / self.duration).min(1.0);
-        self.start + frac * (self.end - self.start)
-    }
-}
-
-/// ε(t) = end + (start − end)·e^(−t/decay): halves its distance to `end`
-/// every decay·ln 2 steps.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ExponentialSchedule {
-    /// Value at step 0.
-    pub start: f64,
-    /// The limit.
-    pub end: f64,
-    /// The time constant, in steps.
-    pub decay: f64,
-}
-
-impl ExponentialSchedule {
-    /// The value at `step`.
-    pub fn value(&self, step: u64) -> f64 {
-        self.end
-            + (self.start - self.end) * (-(step as f64) / self.decay.max(f64::MIN_POSITIVE)).exp()
-    }
-}
+pub use crate::schedule::{ExponentialSchedule, LinearSchedule};
 
 crate::config::config_enum! {
     /// How a value-based agent explores (DQN's `exploration`).

@@ -90,6 +90,7 @@ pub mod returns;
 pub mod rollout;
 pub mod run_state;
 pub mod sac;
+pub mod schedule;
 pub mod tabular;
 pub mod targets;
 pub mod td3;

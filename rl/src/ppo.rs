@@ -49,6 +49,7 @@ use crate::on_policy::{OnPolicy, PolicyLearner, RolloutSettings, RolloutUpdate};
 use crate::policy::{ActorCritic, NetSpec};
 use crate::returns::explained_variance;
 use crate::rollout::{permutation, Minibatch, RolloutBuffer};
+use crate::schedule::annealed_rate;
 use crate::trainer::{EnvSource, Trainer};
 use crate::value_norm::ValueNorm;
 use drl_autograd::{Tape, Var};
@@ -303,8 +304,13 @@ impl RolloutUpdate for PpoUpdate {
             let batch = c.batch_size() as u64;
             let iterations = (ctx.horizon(c.total_timesteps) / batch).max(1);
             let iteration = ctx.global_step / batch; // 1 for the first rollout
-            let frac = 1.0 - iteration.saturating_sub(1) as f64 / iterations as f64;
-            policy.optimizer.set_lr(frac.max(0.0) * c.learning_rate)?;
+                                                     // The rate of this rollout's start, on whole rollouts.
+            let rate = annealed_rate(
+                c.learning_rate,
+                iteration.saturating_sub(1) * batch,
+                iterations * batch,
+            );
+            policy.optimizer.set_lr(rate)?;
         }
         if let Some(norm) = &mut policy.net.value_norm {
             // The stored values back to the critic's outputs (the

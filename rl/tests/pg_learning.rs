@@ -126,22 +126,14 @@ fn reinforce_measures_its_gradient_variance_without_disturbing_the_run() {
     }
 }
 
-/// One-step actor-critic improves on CartPole-v1 (it is not stable enough
-/// to hold a solved policy, so only improvement is claimed).
+/// The one-step actor-critic's defaults (16 envs, lr 1e-3 annealed) solve
+/// CartPole-v1 within its default 200,000 steps (seed 1, not among the
+/// seeds the defaults were chosen on).
 #[test]
-fn one_step_actor_critic_improves_cartpole() {
+fn one_step_actor_critic_solves_cartpole() {
     let mut agent = OneStepActorCritic::new(ActorCriticConfig::default(), cartpole(), 1).unwrap();
-    let (log, _) = run("actor-critic", &mut agent, 40_000);
-    let first: f64 = log.episodes[..20].iter().map(|e| e.1).sum::<f64>() / 20.0;
-    let best = log
-        .episodes
-        .windows(20)
-        .map(|w| w.iter().map(|e| e.1).sum::<f64>() / 20.0)
-        .fold(0.0, f64::max);
-    assert!(
-        best >= first + 100.0,
-        "actor-critic first {first} best {best}"
-    );
+    let (_, ret) = run("actor-critic", &mut agent, 200_000);
+    assert!(ret >= 475.0, "actor-critic eval {ret}");
 }
 
 /// The same seed gives the same episodes, agent by agent.

@@ -26,19 +26,9 @@ variants=(
   "double|double_q=true prioritized_replay=false"
   "double-per|double_q=true prioritized_replay=true"
 )
-run() {
-  local name=$1 sets=$2 seed=$3
-  local dir="$out/$name-s$seed"
-  [ -f "$dir.json" ] && return 0
-  rm -rf "$dir"
-  local args=()
-  for s in $sets; do args+=(--set "$s"); done
-  "$drl" train dqn --steps 100000 --seed "$seed" --threads 1 --no-tensorboard "${args[@]}" --out "$dir" > "$dir.log" 2>&1
-  "$drl" eval "$dir" --episodes 10 --json | tail -1 > "$dir.json.tmp"
-  mv "$dir.json.tmp" "$dir.json"
-}
-export -f run
-export out drl
+# shellcheck source=docs/seeded_runs.sh
+source "$(dirname "$0")/seeded_runs.sh"
+TRAIN_ARGS="--steps 100000"
 for case in "${cases[@]}"; do
   IFS='|' read -r name sets <<< "$case"
   for variant in "${variants[@]}"; do
@@ -47,5 +37,5 @@ for case in "${cases[@]}"; do
       printf '%s|%s|%s\n' "$name+$vname" "$sets $vsets" "$((seed0 + k))"
     done
   done
-done | xargs -P "${JOBS:-2}" -d '\n' -I{} bash -c 'IFS="|" read -r n s k <<< "{}"; run "$n" "$s" "$k"'
+done | run_all
 python3 "$(dirname "$0")/dqn_robust_summary.py" "$out"

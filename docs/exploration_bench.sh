@@ -17,25 +17,14 @@ cases=(
   "boltzmann-t1|exploration=boltzmann exploration_temperature=1.0"
   "boltzmann-t0.1|exploration=boltzmann exploration_temperature=0.1"
 )
-run() {
-  local name=$1 sets=$2 seed=$3
-  local dir="$out/$name-s$seed"
-  [ -f "$dir.json" ] && return 0
-  rm -rf "$dir"
-  local args=()
-  for s in $sets; do args+=(--set "$s"); done
-  "$drl" train dqn --seed "$seed" --threads 1 --no-tensorboard "${args[@]}" --out "$dir" > "$dir.log" 2>&1
-  "$drl" eval "$dir" --episodes 10 --json | tail -1 > "$dir.json.tmp"
-  mv "$dir.json.tmp" "$dir.json"
-}
-export -f run
-export out drl
+# shellcheck source=docs/seeded_runs.sh
+source "$(dirname "$0")/seeded_runs.sh"
 for case in "${cases[@]}"; do
   IFS='|' read -r name sets <<< "$case"
   for k in $(seq 1 "$seeds"); do
     printf '%s|%s|%s\n' "$name" "$sets" "$((100 + k))"
   done
-done | xargs -P "${JOBS:-2}" -d '\n' -I{} bash -c 'IFS="|" read -r n s k <<< "{}"; run "$n" "$s" "$k"'
+done | run_all
 python3 "$(dirname "$0")/exploration_summary.py" "$out"
 "$drl" plot "$out"/eps-linear-s*/ "$out"/eps-exponential-s*/ "$out"/boltzmann-t1-s*/ "$out"/boltzmann-t0.1-s*/ \
   --smooth 10 --label "ε-greedy, linear decay" --label "ε-greedy, exponential decay" \

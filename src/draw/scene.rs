@@ -386,75 +386,76 @@ const MDP_CELL: usize = 64;
 /// Pixels per Dyna-maze square.
 const MAZE_CELL: usize = 48;
 
-/// The Dyna maze: walls dark, open cells pale, the start light grey, the
-/// goal green, the agent a blue disc at `(row, column)`.
-fn draw_dyna_maze((row, col): (f64, f64), canvas: &mut Canvas) {
-    use drl_envs::dyna_maze::{COLUMNS, GOAL, ROWS, START};
-    use drl_envs::DynaMaze;
-    let (cell, margin) = (MAZE_CELL as f64, 8.0);
+/// A map of square cells `cell` pixels wide below the progress bar: a wall
+/// (where `fill` gives `None`) dark and whole, every other cell in its
+/// colour inside a 1-pixel gap, a green square `mark` pixels wide at the
+/// centre of `goal`, and the agent a blue disc at `(row, column)`.
+fn draw_cell_map(
+    canvas: &mut Canvas,
+    (rows, columns, cell): (usize, usize, f64),
+    fill: impl Fn(usize, usize) -> Option<u8>,
+    goal: Option<((usize, usize), f64)>,
+    (row, col): (f64, f64),
+) {
+    let margin = 8.0;
     let top = margin + 8.0;
     let corner = |r: usize, c: usize| (margin + c as f64 * cell, top + r as f64 * cell);
-    for r in 0..ROWS {
-        for c in 0..COLUMNS {
+    for r in 0..rows {
+        for c in 0..columns {
             let (x0, y0) = corner(r, c);
-            if DynaMaze::is_wall(r, c) {
-                canvas.rect((x0, y0), (x0 + cell, y0 + cell), DARK);
-            } else {
-                let fill = match (r, c) {
-                    p if p == GOAL => PALE_GREEN,
-                    p if p == START => LIGHT,
-                    _ => PALE,
-                };
-                canvas.rect(
+            match fill(r, c) {
+                None => canvas.rect((x0, y0), (x0 + cell, y0 + cell), DARK),
+                Some(color) => canvas.rect(
                     (x0 + 1.0, y0 + 1.0),
                     (x0 + cell - 1.0, y0 + cell - 1.0),
-                    fill,
-                );
+                    color,
+                ),
             }
         }
     }
-    let (x0, y0) = corner(GOAL.0, GOAL.1);
-    let g = (x0 + cell / 2.0, y0 + cell / 2.0);
-    canvas.rect((g.0 - 10.0, g.1 - 10.0), (g.0 + 10.0, g.1 + 10.0), GREEN);
+    if let Some(((r, c), mark)) = goal {
+        let (x0, y0) = corner(r, c);
+        let g = (x0 + cell / 2.0, y0 + cell / 2.0);
+        let half = mark / 2.0;
+        canvas.rect((g.0 - half, g.1 - half), (g.0 + half, g.1 + half), GREEN);
+    }
     let agent = (margin + (col + 0.5) * cell, top + (row + 0.5) * cell);
     canvas.disc(agent, cell * 0.3, BLUE);
 }
 
+/// The Dyna maze: walls dark, open cells pale, the start light grey, the
+/// goal green, the agent a blue disc at `(row, column)`.
+fn draw_dyna_maze(agent: (f64, f64), canvas: &mut Canvas) {
+    use drl_envs::dyna_maze::{COLUMNS, GOAL, ROWS, START};
+    use drl_envs::DynaMaze;
+    let fill = |r, c| match (r, c) {
+        _ if DynaMaze::is_wall(r, c) => None,
+        p if p == GOAL => Some(PALE_GREEN),
+        p if p == START => Some(LIGHT),
+        _ => Some(PALE),
+    };
+    let size = (ROWS, COLUMNS, MAZE_CELL as f64);
+    draw_cell_map(canvas, size, fill, Some((GOAL, 20.0)), agent);
+}
+
 /// The four-rooms map: walls dark, open cells pale, the goal green, the
 /// agent a blue disc at `(row, column)`.
-fn draw_four_rooms(goal: usize, (row, col): (f64, f64), canvas: &mut Canvas) {
-    use drl_envs::four_rooms::SIDE;
+fn draw_four_rooms(goal: usize, agent: (f64, f64), canvas: &mut Canvas) {
+    use drl_envs::four_rooms::{NUM_CELLS, SIDE};
     use drl_envs::FourRooms;
-    let (cell, margin) = (FOUR_ROOMS_CELL as f64, 8.0);
-    let top = margin + 8.0;
-    let corner = |r: usize, c: usize| (margin + c as f64 * cell, top + r as f64 * cell);
-    for r in 0..SIDE {
-        for c in 0..SIDE {
-            let (x0, y0) = corner(r, c);
-            if FourRooms::is_wall(r, c) {
-                canvas.rect((x0, y0), (x0 + cell, y0 + cell), DARK);
-            } else {
-                let fill = if FourRooms::cell_at(r, c) == Some(goal) {
-                    PALE_GREEN
-                } else {
-                    PALE
-                };
-                canvas.rect(
-                    (x0 + 1.0, y0 + 1.0),
-                    (x0 + cell - 1.0, y0 + cell - 1.0),
-                    fill,
-                );
-            }
-        }
-    }
-    if goal < drl_envs::four_rooms::NUM_CELLS {
-        let (r, c) = FourRooms::coordinates(goal);
-        let (x0, y0) = corner(r, c);
-        let g = (x0 + cell / 2.0, y0 + cell / 2.0);
-        canvas.rect((g.0 - 7.0, g.1 - 7.0), (g.0 + 7.0, g.1 + 7.0), GREEN);
-    }
-    let agent = (margin + (col + 0.5) * cell, top + (row + 0.5) * cell);
-    canvas.disc(agent, cell * 0.3, BLUE);
+    let fill = |r, c| match FourRooms::cell_at(r, c) {
+        _ if FourRooms::is_wall(r, c) => None,
+        Some(g) if g == goal => Some(PALE_GREEN),
+        _ => Some(PALE),
+    };
+    let mark = (goal < NUM_CELLS).then(|| (FourRooms::coordinates(goal), 14.0));
+    draw_cell_map(
+        canvas,
+        (SIDE, SIDE, FOUR_ROOMS_CELL as f64),
+        fill,
+        mark,
+        agent,
+    );
 }
 
 /// The stochastic MDP's six states in a row: `s1` (terminal) light grey,

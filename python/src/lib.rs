@@ -137,6 +137,7 @@ pub struct Env {
     env: Box<dyn drl::envs::Env>,
     obs: Vec<f32>,
     obs_shape: Vec<usize>,
+    action_space: Space,
     action: ActionBuffer,
     scene: Option<Scene>,
     canvas: Option<Canvas>,
@@ -156,7 +157,9 @@ impl Env {
             .collect();
         let env = drl::envs::make_with(id, &pairs).map_err(env_error)?;
         let obs_shape = element_shape(env.observation_space());
+        let action_space = env.action_space().clone();
         Ok(Env {
+            action_space,
             id: id.to_string(),
             obs: vec![0.0; env.obs_dim()],
             obs_shape,
@@ -218,14 +221,10 @@ impl Env {
         py: Python<'py>,
         action: &Bound<'py, PyAny>,
     ) -> PyResult<(Bound<'py, PyArrayDyn<f32>>, f64, bool, bool)> {
-        self.action.read(self.env.action_space(), action)?;
-        let (env, obs, buffer) = (&mut self.env, &mut self.obs, &self.action);
-        let step = py
-            .detach(|| {
-                let space = env.action_space().clone();
-                env.step(buffer.action(&space), obs)
-            })
-            .map_err(env_error)?;
+        self.action.read(&self.action_space, action)?;
+        let (env, obs) = (&mut self.env, &mut self.obs);
+        let chosen = self.action.action(&self.action_space);
+        let step = py.detach(|| env.step(chosen, obs)).map_err(env_error)?;
         Ok((
             self.observation(py)?,
             step.reward,

@@ -26,6 +26,7 @@ pub struct ParallelEnv {
     obs: Vec<f32>,
     offsets: Vec<usize>,
     actions: Vec<ActionBuffer>,
+    action_spaces: Vec<Space>,
     out: AgentSteps,
 }
 
@@ -44,6 +45,7 @@ impl ParallelEnv {
             obs: vec![0.0; env.total_obs_dim()],
             offsets,
             actions: vec![ActionBuffer::default(); n],
+            action_spaces: (0..n).map(|i| env.action_space(i).clone()).collect(),
             out: AgentSteps::new(n),
             env,
         })
@@ -111,14 +113,16 @@ impl ParallelEnv {
         }
         for (i, action) in actions.iter().enumerate() {
             if let Some(a) = action {
-                self.actions[i].read(self.env.action_space(i), a)?;
+                self.actions[i].read(&self.action_spaces[i], a)?;
             }
         }
-        let spaces: Vec<Space> = (0..n).map(|i| self.env.action_space(i).clone()).collect();
         let chosen: Vec<Option<drl::envs::Action<'_>>> = actions
             .iter()
             .enumerate()
-            .map(|(i, a)| a.as_ref().map(|_| self.actions[i].action(&spaces[i])))
+            .map(|(i, a)| {
+                a.as_ref()
+                    .map(|_| self.actions[i].action(&self.action_spaces[i]))
+            })
             .collect();
         let (env, obs, out) = (&mut self.env, &mut self.obs, &mut self.out);
         py.detach(|| env.step(&chosen, obs, out))

@@ -21,6 +21,7 @@ import drl
 
 
 def timed(name, reset, step, actions, n_envs, repeats):
+    reset(0)
     for a in actions[:100]:
         step(a)
     rates = []
@@ -63,8 +64,8 @@ def main():
     if a.sb3_steps:
         from stable_baselines3 import PPO
         from stable_baselines3.common.env_util import make_vec_env
-        import drl.sb3
-        for name, venv in [("drl.sb3.VecEnv", drl.sb3.VecEnv(a.env, 8)),
+        from drl.sb3 import VecEnv as DrlSb3VecEnv
+        for name, venv in [("drl.sb3.VecEnv", DrlSb3VecEnv(a.env, 8)),
                            ("DummyVecEnv(gymnasium.make)", make_vec_env(a.env, n_envs=8, seed=0))]:
             model = PPO("MlpPolicy", venv, n_steps=32, batch_size=256, gae_lambda=0.8, gamma=0.98,
                         n_epochs=20, ent_coef=0.0, learning_rate=1e-3, clip_range=0.2, seed=0,

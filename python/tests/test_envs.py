@@ -71,3 +71,32 @@ def test_options_are_gymnasium_keyword_arguments():
     env = drl.make("LunarLander-v3", continuous=True)
     assert isinstance(env.action_space, gym.spaces.Box)
     assert "CartPole-v1" in drl.env_ids()
+
+
+@pytest.mark.parametrize("game", ["Breakout", "SpaceInvaders", "Freeway", "Asterix", "Seaquest"])
+@pytest.mark.parametrize("seed", [0, 1, 5])
+def test_minatar_gives_the_packages_episodes(game, seed):
+    """The `minatar` package's Gymnasium envs (sticky actions 0.1, minimal
+    action set): the same seeds and actions give the same frames, rewards
+    and flags; drl's observation is the package's `[10, 10, C]` state as
+    `[C, 10, 10]` float32 (the layout its CNN reads)."""
+    minatar_gym = pytest.importorskip("minatar.gym")
+    env_id = f"MinAtar/{game}-v1"
+    if env_id not in gym.registry:
+        minatar_gym.register_envs()
+    ours, theirs = drl.make(env_id), gym.make(env_id)
+    assert ours.action_space == theirs.action_space
+    as_ours = lambda frame: np.transpose(frame, (2, 0, 1)).astype(np.float32)
+    a, _ = ours.reset(seed=seed)
+    b, _ = theirs.reset(seed=seed)
+    np.testing.assert_array_equal(a, as_ours(b))
+    actions = np.random.default_rng(seed).integers(0, theirs.action_space.n, 500)
+    for t, action in enumerate(actions):
+        a, ra, ta, ua, _ = ours.step(int(action))
+        b, rb, tb, ub, _ = theirs.step(int(action))
+        np.testing.assert_array_equal(a, as_ours(b), err_msg=f"{game} step {t}")
+        assert (ra, ta, ua) == (rb, tb, ub), f"{game} step {t}"
+        if ta or ua:
+            a, _ = ours.reset()
+            b, _ = theirs.reset()
+            np.testing.assert_array_equal(a, as_ours(b))

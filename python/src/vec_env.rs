@@ -93,6 +93,9 @@ pub struct VecEnv {
     action_space: Space,
     parallel: Option<bool>,
     timings: Vec<f64>,
+    // The last step's actions, copied out of numpy so the GIL can go.
+    discrete_actions: Vec<i64>,
+    continuous_actions: Vec<f32>,
     // The arrays handed to Python, filled in place by every call.
     obs: Py<PyArrayDyn<f32>>,
     final_obs: Py<PyArrayDyn<f32>>,
@@ -173,6 +176,8 @@ impl VecEnv {
             action_space,
             parallel,
             timings: Vec::new(),
+            discrete_actions: Vec::with_capacity(num_envs),
+            continuous_actions: Vec::new(),
         })
     }
 
@@ -250,8 +255,12 @@ impl VecEnv {
         py: Python<'py>,
         actions: PyReadonlyArray1<'py, i64>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let actions = actions.as_slice()?.to_vec();
-        self.step_batch(py, Actions::Discrete(&actions))
+        let mut held = std::mem::take(&mut self.discrete_actions);
+        held.clear();
+        held.extend_from_slice(actions.as_slice()?);
+        let out = self.step_batch(py, Actions::Discrete(&held));
+        self.discrete_actions = held;
+        out
     }
 
     /// One batch step on box actions, `[num_envs, action_dim]` float32.
@@ -261,8 +270,12 @@ impl VecEnv {
         actions: PyReadonlyArray2<'py, f32>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let width = actions.as_array().ncols();
-        let actions = actions.as_slice()?.to_vec();
-        self.step_batch(py, Actions::Continuous(&actions, width))
+        let mut held = std::mem::take(&mut self.continuous_actions);
+        held.clear();
+        held.extend_from_slice(actions.as_slice()?);
+        let out = self.step_batch(py, Actions::Continuous(&held, width));
+        self.continuous_actions = held;
+        out
     }
 }
 

@@ -149,31 +149,27 @@ impl Canvas {
 
     /// The width in pixels of `text` in glyphs `size` pixels tall.
     pub fn text_width(text: &str, size: f32) -> f64 {
-        Self::lay_out(text, size, |_, _| ())
+        Self::lay_out(text, size, (0.0, 0.0), None)
     }
 
     /// Writes `text` with its top-left corner at `(x, y)`, glyphs `size`
     /// pixels tall (DejaVu Sans, the plots' font), filled from the font's
     /// outlines like any other shape; returns the width written.
-    pub fn text(&mut self, (x, y): (f64, f64), text: &str, size: f32, color: u8) -> f64 {
+    pub fn text(&mut self, at: (f64, f64), text: &str, size: f32, color: u8) -> f64 {
         let mut glyphs = PathBuilder::new();
-        let width = Self::lay_out(text, size, |outline, to_px| {
-            glyph_path(&mut glyphs, outline, |p| {
-                let (px, py) = to_px(p);
-                (px + x as f32, py + y as f32)
-            })
-        });
+        let width = Self::lay_out(text, size, at, Some(&mut glyphs));
         self.fill(glyphs.finish(), FillRule::Winding, color);
         width
     }
 
-    /// Walks the glyphs of `text` laid out from `(0, 0)` (top-left), handing
-    /// each outline and its font-unit → pixel map to `visit`; returns the
-    /// advance.
+    /// Lays `text` out with its top-left corner at `(x, y)`, appending each
+    /// glyph's outline to `glyphs` when given (measuring needs only the
+    /// advances); returns the width.
     fn lay_out(
         text: &str,
         size: f32,
-        mut visit: impl FnMut(&ab_glyph::Outline, &dyn Fn(ab_glyph::Point) -> (f32, f32)),
+        (x, y): (f64, f64),
+        mut glyphs: Option<&mut PathBuilder>,
     ) -> f64 {
         use ab_glyph::{Font, FontRef, ScaleFont};
         let Ok(font) = FontRef::try_from_slice(crate::plots::FONT) else {
@@ -181,34 +177,37 @@ impl Canvas {
         };
         let scaled = font.as_scaled(size);
         let (h_scale, v_scale) = (scaled.h_scale_factor(), scaled.v_scale_factor());
-        let baseline = scaled.ascent();
-        let mut caret = 0.0f32;
+        let baseline = y as f32 + scaled.ascent();
+        let mut caret = x as f32;
         let mut previous = None;
         for c in text.chars() {
             let id = scaled.glyph_id(c);
             if let Some(p) = previous {
                 caret += scaled.kern(p, id);
             }
-            if let Some(outline) = font.outline(id) {
-                let origin = caret;
-                // Font units point up; the canvas's y points down.
-                visit(&outline, &|p| {
-                    (origin + p.x * h_scale, baseline - p.y * v_scale)
-                });
+            if let Some(path) = glyphs.as_deref_mut() {
+                if let Some(outline) = font.outline(id) {
+                    let origin = caret;
+                    // Font units point up; the canvas's y points down.
+                    glyph_path(path, &outline, |p| {
+                        (origin + p.x * h_scale, baseline - p.y * v_scale)
+                    });
+                }
             }
             caret += scaled.h_advance(id);
             previous = Some(id);
         }
-        f64::from(caret)
+        f64::from(caret) - x
     }
 
     /// Writes `text` on a pale box in the top-left corner, below the
-    /// progress bar: the caption of a frame.
+    /// progress bar: the caption of a frame (laid out once: the box's width
+    /// comes from the same layout as the glyphs).
     pub fn caption(&mut self, text: &str) {
-        let size = 14.0;
-        let width = Self::text_width(text, size);
+        let mut glyphs = PathBuilder::new();
+        let width = Self::lay_out(text, 14.0, (8.0, 10.0), Some(&mut glyphs));
         self.rect((4.0, 8.0), (width + 12.0, 28.0), PALE);
-        self.text((8.0, 10.0), text, size, BLACK);
+        self.fill(glyphs.finish(), FillRule::Winding, BLACK);
     }
 }
 

@@ -140,6 +140,97 @@ fn matmul_parallel_threshold(c: &mut Criterion) {
     group.finish();
 }
 
+/// The two backward products of a wide layer (batch B, 256 → 256: the
+/// hidden layer of SAC's, TD3's and case (iii)'s networks), three ways:
+/// one after the other on one thread, one after the other with faer
+/// splitting each over two threads, and side by side with `rayon::join`
+/// (each on one thread). Places `JOIN_MIN_MACS` in `ops/matmul.rs`.
+fn wide_layer_backward(c: &mut Criterion) {
+    let mut group = c.benchmark_group("wide_layer_backward");
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    // (batch, fan_in, fan_out): DQN's 128-wide layer at batch 64 and 256,
+    // the MinAtar hidden layer at batch 32, the 256-wide layer at 64 and 256.
+    for (rows, fan_in, fan_out) in [
+        (64usize, 128usize, 128usize),
+        (256, 128, 128),
+        (32, 1024, 128),
+        (64, 256, 256),
+        (256, 256, 256),
+    ] {
+        let (x, w, gy) = (
+            filled(&[rows, fan_in], 1),
+            filled(&[fan_out, fan_in], 2),
+            filled(&[rows, fan_out], 3),
+        );
+        let mut gx = faer::Mat::<f32>::zeros(rows, fan_in);
+        let mut gw = faer::Mat::<f32>::zeros(fan_out, fan_in);
+        let (fx, fw, fgy) = (
+            faer::MatRef::from_row_major_slice(x.data(), rows, fan_in),
+            faer::MatRef::from_row_major_slice(w.data(), fan_out, fan_in),
+            faer::MatRef::from_row_major_slice(gy.data(), rows, fan_out),
+        );
+        let shape = format!("{rows}x{fan_in}x{fan_out}");
+        for (name, par) in [("seq", faer::Par::Seq), ("faer2", faer::Par::rayon(2))] {
+            group.bench_function(BenchmarkId::new(name, &shape), |bench| {
+                pool.install(|| {
+                    bench.iter(|| {
+                        faer::linalg::matmul::matmul(
+                            &mut gx,
+                            faer::Accum::Replace,
+                            fgy,
+                            fw,
+                            1.0,
+                            par,
+                        );
+                        faer::linalg::matmul::matmul(
+                            &mut gw,
+                            faer::Accum::Replace,
+                            fgy.transpose(),
+                            fx,
+                            1.0,
+                            par,
+                        );
+                        black_box((&gx, &gw));
+                    })
+                })
+            });
+        }
+        group.bench_function(BenchmarkId::new("join", &shape), |bench| {
+            pool.install(|| {
+                bench.iter(|| {
+                    rayon::join(
+                        || {
+                            faer::linalg::matmul::matmul(
+                                &mut gx,
+                                faer::Accum::Replace,
+                                fgy,
+                                fw,
+                                1.0,
+                                faer::Par::Seq,
+                            )
+                        },
+                        || {
+                            faer::linalg::matmul::matmul(
+                                &mut gw,
+                                faer::Accum::Replace,
+                                fgy.transpose(),
+                                fx,
+                                1.0,
+                                faer::Par::Seq,
+                            )
+                        },
+                    );
+                    black_box((&gx, &gw));
+                })
+            })
+        });
+    }
+    group.finish();
+}
+
 /// An MLP as bare tape ops: Linear layers with an activation between them.
 struct Mlp {
     layers: Vec<(Tensor<f32>, Tensor<f32>)>,
@@ -277,6 +368,7 @@ criterion_group!(
     benches,
     matmul,
     matmul_parallel_threshold,
+    wide_layer_backward,
     minatar_hidden_layer_products,
     mlp,
     conv,

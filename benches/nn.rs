@@ -7,7 +7,7 @@
 //! comparison with PyTorch are in docs/benchmarks.md. The steps themselves are
 //! `drl::bench_cases`, which `drl bench ops` times too.
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, Criterion};
 use drl::bench_cases::{filled, mlp, DdqnUpdate, GreedyAct, TrainStep};
 use drl::nn::{init, Activation, Adam, Cnn, Optimizer, ParamStore, RmsProp};
 use std::hint::black_box;
@@ -124,4 +124,10 @@ criterion_group!(
     cnn_benches,
     optimizer_benches
 );
-criterion_main!(benches);
+
+/// `criterion_main!`, with the cases run on a thread of the global rayon
+/// pool, as `drl train` trains (see `drl::autograd::worth_a_thread`).
+fn main() {
+    rayon::scope(|_| benches());
+    Criterion::default().configure_from_args().final_summary();
+}

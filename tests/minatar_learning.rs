@@ -118,7 +118,7 @@ fn every_cnn_agent_trains_on_minatar_and_checkpoints() {
             "optimizer = \"rmsprop\"",
         ),
         ("a2c", &[], "n_steps = 5"),
-        ("ppo", &[("num_steps", "16")], "clip_coef = 0.1"),
+        ("ppo", &[("num_steps", "16"), ("num_envs", "2")], "gamma = 0.999"),
     ];
     for (name, overrides, expected) in cases {
         let overrides: Vec<(String, String)> = overrides

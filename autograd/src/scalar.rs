@@ -61,7 +61,27 @@ pub trait Scalar:
     /// `dst = lhs · rhs` (or `dst += lhs · rhs` when `accumulate`), where each
     /// operand is a row-major `rows × cols` matrix, optionally read transposed.
     /// Runs on faer over the caller's memory, without copies.
-    fn gemm(dst: MatMut<'_, Self>, lhs: MatRef<'_, Self>, rhs: MatRef<'_, Self>, accumulate: bool);
+    fn gemm(dst: MatMut<'_, Self>, lhs: MatRef<'_, Self>, rhs: MatRef<'_, Self>, accumulate: bool) {
+        Self::gemm_on(dst, lhs, rhs, accumulate, Threads::Pool);
+    }
+    /// [`Scalar::gemm`] on the threads `threads` allows.
+    fn gemm_on(
+        dst: MatMut<'_, Self>,
+        lhs: MatRef<'_, Self>,
+        rhs: MatRef<'_, Self>,
+        accumulate: bool,
+        threads: Threads,
+    );
+}
+
+/// The threads one matrix product may use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Threads {
+    /// The current rayon pool's, for products of at least
+    /// [`PARALLEL_MIN_FLOPS`] multiply-adds; one below that.
+    Pool,
+    /// The calling thread only: for a product that runs beside another.
+    One,
 }
 
 /// A read-only row-major matrix over a slice, possibly read transposed.
@@ -188,11 +208,12 @@ macro_rules! impl_scalar {
             fn is_finite(self) -> bool {
                 <$t>::is_finite(self)
             }
-            fn gemm(
+            fn gemm_on(
                 dst: MatMut<'_, Self>,
                 lhs: MatRef<'_, Self>,
                 rhs: MatRef<'_, Self>,
                 accumulate: bool,
+                threads: Threads,
             ) {
                 fn view(m: MatRef<'_, $t>) -> faer::MatRef<'_, $t> {
                     let v = faer::MatRef::from_row_major_slice_with_stride(
@@ -210,7 +231,7 @@ macro_rules! impl_scalar {
                 let (l, r) = (view(lhs), view(rhs));
                 let flops = l.nrows() * l.ncols() * r.ncols();
                 let mut out = faer::MatMut::from_row_major_slice_mut(dst.data, dst.rows, dst.cols);
-                let par = if flops >= PARALLEL_MIN_FLOPS {
+                let par = if threads == Threads::Pool && flops >= PARALLEL_MIN_FLOPS {
                     faer::Par::rayon(0)
                 } else {
                     faer::Par::Seq

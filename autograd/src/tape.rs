@@ -71,6 +71,9 @@ pub(crate) struct Output<'a, S> {
     pub saved_values: &'a mut Vec<S>,
 }
 
+/// A gradient buffer to write, and whether to add to what it holds.
+pub(crate) type GradWrite<'g, S> = (&'g mut [S], bool);
+
 /// What an op's backward rule reads and writes: the values of every earlier
 /// node and their gradient buffers (empty for nodes that need no gradient).
 ///
@@ -110,6 +113,29 @@ impl<S: Scalar> GradContext<'_, S> {
     pub fn grad_write(&mut self, index: usize) -> (&mut [S], bool) {
         let add = !std::mem::take(&mut self.fresh[index]);
         (&mut self.grads[index], add)
+    }
+
+    /// [`GradContext::grad_write`] for two different inputs at once, so that
+    /// their contributions can be computed side by side; `None` when
+    /// `first == second`.
+    pub fn grad_write_pair(
+        &mut self,
+        first: usize,
+        second: usize,
+    ) -> Option<(GradWrite<'_, S>, GradWrite<'_, S>)> {
+        if first == second {
+            return None;
+        }
+        let add_first = !std::mem::take(&mut self.fresh[first]);
+        let add_second = !std::mem::take(&mut self.fresh[second]);
+        let (low, high) = (first.min(second), first.max(second));
+        let (below, above) = self.grads.split_at_mut(high);
+        let (low_grad, high_grad) = (&mut below[low][..], &mut above[0][..]);
+        Some(if first < second {
+            ((low_grad, add_first), (high_grad, add_second))
+        } else {
+            ((high_grad, add_first), (low_grad, add_second))
+        })
     }
 }
 

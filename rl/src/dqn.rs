@@ -55,7 +55,7 @@ use crate::run_state::{decode_rng, encode_rng};
 use crate::schedule::annealed_rate;
 use crate::targets::{NStepTransition, NStepWindow, QTargets};
 use crate::trainer::{EnvSource, EnvSpaces, Trainer};
-use drl_autograd::Tape;
+use drl_autograd::{side_by_side, Tape};
 use drl_envs::snapshot::{Decoder, Encoder};
 use drl_nn::init::{uniform01, Rng};
 use drl_nn::{clip_grad_norm, Bound, Optimizer, ParamStore};
@@ -257,18 +257,30 @@ impl DqnLearner {
         let beta = annealed_beta(c.per_beta, step, horizon);
         self.replay
             .sample(c.replay.batch_size, beta, &mut self.rng, &mut w.batch);
-        let (net, online, target) = (&self.net, &self.online, &self.target);
-        let y = self
-            .targets
-            .compute(net, online, target, &w.batch, c.double_q)?;
         w.batch.discrete_actions(&mut w.action_index);
+
+        // The targets (on their own inference tape) and the online forward
+        // pass only read the parameters, so on a network whose forward pass
+        // is worth a thread they run side by side; the numbers are the same.
+        let (net, online, target) = (&self.net, &self.online, &self.target);
+        let (targets, batch, tape, bound) =
+            (&mut self.targets, &w.batch, &mut w.tape, &mut w.bound);
+        let compute_targets = move || {
+            let targets = targets; // moved in: the targets outlive the closure
+            targets.compute(net, online, target, batch, c.double_q)
+        };
+        let forward = move || {
+            tape.reset();
+            online.bind_into(tape, bound);
+            let x = tape.input(&batch.obs);
+            net.forward(tape, bound, x)
+        };
+        let forward_macs = online.num_elements().saturating_mul(c.replay.batch_size);
+        let (y, q) = side_by_side(forward_macs, compute_targets, forward);
+        let (y, q) = (y?, q?);
 
         // The loss on the tape: δ = Q_θ(s, a) − y.
         let tape = &mut w.tape;
-        tape.reset();
-        self.online.bind_into(tape, &mut w.bound);
-        let x = tape.input(&w.batch.obs);
-        let q = self.net.forward(tape, &w.bound, x)?;
         let q_taken = tape.gather(q, 1, &w.action_index)?;
         let y = tape.input(y);
         let weights = matches!(self.replay, Replay::Prioritized(_)).then_some(&w.batch.weights);

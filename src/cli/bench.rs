@@ -350,9 +350,9 @@ fn run_cases(cases: &[Case], args: &BenchCaseArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// `drl bench ops`.
+/// `drl bench ops`, on a thread of the compute pool as `drl train` trains.
 pub fn ops(args: BenchCaseArgs) -> Result<(), CliError> {
-    run_cases(&OPS, &args)
+    rayon::scope(|_| run_cases(&OPS, &args))
 }
 
 /// `drl bench envs`.

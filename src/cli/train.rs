@@ -334,6 +334,14 @@ fn evals(evaluator: &Option<Evaluator>) -> &[(u64, f64)] {
 
 /// `drl train`.
 pub fn run(args: TrainArgs) -> Result<(), CliError> {
+    set_threads(args.threads)?;
+    // Trained on a thread of the compute pool, the autograd's side-by-side
+    // products hand their second half to the other threads cheaply (see
+    // `drl_autograd::worth_a_thread`).
+    rayon::scope(|_| train_on_pool(args))
+}
+
+fn train_on_pool(args: TrainArgs) -> Result<(), CliError> {
     let TrainPlan {
         plan,
         checkpoint_every,
@@ -342,7 +350,6 @@ pub fn run(args: TrainArgs) -> Result<(), CliError> {
         resume,
     } = TrainPlan::resolve(&args)?;
     let stop = install_ctrl_c();
-    set_threads(args.threads)?;
     let built = plan.build(plan.seed)?;
     let rounding = built.rounding_note(plan.steps);
     let (cycle, steps) = (built.cycle, built.steps);

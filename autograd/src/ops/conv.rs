@@ -16,7 +16,8 @@
 
 use super::Op;
 use crate::error::{invalid, Error, Result};
-use crate::scalar::{MatMut, MatRef, Scalar, PARALLEL_MIN_FLOPS};
+use crate::parallel::worth_a_thread;
+use crate::scalar::{MatMut, MatRef, Scalar, Threads, PARALLEL_MIN_FLOPS};
 use crate::shape::Shape;
 use crate::tape::{GradContext, Tape, Var};
 
@@ -222,25 +223,28 @@ pub(crate) fn conv2d_backward<S: Scalar>(
     let want_dx = ctx.wants(x);
     // dY as [O, N·P] and, for dx, dcols = Wᵀ·dY [C·kh·kw, N·P], in scratch memory.
     let mut scratch = std::mem::take(ctx.scratch);
-    if want_dx || (batched_dw && ctx.wants(w)) {
+    let prepared = want_dx || (batched_dw && ctx.wants(w));
+    if prepared {
         let len = g.o * columns + if want_dx { patch * columns } else { 0 };
         scratch.truncate(len);
         scratch.resize(len, S::ZERO);
         planes_by_filter(gy, &mut scratch[..g.o * columns], g);
     }
-    if ctx.wants(w) {
-        let (dw, add) = ctx.grad_write(w);
+    let (dy_by_filter, dcols) = scratch.split_at_mut(if prepared { g.o * columns } else { 0 });
+    let weights = nodes[w].value.data();
+    // dW = Σ_n dY_n·cols_nᵀ, written when `add` is false.
+    let weight_gradient = |dw: &mut [S], add: bool, threads: Threads| {
         if batched_dw {
-            let dy = MatRef::new(&scratch[..g.o * columns], g.o, columns, false);
-            S::gemm(
+            S::gemm_on(
                 dw_mat(dw, g.o, patch),
-                dy,
+                MatRef::new(&dy_by_filter[..], g.o, columns, false),
                 MatRef::new(cols, patch, columns, true),
                 add,
+                threads,
             );
         } else {
-            // Σ_n dY_n·cols_nᵀ, cols_n being image n's block of columns;
-            // the first image's product is written when dW is fresh.
+            // One product per image (cols_n is image n's block of
+            // columns); the first image's is written when dW is fresh.
             if g.n == 0 && !add {
                 dw.fill(S::ZERO);
             }
@@ -253,7 +257,53 @@ pub(crate) fn conv2d_backward<S: Scalar>(
                     row_stride: columns,
                     transposed: true,
                 };
-                S::gemm(dw_mat(&mut dw[..], g.o, patch), dy_n, cols_n, add || n > 0);
+                S::gemm_on(
+                    dw_mat(&mut dw[..], g.o, patch),
+                    dy_n,
+                    cols_n,
+                    add || n > 0,
+                    threads,
+                );
+            }
+        }
+    };
+    // dx: dcols = Wᵀ·dY [C·kh·kw, N·P], scattered back onto the image.
+    let mut input_gradient = |gx: &mut [S], add: bool, threads: Threads| {
+        S::gemm_on(
+            MatMut {
+                data: &mut dcols[..],
+                rows: patch,
+                cols: columns,
+            },
+            MatRef::new(weights, g.o, patch, true),
+            MatRef::new(&dy_by_filter[..], g.o, columns, false),
+            false,
+            threads,
+        );
+        if !add {
+            gx.fill(S::ZERO);
+        }
+        g.for_each_tap(|t| t.scatter_add(dcols, gx));
+    };
+    let macs = g.o * patch * columns;
+    match (ctx.wants(w), want_dx) {
+        (true, true) if worth_a_thread(macs) => {
+            let ((dw, add_w), (gx, add_x)) = ctx
+                .grad_write_pair(w, x)
+                .expect("a convolution's weight and input are different nodes");
+            rayon::join(
+                || weight_gradient(dw, add_w, Threads::One),
+                || input_gradient(gx, add_x, Threads::One),
+            );
+        }
+        (wants_w, wants_x) => {
+            if wants_w {
+                let (dw, add) = ctx.grad_write(w);
+                weight_gradient(dw, add, Threads::Pool);
+            }
+            if wants_x {
+                let (gx, add) = ctx.grad_write(x);
+                input_gradient(gx, add, Threads::Pool);
             }
         }
     }
@@ -262,21 +312,6 @@ pub(crate) fn conv2d_backward<S: Scalar>(
         for (k, plane) in gy.chunks_exact(pos).enumerate() {
             gb[k % g.o] += super::reduce::sum_contiguous(plane);
         }
-    }
-    if want_dx {
-        let (dy, dcols) = scratch.split_at_mut(g.o * columns);
-        S::gemm(
-            MatMut {
-                data: &mut dcols[..],
-                rows: patch,
-                cols: columns,
-            },
-            MatRef::new(nodes[w].value.data(), g.o, patch, true),
-            MatRef::new(dy, g.o, columns, false),
-            false,
-        );
-        let gx = ctx.grad(x);
-        g.for_each_tap(|t| t.scatter_add(dcols, gx));
     }
     *ctx.scratch = scratch;
 }

@@ -2,7 +2,8 @@
 
 use super::Op;
 use crate::error::{Error, Result};
-use crate::scalar::{MatMut, MatRef, Scalar};
+use crate::parallel::worth_a_thread;
+use crate::scalar::{MatMut, MatRef, Scalar, Threads};
 use crate::shape::Shape;
 use crate::tape::{GradContext, Tape, Var};
 
@@ -26,6 +27,64 @@ fn matrix_dims(op: &'static str, a: Shape, b: Shape) -> Result<(usize, usize)> {
     }
 }
 
+/// One product of a backward rule, `lhs · rhs`, to be written or added
+/// into an input's `rows × cols` gradient.
+struct Product<'a, S> {
+    lhs: MatRef<'a, S>,
+    rhs: MatRef<'a, S>,
+    rows: usize,
+    cols: usize,
+}
+
+impl<S: Scalar> Product<'_, S> {
+    fn macs(&self) -> usize {
+        let inner = if self.lhs.transposed {
+            self.lhs.rows
+        } else {
+            self.lhs.cols
+        };
+        self.rows * self.cols * inner
+    }
+
+    fn run(&self, grad: &mut [S], accumulate: bool, threads: Threads) {
+        S::gemm_on(
+            mat_mut(grad, self.rows, self.cols),
+            self.lhs,
+            self.rhs,
+            accumulate,
+            threads,
+        );
+    }
+}
+
+/// Writes (or adds) `first` into input `a`'s gradient and `second` into
+/// input `b`'s, for the inputs that want one: side by side on the rayon
+/// pool when both do and each product is worth a thread.
+fn input_gradients<S: Scalar>(
+    ctx: &mut GradContext<'_, S>,
+    (a, first): (usize, Product<'_, S>),
+    (b, second): (usize, Product<'_, S>),
+) {
+    let (wants_a, wants_b) = (ctx.wants(a), ctx.wants(b));
+    if wants_a && wants_b && worth_a_thread(first.macs().min(second.macs())) {
+        if let Some(((ga, add_a), (gb, add_b))) = ctx.grad_write_pair(a, b) {
+            rayon::join(
+                || first.run(ga, add_a, Threads::One),
+                || second.run(gb, add_b, Threads::One),
+            );
+            return;
+        }
+    }
+    if wants_a {
+        let (g, add) = ctx.grad_write(a);
+        first.run(g, add, Threads::Pool);
+    }
+    if wants_b {
+        let (g, add) = ctx.grad_write(b);
+        second.run(g, add, Threads::Pool);
+    }
+}
+
 /// C = A·B: dA += dC·Bᵀ, dB += Aᵀ·dC.
 pub(crate) fn matmul_backward<S: Scalar>(
     a: usize,
@@ -36,24 +95,27 @@ pub(crate) fn matmul_backward<S: Scalar>(
     let nodes = ctx.nodes;
     let (av, bv) = (&nodes[a].value, &nodes[b].value);
     let (m, k, n) = (av.dims()[0], av.dims()[1], bv.dims()[1]);
-    if ctx.wants(a) {
-        let (ga, add) = ctx.grad_write(a);
-        S::gemm(
-            mat_mut(ga, m, k),
-            mat(gy, m, n, false),
-            mat(bv.data(), k, n, true),
-            add,
-        );
-    }
-    if ctx.wants(b) {
-        let (gb, add) = ctx.grad_write(b);
-        S::gemm(
-            mat_mut(gb, k, n),
-            mat(av.data(), m, k, true),
-            mat(gy, m, n, false),
-            add,
-        );
-    }
+    input_gradients(
+        ctx,
+        (
+            a,
+            Product {
+                lhs: mat(gy, m, n, false),
+                rhs: mat(bv.data(), k, n, true),
+                rows: m,
+                cols: k,
+            },
+        ),
+        (
+            b,
+            Product {
+                lhs: mat(av.data(), m, k, true),
+                rhs: mat(gy, m, n, false),
+                rows: k,
+                cols: n,
+            },
+        ),
+    );
 }
 
 /// Y = X·Wᵀ + b: dX += dY·W, dW += dYᵀ·X, db += Σ_rows dY.
@@ -67,24 +129,27 @@ pub(crate) fn linear_backward<S: Scalar>(
     let nodes = ctx.nodes;
     let (xv, wv) = (&nodes[x].value, &nodes[w].value);
     let (rows, fan_in, fan_out) = (xv.dims()[0], xv.dims()[1], wv.dims()[0]);
-    if ctx.wants(x) {
-        let (gx, add) = ctx.grad_write(x);
-        S::gemm(
-            mat_mut(gx, rows, fan_in),
-            mat(gy, rows, fan_out, false),
-            mat(wv.data(), fan_out, fan_in, false),
-            add,
-        );
-    }
-    if ctx.wants(w) {
-        let (gw, add) = ctx.grad_write(w);
-        S::gemm(
-            mat_mut(gw, fan_out, fan_in),
-            mat(gy, rows, fan_out, true),
-            mat(xv.data(), rows, fan_in, false),
-            add,
-        );
-    }
+    input_gradients(
+        ctx,
+        (
+            x,
+            Product {
+                lhs: mat(gy, rows, fan_out, false),
+                rhs: mat(wv.data(), fan_out, fan_in, false),
+                rows,
+                cols: fan_in,
+            },
+        ),
+        (
+            w,
+            Product {
+                lhs: mat(gy, rows, fan_out, true),
+                rhs: mat(xv.data(), rows, fan_in, false),
+                rows: fan_out,
+                cols: fan_in,
+            },
+        ),
+    );
     if let Some(b) = b.filter(|&b| ctx.wants(b)) {
         let gb = ctx.grad(b);
         for row in gy.chunks_exact(fan_out) {

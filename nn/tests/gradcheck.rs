@@ -205,6 +205,49 @@ fn minatar_cnn_gradients_match_finite_differences() {
 }
 
 #[test]
+fn a_networks_fused_activation_and_flatten_equal_the_layers_one_by_one() {
+    // Sequential records a ReLU followed by Flatten as one node; run layer
+    // by layer, they are two. Values and gradients agree to the bit.
+    let mut store = ParamStore::<f64>::new();
+    let net = Cnn::minatar([2, 6, 6])
+        .head(3)
+        .build(&mut store, "", &mut init::rng(13))
+        .unwrap();
+    let x = random(&[3, 2, 6, 6], 14);
+    let mut results = Vec::new();
+    for fused in [true, false] {
+        let mut tape = Tape::new();
+        let bound = store.bind(&mut tape);
+        let input = tape.param(&x);
+        let out = if fused {
+            net.forward(&mut tape, &bound, input).unwrap()
+        } else {
+            let mut h = input;
+            for layer in net.layers() {
+                h = layer.forward(&mut tape, &bound, h).unwrap();
+            }
+            h
+        };
+        let sq = tape.mul(out, out).unwrap();
+        let loss = tape.sum_all(sq).unwrap();
+        tape.backward(loss).unwrap();
+        let mut all = vec![tape.value(out).unwrap().data().to_vec()];
+        all.push(tape.grad(input).unwrap().to_vec());
+        for &v in bound.vars() {
+            all.push(tape.grad(v).unwrap().to_vec());
+        }
+        results.push((all, tape.len()));
+    }
+    let ((fused, fused_nodes), (layered, layered_nodes)) = (&results[0], &results[1]);
+    assert_eq!(fused, layered);
+    assert_eq!(
+        *fused_nodes + 1,
+        *layered_nodes,
+        "the reshape node is saved"
+    );
+}
+
+#[test]
 fn nature_cnn_gradients_match_finite_differences() {
     // The Nature trunk on the smallest input it accepts (36×36 → 8 → 3 → 1).
     let mut store = ParamStore::new();

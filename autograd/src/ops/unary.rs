@@ -4,6 +4,7 @@
 use super::Op;
 use crate::error::{invalid, Result};
 use crate::scalar::Scalar;
+use crate::shape::Shape;
 use crate::tape::{GradContext, Tape, Var};
 
 /// An elementwise function y = f(x). Each variant's doc gives f and its
@@ -255,6 +256,28 @@ impl<S: Scalar> Tape<S> {
     pub fn unary(&mut self, x: Var, f: Unary<S>) -> Result<Var> {
         let i = self.index(x)?;
         let shape = self.shape(x)?;
+        Ok(self.record(Op::Unary { x: i, f }, shape, &[i], |inp, out| {
+            f.forward(inp.value(i), out.value)
+        }))
+    }
+
+    /// [`Tape::unary`] with its output laid out as `dims` (as many elements
+    /// as `x`): an elementwise function then a reshape, in one node and
+    /// without the reshape's copy of the values forward and of the
+    /// gradient backward. The derivative is the function's, elementwise.
+    pub fn unary_reshaped(&mut self, x: Var, f: Unary<S>, dims: &[usize]) -> Result<Var> {
+        let i = self.index(x)?;
+        let from = self.shape(x)?;
+        let shape = Shape::new(dims)?;
+        if shape.numel() != from.numel() {
+            return Err(invalid(
+                "unary_reshaped",
+                format!(
+                    "cannot lay out the {} elements of {from} as {shape}",
+                    from.numel()
+                ),
+            ));
+        }
         Ok(self.record(Op::Unary { x: i, f }, shape, &[i], |inp, out| {
             f.forward(inp.value(i), out.value)
         }))

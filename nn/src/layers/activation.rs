@@ -1,7 +1,7 @@
 //! Parameter-free layers: elementwise activations and flatten.
 
 use crate::error::Result;
-use drl_autograd::{Scalar, Tape, Var};
+use drl_autograd::{Scalar, Tape, Unary, Var};
 
 /// An elementwise activation, as the PyTorch module of the same name.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -46,6 +46,25 @@ impl Activation {
             beta: 1.0,
             threshold: 20.0,
         }
+    }
+
+    /// The tape's elementwise function for this activation; `None` for the
+    /// identity.
+    pub fn unary<S: Scalar>(&self) -> Option<Unary<S>> {
+        Some(match *self {
+            Activation::Identity => return None,
+            Activation::Relu => Unary::Relu,
+            Activation::Tanh => Unary::Tanh,
+            Activation::Sigmoid => Unary::Sigmoid,
+            Activation::LeakyRelu { negative_slope } => {
+                Unary::LeakyRelu(S::from_f64(negative_slope))
+            }
+            Activation::Elu { alpha } => Unary::Elu(S::from_f64(alpha)),
+            Activation::Softplus { beta, threshold } => Unary::Softplus {
+                beta: S::from_f64(beta),
+                threshold: S::from_f64(threshold),
+            },
+        })
     }
 
     /// Applies the activation on the tape (the identity records nothing).

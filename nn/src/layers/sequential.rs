@@ -52,13 +52,43 @@ impl Sequential {
 
     /// Runs every layer in turn on the tape. `params` is the binding of the
     /// store the layers were registered in.
+    ///
+    /// An activation followed by [`Flatten`] is recorded as one node that
+    /// writes the activation's output already flattened (a convolution's
+    /// `[B, C, H, W]` ReLU as `[B, C·H·W]`), saving the reshape's copies.
     pub fn forward<S: Scalar>(&self, tape: &mut Tape<S>, params: &Bound, x: Var) -> Result<Var> {
         let mut h = x;
-        for layer in &self.layers {
+        let mut layers = self.layers.iter().peekable();
+        while let Some(layer) = layers.next() {
+            if let (Layer::Activation(a), Some(Layer::Flatten(_))) = (layer, layers.peek()) {
+                if let Some(flat) = activation_then_flatten(tape, a, h)? {
+                    h = flat;
+                    layers.next();
+                    continue;
+                }
+            }
             h = layer.forward(tape, params, h)?;
         }
         Ok(h)
     }
+}
+
+/// `activation` then [`Flatten`] on `x` as one node, where both do
+/// something: a function other than the identity, on an input of rank ≥ 2.
+fn activation_then_flatten<S: Scalar>(
+    tape: &mut Tape<S>,
+    activation: &Activation,
+    x: Var,
+) -> Result<Option<Var>> {
+    let shape = tape.shape(x)?;
+    let (Some(f), [n, rest @ ..]) = (activation.unary(), shape.dims()) else {
+        return Ok(None);
+    };
+    if rest.is_empty() {
+        return Ok(None);
+    }
+    let flat = [*n, rest.iter().product()];
+    Ok(Some(tape.unary_reshaped(x, f, &flat)?))
 }
 
 /// Builds a [`Sequential`] layer by layer, registering each layer's

@@ -1,11 +1,11 @@
-//! Learning on pixels, in CI: PPO with the MinAtar CNN (its MinAtar
-//! settings, `PpoConfig::minatar`, picked by `drl train ppo --env
-//! MinAtar/Breakout-v1`) beats the random policy on Breakout by a clear
-//! margin after 80,000 frames (about 35 s in release on the loaded 2-core
-//! machine). The random policy's mean return with the env's sticky actions
-//! (0.1) comes from the MinAtar statistics under `$DRL_PARITY_DIR` (in the
-//! public `minatar_stats.json`, 0.36 over 100 episodes: the `minatar`
-//! package's own episodes, which `tests/minatar_parity.rs` reproduces).
+//! Learning on pixels, in CI: PPO with the MinAtar CNN and its MinAtar
+//! preset (`[ppo.images]` in rl/presets.toml, which `drl train ppo --env
+//! MinAtar/Breakout-v1` picks) beats the random policy on Breakout by a
+//! clear margin after 80,000 frames (about 20 s in release). The random
+//! policy's mean return with the env's sticky actions (0.1) comes from the
+//! MinAtar statistics under `$DRL_PARITY_DIR` (in the public
+//! `minatar_stats.json`, 0.36 over 100 episodes: the `minatar` package's
+//! own episodes, which `tests/minatar_parity.rs` reproduces).
 
 mod common;
 
@@ -118,7 +118,11 @@ fn every_cnn_agent_trains_on_minatar_and_checkpoints() {
             "optimizer = \"rmsprop\"",
         ),
         ("a2c", &[], "n_steps = 5"),
-        ("ppo", &[("num_steps", "16"), ("num_envs", "2")], "gamma = 0.999"),
+        (
+            "ppo",
+            &[("num_steps", "16"), ("num_envs", "2")],
+            "gamma = 0.999",
+        ),
     ];
     for (name, overrides, expected) in cases {
         let overrides: Vec<(String, String)> = overrides

@@ -29,6 +29,7 @@
 
 #![warn(missing_docs)]
 
+mod copy;
 mod error;
 pub mod gradcheck;
 mod ops;
@@ -38,6 +39,7 @@ mod shape;
 mod tape;
 mod tensor;
 
+pub use copy::copy_values;
 pub use error::{Error, Result};
 pub use gradcheck::{gradcheck, gradcheck_directional, GradcheckOptions, GradcheckReport};
 pub use ops::Unary;

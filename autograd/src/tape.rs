@@ -364,7 +364,7 @@ impl<S: Scalar> Tape<S> {
             self.fresh.push(node.requires_grad);
         }
         match seed {
-            Some(g) => self.grads[out].copy_from_slice(g),
+            Some(g) => crate::copy::copy_values(&mut self.grads[out], g),
             None => self.grads[out][0] = S::ONE,
         }
         self.fresh[out] = false;

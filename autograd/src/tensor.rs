@@ -152,8 +152,8 @@ impl<S: Scalar> Tensor<S> {
     /// Makes this tensor a copy of `shape` and `data`, reusing its allocation.
     pub(crate) fn assign(&mut self, shape: Shape, data: &[S]) {
         self.shape = shape;
-        self.data.clear();
-        self.data.extend_from_slice(data);
+        self.data.resize(data.len(), S::ZERO);
+        crate::copy::copy_values(&mut self.data, data);
     }
 }
 

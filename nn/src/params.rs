@@ -11,7 +11,7 @@
 //! values from the gradients. None of this allocates once the buffers exist.
 
 use crate::error::{invalid, Error, Result};
-use drl_autograd::{Scalar, Tape, Tensor, Var};
+use drl_autograd::{copy_values, Scalar, Tape, Tensor, Var};
 
 /// A handle to one parameter of a [`ParamStore`]: its position in
 /// registration order. Layers hold these, not the tensors.
@@ -236,7 +236,7 @@ impl<S: Scalar> ParamStore<S> {
                 found: value.dims().to_vec(),
             });
         }
-        p.value.data_mut().copy_from_slice(value.data());
+        copy_values(p.value.data_mut(), value.data());
         Ok(())
     }
 
@@ -282,7 +282,7 @@ impl<S: Scalar> ParamStore<S> {
     pub fn copy_from(&mut self, source: &ParamStore<S>) -> Result<()> {
         self.check_same_layout(source)?;
         for (t, s) in self.params.iter_mut().zip(&source.params) {
-            t.value.data_mut().copy_from_slice(s.value.data());
+            copy_values(t.value.data_mut(), s.value.data());
         }
         Ok(())
     }

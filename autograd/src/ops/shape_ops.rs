@@ -3,6 +3,7 @@
 //! back to the position its value came from.
 
 use super::{add_into, Op};
+use crate::copy::copy_values;
 use crate::error::{invalid, Error, Result};
 use crate::scalar::Scalar;
 use crate::shape::{Axes, Shape, MAX_DIMS};
@@ -41,7 +42,7 @@ pub(crate) fn reshape_backward<S: Scalar>(x: usize, gy: &[S], ctx: &mut GradCont
     if ctx.wants(x) {
         match ctx.grad_write(x) {
             (gx, true) => add_into(gx, gy),
-            (gx, false) => gx.copy_from_slice(gy),
+            (gx, false) => copy_values(gx, gy),
         }
     }
 }
@@ -147,7 +148,7 @@ impl<S: Scalar> Tape<S> {
             ));
         }
         Ok(self.record(Op::Reshape { x: i }, to, &[i], |inp, out| {
-            out.value.copy_from_slice(inp.value(i))
+            copy_values(out.value, inp.value(i))
         }))
     }
 
@@ -239,7 +240,10 @@ impl<S: Scalar> Tape<S> {
                 let block = length * axes.inner;
                 for o in 0..axes.outer {
                     let at = (o * axes.dim + start) * axes.inner;
-                    out.value[o * block..(o + 1) * block].copy_from_slice(&xv[at..at + block]);
+                    copy_values(
+                        &mut out.value[o * block..(o + 1) * block],
+                        &xv[at..at + block],
+                    );
                 }
             }),
         )
@@ -305,7 +309,7 @@ impl<S: Scalar> Tape<S> {
         let i = self.index(x)?;
         let shape = self.shape(x)?;
         Ok(self.record(Op::Leaf, shape, &[], |inp, out| {
-            out.value.copy_from_slice(inp.value(i))
+            copy_values(out.value, inp.value(i))
         }))
     }
 }

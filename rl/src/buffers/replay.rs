@@ -6,7 +6,7 @@
 //! observation the step really produced (on auto-reset, the final one, not
 //! the first of the next episode), so a time-limit cut still bootstraps.
 
-use drl_autograd::Tensor;
+use drl_autograd::{copy_values, Tensor};
 use drl_envs::snapshot::{Decoder, Encoder};
 use drl_envs::EnvError;
 use drl_nn::init::Rng;
@@ -175,9 +175,14 @@ impl ReplayBuffer {
     pub(crate) fn gather(&self, batch: &mut Batch) {
         let (o, a) = (self.obs_dim, self.action_dim);
         for (k, &i) in batch.indices.iter().enumerate() {
-            batch.obs.data_mut()[k * o..(k + 1) * o].copy_from_slice(&self.obs[i * o..(i + 1) * o]);
-            batch.next_obs.data_mut()[k * o..(k + 1) * o]
-                .copy_from_slice(&self.next_obs[i * o..(i + 1) * o]);
+            copy_values(
+                &mut batch.obs.data_mut()[k * o..(k + 1) * o],
+                &self.obs[i * o..(i + 1) * o],
+            );
+            copy_values(
+                &mut batch.next_obs.data_mut()[k * o..(k + 1) * o],
+                &self.next_obs[i * o..(i + 1) * o],
+            );
             batch.actions.data_mut()[k * a..(k + 1) * a]
                 .copy_from_slice(&self.actions[i * a..(i + 1) * a]);
             batch.rewards.data_mut()[k] = self.rewards[i];

@@ -121,6 +121,7 @@ pub struct DdqnUpdate {
     tape: Tape<f32>,
     act: Tape<f32>,
     bound: Bound,
+    act_bound: Bound,
     obs: Tensor<f32>,
     next_obs: Tensor<f32>,
     actions: Vec<usize>,
@@ -147,6 +148,7 @@ impl DdqnUpdate {
             tape: Tape::new(),
             act: Tape::inference(),
             bound: Bound::new(),
+            act_bound: Bound::new(),
             obs: filled(&[batch, 4], 6)?,
             next_obs: filled(&[batch, 4], 7)?,
             actions: u
@@ -161,28 +163,45 @@ impl DdqnUpdate {
         })
     }
 
-    /// Runs the update once.
+    /// Runs the update once: the targets beside the online forward pass
+    /// where the nets are large enough, as drl's DQN does.
     pub fn run(&mut self) -> Result<()> {
         let gamma = 0.99f32;
-        let (act, bound, net) = (&mut self.act, &mut self.bound, &self.net);
-        act.reset();
-        self.online.bind_into(act, bound);
-        let nx = act.input(&self.next_obs);
-        let q = net.forward(act, bound, nx)?;
-        act.argmax_into(q, 1, &mut self.a_star)?;
-        act.reset();
-        self.target.bind_into(act, bound);
-        let nx = act.input(&self.next_obs);
-        let q = net.forward(act, bound, nx)?;
-        let q_next = act.value(q)?.data();
-        for (i, y) in self.y.data_mut().iter_mut().enumerate() {
-            *y = self.rewards[i] + gamma * (1.0 - self.dones[i]) * q_next[i * 2 + self.a_star[i]];
-        }
-        let tape = &mut self.tape;
-        tape.reset();
-        self.online.bind_into(tape, bound);
-        let x = tape.input(&self.obs);
-        let q = net.forward(tape, bound, x)?;
+        let (online, target, net) = (&self.online, &self.target, &self.net);
+        let (act, act_bound, a_star, y) = (
+            &mut self.act,
+            &mut self.act_bound,
+            &mut self.a_star,
+            &mut self.y,
+        );
+        let (next_obs, rewards, dones) = (&self.next_obs, &self.rewards, &self.dones);
+        let targets = move || -> Result<()> {
+            act.reset();
+            online.bind_into(act, act_bound);
+            let nx = act.input(next_obs);
+            let q = net.forward(act, act_bound, nx)?;
+            act.argmax_into(q, 1, a_star)?;
+            act.reset();
+            target.bind_into(act, act_bound);
+            let nx = act.input(next_obs);
+            let q = net.forward(act, act_bound, nx)?;
+            let q_next = act.value(q)?.data();
+            for (i, y) in y.data_mut().iter_mut().enumerate() {
+                *y = rewards[i] + gamma * (1.0 - dones[i]) * q_next[i * 2 + a_star[i]];
+            }
+            Ok(())
+        };
+        let (tape, bound, obs) = (&mut self.tape, &mut self.bound, &self.obs);
+        let forward = move || {
+            tape.reset();
+            online.bind_into(tape, bound);
+            let x = tape.input(obs);
+            net.forward(tape, bound, x)
+        };
+        let macs = online.num_elements() * self.obs.dims()[0];
+        let (done, q) = crate::autograd::side_by_side(macs, targets, forward);
+        done?;
+        let (q, tape, bound) = (q?, &mut self.tape, &mut self.bound);
         let qa = tape.gather(q, 1, &self.actions)?;
         let y = tape.input(&self.y);
         let loss = tape.smooth_l1_loss(qa, y, 1.0)?;

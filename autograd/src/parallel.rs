@@ -12,8 +12,9 @@
 /// side by side; below it, one after the other. On the 256-wide layers of
 /// SAC and TD3 and the MinAtar network's hidden layer, side by side beats
 /// faer splitting each product over both threads (benches/autograd.rs,
-/// group `wide_layer_backward`).
-pub const JOIN_MIN_MACS: usize = 1 << 20;
+/// group `wide_layer_backward`); at 2¹⁹ (a batch of 64 through a 128 → 64
+/// layer) it still takes a Double-DQN update from 103 to 75 µs.
+pub const JOIN_MIN_MACS: usize = 1 << 19;
 
 /// Whether work of `macs` multiply-adds (the smaller of the two pieces) is
 /// worth a second thread of the current rayon pool: it is large enough, the

@@ -286,25 +286,26 @@ pub(crate) fn conv2d_backward<S: Scalar>(
         g.for_each_tap(|t| t.scatter_add(dcols, gx));
     };
     let macs = g.o * patch * columns;
-    match (ctx.wants(w), want_dx) {
-        (true, true) if worth_a_thread(macs) => {
-            let ((dw, add_w), (gx, add_x)) = ctx
-                .grad_write_pair(w, x)
-                .expect("a convolution's weight and input are different nodes");
-            rayon::join(
-                || weight_gradient(dw, add_w, Threads::One),
-                || input_gradient(gx, add_x, Threads::One),
-            );
+    let wants_w = ctx.wants(w);
+    // (No pair when one var is both the input and the weight.)
+    let pair = if wants_w && want_dx && worth_a_thread(macs) {
+        ctx.grad_write_pair(w, x)
+    } else {
+        None
+    };
+    if let Some(((dw, add_w), (gx, add_x))) = pair {
+        rayon::join(
+            || weight_gradient(dw, add_w, Threads::One),
+            || input_gradient(gx, add_x, Threads::One),
+        );
+    } else {
+        if wants_w {
+            let (dw, add) = ctx.grad_write(w);
+            weight_gradient(dw, add, Threads::Pool);
         }
-        (wants_w, wants_x) => {
-            if wants_w {
-                let (dw, add) = ctx.grad_write(w);
-                weight_gradient(dw, add, Threads::Pool);
-            }
-            if wants_x {
-                let (gx, add) = ctx.grad_write(x);
-                input_gradient(gx, add, Threads::Pool);
-            }
+        if want_dx {
+            let (gx, add) = ctx.grad_write(x);
+            input_gradient(gx, add, Threads::Pool);
         }
     }
     if let Some(b) = b.filter(|&b| ctx.wants(b)) {

@@ -20,14 +20,19 @@ fn filled(dims: &[usize], seed: u64) -> Tensor<f32> {
     Tensor::from_vec(dims, data).unwrap()
 }
 
+/// Runs `f` on a thread of a new pool of `threads` threads.
+fn on_threads<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(f)
+}
+
 /// A two-layer tanh net's loss and every gradient (input, weights, biases,
 /// and a plain matmul's operands), in a pool of `threads` threads.
 fn gradients(threads: usize, batch: usize, width: usize) -> Vec<Vec<f32>> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap();
-    pool.install(|| {
+    on_threads(threads, || {
         let mut tape = Tape::<f32>::new();
         let x = tape.param(&filled(&[batch, width], 1));
         let w1 = tape.param(&filled(&[width, width], 2));
@@ -50,11 +55,7 @@ fn gradients(threads: usize, batch: usize, width: usize) -> Vec<Vec<f32>> {
 /// Two convolutions (the second's input wants a gradient, so both of its
 /// backward products run) and their gradients, in a pool of `threads`.
 fn conv_gradients(threads: usize) -> Vec<Vec<f32>> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap();
-    pool.install(|| {
+    on_threads(threads, || {
         let mut tape = Tape::<f32>::new();
         let x = tape.param(&filled(&[16, 4, 20, 20], 5));
         let w1 = tape.param(&filled(&[32, 4, 4, 4], 6));

@@ -173,26 +173,19 @@ fn wide_layer_backward(c: &mut Criterion) {
             faer::MatRef::from_row_major_slice(gy.data(), rows, fan_out),
         );
         let shape = format!("{rows}x{fan_in}x{fan_out}");
+        // dX = dY·W and dW = dYᵀ·X, on the threads `par` allows.
+        let input_grad = |gx: &mut faer::Mat<f32>, par| {
+            faer::linalg::matmul::matmul(gx, faer::Accum::Replace, fgy, fw, 1.0, par)
+        };
+        let weight_grad = |gw: &mut faer::Mat<f32>, par| {
+            faer::linalg::matmul::matmul(gw, faer::Accum::Replace, fgy.transpose(), fx, 1.0, par)
+        };
         for (name, par) in [("seq", faer::Par::Seq), ("faer2", faer::Par::rayon(2))] {
             group.bench_function(BenchmarkId::new(name, &shape), |bench| {
                 pool.install(|| {
                     bench.iter(|| {
-                        faer::linalg::matmul::matmul(
-                            &mut gx,
-                            faer::Accum::Replace,
-                            fgy,
-                            fw,
-                            1.0,
-                            par,
-                        );
-                        faer::linalg::matmul::matmul(
-                            &mut gw,
-                            faer::Accum::Replace,
-                            fgy.transpose(),
-                            fx,
-                            1.0,
-                            par,
-                        );
+                        input_grad(&mut gx, par);
+                        weight_grad(&mut gw, par);
                         black_box((&gx, &gw));
                     })
                 })
@@ -202,26 +195,8 @@ fn wide_layer_backward(c: &mut Criterion) {
             pool.install(|| {
                 bench.iter(|| {
                     rayon::join(
-                        || {
-                            faer::linalg::matmul::matmul(
-                                &mut gx,
-                                faer::Accum::Replace,
-                                fgy,
-                                fw,
-                                1.0,
-                                faer::Par::Seq,
-                            )
-                        },
-                        || {
-                            faer::linalg::matmul::matmul(
-                                &mut gw,
-                                faer::Accum::Replace,
-                                fgy.transpose(),
-                                fx,
-                                1.0,
-                                faer::Par::Seq,
-                            )
-                        },
+                        || input_grad(&mut gx, faer::Par::Seq),
+                        || weight_grad(&mut gw, faer::Par::Seq),
                     );
                     black_box((&gx, &gw));
                 })

@@ -57,6 +57,8 @@ config_struct! {
         max_grad_norm: f64 = 0.5 => non_negative,
         /// Hidden widths of the actor and of the critic (tanh).
         net_arch: Vec<usize> = vec![64, 64] => positive,
+        /// One trunk for both: the critic is a linear value head on the actor's last hidden layer.
+        shared_trunk: bool = false,
         /// Initial log-std of a Gaussian policy (continuous actions).
         log_std_init: f64 = 0.0,
     }
@@ -103,7 +105,10 @@ impl ActorCriticLearner {
     ) -> Result<ActorCriticLearner> {
         crate::config::AlgoConfig::validate(&config)?;
         let mut rng = drl_nn::init::rng(seed);
-        let net_arch = NetSpec::cleanrl(&config.net_arch, config.log_std_init, true);
+        let net_arch = NetSpec {
+            shared_trunk: config.shared_trunk,
+            ..NetSpec::cleanrl(&config.net_arch, config.log_std_init, true)
+        };
         let net = ActorCritic::for_spaces("actor-critic", spaces, &net_arch, &mut rng)?;
         let n = config.num_envs;
         Ok(ActorCriticLearner {

@@ -92,6 +92,8 @@ config_struct! {
         target_kl: f64 = 0.0 => non_negative,
         /// Hidden widths of the actor and of the critic (tanh).
         net_arch: Vec<usize> = vec![64, 64] => positive,
+        /// One trunk for both: the critic is a linear value head on the actor's last hidden layer.
+        shared_trunk: bool = false,
         /// Initial log-std of a Gaussian policy (continuous actions).
         log_std_init: f64 = 0.0,
         /// State-dependent exploration (gSDE, Raffin et al. 2022) for a Gaussian policy: log-std becomes an [H, D] matrix over the actor's last hidden features, noise held over several steps.
@@ -157,6 +159,7 @@ impl Ppo {
             let mut rng = drl_nn::init::rng(seed);
             let net_arch = NetSpec {
                 gsde: config.use_sde,
+                shared_trunk: config.shared_trunk,
                 ..NetSpec::cleanrl(&config.net_arch, config.log_std_init, true)
             };
             let mut net = ActorCritic::for_spaces("ppo", spaces, &net_arch, &mut rng)?;

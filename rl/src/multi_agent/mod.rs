@@ -208,6 +208,7 @@ fn multi_ppo(
                         critic: true,
                         log_std_init: ppo.log_std_init,
                         gsde: ppo.use_sde,
+                        shared_trunk: ppo.shared_trunk,
                     },
                     &mut rng,
                 )?;

@@ -160,17 +160,29 @@ impl Network {
         params: &Bound,
         x: Var,
     ) -> Result<(Var, Var)> {
+        let h = self.features(tape, params, x)?;
+        let out = self.split()?.0.forward(tape, params, h)?;
+        Ok((h, out))
+    }
+
+    /// The input of the head `[B, latent]` alone: every layer but the last.
+    pub fn features(&self, tape: &mut Tape<f32>, params: &Bound, x: Var) -> Result<Var> {
         let mut h = self.shaped(tape, x)?;
-        let layers = self.layers.layers();
-        let (head, body) = layers.split_last().ok_or_else(|| RlError::Config {
-            key: "net_arch".into(),
-            message: "a network without layers has no features".into(),
-        })?;
-        for layer in body {
+        for layer in self.split()?.1 {
             h = layer.forward(tape, params, h)?;
         }
-        let out = head.forward(tape, params, h)?;
-        Ok((h, out))
+        Ok(h)
+    }
+
+    /// The head and the layers before it.
+    fn split(&self) -> Result<(&drl_nn::Layer, &[drl_nn::Layer])> {
+        self.layers
+            .layers()
+            .split_last()
+            .ok_or_else(|| RlError::Config {
+                key: "net_arch".into(),
+                message: "a network without layers has no features".into(),
+            })
     }
 
     /// The width of the head's input (what

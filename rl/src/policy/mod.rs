@@ -7,7 +7,10 @@
 //!   [`crate::distributions::gsde`]) and optionally a
 //!   separate value network, as CleanRL's PPO `Agent` (`actor.*`,
 //!   `critic.*`, orthogonal init with gains √2 / 0.01 / 1). Each is an MLP,
-//!   or on image observations the MinAtar CNN ([`crate::networks`]).
+//!   or on image observations the MinAtar CNN ([`crate::networks`]). With
+//!   a shared trunk ([`NetSpec::shared_trunk`]) the critic is one linear
+//!   layer on the actor's last hidden features instead, as the A3C paper's
+//!   and Baselines' Atari nets: the value loss then trains the trunk too.
 //! * [`PolicyActing`]: the inference path, through the one
 //!   [`crate::acting::ActingCache`]: actions, log-probabilities and values per batch of
 //!   observations, and the greedy action.
@@ -96,6 +99,10 @@ pub struct NetSpec {
     /// A Gaussian policy's noise is state-dependent (gSDE): its log-std is
     /// an `[H, D]` matrix over the actor's last hidden features.
     pub gsde: bool,
+    /// The critic is a linear value head on the actor's last hidden
+    /// features instead of a network of its own (needs `critic`, and both
+    /// reading the same observation columns).
+    pub shared_trunk: bool,
 }
 
 impl NetSpec {
@@ -111,6 +118,7 @@ impl NetSpec {
             critic,
             log_std_init,
             gsde: false,
+            shared_trunk: false,
         }
     }
 }
@@ -121,8 +129,11 @@ pub struct ActorCritic {
     pub spec: ActionSpec,
     /// obs → logits `[B, A]` or Gaussian mean `[B, D]`.
     pub actor: Network,
-    /// obs → V(s) `[B, 1]`, when built.
+    /// obs → V(s) `[B, 1]`, when built; with a shared trunk, the actor's
+    /// last hidden features → V(s).
     pub critic: Option<Network>,
+    /// Whether the critic is a head on the actor's trunk.
+    pub shared_trunk: bool,
     /// The log-std of a Gaussian policy: `[1, D]`, or with gSDE `[H, D]`.
     pub log_std: Option<ParamId>,
     /// Whether the Gaussian's noise is state-dependent (gSDE).
@@ -232,8 +243,16 @@ impl ActorCritic {
                 (LayerInit::pytorch(), LayerInit::pytorch())
             }
         };
+        let shared_trunk = net.shared_trunk;
+        if shared_trunk && (!net.critic || actor_input != critic_input) {
+            return Err(RlError::Config {
+                key: "shared_trunk".into(),
+                message: "a shared trunk needs a critic that reads what the actor reads".into(),
+            });
+        }
         let mut store = ParamStore::new();
-        let critic = if net.critic {
+        let own_critic = net.critic && !shared_trunk;
+        let mut critic = if own_critic {
             Some(Network::build(
                 &network(input_shape(&critic_input), 1, inits(1.0)),
                 &mut store,
@@ -249,6 +268,18 @@ impl ActorCritic {
             "actor.",
             rng,
         )?;
+        if shared_trunk {
+            let (hidden_init, head_init) = inits(1.0);
+            let head = NetworkSpec {
+                obs: ObsShape::Flat(actor.latent_width()),
+                hidden: &[],
+                outputs: 1,
+                activation: net.activation,
+                hidden_init,
+                head_init,
+            };
+            critic = Some(Network::build(&head, &mut store, "critic.", rng)?);
+        }
         let gsde = net.gsde;
         if gsde && !matches!(spec, ActionSpec::Continuous { .. }) {
             return Err(RlError::Config {
@@ -272,6 +303,7 @@ impl ActorCritic {
             critic,
             log_std,
             gsde,
+            shared_trunk,
             store,
             obs_dim,
             actor_input,
@@ -309,7 +341,7 @@ impl ActorCritic {
     /// The policy (and value, if any) of a batch of observations `[B, obs_dim]`.
     pub fn forward(&self, tape: &mut Tape<f32>, bound: &Bound, obs: Var) -> Result<Forward> {
         let actor_obs = self.columns(tape, obs, &self.actor_input.clone())?;
-        let (features, head) = if self.gsde {
+        let (features, head) = if self.gsde || self.shared_trunk {
             let (z, head) = self.actor.forward_with_features(tape, bound, actor_obs)?;
             (Some(z), head)
         } else {
@@ -325,24 +357,33 @@ impl ActorCritic {
                 ActionDist::Gaussian(DiagGaussian::new(tape, head, log_std)?)
             }
         };
-        let value = self.value(tape, bound, obs)?;
+        let value = match (&self.critic, features) {
+            (Some(head), Some(z)) if self.shared_trunk => {
+                let v = head.forward(tape, bound, z)?;
+                Some(tape.reshape(v, &[-1])?)
+            }
+            _ => self.value(tape, bound, obs)?,
+        };
         Ok(Forward {
             dist,
             value,
-            features,
+            features: features.filter(|_| self.gsde),
         })
     }
 
     /// V(s) `[B]` of a batch of observations, when there is a critic.
     pub fn value(&self, tape: &mut Tape<f32>, bound: &Bound, obs: Var) -> Result<Option<Var>> {
-        match &self.critic {
-            Some(c) => {
-                let obs = self.columns(tape, obs, &self.critic_input.clone())?;
-                let v = c.forward(tape, bound, obs)?;
-                Ok(Some(tape.reshape(v, &[-1])?))
-            }
-            None => Ok(None),
-        }
+        let Some(critic) = &self.critic else {
+            return Ok(None);
+        };
+        let obs = self.columns(tape, obs, &self.critic_input.clone())?;
+        let input = if self.shared_trunk {
+            self.actor.features(tape, bound, obs)?
+        } else {
+            obs
+        };
+        let v = critic.forward(tape, bound, input)?;
+        Ok(Some(tape.reshape(v, &[-1])?))
     }
 
     /// log π(a|s) `[B]` and the entropy `[B]` of stored actions (`[B·width]`
@@ -368,3 +409,6 @@ impl ActorCritic {
         }
     }
 }
+
+#[cfg(test)]
+mod tests;

@@ -248,12 +248,14 @@ proptest! {
     }
 
     #[test]
-    fn conv2d((x, w, b, stride, pad) in (1usize..3, 1usize..4, 3usize..8, 1usize..5, 1usize..4, 1usize..3, 0usize..2).prop_flat_map(|(n, c, h, o, k, s, p)| {
+    fn conv2d((x, w, b, stride, pad) in (1usize..3, 1usize..4, 3usize..8, 1usize..5, 1usize..4, 1usize..5, 0usize..2).prop_flat_map(|(n, c, h, o, k, s, p)| {
         let k = k.min(h);
         (tensor_in(vec![n, c, h, h + 1], -1.0, 1.0), tensor_in(vec![o, c, k, k], -1.0, 1.0), tensor_in(vec![o], -1.0, 1.0), Just(s), Just(p))
     })) {
         check(&[x.clone(), w.clone(), b], |t, v| t.conv2d(v[0], v[1], Some(v[2]), [stride, stride], [pad, pad]))?;
-        check(&[x, w], |t, v| t.conv2d(v[0], v[1], None, [stride, 1], [pad, 0]))?;
+        check(&[x.clone(), w.clone()], |t, v| t.conv2d(v[0], v[1], None, [stride, 1], [pad, 0]))?;
+        // A horizontal stride reads the input through rows laid out by phase.
+        check(&[x, w], |t, v| t.conv2d(v[0], v[1], None, [1, stride], [0, pad]))?;
     }
 
     #[test]

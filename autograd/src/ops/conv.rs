@@ -13,6 +13,16 @@
 //! instead of N of Ho·Wo each keeps the small convolutions of RL nets
 //! (MinAtar's 16 filters on 8×8 outputs) out of the matrix library's
 //! per-call overhead.
+//!
+//! A strided convolution (Atari's Nature CNN: stride 4, then 2) reads its
+//! input every `sw`-th value along a row, a scalar gather. It first lays
+//! each input row out by phase instead (`x[0], x[sw], …, x[1], x[1 + sw],
+//! …`, [`ConvGeometry::split_rows`]), one pass over the input, after which
+//! every receptive-field run is contiguous again. Backward adds into the
+//! same layout and folds it back once. The layout changes are pure moves,
+//! so the outputs are the bits that gathering with the stride gives, and so
+//! is the input's gradient unless it adds to one from another op (then the
+//! convolution's part is summed before it is added).
 
 use super::Op;
 use crate::error::{invalid, Error, Result};
@@ -51,9 +61,59 @@ impl ConvGeometry {
         self.n * self.positions()
     }
 
+    /// Whether the input is read through rows laid out by phase (a
+    /// horizontal stride above 1).
+    fn split(&self) -> bool {
+        self.stride[1] > 1
+    }
+
+    /// The values of one input, `n·c·h·w`.
+    fn input_len(&self) -> usize {
+        self.n * self.c * self.h * self.w
+    }
+
+    /// Where column `x` of a row lies once the row is laid out by phase:
+    /// phase p = x mod sw holds x = p, p + sw, …, after the phases before it.
+    fn phase_position(&self, x: usize) -> usize {
+        let sw = self.stride[1];
+        let (phase, k) = (x % sw, x / sw);
+        (0..phase).map(|q| (self.w - q).div_ceil(sw)).sum::<usize>() + k
+    }
+
+    /// Lays every row of `x` (`[.., w]`) out by phase into `split`.
+    fn split_rows<S: Scalar>(&self, x: &[S], split: &mut [S]) {
+        let sw = self.stride[1];
+        for (row, out) in x.chunks_exact(self.w).zip(split.chunks_exact_mut(self.w)) {
+            let mut at = 0;
+            for phase in 0..sw.min(self.w) {
+                for &v in row[phase..].iter().step_by(sw) {
+                    out[at] = v;
+                    at += 1;
+                }
+            }
+        }
+    }
+
+    /// The inverse of [`ConvGeometry::split_rows`]: writes (or, with
+    /// `add`, adds) the rows of `split` back in their natural order.
+    fn merge_rows<S: Scalar>(&self, split: &[S], x: &mut [S], add: bool) {
+        let sw = self.stride[1];
+        for (row, out) in split.chunks_exact(self.w).zip(x.chunks_exact_mut(self.w)) {
+            let mut at = 0;
+            for phase in 0..sw.min(self.w) {
+                for v in out[phase..].iter_mut().step_by(sw) {
+                    *v = if add { *v + row[at] } else { row[at] };
+                    at += 1;
+                }
+            }
+        }
+    }
+
     /// Calls `f` once per row of `cols` (one tap (c, u, v) of the kernel)
     /// with the runs of that row that fall inside the (unpadded) input; the
-    /// entries outside are padding, zero.
+    /// entries outside are padding, zero. With a horizontal stride the runs
+    /// address the input laid out by phase ([`ConvGeometry::split_rows`]),
+    /// where they are contiguous.
     #[inline]
     fn for_each_tap(&self, mut f: impl FnMut(Runs)) {
         let [sh, sw] = self.stride;
@@ -81,11 +141,16 @@ impl ConvGeometry {
                         continue;
                     }
                     let (y0, x0) = (i0 * sh + u - ph, j0 * sw + v - pw);
+                    let (x0, step) = if self.split() {
+                        (self.phase_position(x0), 1)
+                    } else {
+                        (x0, sw)
+                    };
                     f(Runs {
                         cols: row * columns + i0 * self.wo + j0,
                         input: (c * self.h + y0) * self.w + x0,
                         count: j1 - j0,
-                        step: sw,
+                        step,
                         runs: i1 - i0,
                         cols_stride: self.wo,
                         input_stride: sh * self.w,
@@ -160,12 +225,19 @@ impl Runs {
 
     /// Adds the runs of `cols` into `x` (col2im of one tap).
     fn scatter_add<S: Scalar>(&self, cols: &[S], x: &mut [S]) {
+        let count = self.count;
         for m in 0..self.images {
             let src = cols[self.cols + m * self.cols_image_stride..].chunks(self.cols_stride);
             let dst = x[self.input + m * self.image_len..].chunks_mut(self.input_stride);
             for (s, d) in src.zip(dst).take(self.runs) {
-                for (k, &v) in s[..self.count].iter().enumerate() {
-                    d[k * self.step] += v;
+                if self.step == 1 {
+                    for (d, &v) in d[..count].iter_mut().zip(&s[..count]) {
+                        *d += v;
+                    }
+                } else {
+                    for (k, &v) in s[..count].iter().enumerate() {
+                        d[k * self.step] += v;
+                    }
                 }
             }
         }
@@ -174,19 +246,35 @@ impl Runs {
 
 /// `dst.copy_from_slice(src)` for the short runs of im2col (a row of a
 /// receptive field, often under ten elements), in fixed-size pieces that
-/// compile to a few vector moves instead of a call to `memcpy` each.
+/// compile to a few vector moves instead of a call to `memcpy` each: a
+/// length that is not a multiple of the piece ends with a piece that
+/// overlaps the one before it, which copies some values twice.
 #[inline(always)]
 fn copy_run<S: Scalar>(dst: &mut [S], src: &[S]) {
-    let mut d = dst.chunks_exact_mut(8);
-    let mut s = src.chunks_exact(8);
-    for (d, s) in (&mut d).zip(&mut s) {
-        d.copy_from_slice(s);
+    // Through arrays, whose copies have a size known at compile time (a
+    // slice's `copy_from_slice` becomes a call to `memcpy` even at 8).
+    fn piece<S: Copy, const K: usize>(dst: &mut [S], src: &[S]) {
+        let (d, s): (&mut [S; K], &[S; K]) = (dst.try_into().unwrap(), src.try_into().unwrap());
+        *d = *s;
     }
-    // LLVM turns a copy of the rest into a call to memcpy: skip the call
-    // when nothing is left (the common case of runs of a multiple of 8).
-    let rest = d.into_remainder();
-    if !rest.is_empty() {
-        rest.copy_from_slice(&s.remainder()[..rest.len()]);
+    let n = dst.len();
+    let src = &src[..n];
+    if n >= 8 {
+        let mut k = 0;
+        while k + 8 <= n {
+            piece::<S, 8>(&mut dst[k..k + 8], &src[k..k + 8]);
+            k += 8;
+        }
+        if k < n {
+            piece::<S, 8>(&mut dst[n - 8..], &src[n - 8..]);
+        }
+    } else if n >= 4 {
+        piece::<S, 4>(&mut dst[..4], &src[..4]);
+        piece::<S, 4>(&mut dst[n - 4..], &src[n - 4..]);
+    } else {
+        for (d, &s) in dst.iter_mut().zip(src) {
+            *d = s;
+        }
     }
 }
 
@@ -224,13 +312,20 @@ pub(crate) fn conv2d_backward<S: Scalar>(
     // dY as [O, N·P] and, for dx, dcols = Wᵀ·dY [C·kh·kw, N·P], in scratch memory.
     let mut scratch = std::mem::take(ctx.scratch);
     let prepared = want_dx || (batched_dw && ctx.wants(w));
+    // dx is gathered in the phase layout first when the input was read so.
+    let split_len = if want_dx && g.split() {
+        g.input_len()
+    } else {
+        0
+    };
     if prepared {
-        let len = g.o * columns + if want_dx { patch * columns } else { 0 };
+        let len = g.o * columns + if want_dx { patch * columns } else { 0 } + split_len;
         scratch.truncate(len);
         scratch.resize(len, S::ZERO);
         planes_by_filter(gy, &mut scratch[..g.o * columns], g);
     }
-    let (dy_by_filter, dcols) = scratch.split_at_mut(if prepared { g.o * columns } else { 0 });
+    let (dy_by_filter, rest) = scratch.split_at_mut(if prepared { g.o * columns } else { 0 });
+    let (dcols, dx_split) = rest.split_at_mut(rest.len() - split_len);
     let weights = nodes[w].value.data();
     // dW = Σ_n dY_n·cols_nᵀ, written when `add` is false.
     let weight_gradient = |dw: &mut [S], add: bool, threads: Threads| {
@@ -280,10 +375,16 @@ pub(crate) fn conv2d_backward<S: Scalar>(
             false,
             threads,
         );
-        if !add {
-            gx.fill(S::ZERO);
+        if g.split() {
+            dx_split.fill(S::ZERO);
+            g.for_each_tap(|t| t.scatter_add(dcols, dx_split));
+            g.merge_rows(dx_split, gx, add);
+        } else {
+            if !add {
+                gx.fill(S::ZERO);
+            }
+            g.for_each_tap(|t| t.scatter_add(dcols, gx));
         }
-        g.for_each_tap(|t| t.scatter_add(dcols, gx));
     };
     let macs = g.o * patch * columns;
     let wants_w = ctx.wants(w);
@@ -420,16 +521,26 @@ impl<S: Scalar> Tape<S> {
             |inp, out| {
                 let (xv, wv) = (inp.value(ix), inp.value(iw));
                 let (patch, pos, columns) = (g.patch(), g.positions(), g.columns());
-                // Saved: cols, then Y = W·cols ([O, N·P]) until it is laid out NCHW.
+                // Saved: cols, then Y = W·cols ([O, N·P]) until it is laid
+                // out NCHW; the same space first holds the input laid out by
+                // phase for a strided gather, which it may outgrow.
+                let after_cols = (o * columns).max(if g.split() { g.input_len() } else { 0 });
                 let saved = &mut *out.saved_values;
-                saved.truncate((patch + o) * columns);
-                saved.resize((patch + o) * columns, S::ZERO);
+                saved.truncate(patch * columns + after_cols);
+                saved.resize(patch * columns + after_cols, S::ZERO);
                 let (cols, y) = saved.split_at_mut(patch * columns);
                 // The runs cover every entry but the padding taps, which stay 0.
                 if g.padding != [0, 0] {
                     cols.fill(S::ZERO);
                 }
-                g.for_each_tap(|t| t.gather(cols, xv));
+                if g.split() {
+                    let split = &mut y[..g.input_len()];
+                    g.split_rows(xv, split);
+                    g.for_each_tap(|t| t.gather(cols, split));
+                } else {
+                    g.for_each_tap(|t| t.gather(cols, xv));
+                }
+                let y = &mut y[..o * columns];
                 S::gemm(
                     MatMut {
                         data: &mut y[..],

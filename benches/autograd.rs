@@ -298,6 +298,43 @@ fn conv(c: &mut Criterion) {
             black_box(tape.grad(wv).unwrap()[0]);
         })
     });
+    // The Nature CNN's strided convolutions (batch 32): the first reads the
+    // observations (no input gradient), the second's input gradient goes
+    // back through col2im.
+    for (name, x_dims, w_dims, stride, input_grad) in [
+        (
+            "32x4x84x84_32x8x8_s4",
+            [32, 4, 84, 84],
+            [32, 4, 8, 8],
+            4,
+            false,
+        ),
+        (
+            "32x32x20x20_64x4x4_s2",
+            [32, 32, 20, 20],
+            [64, 32, 4, 4],
+            2,
+            true,
+        ),
+    ] {
+        let x = filled(&x_dims, 10);
+        let w = filled(&w_dims, 11);
+        c.bench_function(&format!("conv2d_forward_backward/{name}"), |bench| {
+            bench.iter(|| {
+                tape.reset();
+                let xv = if input_grad {
+                    tape.param(&x)
+                } else {
+                    tape.input(&x)
+                };
+                let wv = tape.param(&w);
+                let y = tape.conv2d(xv, wv, None, [stride; 2], [0, 0]).unwrap();
+                let loss = tape.sum_all(y).unwrap();
+                tape.backward(loss).unwrap();
+                black_box(tape.grad(wv).unwrap()[0]);
+            })
+        });
+    }
 }
 
 /// 100 elementwise ops on a 1×8 tensor: the fixed cost per recorded op

@@ -225,7 +225,7 @@ impl Td3 {
         self.actor.bind_into(tape, &mut self.actor_bound);
         let obs = tape.input(&batch.obs);
         let mu = self.actor_net.forward(tape, &self.actor_bound, obs)?;
-        let (q1, _) = self.critics.forward(tape, &self.critic_bound, obs, mu)?;
+        let q1 = self.critics.q1(tape, &self.critic_bound, obs, mu)?;
         let mean_q = tape.mean_all(q1)?;
         let loss = tape.neg(mean_q)?;
         let value = scalar(tape, loss)?;

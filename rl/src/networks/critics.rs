@@ -85,16 +85,19 @@ impl Critics {
         action: Var,
     ) -> Result<(Var, Option<Var>)> {
         let x = tape.concat(&[obs, action], 1)?;
-        let q1 = self.qf1.forward(tape, bound, x)?;
-        let q1 = tape.reshape(q1, &[-1])?;
+        let q1 = q_values(&self.qf1, tape, bound, x)?;
         let q2 = match &self.qf2 {
-            Some(net) => {
-                let q = net.forward(tape, bound, x)?;
-                Some(tape.reshape(q, &[-1])?)
-            }
+            Some(net) => Some(q_values(net, tape, bound, x)?),
             None => None,
         };
         Ok((q1, q2))
+    }
+
+    /// Q₁(s, a) `[B]` alone (TD3's and DDPG's actor objective), without
+    /// the second critic's forward pass.
+    pub fn q1(&self, tape: &mut Tape<f32>, bound: &Bound, obs: Var, action: Var) -> Result<Var> {
+        let x = tape.concat(&[obs, action], 1)?;
+        q_values(&self.qf1, tape, bound, x)
     }
 
     /// One regression step of every critic toward the targets `y` `[B]` of a
@@ -135,6 +138,12 @@ impl Critics {
             (q1, None) => Ok(q1),
         }
     }
+}
+
+/// A Q network's outputs on `[s, a]` rows `x`, as `[B]`.
+fn q_values(net: &Sequential, tape: &mut Tape<f32>, bound: &Bound, x: Var) -> Result<Var> {
+    let q = net.forward(tape, bound, x)?;
+    Ok(tape.reshape(q, &[-1])?)
 }
 
 /// The mean of a `[B]` var's values.

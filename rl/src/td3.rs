@@ -105,7 +105,10 @@ pub struct Td3 {
     // Reused buffers.
     acting: ActingCache,
     target_tape: Tape<f32>,
-    train_tape: Tape<f32>,
+    // One tape per graph: a tape shared by the critic and the actor steps
+    // resizes (and zero-fills) its buffers twice an update.
+    critic_tape: Tape<f32>,
+    actor_tape: Tape<f32>,
     actor_bound: Bound,
     critic_bound: Bound,
     next_actions: Tensor<f32>,
@@ -169,7 +172,8 @@ impl Td3 {
             actor_loss: 0.0,
             acting: ActingCache::new(),
             target_tape: Tape::inference(),
-            train_tape: Tape::new(),
+            critic_tape: Tape::new(),
+            actor_tape: Tape::new(),
             actor_bound: Bound::new(),
             critic_bound: Bound::new(),
             next_actions: Tensor::zeros(&[batch, action_dim])?,
@@ -217,7 +221,7 @@ impl Td3 {
     /// One actor step on J(φ) = −mean Q₁(s, μ_φ(s)); the critics are
     /// constants of it (bound without gradients).
     fn actor_step(&mut self, batch: &Batch) -> Result<f64> {
-        let tape = &mut self.train_tape;
+        let tape = &mut self.actor_tape;
         tape.reset();
         tape.set_grad_enabled(false);
         self.critics.store.bind_into(tape, &mut self.critic_bound);
@@ -275,7 +279,7 @@ impl ContinuousLearner for Td3 {
     fn update(&mut self, batch: &Batch, rng: &mut Rng, metrics: &mut [f64]) -> Result<()> {
         self.compute_targets(batch, rng)?;
         let (qf_loss, q1) = self.critics.regress(
-            &mut self.train_tape,
+            &mut self.critic_tape,
             &mut self.critic_bound,
             batch,
             &self.targets,

@@ -12,7 +12,8 @@
 //!
 //! with the global gradient norm clipped to `max_grad_norm`, by RMSprop
 //! (α 0.99, ε 1e-5, as SB3) or Adam. Actor and critic are separate tanh
-//! MLPs with orthogonal init (SB3's `ortho_init`); a Gaussian policy's
+//! MLPs with orthogonal init (SB3's `ortho_init`), or with `shared_trunk`
+//! one MLP with a value head beside the policy head; a Gaussian policy's
 //! noise is state-independent, or with `use_sde` gSDE's
 //! ([`crate::distributions::gsde`]). The defaults are SB3's
 //! `A2C` except `num_envs` 16 (the chapter), `ent_coef` 0.01 (the paper's

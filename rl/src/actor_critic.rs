@@ -11,7 +11,8 @@
 //! where sg stops the gradient (the actor's loss is −δ·log π, not a squared
 //! difference) and V_φ(s′) is a constant of the update (semi-gradient TD(0)).
 //! The I = γᵗ factor of the book's pseudocode is left out, as in practice.
-//! Separate tanh MLPs for the actor and the critic, Adam (its rate annealed
+//! Separate tanh MLPs for the actor and the critic (or, with `shared_trunk`,
+//! one MLP with a value head beside the policy head), Adam (its rate annealed
 //! to 0 over the run with `anneal_lr`), optional gradient clipping;
 //! categorical or Gaussian policies.
 //!

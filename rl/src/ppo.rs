@@ -21,7 +21,7 @@
 //! (anneal_lr); with `target_kl > 0` the epochs stop once the approximate
 //! KL mean((ρ − 1) − log ρ) exceeds it. Actor and critic are separate
 //! 64-64 tanh MLPs with orthogonal init (gains √2, 0.01 policy head, 1
-//! value head); continuous actions use a Gaussian with a state-independent
+//! value head), or with `shared_trunk` one MLP with both heads; continuous actions use a Gaussian with a state-independent
 //! log-std, or with `use_sde` gSDE's state-dependent noise held for
 //! `sde_sample_freq` steps ([`crate::distributions::gsde`]), clipped to the
 //! action bounds at the env.

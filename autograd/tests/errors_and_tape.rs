@@ -1,7 +1,7 @@
 //! Bad input is an error that names the op and the shapes, never a panic;
 //! the tape's bookkeeping (reset, stale vars, inference mode) behaves as documented.
 
-use drl_autograd::{Error, Tape, Tensor};
+use drl_autograd::{Error, Tape, Tensor, Unary};
 
 fn t(dims: &[usize]) -> Tensor<f32> {
     Tensor::zeros(dims).unwrap()
@@ -175,4 +175,32 @@ fn rewind_keeps_what_came_before_the_mark() {
     assert!(tape.value(first).is_err());
     tape.backward(again).unwrap();
     assert_eq!(tape.grad(p).unwrap(), &[2.0]);
+}
+
+/// A function's parameters are checked however it is recorded: through its
+/// named method, `Tape::unary`, or fused with a reshape.
+#[test]
+fn meaningless_unary_parameters_are_errors_on_every_path() {
+    let mut tape = Tape::new();
+    let x = tape.input(&t(&[2, 3]));
+    let softplus = Unary::Softplus {
+        beta: 0.0,
+        threshold: 20.0,
+    };
+    let clamp = Unary::Clamp {
+        min: Some(1.0),
+        max: Some(0.0),
+    };
+    for (f, expected) in [
+        (softplus, "softplus: beta must be positive, got 0"),
+        (clamp, "clamp: min 1 is above max 0"),
+    ] {
+        assert_eq!(tape.unary(x, f).unwrap_err().to_string(), expected);
+        assert_eq!(
+            tape.unary_reshaped(x, f, &[6]).unwrap_err().to_string(),
+            expected
+        );
+    }
+    assert!(tape.softplus(x, -1.0, 20.0).is_err());
+    assert!(tape.clamp(x, Some(1.0), Some(0.0)).is_err());
 }

@@ -251,9 +251,30 @@ pub(crate) fn affine_backward<S: Scalar>(
     }
 }
 
+impl<S: Scalar> Unary<S> {
+    /// An error when the function's parameters make no sense: a softplus
+    /// β ≤ 0, a clamp whose lower bound is above its upper one.
+    fn check(&self) -> Result<()> {
+        match *self {
+            Unary::Softplus { beta, .. } if beta <= S::ZERO => Err(invalid(
+                "softplus",
+                format!("beta must be positive, got {beta}"),
+            )),
+            Unary::Clamp {
+                min: Some(lo),
+                max: Some(hi),
+            } if lo > hi => Err(invalid("clamp", format!("min {lo} is above max {hi}"))),
+            _ => Ok(()),
+        }
+    }
+}
+
 impl<S: Scalar> Tape<S> {
-    /// Applies an elementwise function (see [`Unary`] for each one's derivative).
+    /// Applies an elementwise function (see [`Unary`] for each one's
+    /// derivative). Parameters that make no sense (a softplus β ≤ 0, a
+    /// clamp's min above its max) are an error.
     pub fn unary(&mut self, x: Var, f: Unary<S>) -> Result<Var> {
+        f.check()?;
         let i = self.index(x)?;
         let shape = self.shape(x)?;
         Ok(self.record(Op::Unary { x: i, f }, shape, &[i], |inp, out| {
@@ -266,6 +287,7 @@ impl<S: Scalar> Tape<S> {
     /// without the reshape's copy of the values forward and of the
     /// gradient backward. The derivative is the function's, elementwise.
     pub fn unary_reshaped(&mut self, x: Var, f: Unary<S>, dims: &[usize]) -> Result<Var> {
+        f.check()?;
         let i = self.index(x)?;
         let from = self.shape(x)?;
         let shape = Shape::new(dims)?;
@@ -347,22 +369,11 @@ impl<S: Scalar> Tape<S> {
     /// PyTorch's softplus: ln(1 + e^(βx))/β, or x where βx > threshold;
     /// d/dx = σ(βx), or 1 above the threshold.
     pub fn softplus(&mut self, x: Var, beta: S, threshold: S) -> Result<Var> {
-        if beta <= S::ZERO {
-            return Err(invalid(
-                "softplus",
-                format!("beta must be positive, got {beta}"),
-            ));
-        }
         self.unary(x, Unary::Softplus { beta, threshold })
     }
     /// min(max(x, lo), hi) with either bound optional; d/dx = 1 inside the
     /// bounds, 0 outside.
     pub fn clamp(&mut self, x: Var, min: Option<S>, max: Option<S>) -> Result<Var> {
-        if let (Some(lo), Some(hi)) = (min, max) {
-            if lo > hi {
-                return Err(invalid("clamp", format!("min {lo} is above max {hi}")));
-            }
-        }
         self.unary(x, Unary::Clamp { min, max })
     }
     /// x + c; d/dx = 1.

@@ -69,18 +69,9 @@ impl Activation {
 
     /// Applies the activation on the tape (the identity records nothing).
     pub fn forward<S: Scalar>(&self, tape: &mut Tape<S>, x: Var) -> Result<Var> {
-        Ok(match *self {
-            Activation::Identity => x,
-            Activation::Relu => tape.relu(x)?,
-            Activation::Tanh => tape.tanh(x)?,
-            Activation::Sigmoid => tape.sigmoid(x)?,
-            Activation::LeakyRelu { negative_slope } => {
-                tape.leaky_relu(x, S::from_f64(negative_slope))?
-            }
-            Activation::Elu { alpha } => tape.elu(x, S::from_f64(alpha))?,
-            Activation::Softplus { beta, threshold } => {
-                tape.softplus(x, S::from_f64(beta), S::from_f64(threshold))?
-            }
+        Ok(match self.unary() {
+            Some(f) => tape.unary(x, f)?,
+            None => x,
         })
     }
 }

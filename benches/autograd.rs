@@ -6,19 +6,10 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use drl::autograd::{MatMut, MatRef, Scalar, Tape, Tensor, Var};
 use std::hint::black_box;
 
-/// Deterministic values in [−1, 1) without pulling a RNG into the bench.
+/// Deterministic values in [−1, 1) (`drl::bench_cases::filled`, as the
+/// network benches use).
 fn filled(dims: &[usize], seed: u64) -> Tensor<f32> {
-    let n: usize = dims.iter().product();
-    let mut s = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
-    let data = (0..n)
-        .map(|_| {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 40) as f32 / (1u64 << 23) as f32 - 1.0
-        })
-        .collect();
-    Tensor::from_vec(dims, data).unwrap()
+    drl::bench_cases::filled(dims, seed).unwrap()
 }
 
 fn matmul(c: &mut Criterion) {

@@ -423,6 +423,12 @@ impl<'a> Decoder<'a> {
         std::mem::take(&mut self.payload)
     }
 
+    /// Whether every byte has been read: a field appended in a later
+    /// version of a layout is absent from files an earlier one wrote.
+    pub fn at_end(&self) -> bool {
+        self.payload.is_empty()
+    }
+
     /// Fails if bytes are left over (the layout does not match this env's).
     pub fn finish(self) -> Result<(), EnvError> {
         if self.payload.is_empty() {

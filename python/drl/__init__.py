@@ -19,10 +19,5 @@ def env_ids():
     return list(_drl.env_ids())
 
 
-def cli(*args):
-    """Runs a ``drl`` command line, e.g. ``drl.cli("eval", "runs/x")``."""
-    _drl.run_cli([str(a) for a in args])
-
-
-__all__ = ["DrlEnv", "DrlVectorEnv", "Policy", "cli", "env_ids", "load", "make", "make_vec",
+__all__ = ["DrlEnv", "DrlVectorEnv", "Policy", "env_ids", "load", "make", "make_vec",
            "register", "train"]

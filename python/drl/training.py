@@ -15,15 +15,6 @@ from .spaces import to_dict
 _registered = itertools.count(1)
 
 
-def _text(value):
-    """A hyperparameter as ``--set`` takes it (TOML-like)."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_text(v) for v in value) + "]"
-    return str(value)
-
-
 class _Adapter:
     """A ``gymnasium.Env`` seen through drl's env contract (flat float32
     observations as lists, actions from drl)."""
@@ -88,32 +79,26 @@ def train(algo, env=None, steps=None, seed=1, out=None, num_envs=None, threads=N
     ``env`` is a drl id (default: the algorithm's own), a ``gymnasium.Env``
     or a callable returning one (stepped through Python: slower, but every
     agent trains on it). Keyword arguments are hyperparameters
-    (``learning_rate=1e-3``, ``net_arch=[64, 64]``), as ``--set`` takes
-    them. Bad input raises ``ValueError`` with drl's message, a failed run
-    ``RuntimeError``; the GIL is released while Rust trains.
+    (``learning_rate=1e-3``, ``net_arch=[64, 64]``), typed as the
+    algorithm's config takes them. ``threads`` gives this run a compute pool
+    of its own. Bad input raises ``ValueError`` with drl's message, a failed
+    run ``RuntimeError``, Ctrl-C ``KeyboardInterrupt`` once the checkpoint
+    is saved; the GIL is released while Rust trains.
     """
-    args = ["train", algo]
     env_id = None
     if isinstance(env, str):
         env_id = env
     elif env is not None:
         env_id = register(env)
-    if env_id is not None:
-        args += ["--env", env_id]
     if out is None:
         label = re.sub(r"[^A-Za-z0-9._-]", "-", env_id or "default")
         out = pathlib.Path("runs") / f"{algo}-{label}-{seed}-{int(time.time() * 1000)}"
-    args += ["--seed", str(int(seed)), "--out", str(out)]
-    for flag, value in [("--steps", steps), ("--num-envs", num_envs), ("--threads", threads),
-                        ("--checkpoint-every", checkpoint_every), ("--eval-every", eval_every),
-                        ("--eval-episodes", eval_episodes)]:
-        if value is not None:
-            args += [flag, str(int(value))]
-    if not tensorboard:
-        args.append("--no-tensorboard")
-    for key, value in hyperparameters.items():
-        args += ["--set", f"{key}={_text(value)}"]
-    _drl.run_cli(args)
+    if num_envs is not None:
+        hyperparameters["num_envs"] = int(num_envs)
+    as_int = lambda v: None if v is None else int(v)  # noqa: E731
+    _drl.train(algo, env_id, as_int(steps), int(seed), str(out), as_int(threads),
+               as_int(checkpoint_every), as_int(eval_every), as_int(eval_episodes),
+               bool(tensorboard), hyperparameters)
     return pathlib.Path(out)
 
 

@@ -18,6 +18,7 @@
 
 mod parallel_env;
 mod policy;
+mod training;
 mod user_env;
 mod vec_env;
 
@@ -268,23 +269,6 @@ impl Env {
     }
 }
 
-/// Runs one `drl` command line (`args` without the program name, e.g.
-/// `["train", "ppo", "--steps", "1000"]`) with the GIL released, as the
-/// `drl` binary would; its error as a Python exception with drl's message.
-#[pyfunction]
-fn run_cli(py: Python<'_>, args: Vec<String>) -> PyResult<()> {
-    match py.detach(|| drl::cli::run_args(args)) {
-        Ok(()) => Ok(()),
-        Err(drl::cli::CliError::Interrupted) => {
-            Err(pyo3::exceptions::PyKeyboardInterrupt::new_err(
-                "interrupted: the run saved its checkpoint",
-            ))
-        }
-        Err(e) if e.exit_code() == 2 => Err(PyValueError::new_err(e.to_string())),
-        Err(e) => Err(PyRuntimeError::new_err(e.to_string())),
-    }
-}
-
 /// The ids of every registered env.
 #[pyfunction]
 fn env_ids() -> Vec<&'static str> {
@@ -298,7 +282,7 @@ fn _drl(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<VecEnv>()?;
     m.add_class::<Policy>()?;
     m.add_class::<ParallelEnv>()?;
-    m.add_function(wrap_pyfunction!(run_cli, m)?)?;
+    m.add_function(wrap_pyfunction!(training::train, m)?)?;
     m.add_function(wrap_pyfunction!(env_ids, m)?)?;
     m.add_function(wrap_pyfunction!(user_env::register_env, m)?)?;
     Ok(())

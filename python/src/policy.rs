@@ -22,11 +22,15 @@ impl Policy {
     #[new]
     #[pyo3(signature = (run_dir, best = false))]
     fn new(run_dir: std::path::PathBuf, best: bool) -> PyResult<Policy> {
-        let (agent, env_id) =
-            drl::cli::load_run(&run_dir, best).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let which = if best {
+            drl::run::Checkpoint::Best
+        } else {
+            drl::run::Checkpoint::Last
+        };
+        let loaded = drl::run::load(&run_dir, which).map_err(crate::training::run_error)?;
         Ok(Policy {
-            agent,
-            env_id,
+            agent: loaded.agent,
+            env_id: loaded.config.env,
             obs: Vec::new(),
         })
     }

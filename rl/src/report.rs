@@ -2,6 +2,8 @@
 //! into a progress bar, CSV files and plots, and that tests use to collect
 //! episode returns.
 
+use crate::error::RlError;
+
 /// Receives what happens during training. Every method has a default that
 /// ignores it.
 pub trait Reporter {
@@ -16,10 +18,11 @@ pub trait Reporter {
         let _ = returns;
     }
     /// An update ran; `metrics` are named scalars (losses, epsilon, ...).
-    fn update(&mut self, global_step: u64, metrics: &[(&'static str, f64)]) {
+    fn update(&mut self, global_step: u64, metrics: &[(&str, f64)]) {
         let _ = (global_step, metrics);
     }
-    /// Called now and then with the current step, so a progress bar can move.
+    /// Called after every vector step with the env steps so far, so a
+    /// progress bar can move and a stopping rule can look at the step.
     fn progress(&mut self, global_step: u64) {
         let _ = global_step;
     }
@@ -56,40 +59,86 @@ impl Reporter for EpisodeLog {
     }
 }
 
-/// Sums of each metric since the last report: the trainer reports their
-/// means every [`crate::trainer::REPORT_EVERY`] env steps or more.
+/// Sums of each metric since the last report. The trainer reports their
+/// means each time the run crosses a multiple of
+/// [`crate::trainer::REPORT_EVERY`] env steps, so the rows fall on one grid
+/// however the run is cut into calls; the sums in progress are part of the
+/// run state, so a stopped and resumed run reports what an uninterrupted
+/// one does.
 #[derive(Default)]
 pub(crate) struct MetricWindow {
-    sums: Vec<(&'static str, f64, usize)>,
+    sums: Vec<(String, f64, usize)>,
     pub(crate) last_report: u64,
-    report: Vec<(&'static str, f64)>,
 }
 
 impl MetricWindow {
+    /// An empty window whose last report was at `global_step`.
+    pub(crate) fn starting_at(global_step: u64) -> Self {
+        Self {
+            sums: Vec::new(),
+            last_report: global_step,
+        }
+    }
+
     pub(crate) fn add(&mut self, metrics: &crate::learner::Metrics) {
         for &(name, value) in metrics.entries() {
-            match self.sums.iter_mut().find(|(n, _, _)| *n == name) {
+            match self.sums.iter_mut().find(|(n, _, _)| n == name) {
                 Some(entry) => {
                     entry.1 += value;
                     entry.2 += 1;
                 }
-                None => self.sums.push((name, value, 1)),
+                None => self.sums.push((name.to_string(), value, 1)),
             }
         }
     }
 
+    /// Whether `global_step` is past the grid line after the last report.
+    pub(crate) fn due(&self, global_step: u64, every: u64) -> bool {
+        global_step / every > self.last_report / every
+    }
+
     pub(crate) fn flush(&mut self, global_step: u64, reporter: &mut dyn Reporter) {
         self.last_report = global_step;
-        if self.sums.iter().all(|(_, _, count)| *count == 0) {
-            return;
+        let report: Vec<(&str, f64)> = self
+            .sums
+            .iter()
+            .filter(|(_, _, count)| *count > 0)
+            .map(|(name, sum, count)| (name.as_str(), *sum / *count as f64))
+            .collect();
+        if !report.is_empty() {
+            reporter.update(global_step, &report);
         }
-        self.report.clear();
-        for (name, sum, count) in &mut self.sums {
-            if *count > 0 {
-                self.report.push((name, *sum / *count as f64));
-            }
+        for (_, sum, count) in &mut self.sums {
             (*sum, *count) = (0.0, 0);
         }
-        reporter.update(global_step, &self.report);
+    }
+
+    /// Writes the sums in progress (the report position is written on its
+    /// own, where run states have always kept it).
+    pub(crate) fn encode_sums(&self, out: &mut drl_envs::snapshot::Encoder) {
+        out.usize(self.sums.len());
+        for (name, sum, count) in &self.sums {
+            out.bytes(name.as_bytes()).f64(*sum).u64(*count as u64);
+        }
+    }
+
+    /// Reads what [`MetricWindow::encode_sums`] wrote.
+    pub(crate) fn decode_sums(
+        &mut self,
+        input: &mut drl_envs::snapshot::Decoder<'_>,
+    ) -> crate::error::Result<()> {
+        let n = input.count(8, "metric count")?;
+        self.sums.clear();
+        for _ in 0..n {
+            let name = std::str::from_utf8(input.bytes("metric name")?)
+                .map_err(|_| {
+                    RlError::Invalid("a metric name in the run state is not UTF-8".into())
+                })?
+                .to_string();
+            let sum = input.f64("metric sum")?;
+            let count = input.u64("metric count")? as usize;
+            self.sums.push((name, sum, count));
+        }
+        Ok(())
     }
 }

@@ -4,11 +4,11 @@
 //! The network cases are those of `benches/nn.rs` (and of PyTorch's
 //! `bench_torch.py`, for comparison in docs/benchmarks.md).
 
-use super::plan::{Plan, Request};
 use super::{BenchCaseArgs, CliError, LearningArgs};
 use crate::bench_cases::{self, mlp, DdqnUpdate, GreedyAct, TrainStep};
 use crate::envs::{Action, VecAction, VecEnv};
 use crate::nn::{init, Activation, Cnn, ParamStore};
+use crate::run::{Plan, Request};
 use crate::stats::{self, Summary};
 use serde::Serialize;
 use std::hint::black_box;
@@ -389,7 +389,7 @@ pub fn learning(args: LearningArgs) -> Result<(), CliError> {
         seed: None,
         steps: args.steps,
         config: args.config.as_deref(),
-        set: args.set.clone(),
+        overrides: drl_rl::config::overrides_table(&args.set),
     })?;
     // Build an agent first, so a bad setting fails before any training.
     let steps = plan.build(1)?.steps;
@@ -439,7 +439,7 @@ mod tests {
     struct Last(&'static str, Option<(u64, f64)>);
 
     impl drl_rl::Reporter for Last {
-        fn update(&mut self, step: u64, metrics: &[(&'static str, f64)]) {
+        fn update(&mut self, step: u64, metrics: &[(&str, f64)]) {
             if let Some((_, v)) = metrics.iter().find(|(n, _)| *n == self.0) {
                 self.1 = Some((step, *v));
             }
@@ -458,7 +458,7 @@ mod tests {
         let (plan, _) = Plan::fresh(&Request {
             algo: Some("dqn"),
             steps: Some(3000),
-            set,
+            overrides: drl_rl::config::overrides_table(&set),
             ..Request::default()
         })
         .unwrap();

@@ -44,48 +44,21 @@ impl fmt::Display for CliError {
     }
 }
 
-impl From<drl_rl::RlError> for CliError {
-    /// Unknown names, bad hyperparameters and spaces an algorithm cannot
-    /// handle are usage errors; a diverged loss and everything else fail.
-    fn from(e: drl_rl::RlError) -> CliError {
-        use drl_rl::RlError;
-        if let RlError::UnsupportedSpace { env, .. } = &e {
-            return CliError::Usage(format!("{e}{}", fitting_algorithms(env)));
-        }
-        match &e {
-            RlError::UnknownAlgo { .. }
-            | RlError::Config { .. }
-            | RlError::UnsupportedSpace { .. }
-            | RlError::Env(drl_envs::EnvError::UnknownEnv { .. })
-            | RlError::Env(drl_envs::EnvError::InvalidConfig(_)) => CliError::Usage(e.to_string()),
-            _ => CliError::Failed(e.to_string()),
+impl From<crate::run::RunError> for CliError {
+    fn from(e: crate::run::RunError) -> CliError {
+        match e {
+            crate::run::RunError::Usage(m) => CliError::Usage(m),
+            crate::run::RunError::Failed(m) => CliError::Failed(m),
         }
     }
 }
 
-/// `; algorithms for its discrete actions: dqn, ppo, …` for a registered
-/// env, read off each algorithm's declared action spaces; empty when the
-/// env cannot be made.
-fn fitting_algorithms(env_id: &str) -> String {
-    let Ok(env) = drl_envs::make(env_id) else {
-        return String::new();
-    };
-    let multi_agent = env.agents().is_some();
-    let kind = match env.action_space() {
-        drl_envs::Space::Discrete { .. } => "discrete",
-        drl_envs::Space::MultiDiscrete { .. } => "discrete",
-        drl_envs::Space::Box { .. } => "continuous",
-    };
-    let names: Vec<&str> = drl_rl::algos()
-        .iter()
-        .filter(|a| a.multi_agent() == multi_agent)
-        .filter(|a| a.action_spaces.split(", ").any(|s| s == kind))
-        .map(|a| a.name)
-        .collect();
-    if names.is_empty() {
-        String::new()
-    } else {
-        format!("; algorithms for its {kind} actions: {}", names.join(", "))
+impl From<drl_rl::RlError> for CliError {
+    /// As [`crate::run::RunError`] sorts it: unknown names, bad
+    /// hyperparameters and spaces an algorithm cannot handle are usage
+    /// errors; a diverged loss and everything else fail.
+    fn from(e: drl_rl::RlError) -> CliError {
+        crate::run::RunError::from(e).into()
     }
 }
 
@@ -110,6 +83,6 @@ impl From<crate::draw::GifError> for CliError {
 impl CliError {
     /// An env error: an unknown id or bad config is a usage error, the rest fail.
     pub fn from_env(e: drl_envs::EnvError) -> CliError {
-        CliError::from(drl_rl::RlError::Env(e))
+        crate::run::RunError::from(e).into()
     }
 }

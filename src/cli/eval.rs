@@ -1,22 +1,15 @@
 //! `drl eval`: load a run's config and checkpoint, run the greedy policy,
 //! summarise the returns, optionally draw an episode to a GIF.
 
-use super::names;
-
 use super::{CliError, EvalArgs};
-use crate::draw::{GifRecorder, Scene};
-use crate::run_dir::{self, RunConfig, RunDirError};
+use crate::draw::Scene;
+use crate::run::{self, Checkpoint};
 use crate::stats::{self, Summary};
-use drl_rl::Agent;
 use serde::Serialize;
-use std::path::Path;
 
 /// Seed of the first evaluation episode when none is given: away from the
 /// seeds training runs use.
 pub const DEFAULT_SEED: u64 = 10_000;
-
-/// The most frames a GIF gets (an episode without a time limit stops there).
-const MAX_FRAMES: usize = 2_000;
 
 /// The `--json` line.
 #[derive(Debug, Serialize)]
@@ -55,144 +48,24 @@ fn random_agents(names: &[String], wanted: &[String]) -> Result<Vec<bool>, CliEr
         .collect())
 }
 
-/// Reads a run directory's config; a missing or bad one is a usage error.
-pub fn read_run(dir: &Path) -> Result<RunConfig, CliError> {
-    if !dir.is_dir() {
-        let why = if dir.exists() {
-            "it is a file; give the directory that holds config.toml"
-        } else {
-            "it does not exist"
-        };
-        return Err(CliError::usage(format!(
-            "{} is not a run directory ({why})",
-            dir.display()
-        )));
-    }
-    RunConfig::read(dir).map_err(|e| match e {
-        RunDirError::Io { path, source } if source.kind() == std::io::ErrorKind::NotFound => {
-            CliError::usage(format!(
-                "{} is not a run directory: {} does not exist",
-                dir.display(),
-                path.display()
-            ))
-        }
-        other => CliError::usage(format!("cannot read the run's config: {other}")),
-    })
-}
-
-/// Builds a run's agent and loads its checkpoint.
-pub fn load_agent(dir: &Path, run: &RunConfig, best: bool) -> Result<Box<dyn Agent>, CliError> {
-    let plan = super::plan::Plan::resumed(run, None, &[])
-        .map_err(|e| CliError::usage(format!("cannot rebuild the run's agent: {e}")))?;
-    let mut agent = plan
-        .build(run.seed)
-        .map_err(|e| CliError::usage(format!("cannot rebuild the run's agent: {e}")))?
-        .agent;
-    let file = if best {
-        run_dir::BEST
-    } else {
-        run_dir::CHECKPOINT
-    };
-    super::train::load_file(agent.as_mut(), dir, &dir.join(file))?;
-    Ok(agent)
-}
-
-/// Frames in a row with the subject off the picture after which a GIF is
-/// cut (its last frame says so).
-const OUT_OF_VIEW_FRAMES: usize = 10;
-
-/// An action as a caption shows it: `2`, `[0.53, -1.00]`.
-fn describe(action: &drl_rl::PolicyAction) -> String {
-    use drl_rl::PolicyAction;
-    match action {
-        PolicyAction::Discrete(a) => a.to_string(),
-        PolicyAction::Continuous(v) => format!(
-            "[{}]",
-            v.iter()
-                .map(|x| format!("{x:.2}"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
-        PolicyAction::MultiDiscrete(v) => format!("{v:?}"),
-    }
-}
-
-/// Runs one greedy episode, seeded by `seed`, drawing each state with a
-/// caption (step, return so far, action); an episode whose subject leaves
-/// the picture is cut after [`OUT_OF_VIEW_FRAMES`] frames.
-pub(super) fn record_gif(
-    agent: &mut dyn Agent,
-    env_id: &str,
-    seed: u64,
-    path: &Path,
-) -> Result<usize, CliError> {
-    let scene = Scene::for_env(env_id).map_err(CliError::usage)?;
-    // The bare env: wrappers do not pass `state()` through; the time limit
-    // is applied here.
-    let mut env = drl_envs::make_unwrapped(env_id).map_err(CliError::from_env)?;
-    let limit = names::env(env_id)?
-        .max_episode_steps
-        .unwrap_or(MAX_FRAMES)
-        .min(MAX_FRAMES);
-    let mut recorder = GifRecorder::create(path, scene)
-        .map_err(|e| CliError::usage(format!("cannot write the GIF: {e}")))?;
-    let mut obs = vec![0.0f32; env.obs_dim()];
-    env.reset(Some(seed), &mut obs)
-        .map_err(CliError::from_env)?;
-    agent.begin_episode();
-    // MinAtar scenes draw the observation, which is the game's state.
-    let picture = |env: &dyn drl_envs::Env, obs: &[f32]| -> Vec<f64> {
-        if scene.draws_observation() {
-            obs.iter().map(|&v| f64::from(v)).collect()
-        } else {
-            env.state().to_vec()
-        }
-    };
-    recorder.push_captioned(
-        &picture(env.as_ref(), &obs),
-        Some(0.0),
-        Some("t 0  return 0.0"),
-    )?;
-    let (mut total, mut out_of_view) = (0.0, 0);
-    for t in 1..=limit {
-        let action = agent.act(&obs).map_err(CliError::from)?;
-        let step = env
-            .step(action.as_env_action(), &mut obs)
-            .map_err(CliError::from_env)?;
-        total += step.reward;
-        let state = picture(env.as_ref(), &obs);
-        out_of_view = if scene.in_view(&state) {
-            0
-        } else {
-            out_of_view + 1
-        };
-        // A return that rounds to zero reads "0.0", not "-0.0".
-        let shown = if total.abs() < 0.05 { 0.0 } else { total };
-        let caption = if out_of_view >= OUT_OF_VIEW_FRAMES {
-            format!("t {t}  return {shown:.1}  left the screen: cut here")
-        } else {
-            format!("t {t}  return {shown:.1}  action {}", describe(&action))
-        };
-        recorder.push_captioned(&state, Some(t as f64 / limit as f64), Some(&caption))?;
-        if step.terminated || step.truncated || out_of_view >= OUT_OF_VIEW_FRAMES {
-            break;
-        }
-    }
-    let frames = recorder.frames();
-    recorder.finish()?;
-    Ok(frames)
-}
-
 /// `drl eval`.
 pub fn run(args: EvalArgs) -> Result<(), CliError> {
     if args.episodes == 0 {
         return Err(CliError::usage("--episodes must be at least 1"));
     }
-    let run = read_run(&args.dir)?;
+    let run = run::read_run(&args.dir)?;
     if args.gif.is_some() {
         Scene::for_env(&run.env).map_err(CliError::usage)?;
     }
-    let mut agent = load_agent(&args.dir, &run, args.best)?;
+    let which = if args.best {
+        Checkpoint::Best
+    } else {
+        Checkpoint::Last
+    };
+    let (mut agent, note) = run::load_agent(&args.dir, &run, which)?;
+    if let Some(note) = note {
+        eprintln!("note: {note}");
+    }
     let failed = |e: drl_rl::RlError| CliError::failed(format!("evaluation failed: {e}"));
     let layout = agent.make_env()?.agents().cloned();
     if layout.is_none() && !args.random.is_empty() {
@@ -228,7 +101,7 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
     let summary = Summary::of(&returns);
     let mean_length = stats::mean(&lengths);
     if let Some(path) = &args.gif {
-        let frames = record_gif(agent.as_mut(), &run.env, args.seed, path)?;
+        let frames = run::video::record_gif(agent.as_mut(), &run.env, args.seed, path)?;
         outln!("gif: {} ({frames} frames)", path.display());
     }
     outln!(

@@ -1,6 +1,6 @@
 //! `drl envs` and `drl algos`: what can be trained on what.
 
-use super::{names, AlgosArgs, CliError};
+use super::{AlgosArgs, CliError};
 use crate::run_dir::hyperparameters_toml;
 
 /// Pads the columns of `rows` (the first row is the header) into lines.
@@ -104,9 +104,9 @@ pub fn envs() -> Result<(), CliError> {
 /// `drl algos` and `drl algos --defaults ALGO [--env ID]`.
 pub fn algos(args: AlgosArgs) -> Result<(), CliError> {
     if let Some(name) = args.defaults {
-        let spec = names::algo(&name)?;
+        let spec = crate::run::names::algo(&name)?;
         let env = args.env.as_deref().unwrap_or(spec.default_env);
-        names::env(env)?;
+        crate::run::names::env(env)?;
         let preset = spec.preset(&drl_rl::EnvSource::registered(env)?)?;
         let config = spec.resolve(preset.as_ref(), &[])?;
         outln!(

@@ -20,10 +20,7 @@ macro_rules! out {
 mod bench;
 mod error;
 mod eval;
-mod evaluation;
 mod list;
-mod names;
-mod plan;
 mod plot;
 mod progress;
 mod sweep;
@@ -309,17 +306,6 @@ pub fn run_args<I: IntoIterator<Item = String>>(args: I) -> Result<(), CliError>
     let argv = std::iter::once("drl".to_string()).chain(args);
     let cli = Cli::try_parse_from(argv).map_err(|e| CliError::usage(e.to_string()))?;
     run(cli)
-}
-
-/// A trained run's agent with its last checkpoint (or, with `best`, its
-/// `best.safetensors`) loaded, as `drl eval` evaluates it, and its env id.
-pub fn load_run(
-    dir: &std::path::Path,
-    best: bool,
-) -> Result<(Box<dyn drl_rl::Agent>, String), CliError> {
-    let run = eval::read_run(dir)?;
-    let agent = eval::load_agent(dir, &run, best)?;
-    Ok((agent, run.env))
 }
 
 /// Runs the parsed command.

@@ -8,9 +8,9 @@
 //! labelled by what differs between the groups (`gamma=0.98`), or by its
 //! algorithm and env when there is one group.
 
-use super::eval::read_run;
 use super::{CliError, PlotArgs, PlotKind, PlotX, PlotY};
 use crate::plots::{self, Band, FinalBar};
+use crate::run::read_run;
 use crate::run_dir::{self, EpisodeRow, RunConfig};
 use crate::stats;
 

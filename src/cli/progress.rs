@@ -84,7 +84,7 @@ impl Progress {
             "{:.0} steps/s | {} ep | return (last {}) {recent}",
             self.rate(),
             self.episodes,
-            super::train::RECENT
+            crate::run::RECENT
         )
     }
 
@@ -97,7 +97,7 @@ impl Progress {
             "{:.0} steps/s | {} episodes | mean return (last {}) {recent}",
             self.rate(),
             self.episodes,
-            super::train::RECENT
+            crate::run::RECENT
         )
     }
 

@@ -13,8 +13,8 @@
 //! can span sessions. The wall time reported is that of this sweep's
 //! training of the run.
 
-use super::plan::{Plan, Request};
 use super::{CliError, PlotArgs, PlotKind, PlotX, PlotY, SweepArgs};
+use crate::run::{Plan, Request};
 use crate::stats::Summary;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -173,7 +173,7 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
             seed: None,
             steps: args.steps,
             config: args.config.as_deref(),
-            set: set.clone(),
+            overrides: drl_rl::config::overrides_table(&set),
         })
         .map_err(|e| CliError::usage(format!("{}: {e}", label(point))))?;
         plan.build(seeds[0])

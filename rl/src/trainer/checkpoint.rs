@@ -6,6 +6,7 @@ use super::Trainer;
 use crate::agent;
 use crate::error::{Result, RlError};
 use crate::learner::Learner;
+use crate::report::MetricWindow;
 use crate::run_state;
 use drl_envs::snapshot::{Decoder, Encoder};
 use std::path::Path;
@@ -26,6 +27,7 @@ impl<L: Learner> Trainer<L> {
         };
         out.f32s(&self.obs);
         self.learner.save_state(&mut out);
+        self.window.encode_sums(&mut out);
         out.finish()
     }
 
@@ -40,6 +42,10 @@ impl<L: Learner> Trainer<L> {
         }
         let obs = input.f32s(Some(self.obs.len()), "observations")?;
         self.learner.load_state(&mut input)?;
+        // Run states written before the sums were kept end here.
+        if !input.at_end() {
+            self.window.decode_sums(&mut input)?;
+        }
         input.finish()?;
         self.window.last_report = last_report;
         if envs_saved {
@@ -149,7 +155,7 @@ impl<L: Learner> Trainer<L> {
         }
         self.global_step = global_step;
         self.episodes = episodes;
-        self.window.last_report = global_step;
+        self.window = MetricWindow::starting_at(global_step);
         let ctx = self.context();
         self.learner.loaded(&ctx);
         self.started = false;

@@ -22,12 +22,11 @@ use std::path::Path;
 
 mod checkpoint;
 
-/// Env steps between two rows of update metrics (each row the mean of the
-/// updates since the last).
+/// The grid of update-metric rows: a row each time the run passes a
+/// multiple of this many env steps (and at the end of each
+/// [`Agent::train`] call that reaches its step), each the mean of the
+/// updates since the last.
 pub const REPORT_EVERY: u64 = 100;
-
-/// Env steps between progress calls.
-const PROGRESS_EVERY: u64 = 1000;
 
 /// The shared loop around a learner (see the module doc).
 pub struct Trainer<L> {
@@ -174,7 +173,6 @@ impl<L: Learner> Trainer<L> {
             .act(&self.obs, &self.context(), &mut self.actions)?;
         self.envs
             .step(self.actions.as_vec_action(&self.action_space))?;
-        let before = self.global_step;
         self.global_step += n as u64;
 
         self.next_obs.copy_from_slice(self.envs.observations());
@@ -248,12 +246,10 @@ impl<L: Learner> Trainer<L> {
             });
         }
         self.window.add(&self.metrics);
-        if self.global_step - self.window.last_report >= REPORT_EVERY {
+        if self.window.due(self.global_step, REPORT_EVERY) {
             self.window.flush(self.global_step, reporter);
         }
-        if crate::learner::crossed(before, self.global_step, PROGRESS_EVERY) {
-            reporter.progress(self.global_step);
-        }
+        reporter.progress(self.global_step);
         std::mem::swap(&mut self.obs, &mut self.next_obs);
         Ok(())
     }
@@ -298,8 +294,15 @@ impl<L: Learner> Agent for Trainer<L> {
         {
             self.step(reporter)?;
         }
-        self.window.flush(self.global_step, reporter);
-        reporter.progress(self.global_step);
+        // A row at the end of each call that reaches its step (a run's
+        // checkpoints, its end); a call cut short by a stop request keeps its
+        // sums in the run state instead, so that the resumed run writes the
+        // rows of one that never stopped.
+        let reached =
+            self.global_step >= until_step || self.learner.budget_spent(&self.context()).is_some();
+        if reached {
+            self.window.flush(self.global_step, reporter);
+        }
         Ok(())
     }
 

@@ -1,10 +1,10 @@
-//! Evaluation during training (SB3's `EvalCallback`): every `--eval-every`
-//! env steps the greedy policy plays `--eval-episodes` episodes on an env
+//! Evaluation during training (SB3's `EvalCallback`): every `eval_every`
+//! env steps the greedy policy plays `eval_episodes` episodes on an env
 //! of its own, seeded apart from the training envs; each evaluation is a
 //! row of `eval.csv`, and the best one's policy is kept in
 //! `best.safetensors` (written atomically, as checkpoints are).
 
-use super::CliError;
+use super::RunError;
 use crate::run_dir::{self, LossLog};
 use crate::stats::{self, Summary};
 use drl_rl::agent::{evaluate_on, EVAL_MAX_STEPS};
@@ -29,8 +29,10 @@ pub struct Evaluator {
 
 /// One evaluation's figures.
 pub struct Figures {
-    /// Mean return over the episodes.
-    pub mean: f64,
+    /// Each episode's return.
+    pub returns: Vec<f64>,
+    /// Their mean and spread.
+    pub summary: Summary,
     /// Mean length of the episodes.
     pub mean_length: f64,
     /// Whether it is the best so far (its policy was kept).
@@ -46,7 +48,7 @@ impl Evaluator {
         dir: &Path,
         (every, episodes, seed): (u64, usize, u64),
         start: Option<u64>,
-    ) -> Result<Evaluator, CliError> {
+    ) -> Result<Evaluator, RunError> {
         let path = dir.join(run_dir::EVAL);
         let (log, points) = match start {
             Some(step) => {
@@ -68,7 +70,7 @@ impl Evaluator {
             every,
             episodes,
             seed: seed.wrapping_add(EVAL_SEED_OFFSET),
-            env: agent.make_env().map_err(CliError::from)?,
+            env: agent.make_env()?,
             log,
             best_path: dir.join(run_dir::BEST),
             best: points.iter().map(|p| p.1).reduce(f64::max),
@@ -88,7 +90,7 @@ impl Evaluator {
 
     /// Evaluates the agent now, logs it and keeps its policy if it is the
     /// best so far.
-    pub fn evaluate(&mut self, agent: &mut dyn Agent) -> Result<Figures, CliError> {
+    pub fn evaluate(&mut self, agent: &mut dyn Agent) -> Result<Figures, RunError> {
         let step = agent.global_step();
         // Each evaluation its own seed, the same after a resume.
         let seed = self.seed.wrapping_add(step / self.every);
@@ -99,7 +101,7 @@ impl Evaluator {
             seed,
             EVAL_MAX_STEPS,
         )
-        .map_err(|e| CliError::failed(format!("evaluation at step {step} failed: {e}")))?;
+        .map_err(|e| RunError::failed(format!("evaluation at step {step} failed: {e}")))?;
         let returns: Vec<f64> = results.iter().map(|r| r.0).collect();
         let lengths: Vec<f64> = results.iter().map(|r| r.1 as f64).collect();
         let summary = Summary::of(&returns);
@@ -118,11 +120,12 @@ impl Evaluator {
         if best {
             agent
                 .save_policy(&self.best_path)
-                .map_err(|e| CliError::failed(format!("cannot save the best policy: {e}")))?;
+                .map_err(|e| RunError::failed(format!("cannot save the best policy: {e}")))?;
             self.best = Some(summary.mean);
         }
         Ok(Figures {
-            mean: summary.mean,
+            returns,
+            summary,
             mean_length,
             best,
         })

@@ -1,6 +1,7 @@
-//! What a run is, resolved once from the command line, a config file, a
-//! preset or a run being resumed — for `drl train`, `drl train --resume`
-//! and `drl bench learning` alike.
+//! What a run is, resolved once from a request (the command line's flags,
+//! Python's arguments, a sweep's grid point), a config file, a preset or a
+//! run being resumed — for [`crate::run::Run`], `drl bench learning` and
+//! `drl sweep` alike.
 //!
 //! The run-length rule lives here, in [`Plan::build`]: an agent's
 //! schedules span the run's steps (its `total_timesteps = "auto"` fields
@@ -8,9 +9,9 @@
 //! whole cycles (rollouts of N·T steps) is rounded up to a whole number of
 //! them, so that the last rollout is learned from — and says so.
 
-use super::{names, CliError};
+use super::{names, RunError};
 use crate::run_dir::{PartialConfig, RunConfig, NO_PRESET};
-use drl_rl::config::{overrides_table, Layer};
+use drl_rl::config::Layer;
 use drl_rl::presets::Preset;
 use drl_rl::{Agent, AlgoSpec, EnvSource};
 use std::path::Path;
@@ -59,7 +60,8 @@ impl Built {
     }
 }
 
-/// What a fresh run is given on the command line.
+/// What a fresh run is asked for (each `None` falls back to the config
+/// file, then the preset, then the algorithm's default).
 #[derive(Debug, Default)]
 pub struct Request<'a> {
     /// The algorithm's name.
@@ -72,34 +74,41 @@ pub struct Request<'a> {
     pub steps: Option<u64>,
     /// A config file.
     pub config: Option<&'a Path>,
-    /// `--set` pairs, after `--num-envs`.
-    pub set: Vec<(String, String)>,
+    /// Hyperparameters laid over the config file's, typed as TOML values
+    /// (`drl train --set k=v` reads each value as TOML).
+    pub overrides: toml::Table,
 }
 
-fn read_error(what: &str, e: crate::run_dir::RunDirError) -> CliError {
+fn read_error(what: &str, e: crate::run_dir::RunDirError) -> RunError {
     match e {
         crate::run_dir::RunDirError::Io { path, source }
             if source.kind() == std::io::ErrorKind::NotFound =>
         {
-            CliError::usage(format!("{what}: {} does not exist", path.display()))
+            RunError::usage(format!("{what}: {} does not exist", path.display()))
         }
-        other => CliError::usage(format!("{what}: {other}")),
+        other => RunError::usage(format!("{what}: {other}")),
     }
 }
 
 impl Plan {
+    /// A fresh run of `request` ([`Plan::fresh`] without a config file's
+    /// run settings).
+    pub fn new(request: &Request<'_>) -> Result<Plan, RunError> {
+        Plan::fresh(request).map(|(plan, _)| plan)
+    }
+
     /// A fresh run: the algorithm's defaults, the env's preset (unless the
     /// config file says `preset = "none"`), the config file's
     /// hyperparameters, then `--set`. Steps: `--steps`, else the file's,
     /// else the preset's, else the algorithm's default.
-    pub fn fresh(request: &Request<'_>) -> Result<(Plan, PartialConfig), CliError> {
+    pub fn fresh(request: &Request<'_>) -> Result<(Plan, PartialConfig), RunError> {
         let file = match request.config {
             Some(path) => PartialConfig::read(path)
                 .map_err(|e| read_error("cannot read the config file", e))?,
             None => PartialConfig::default(),
         };
         let name = request.algo.or(file.algo.as_deref()).ok_or_else(|| {
-            CliError::usage("name an algorithm: drl train ALGO (see `drl algos`)")
+            RunError::usage("name an algorithm: drl train ALGO (see `drl algos`)")
         })?;
         let spec = names::algo(name)?;
         let env = request
@@ -113,7 +122,6 @@ impl Plan {
             Some(NO_PRESET) => None,
             _ => spec.preset(&source)?,
         };
-        let set = overrides_table(&request.set);
         let config = spec.resolve(
             preset.as_ref(),
             &[
@@ -123,7 +131,7 @@ impl Plan {
                 },
                 Layer {
                     source: "--set",
-                    table: &set,
+                    table: &request.overrides,
                 },
             ],
         )?;
@@ -133,7 +141,7 @@ impl Plan {
             .or(preset.as_ref().and_then(|p| p.steps))
             .unwrap_or(spec.default_steps);
         if steps == 0 {
-            return Err(CliError::usage("--steps must be at least 1"));
+            return Err(RunError::usage("--steps must be at least 1"));
         }
         let plan = Plan {
             spec,
@@ -147,15 +155,14 @@ impl Plan {
     }
 
     /// The run in `run` (its config.toml) continued to `steps` env steps
-    /// (its own when `None`), with `set` laid over its hyperparameters.
+    /// (its own when `None`), with `overrides` laid over its hyperparameters.
     pub fn resumed(
         run: &RunConfig,
         steps: Option<u64>,
-        set: &[(String, String)],
-    ) -> Result<Plan, CliError> {
+        overrides: &toml::Table,
+    ) -> Result<Plan, RunError> {
         let spec = names::algo(&run.algo)?;
         names::env(&run.env)?;
-        let set = overrides_table(set);
         let config = spec.resolve(
             None,
             &[
@@ -165,7 +172,7 @@ impl Plan {
                 },
                 Layer {
                     source: "--set",
-                    table: &set,
+                    table: overrides,
                 },
             ],
         )?;
@@ -182,12 +189,12 @@ impl Plan {
     /// Builds the agent seeded by `seed` and applies the run-length rule:
     /// the run is `steps` rounded up to whole update cycles, and the
     /// agent's schedules span it.
-    pub fn build(&self, seed: u64) -> Result<Built, CliError> {
+    pub fn build(&self, seed: u64) -> Result<Built, RunError> {
         let env = EnvSource::registered(&self.env)?;
         let mut agent = self.spec.build(&self.config, env, seed)?;
         let cycle = agent.steps_per_cycle().max(1);
         if cycle > self.steps {
-            return Err(CliError::usage(format!(
+            return Err(RunError::usage(format!(
                 "one update cycle of {} ({cycle} env steps: num_envs × steps per rollout) is longer than the whole run (--steps {}); use fewer envs or steps per rollout, or a longer run",
                 self.spec.name, self.steps
             )));

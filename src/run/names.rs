@@ -1,6 +1,6 @@
 //! Looking up algorithms and envs by name, with "did you mean" suggestions.
 
-use super::CliError;
+use super::RunError;
 use drl_rl::registry::edit_distance;
 
 /// The names among `known` closest to `name` (case-insensitive edit
@@ -37,7 +37,7 @@ pub fn nearest<'a>(name: &str, known: impl IntoIterator<Item = &'a str>) -> Vec<
 /// The registered env `id` (built in, or added with
 /// `drl_envs::register`, as the Python package does for a user's env), or
 /// a usage error suggesting the nearest ids.
-pub fn env(id: &str) -> Result<drl_envs::EnvInfo, CliError> {
+pub fn env(id: &str) -> Result<drl_envs::EnvInfo, RunError> {
     if let Ok(info) = drl_envs::env_info(id) {
         return Ok(info);
     }
@@ -48,13 +48,13 @@ pub fn env(id: &str) -> Result<drl_envs::EnvInfo, CliError> {
     } else {
         format!("did you mean {}?", suggestions.join(", "))
     };
-    Err(CliError::usage(format!(
+    Err(RunError::usage(format!(
         "unknown env `{id}`; {hint} (see `drl envs`)"
     )))
 }
 
 /// The registered algorithm `name`, or a usage error suggesting the nearest names.
-pub fn algo(name: &str) -> Result<&'static drl_rl::AlgoSpec, CliError> {
+pub fn algo(name: &str) -> Result<&'static drl_rl::AlgoSpec, RunError> {
     drl_rl::algo(name).map_err(|e| match e {
         drl_rl::RlError::UnknownAlgo { .. } => {
             let algos = drl_rl::algos();
@@ -67,7 +67,7 @@ pub fn algo(name: &str) -> Result<&'static drl_rl::AlgoSpec, CliError> {
             } else {
                 format!("did you mean {}?", suggestions.join(", "))
             };
-            CliError::usage(format!(
+            RunError::usage(format!(
                 "unknown algorithm `{name}`; {hint} (see `drl algos`)"
             ))
         }

@@ -19,7 +19,7 @@ struct PrintProgress;
 
 impl Callback for PrintProgress {
     fn on_episode(&mut self, episode: &Episode<'_>) -> Result<Control> {
-        if episode.episode % 25 == 0 {
+        if episode.episode.is_multiple_of(25) {
             println!(
                 "episode {:>4} at step {:>6}: return {:.0}",
                 episode.episode, episode.global_step, episode.episode_return

@@ -58,6 +58,42 @@ fn cem_finds_the_maximum_of_a_concave_quadratic() {
     }
 }
 
+/// A warm start at a bound does not trap the search: from a mean of +1 in
+/// every component CEM moves at least half way to an optimum elsewhere. (With
+/// σ shrunk to fit between μ and the bound, as PETS samples, it would not
+/// move at all.)
+#[test]
+fn cem_leaves_a_warm_start_that_sits_on_a_bound() {
+    let optimum = [-0.8, -0.6, 0.9];
+    let mut s = settings(PlannerKind::Cem, 100, 1, optimum.len());
+    s.iterations = 10;
+    let mut mean = vec![1.0; optimum.len()];
+    let mut rng = drl_nn::init::rng(5);
+    cem_maximize(
+        &s,
+        &mut mean,
+        &mut CemScratch::default(),
+        &mut rng,
+        |xs, scores, _| {
+            for (x, score) in xs.chunks_exact(optimum.len()).zip(scores.iter_mut()) {
+                *score = -x
+                    .iter()
+                    .zip(&optimum)
+                    .map(|(&x, c)| (f64::from(x) - c).powi(2))
+                    .sum::<f64>();
+            }
+            Ok(())
+        },
+    )
+    .unwrap();
+    for (m, c) in mean.iter().zip(&optimum) {
+        assert!(
+            (m - c).abs() < (1.0 - c) / 2.0,
+            "CEM ended at {mean:?}, optimum {optimum:?}"
+        );
+    }
+}
+
 /// Pendulum's own step as the planner's model: each row's state (θ, θ̇) is
 /// read off its observation and stepped by the env.
 struct TruePendulum {

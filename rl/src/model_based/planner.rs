@@ -17,8 +17,10 @@
 //! * **The cross-entropy method** (Rubinstein 1999; as PETS, Chua et al.
 //!   2018, and mbrl-lib's `CEMOptimizer`): keep a Gaussian N(μ, σ²) over
 //!   sequences, per component. Each of `iterations` rounds samples the
-//!   population from it, truncated at 2σ and with σ shrunk so that 2σ stays
-//!   inside [−1, 1]; the `elite_fraction` best give the elite mean μₑ and
+//!   population from it, truncated at 2σ and clipped to [−1, 1] (as iCEM,
+//!   Pinneri et al. 2020; PETS shrinks σ near a bound instead, which traps
+//!   a plan that reaches one: see [`cem_maximize`]); the `elite_fraction`
+//!   best give the elite mean μₑ and
 //!   variance σₑ²; then μ ← αμ + (1 − α)μₑ and σ² ← ασ² + (1 − α)σₑ² (α the
 //!   `momentum`). The first action of the final μ is taken. μ starts from
 //!   the previous step's plan shifted by one step (a warm start, the new
@@ -113,11 +115,11 @@ pub fn cem_maximize(
     for _ in 0..settings.iterations.max(1) {
         for candidate in scratch.candidates.chunks_exact_mut(n) {
             for ((c, &m), &v) in candidate.iter_mut().zip(mean.iter()).zip(&scratch.variance) {
-                // Shrink σ so that μ ± 2σ stays in [−1, 1], then draw
-                // within 2σ.
-                let room = (m + 1.0).min(1.0 - m).max(0.0) / 2.0;
-                let sigma = v.min(room * room).sqrt();
-                *c = (m + sigma * truncated_normal(rng)).clamp(-1.0, 1.0) as f32;
+                // Draw within 2σ and clip to the bounds. (PETS instead
+                // shrinks σ so that μ ± 2σ fits inside them; a plan that
+                // reaches a bound then cannot leave it, and the warm start
+                // carries it from step to step.)
+                *c = (m + v.sqrt() * truncated_normal(rng)).clamp(-1.0, 1.0) as f32;
             }
         }
         objective(&scratch.candidates, &mut scratch.scores, rng)?;

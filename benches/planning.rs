@@ -61,7 +61,7 @@ fn planning(c: &mut Criterion) {
     for (name, config) in cases() {
         let steps = config.learning_starts;
         let env = EnvSource::registered("Pendulum-v1").unwrap();
-        let mut agent = Pets::agent(config, env, 1).unwrap();
+        let mut agent = Pets::new(config, env, 1).unwrap();
         agent.train(steps, &mut Silent).unwrap();
         let learner = agent.learner_mut();
         group.bench_function(BenchmarkId::from_parameter(name), |b| {

@@ -91,6 +91,6 @@ fn main() -> Fallible<()> {
     // A small fixed entropy coefficient suits this sparse −0.01 reward.
     let mut config = SacConfig::default();
     (config.replay.learning_starts, config.autotune, config.alpha) = (500, false, 0.01);
-    let sac = || Sac::agent(config.clone(), continuous.clone(), 1);
+    let sac = || Sac::new(config.clone(), continuous.clone(), 1);
     run("sac", sac, steps / 10)
 }

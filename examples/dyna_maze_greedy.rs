@@ -14,7 +14,7 @@
 
 use drl::envs::dyna_maze::{cell_index, GOAL, START};
 use drl::envs::DynaMaze;
-use drl::rl::tabular::{DynaQConfig, TabularAgent};
+use drl::rl::tabular::{DynaQ, DynaQConfig, TabularAgent};
 use drl::rl::{Agent, EnvSource, EpisodeLog, Result};
 
 /// The greedy policy's steps from the start to the goal, None if it does
@@ -46,8 +46,7 @@ fn main() -> Result<()> {
                 ..DynaQConfig::default()
             };
             config.tabular.episodes = episodes;
-            let mut agent =
-                TabularAgent::dyna_q(config, EnvSource::registered("DynaMaze-v0")?, seed)?;
+            let mut agent = DynaQ::new(config, EnvSource::registered("DynaMaze-v0")?, seed)?;
             let mut log = EpisodeLog::default();
             // One step at a time (a run trained in pieces is the same run),
             // to read the greedy path at the end of every episode.

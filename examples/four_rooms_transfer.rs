@@ -75,8 +75,8 @@ fn main() -> Result<()> {
             episodes,
             ..OptionCriticConfig::default()
         };
-        let q = |env| TabularAgent::new(TdRule::QLearning, tabular.clone(), env, seed);
-        let o = |rule, env| OptionQ::new(rule, options.clone(), env, seed);
+        let q = |env| TabularAgent::with_rule(TdRule::QLearning, tabular.clone(), env, seed);
+        let o = |rule, env| OptionQ::with_rule(rule, options.clone(), env, seed);
         let c = |env| OptionCritic::new(critic.clone(), env, seed);
         let runs = [
             ("q-learning", transfer(q(original()?)?, q(moved())?, &path)?),

@@ -30,9 +30,9 @@
 use crate::config::{config_struct, to_table};
 use crate::error::Result;
 use crate::exploration::NoiseType;
-use crate::offpolicy::{OffPolicy, OffPolicySettings};
+use crate::offpolicy::OffPolicySettings;
 use crate::td3::{DeterministicSettings, Td3};
-use crate::trainer::{EnvSource, Trainer};
+use crate::trainer::EnvSource;
 
 config_struct! {
     /// Hyperparameters of DDPG (CleanRL's names; rl-zoo's Pendulum-v1 defaults).
@@ -51,14 +51,15 @@ config_struct! {
     flatten replay: OffPolicySettings = OffPolicySettings::rl_zoo_pendulum();
 }
 
-/// DDPG: the [`Td3`] learner with one critic, no smoothing, no delay.
+/// DDPG: the TD3 learner with one critic, no smoothing, no delay. Its
+/// agent is a [`Td3`] (the same type) built by [`Ddpg::new`].
 pub struct Ddpg;
 
 impl Ddpg {
     /// A DDPG agent on `env` (a bounded box action space).
-    pub fn agent(config: DdpgConfig, env: EnvSource, seed: u64) -> Result<Trainer<OffPolicy<Td3>>> {
+    pub fn new(config: DdpgConfig, env: EnvSource, seed: u64) -> Result<Td3> {
         crate::config::AlgoConfig::validate(&config)?;
-        Td3::agent_with(
+        Td3::with_settings(
             DeterministicSettings {
                 algo: "ddpg",
                 config: to_table(&config)?,

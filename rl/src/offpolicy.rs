@@ -17,7 +17,7 @@
 //! * Their networks live in [`crate::networks`]: the critics
 //!   ([`Critics`]) and the deterministic tanh actor of DDPG and TD3.
 //!
-//! An algorithm is a [`ContinuousLearner`]: its networks, optimizers and
+//! An algorithm is a [`ReplayUpdate`]: its networks, optimizers and
 //! update; [`OffPolicy`] runs it as a [`Learner`].
 
 use crate::agent::PolicyAction;
@@ -79,14 +79,14 @@ impl OffPolicySettings {
 
 /// An off-policy continuous-control algorithm: its networks, optimizers and
 /// update, run by [`OffPolicy`]. Actions are in [−1, 1]ᴰ.
-pub trait ContinuousLearner {
+pub trait ReplayUpdate {
     /// The algorithm's name, as `drl train` takes it.
     fn algo(&self) -> &'static str;
     /// Its config, serialized.
     fn config(&self) -> Result<toml::Table>;
     /// The settings of the shared learner.
     fn settings(&self) -> OffPolicySettings;
-    /// The names of the metrics [`ContinuousLearner::update`] writes, in order.
+    /// The names of the metrics [`ReplayUpdate::update`] writes, in order.
     fn metric_names(&self) -> &'static [&'static str];
     /// The greedy action for one observation, into `out` (`[D]`).
     fn greedy(&mut self, obs: &[f32], out: &mut [f32]) -> Result<()>;
@@ -96,7 +96,7 @@ pub trait ContinuousLearner {
     /// A new episode begins (resets temporally correlated noise).
     fn episode_start(&mut self) {}
     /// One gradient step on `batch`; writes each metric of
-    /// [`ContinuousLearner::metric_names`] into `metrics`.
+    /// [`ReplayUpdate::metric_names`] into `metrics`.
     fn update(&mut self, batch: &Batch, rng: &mut Rng, metrics: &mut [f64]) -> Result<()>;
     /// The stores and optimizers a checkpoint holds, each under its prefix.
     fn parts(&self) -> Vec<Part<'_, f32>>;
@@ -109,7 +109,7 @@ pub trait ContinuousLearner {
     fn save_state(&self, out: &mut Encoder) {
         let _ = out;
     }
-    /// Restores what [`ContinuousLearner::save_state`] wrote.
+    /// Restores what [`ReplayUpdate::save_state`] wrote.
     fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
         let _ = input;
         Ok(())
@@ -189,7 +189,7 @@ pub struct OffPolicy<L> {
     sums: Vec<f64>,
 }
 
-impl<L: ContinuousLearner> OffPolicy<L> {
+impl<L: ReplayUpdate> OffPolicy<L> {
     /// Runs `learner` on observations of `obs_dim` values and actions of
     /// `space`; `seed` seeds its generator (exploration, replay sampling,
     /// target noise).
@@ -232,7 +232,7 @@ impl<L: ContinuousLearner> OffPolicy<L> {
 /// The learner `build(obs_dim, action_dim)` makes, on envs from `env` (a
 /// bounded box action space) in the shared loop; the replay buffer of
 /// `settings` is checked to fit in memory before anything is built.
-pub fn agent<L: ContinuousLearner>(
+pub fn agent<L: ReplayUpdate>(
     settings: &OffPolicySettings,
     build: impl FnOnce(usize, usize) -> Result<L>,
     env: EnvSource,
@@ -248,7 +248,7 @@ pub fn agent<L: ContinuousLearner>(
     Trainer::with_learner(learner, env, seed)
 }
 
-impl<L: ContinuousLearner> Learner for OffPolicy<L> {
+impl<L: ReplayUpdate> Learner for OffPolicy<L> {
     fn algo(&self) -> &'static str {
         self.learner.algo()
     }

@@ -148,15 +148,15 @@ use crate::actor_critic::{ActorCriticConfig, OneStepActorCritic};
 use crate::ddpg::{Ddpg, DdpgConfig};
 use crate::dqn::{Dqn, DqnConfig};
 use crate::hierarchical::{Hdqn, HdqnConfig, HierarchicalQ, HierarchicalQConfig};
-use crate::hierarchical::{OptionCritic, OptionCriticConfig, OptionQ, OptionQConfig, OptionRule};
+use crate::hierarchical::{IntraOptionQ, OptionCritic, OptionCriticConfig, OptionQConfig, SmdpQ};
 use crate::model_based::{Pets, PetsConfig};
 use crate::multi_agent::{
-    idqn, ippo, mappo, IdqnConfig, IppoConfig, Maddpg, MaddpgConfig, MappoConfig,
+    Idqn, IdqnConfig, Ippo, IppoConfig, Maddpg, MaddpgConfig, Mappo, MappoConfig,
 };
 use crate::ppo::{Ppo, PpoConfig};
 use crate::reinforce::{Reinforce, ReinforceConfig};
 use crate::sac::{Sac, SacConfig};
-use crate::tabular::{DynaQConfig, TabularAgent, TabularConfig, TdRule};
+use crate::tabular::{DynaQ, DynaQConfig, ExpectedSarsa, QLearning, Sarsa, TabularConfig};
 use crate::td3::{Td3, Td3Config};
 
 const TABULAR: &str = "discrete (tabular observations)";
@@ -165,17 +165,17 @@ const MULTI: &str = "multi-agent, discrete, continuous";
 
 static ALGOS: &[AlgoSpec] = &[
     spec!("q-learning", "GridWorld-5x5", 1_000_000, TABULAR, TabularConfig,
-        |c, e, s| TabularAgent::new(TdRule::QLearning, c, e, s),
+        QLearning::new,
         "tabular Q-learning (Watkins 1989): off-policy TD control"),
     spec!("sarsa", "GridWorld-5x5", 1_000_000, TABULAR, TabularConfig,
-        |c, e, s| TabularAgent::new(TdRule::Sarsa, c, e, s),
+        Sarsa::new,
         "tabular SARSA (Rummery & Niranjan 1994): on-policy TD control"),
     spec!("expected-sarsa", "GridWorld-5x5", 1_000_000, TABULAR, TabularConfig,
-        |c, e, s| TabularAgent::new(TdRule::ExpectedSarsa, c, e, s),
+        ExpectedSarsa::new,
         "tabular Expected SARSA (van Seijen et al. 2009): TD control on the expected next value"),
-    spec!("dyna-q", "DynaMaze-v0", 200_000, TABULAR, DynaQConfig, TabularAgent::dyna_q,
+    spec!("dyna-q", "DynaMaze-v0", 200_000, TABULAR, DynaQConfig, DynaQ::new,
         "Dyna-Q (Sutton 1990; Sutton & Barto 2018, 8.2): Q-learning plus n planning updates per step on a learned deterministic model"),
-    spec!("pets", "Pendulum-v1", 5_000, BOTH, PetsConfig, Pets::agent,
+    spec!("pets", "Pendulum-v1", 5_000, BOTH, PetsConfig, Pets::new,
         "PETS (Chua et al. 2018): CEM or random-shooting MPC on a bootstrapped ensemble of probabilistic dynamics models, trajectory sampling"),
     spec!("dqn", "CartPole-v1", 50_000, "discrete", DqnConfig, Dqn::new,
         "DQN (Mnih et al. 2015) with Double-DQN (van Hasselt et al. 2016) and prioritized replay (Schaul et al. 2016) switches"),
@@ -187,31 +187,31 @@ static ALGOS: &[AlgoSpec] = &[
         "A2C (Mnih et al. 2016): synchronous advantage actor-critic on n-step rollouts"),
     spec!("ppo", "CartPole-v1", 100_000, BOTH, PpoConfig, Ppo::new,
         "PPO (Schulman et al. 2017): clipped surrogate, GAE, minibatch epochs (CleanRL ppo.py)"),
-    spec!("ddpg", "Pendulum-v1", 20_000, "continuous", DdpgConfig, Ddpg::agent,
+    spec!("ddpg", "Pendulum-v1", 20_000, "continuous", DdpgConfig, Ddpg::new,
         "DDPG (Lillicrap et al. 2016): deterministic actor, Q critic, Gaussian or OU exploration noise, soft targets"),
-    spec!("td3", "Pendulum-v1", 20_000, "continuous", Td3Config, Td3::agent,
+    spec!("td3", "Pendulum-v1", 20_000, "continuous", Td3Config, Td3::new,
         "TD3 (Fujimoto et al. 2018): twin critics with the min target, target policy smoothing, delayed actor updates"),
-    spec!("sac", "Pendulum-v1", 20_000, "continuous", SacConfig, Sac::agent,
+    spec!("sac", "Pendulum-v1", 20_000, "continuous", SacConfig, Sac::new,
         "SAC (Haarnoja et al. 2018): tanh-squashed Gaussian policy, twin critics, automatic entropy tuning"),
-    spec!("ippo", "MPE/simple_spread-v3", 2_000_000, MULTI, IppoConfig, ippo,
+    spec!("ippo", "MPE/simple_spread-v3", 2_000_000, MULTI, IppoConfig, Ippo::new,
         "IPPO (de Witt et al. 2020): PPO for every agent of a multi-agent env, shared or separate networks"),
-    spec!("mappo", "MPE/simple_spread-v3", 2_000_000, MULTI, MappoConfig, mappo,
+    spec!("mappo", "MPE/simple_spread-v3", 2_000_000, MULTI, MappoConfig, Mappo::new,
         "MAPPO (Yu et al. 2022): decentralised PPO actors, a centralised critic on the global state"),
-    spec!("idqn", "MPE/simple_spread-v3", 1_000_000, "multi-agent, discrete", IdqnConfig, idqn,
+    spec!("idqn", "MPE/simple_spread-v3", 1_000_000, "multi-agent, discrete", IdqnConfig, Idqn::new,
         "independent DQN (Tan 1993, Mnih et al. 2015): a Q network per agent, or one shared with the agent id"),
     spec!("h-dqn", "StochasticMDP-v0", 100_000, "discrete (one-hot state observations)", HdqnConfig, Hdqn::new,
         "h-DQN (Kulkarni et al. 2016): a meta-controller picks goal states, a controller reaches them for intrinsic reward"),
     spec!("hierarchical-q", "StochasticMDP-v0", 100_000, "discrete (one-hot state observations)", HierarchicalQConfig, HierarchicalQ::new,
         "hierarchical Q-learning: h-DQN's meta-controller and controller as two Q tables (for teaching)"),
     spec!("smdp-q", "FourRooms-v0", 50_000, "discrete (FourRooms)", OptionQConfig,
-        |c, e, s| OptionQ::new(OptionRule::Smdp, c, e, s),
+        SmdpQ::new,
         "SMDP Q-learning (Sutton, Precup & Singh 1999): Q over primitives and the eight hallway options, one update per finished option"),
     spec!("intra-option-q", "FourRooms-v0", 50_000, "discrete (FourRooms)", OptionQConfig,
-        |c, e, s| OptionQ::new(OptionRule::IntraOption, c, e, s),
+        IntraOptionQ::new,
         "intra-option Q-learning (Sutton, Precup & Singh 1999): every option consistent with each step learns from it"),
     spec!("option-critic", "FourRooms-v0", 50_000, TABULAR, OptionCriticConfig, OptionCritic::new,
         "option-critic (Bacon, Harb & Precup 2017), tabular: softmax intra-option policies and sigmoid terminations learned by policy gradient"),
-    spec!("maddpg", "MPE/simple_spread-v3", 1_000_000, MULTI, MaddpgConfig, Maddpg::agent,
+    spec!("maddpg", "MPE/simple_spread-v3", 1_000_000, MULTI, MaddpgConfig, Maddpg::new,
         "MADDPG (Lowe et al. 2017): deterministic actors, centralised critics on all observations and actions, Gumbel-softmax"),
 ];
 

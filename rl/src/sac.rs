@@ -43,7 +43,7 @@ use crate::distributions::{sac_log_std, TanhGaussian};
 use crate::error::Result;
 use crate::learner::checkpoint_parts;
 use crate::networks::{mean_of, scalar};
-use crate::offpolicy::{ContinuousLearner, Critics, OffPolicy, OffPolicySettings};
+use crate::offpolicy::{Critics, OffPolicy, OffPolicySettings, ReplayUpdate};
 use crate::targets::batch_targets;
 use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::{Tape, Tensor, Var};
@@ -72,8 +72,11 @@ config_struct! {
     flatten replay: OffPolicySettings = OffPolicySettings::default();
 }
 
+/// SAC on the off-policy loop: build one with [`Sac::new`].
+pub type Sac = Trainer<OffPolicy<SacLearner>>;
+
 /// The networks, optimizers and update of SAC.
-pub struct Sac {
+pub struct SacLearner {
     config: SacConfig,
     action_dim: usize,
     target_entropy: f64,
@@ -100,7 +103,7 @@ pub struct Sac {
     targets: Tensor<f32>,
 }
 
-/// What [`Sac::policy`] records.
+/// What [`SacLearner::policy`] records.
 struct PolicySample {
     action: Var,
     log_prob: Var,
@@ -108,17 +111,19 @@ struct PolicySample {
 
 impl Sac {
     /// A SAC agent on `env` (a bounded box action space).
-    pub fn agent(config: SacConfig, env: EnvSource, seed: u64) -> Result<Trainer<OffPolicy<Sac>>> {
+    pub fn new(config: SacConfig, env: EnvSource, seed: u64) -> Result<Sac> {
         crate::config::AlgoConfig::validate(&config)?;
         crate::offpolicy::agent(
             &config.replay.clone(),
-            |obs_dim, action_dim| Sac::new(config, obs_dim, action_dim, seed),
+            |obs_dim, action_dim| SacLearner::new(config, obs_dim, action_dim, seed),
             env,
             seed,
         )
     }
+}
 
-    fn new(config: SacConfig, obs_dim: usize, action_dim: usize, seed: u64) -> Result<Sac> {
+impl SacLearner {
+    fn new(config: SacConfig, obs_dim: usize, action_dim: usize, seed: u64) -> Result<SacLearner> {
         let mut rng = drl_nn::init::rng(seed);
         let mut sizes = vec![obs_dim];
         sizes.extend(&config.net_arch);
@@ -136,7 +141,7 @@ impl Sac {
         };
         log_alpha.add("log_alpha", Tensor::full(&[1], start)?)?;
         let batch = config.replay.batch_size;
-        Ok(Sac {
+        Ok(SacLearner {
             action_dim,
             target_entropy: -(action_dim as f64),
             actor_net,
@@ -235,7 +240,7 @@ impl Sac {
     }
 }
 
-impl ContinuousLearner for Sac {
+impl ReplayUpdate for SacLearner {
     named_config!("sac", config);
     fn settings(&self) -> OffPolicySettings {
         self.config.replay.clone()

@@ -37,9 +37,7 @@ use crate::error::Result;
 use crate::exploration::{ActionNoise, NoiseType};
 use crate::learner::checkpoint_parts;
 use crate::networks::scalar;
-use crate::offpolicy::{
-    deterministic_actor, ContinuousLearner, Critics, OffPolicy, OffPolicySettings,
-};
+use crate::offpolicy::{deterministic_actor, Critics, OffPolicy, OffPolicySettings, ReplayUpdate};
 use crate::targets::batch_targets;
 use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::{Tape, Tensor};
@@ -87,9 +85,13 @@ pub(crate) struct DeterministicSettings {
     pub net_arch: Vec<usize>,
 }
 
+/// TD3 (and DDPG) on the off-policy loop: build one with [`Td3::new`]
+/// (or [`crate::ddpg::Ddpg::new`]).
+pub type Td3 = Trainer<OffPolicy<Td3Learner>>;
+
 /// A deterministic actor with one or two critics: TD3, and DDPG as its
 /// special case.
-pub struct Td3 {
+pub struct Td3Learner {
     s: DeterministicSettings,
     action_dim: usize,
     actor_net: Sequential,
@@ -118,7 +120,7 @@ pub struct Td3 {
 
 impl Td3 {
     /// A TD3 agent on `env` (a bounded box action space).
-    pub fn agent(config: Td3Config, env: EnvSource, seed: u64) -> Result<Trainer<OffPolicy<Td3>>> {
+    pub fn new(config: Td3Config, env: EnvSource, seed: u64) -> Result<Td3> {
         crate::config::AlgoConfig::validate(&config)?;
         let settings = DeterministicSettings {
             algo: "td3",
@@ -134,23 +136,30 @@ impl Td3 {
             policy_frequency: config.policy_frequency,
             net_arch: config.net_arch.clone(),
         };
-        Self::agent_with(settings, env, seed)
+        Self::with_settings(settings, env, seed)
     }
 
-    pub(crate) fn agent_with(
+    pub(crate) fn with_settings(
         s: DeterministicSettings,
         env: EnvSource,
         seed: u64,
-    ) -> Result<Trainer<OffPolicy<Td3>>> {
+    ) -> Result<Td3> {
         crate::offpolicy::agent(
             &s.loop_settings.clone(),
-            |obs_dim, action_dim| Td3::new(s, obs_dim, action_dim, seed),
+            |obs_dim, action_dim| Td3Learner::new(s, obs_dim, action_dim, seed),
             env,
             seed,
         )
     }
+}
 
-    fn new(s: DeterministicSettings, obs_dim: usize, action_dim: usize, seed: u64) -> Result<Td3> {
+impl Td3Learner {
+    fn new(
+        s: DeterministicSettings,
+        obs_dim: usize,
+        action_dim: usize,
+        seed: u64,
+    ) -> Result<Td3Learner> {
         let mut rng = drl_nn::init::rng(seed);
         let mut actor = ParamStore::new();
         let actor_net =
@@ -158,7 +167,7 @@ impl Td3 {
         let critics = Critics::new(obs_dim, action_dim, &s.net_arch, s.n_critics, &mut rng)?;
         let noise = ActionNoise::new(s.noise_type, s.exploration_noise, action_dim);
         let batch = s.loop_settings.batch_size;
-        Ok(Td3 {
+        Ok(Td3Learner {
             action_dim,
             actor_net,
             actor_target: actor.clone(),
@@ -241,7 +250,7 @@ impl Td3 {
     }
 }
 
-impl ContinuousLearner for Td3 {
+impl ReplayUpdate for Td3Learner {
     fn algo(&self) -> &'static str {
         self.s.algo
     }

@@ -32,7 +32,7 @@ fn sac_learns_pendulum_deterministically() {
     };
     let run = || {
         let t0 = Instant::now();
-        let mut agent = Sac::agent(
+        let mut agent = Sac::new(
             config.clone(),
             EnvSource::registered("Pendulum-v1").unwrap(),
             1,

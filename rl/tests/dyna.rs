@@ -3,7 +3,7 @@
 //! more, and the same seed gives the same run.
 
 use drl_envs::dyna_maze::{self, cell_index, DynaMaze};
-use drl_rl::tabular::{DynaQConfig, TabularAgent};
+use drl_rl::tabular::{DynaQ, DynaQConfig, TabularAgent};
 use drl_rl::{Agent, EnvSource, EpisodeLog};
 
 fn maze() -> EnvSource {
@@ -16,7 +16,7 @@ fn dyna_q(planning_steps: usize, episodes: u64, seed: u64) -> TabularAgent {
         ..DynaQConfig::default()
     };
     config.tabular.episodes = episodes;
-    TabularAgent::dyna_q(config, maze(), seed).unwrap()
+    DynaQ::new(config, maze(), seed).unwrap()
 }
 
 /// The greedy policy's steps from the start to the goal, None if it does

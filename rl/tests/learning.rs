@@ -24,7 +24,7 @@ fn mean(v: &[(f64, usize)]) -> f64 {
 #[test]
 fn q_learning_finds_the_optimal_grid_world_policy() {
     let gamma = 0.9;
-    let mut agent = TabularAgent::new(
+    let mut agent = TabularAgent::with_rule(
         TdRule::QLearning,
         TabularConfig::default(),
         env("GridWorld-5x5"),
@@ -57,7 +57,8 @@ fn q_learning_finds_the_optimal_grid_world_policy() {
 fn sarsa_and_expected_sarsa_reach_the_goal_by_a_shortest_path() {
     for rule in [TdRule::Sarsa, TdRule::ExpectedSarsa] {
         let mut agent =
-            TabularAgent::new(rule, TabularConfig::default(), env("GridWorld-5x5"), 1).unwrap();
+            TabularAgent::with_rule(rule, TabularConfig::default(), env("GridWorld-5x5"), 1)
+                .unwrap();
         agent.train(u64::MAX, &mut EpisodeLog::default()).unwrap();
         assert_eq!(evaluate(&mut agent, 1, 0).unwrap()[0].1, 8, "{rule:?}");
     }
@@ -174,7 +175,7 @@ fn evaluation_cuts_endless_episodes_at_the_cap() {
 #[test]
 fn the_same_seed_gives_the_same_run() {
     let run = |seed| {
-        let mut agent = TabularAgent::new(
+        let mut agent = TabularAgent::with_rule(
             TdRule::Sarsa,
             TabularConfig {
                 episodes: 50,

@@ -234,7 +234,7 @@ fn hallway_learners_refuse_other_envs_and_take_a_moved_goal() {
         episodes: 200,
         ..OptionQConfig::default()
     };
-    let mut moved = OptionQ::new(OptionRule::IntraOption, config, source, 2).unwrap();
+    let mut moved = OptionQ::with_rule(OptionRule::IntraOption, config, source, 2).unwrap();
     moved.train(1_000_000, &mut drl_rl::Silent).unwrap();
     let greedy = greedy_steps(&mut moved, 100);
     assert!(greedy < 40.0, "moved goal: greedy {greedy} steps");

@@ -180,7 +180,7 @@ fn small_config() -> PetsConfig {
 #[test]
 fn pets_learns_pendulum_from_a_few_hundred_steps() {
     let env = EnvSource::registered("Pendulum-v1").unwrap();
-    let mut agent = Pets::agent(small_config(), env, 1).unwrap();
+    let mut agent = Pets::new(small_config(), env, 1).unwrap();
     agent.train(1_000, &mut Silent).unwrap();
     let returns = evaluate(&mut agent, 3, 0).unwrap();
     let mean = returns.iter().map(|r| r.0).sum::<f64>() / returns.len() as f64;
@@ -202,7 +202,7 @@ fn the_same_seed_gives_the_same_run() {
             model_epochs: 3,
             ..small_config()
         };
-        let mut agent = Pets::agent(config, env, 7).unwrap();
+        let mut agent = Pets::new(config, env, 7).unwrap();
         agent.train(300, &mut Silent).unwrap();
         let learner = agent.learner();
         let weights: Vec<f32> = learner

@@ -20,5 +20,6 @@ pub mod tabular_level;
 pub use hdqn::{Hdqn, HdqnConfig, HierarchicalQ, HierarchicalQConfig};
 pub use hierarchy::{Hierarchy, HierarchySettings};
 pub use options::{
-    HallwayOptions, OptionCritic, OptionCriticConfig, OptionQ, OptionQConfig, OptionRule,
+    HallwayOptions, IntraOptionQ, OptionCritic, OptionCriticConfig, OptionQ, OptionQConfig,
+    OptionRule, SmdpQ,
 };

@@ -21,4 +21,4 @@ pub mod normalizer;
 pub mod pets;
 pub mod planner;
 
-pub use pets::{Pets, PetsConfig, RewardModel};
+pub use pets::{Pets, PetsConfig, PetsLearner, RewardModel};

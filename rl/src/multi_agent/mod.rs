@@ -127,32 +127,42 @@ pub type MultiPpo = Trainer<Independent<OnPolicy<PpoUpdate>>>;
 /// Independent DQN on the shared loop.
 pub type Idqn = Trainer<Independent<DqnLearner>>;
 
-/// A fresh IPPO agent on the multi-agent env `env`.
-pub fn ippo(config: IppoConfig, env: EnvSource, seed: u64) -> Result<MultiPpo> {
-    crate::config::AlgoConfig::validate(&config)?;
-    let table = to_table(&config)?;
-    multi_ppo(
-        ("ippo", table),
-        config.ppo,
-        config.parameter_sharing,
-        false,
-        env,
-        seed,
-    )
+/// IPPO (`drl train ippo`): [`Ippo::new`].
+pub struct Ippo;
+
+/// MAPPO (`drl train mappo`): [`Mappo::new`].
+pub struct Mappo;
+
+impl Ippo {
+    /// A fresh IPPO agent on the multi-agent env `env`.
+    pub fn new(config: IppoConfig, env: EnvSource, seed: u64) -> Result<MultiPpo> {
+        crate::config::AlgoConfig::validate(&config)?;
+        let table = to_table(&config)?;
+        multi_ppo(
+            ("ippo", table),
+            config.ppo,
+            config.parameter_sharing,
+            false,
+            env,
+            seed,
+        )
+    }
 }
 
-/// A fresh MAPPO agent on the multi-agent env `env`.
-pub fn mappo(config: MappoConfig, env: EnvSource, seed: u64) -> Result<MultiPpo> {
-    crate::config::AlgoConfig::validate(&config)?;
-    let table = to_table(&config)?;
-    multi_ppo(
-        ("mappo", table),
-        config.ppo,
-        config.parameter_sharing,
-        true,
-        env,
-        seed,
-    )
+impl Mappo {
+    /// A fresh MAPPO agent on the multi-agent env `env`.
+    pub fn new(config: MappoConfig, env: EnvSource, seed: u64) -> Result<MultiPpo> {
+        crate::config::AlgoConfig::validate(&config)?;
+        let table = to_table(&config)?;
+        multi_ppo(
+            ("mappo", table),
+            config.ppo,
+            config.parameter_sharing,
+            true,
+            env,
+            seed,
+        )
+    }
 }
 
 /// PPO learners for every agent: shared or one each; the critic on the
@@ -235,50 +245,52 @@ fn multi_ppo(
     })
 }
 
-/// A fresh independent-DQN agent on the multi-agent env `env`.
-pub fn idqn(config: IdqnConfig, env: EnvSource, seed: u64) -> Result<Idqn> {
-    crate::config::AlgoConfig::validate(&config)?;
-    let table = to_table(&config)?;
-    Trainer::build(env, seed, |spaces| {
-        let layout = layout_of("idqn", spaces)?;
-        if !is_discrete(spaces) {
-            return Err(crate::RlError::UnsupportedSpace {
-                algo: "idqn",
-                env: spaces.id.to_string(),
-                space: spaces.action.describe(),
-            });
-        }
-        let sharing = config.parameter_sharing;
-        let k = layout.num_agents;
-        let columns = Inputs {
-            agent_id: sharing,
-            state: false,
-        }
-        .columns(layout);
-        let agent = AgentSpaces::new(spaces, layout, columns.len());
-        let count = if sharing { 1 } else { k };
-        let inner = DqnConfig {
-            num_envs: config.dqn.num_envs * if sharing { k } else { 1 },
-            ..config.dqn.clone()
-        };
-        let learners = (0..count)
-            .map(|j| {
-                DqnLearner::new(
-                    inner.clone(),
-                    &agent.view(spaces.id),
-                    seed.wrapping_add(j as u64),
-                )
-            })
-            .collect::<Result<Vec<_>>>()?;
-        Independent::new(
-            ("idqn", table),
-            layout,
-            config.dqn.num_envs,
-            columns,
-            learners,
-            is_discrete(spaces),
-        )
-    })
+impl Idqn {
+    /// A fresh independent-DQN agent on the multi-agent env `env`.
+    pub fn new(config: IdqnConfig, env: EnvSource, seed: u64) -> Result<Idqn> {
+        crate::config::AlgoConfig::validate(&config)?;
+        let table = to_table(&config)?;
+        Trainer::build(env, seed, |spaces| {
+            let layout = layout_of("idqn", spaces)?;
+            if !is_discrete(spaces) {
+                return Err(crate::RlError::UnsupportedSpace {
+                    algo: "idqn",
+                    env: spaces.id.to_string(),
+                    space: spaces.action.describe(),
+                });
+            }
+            let sharing = config.parameter_sharing;
+            let k = layout.num_agents;
+            let columns = Inputs {
+                agent_id: sharing,
+                state: false,
+            }
+            .columns(layout);
+            let agent = AgentSpaces::new(spaces, layout, columns.len());
+            let count = if sharing { 1 } else { k };
+            let inner = DqnConfig {
+                num_envs: config.dqn.num_envs * if sharing { k } else { 1 },
+                ..config.dqn.clone()
+            };
+            let learners = (0..count)
+                .map(|j| {
+                    DqnLearner::new(
+                        inner.clone(),
+                        &agent.view(spaces.id),
+                        seed.wrapping_add(j as u64),
+                    )
+                })
+                .collect::<Result<Vec<_>>>()?;
+            Independent::new(
+                ("idqn", table),
+                layout,
+                config.dqn.num_envs,
+                columns,
+                learners,
+                is_discrete(spaces),
+            )
+        })
+    }
 }
 
 /// Whether the joint env's agents take discrete actions.

@@ -46,21 +46,43 @@ pub type TabularAgent = Trainer<Tabular>;
 /// The name `drl train` takes for Dyna-Q.
 const DYNA_Q: &str = "dyna-q";
 
-impl TabularAgent {
-    /// A zero-initialised table for `env`, whose observations must be
-    /// one-hot states and whose actions discrete.
-    pub fn new(
-        rule: TdRule,
-        config: TabularConfig,
-        env: EnvSource,
-        seed: u64,
-    ) -> Result<TabularAgent> {
-        Trainer::build(env, seed, |spaces| Tabular::new(rule, config, spaces, seed))
-    }
+/// Tabular Q-learning (`drl train q-learning`): [`QLearning::new`].
+pub struct QLearning;
 
+/// Tabular SARSA (`drl train sarsa`): [`Sarsa::new`].
+pub struct Sarsa;
+
+/// Tabular Expected SARSA (`drl train expected-sarsa`): [`ExpectedSarsa::new`].
+pub struct ExpectedSarsa;
+
+/// Dyna-Q (`drl train dyna-q`): [`DynaQ::new`].
+pub struct DynaQ;
+
+impl QLearning {
+    /// A zero-initialised Q-learning table for `env`.
+    pub fn new(config: TabularConfig, env: EnvSource, seed: u64) -> Result<TabularAgent> {
+        TabularAgent::with_rule(TdRule::QLearning, config, env, seed)
+    }
+}
+
+impl Sarsa {
+    /// A zero-initialised SARSA table for `env`.
+    pub fn new(config: TabularConfig, env: EnvSource, seed: u64) -> Result<TabularAgent> {
+        TabularAgent::with_rule(TdRule::Sarsa, config, env, seed)
+    }
+}
+
+impl ExpectedSarsa {
+    /// A zero-initialised Expected-SARSA table for `env`.
+    pub fn new(config: TabularConfig, env: EnvSource, seed: u64) -> Result<TabularAgent> {
+        TabularAgent::with_rule(TdRule::ExpectedSarsa, config, env, seed)
+    }
+}
+
+impl DynaQ {
     /// Dyna-Q: a zero-initialised Q-learning table for `env` that plans
     /// with a model ([`crate::dyna`]).
-    pub fn dyna_q(config: DynaQConfig, env: EnvSource, seed: u64) -> Result<TabularAgent> {
+    pub fn new(config: DynaQConfig, env: EnvSource, seed: u64) -> Result<TabularAgent> {
         crate::config::AlgoConfig::validate(&config)?;
         Trainer::build(env, seed, |spaces| {
             let mut table = Tabular::new(TdRule::QLearning, config.tabular, spaces, seed)?;
@@ -68,6 +90,19 @@ impl TabularAgent {
             table.planner = Some(planner);
             Ok(table)
         })
+    }
+}
+
+impl TabularAgent {
+    /// A zero-initialised table for `env` learning by `rule`, whose
+    /// observations must be one-hot states and whose actions discrete.
+    pub fn with_rule(
+        rule: TdRule,
+        config: TabularConfig,
+        env: EnvSource,
+        seed: u64,
+    ) -> Result<TabularAgent> {
+        Trainer::build(env, seed, |spaces| Tabular::new(rule, config, spaces, seed))
     }
 
     /// The greedy action in every state.

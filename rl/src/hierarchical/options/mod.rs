@@ -31,7 +31,7 @@ pub mod option_q;
 
 pub use hallway::{Choice, HallwayOption, HallwayOptions};
 pub use option_critic::{OptionCritic, OptionCriticConfig, OptionCriticLearner};
-pub use option_q::{OptionQ, OptionQConfig, OptionQLearner, OptionRule};
+pub use option_q::{IntraOptionQ, OptionQ, OptionQConfig, OptionQLearner, OptionRule, SmdpQ};
 
 use crate::error::{Result, RlError};
 use crate::trainer::EnvSpaces;

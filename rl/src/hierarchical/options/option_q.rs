@@ -77,10 +77,31 @@ impl OptionRule {
 /// An options agent: the shared loop around [`OptionQLearner`].
 pub type OptionQ = Trainer<OptionQLearner>;
 
+/// SMDP Q-learning over the hallway options (`drl train smdp-q`):
+/// [`SmdpQ::new`].
+pub struct SmdpQ;
+
+/// Intra-option Q-learning (`drl train intra-option-q`): [`IntraOptionQ::new`].
+pub struct IntraOptionQ;
+
+impl SmdpQ {
+    /// A zero-initialised SMDP Q table for `env`, a four-rooms grid.
+    pub fn new(config: OptionQConfig, env: EnvSource, seed: u64) -> Result<OptionQ> {
+        OptionQ::with_rule(OptionRule::Smdp, config, env, seed)
+    }
+}
+
+impl IntraOptionQ {
+    /// A zero-initialised intra-option Q table for `env`, a four-rooms grid.
+    pub fn new(config: OptionQConfig, env: EnvSource, seed: u64) -> Result<OptionQ> {
+        OptionQ::with_rule(OptionRule::IntraOption, config, env, seed)
+    }
+}
+
 impl OptionQ {
-    /// A zero-initialised table for `env`, a four-rooms grid (see
-    /// [`super`] for which envs).
-    pub fn new(
+    /// A zero-initialised table for `env` learning by `rule`, a four-rooms
+    /// grid (see [`super`] for which envs).
+    pub fn with_rule(
         rule: OptionRule,
         config: OptionQConfig,
         env: EnvSource,

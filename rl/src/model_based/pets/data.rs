@@ -1,11 +1,11 @@
 //! What PETS fits and scores its model on, read off its replay buffer:
 //! the training set (s, a) → (Δs, r) and the held-out prediction errors.
 
-use super::Pets;
+use super::PetsLearner;
 use crate::buffers::Replay;
 use crate::error::Result;
 
-impl Pets {
+impl PetsLearner {
     /// Every stored transition as model inputs (s, features(a)) and targets
     /// (Δs, and r where learned).
     pub(super) fn dataset(&mut self) -> (Vec<f32>, Vec<f32>) {

@@ -111,8 +111,11 @@ config_struct! {
     }
 }
 
+/// PETS on the shared loop: build one with [`Pets::new`].
+pub type Pets = Trainer<PetsLearner>;
+
 /// Model-predictive control on a learned dynamics ensemble.
-pub struct Pets {
+pub struct PetsLearner {
     config: PetsConfig,
     coding: ActionCoding,
     obs_dim: usize,
@@ -136,7 +139,7 @@ impl Pets {
     /// PETS on `env`, with the task's rules from the registry where
     /// `reward_model` is `auto` and [`drl_envs::task::task_rules`] knows
     /// the env's id.
-    pub fn agent(config: PetsConfig, env: EnvSource, seed: u64) -> Result<Trainer<Pets>> {
+    pub fn new(config: PetsConfig, env: EnvSource, seed: u64) -> Result<Pets> {
         let rules = match config.reward_model {
             RewardModel::Auto => drl_envs::task::task_rules(env.id()),
             RewardModel::Learned => None,
@@ -151,7 +154,7 @@ impl Pets {
         env: EnvSource,
         rules: Option<TaskRules>,
         seed: u64,
-    ) -> Result<Trainer<Pets>> {
+    ) -> Result<Pets> {
         crate::config::AlgoConfig::validate(&config)?;
         let (obs_space, action_space) = env.spaces()?;
         let obs_dim = obs_space.flat_dim();
@@ -187,7 +190,7 @@ impl Pets {
             particles: config.particles,
             action_dim: coding.unit_dim(),
         };
-        let learner = Pets {
+        let learner = PetsLearner {
             replay: Replay::new(config.buffer_size, obs_dim, features, None),
             planner: Planner::new(settings),
             eval_planner: Planner::new(settings),
@@ -206,7 +209,9 @@ impl Pets {
         };
         Trainer::with_learner(learner, env, seed)
     }
+}
 
+impl PetsLearner {
     /// The dynamics ensemble, for inspection.
     pub fn ensemble(&self) -> &DynamicsEnsemble {
         &self.ensemble
@@ -232,7 +237,7 @@ impl Pets {
     }
 }
 
-impl Learner for Pets {
+impl Learner for PetsLearner {
     named_config!("pets", config);
 
     fn act(&mut self, obs: &[f32], ctx: &Context, actions: &mut ActionBatch) -> Result<()> {
@@ -447,7 +452,7 @@ mod tests {
             ..PetsConfig::default()
         };
         let env = EnvSource::registered("Pendulum-v1").unwrap();
-        let mut agent = Pets::agent(config, env, 3).unwrap();
+        let mut agent = Pets::new(config, env, 3).unwrap();
         agent.train(300, &mut crate::Silent).unwrap();
         let ctx = Context {
             global_step: 300,

@@ -84,7 +84,7 @@ pub type Maddpg = Trainer<MaddpgLearner>;
 
 impl Maddpg {
     /// A fresh agent on the multi-agent env `env`.
-    pub fn agent(config: MaddpgConfig, env: EnvSource, seed: u64) -> Result<Maddpg> {
+    pub fn new(config: MaddpgConfig, env: EnvSource, seed: u64) -> Result<Maddpg> {
         crate::config::AlgoConfig::validate(&config)?;
         Trainer::build(env, seed, |spaces| {
             let layout = super::layout_of("maddpg", spaces)?;

@@ -55,6 +55,9 @@ config_struct! {
 /// agent is a [`Td3`] (the same type) built by [`Ddpg::new`].
 pub struct Ddpg;
 
+// The algorithm's name is a namespace for its one constructor, like every
+// other algorithm's; the agent it builds is a shared type.
+#[allow(clippy::new_ret_no_self)]
 impl Ddpg {
     /// A DDPG agent on `env` (a bounded box action space).
     pub fn new(config: DdpgConfig, env: EnvSource, seed: u64) -> Result<Td3> {

@@ -133,6 +133,9 @@ pub struct Ippo;
 /// MAPPO (`drl train mappo`): [`Mappo::new`].
 pub struct Mappo;
 
+// The algorithm's name is a namespace for its one constructor, like every
+// other algorithm's; the agent it builds is a shared type.
+#[allow(clippy::new_ret_no_self)]
 impl Ippo {
     /// A fresh IPPO agent on the multi-agent env `env`.
     pub fn new(config: IppoConfig, env: EnvSource, seed: u64) -> Result<MultiPpo> {
@@ -149,6 +152,9 @@ impl Ippo {
     }
 }
 
+// The algorithm's name is a namespace for its one constructor, like every
+// other algorithm's; the agent it builds is a shared type.
+#[allow(clippy::new_ret_no_self)]
 impl Mappo {
     /// A fresh MAPPO agent on the multi-agent env `env`.
     pub fn new(config: MappoConfig, env: EnvSource, seed: u64) -> Result<MultiPpo> {

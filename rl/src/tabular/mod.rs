@@ -58,6 +58,9 @@ pub struct ExpectedSarsa;
 /// Dyna-Q (`drl train dyna-q`): [`DynaQ::new`].
 pub struct DynaQ;
 
+// The algorithm's name is a namespace for its one constructor, like every
+// other algorithm's; the agent it builds is a shared type.
+#[allow(clippy::new_ret_no_self)]
 impl QLearning {
     /// A zero-initialised Q-learning table for `env`.
     pub fn new(config: TabularConfig, env: EnvSource, seed: u64) -> Result<TabularAgent> {
@@ -65,6 +68,9 @@ impl QLearning {
     }
 }
 
+// The algorithm's name is a namespace for its one constructor, like every
+// other algorithm's; the agent it builds is a shared type.
+#[allow(clippy::new_ret_no_self)]
 impl Sarsa {
     /// A zero-initialised SARSA table for `env`.
     pub fn new(config: TabularConfig, env: EnvSource, seed: u64) -> Result<TabularAgent> {
@@ -72,6 +78,9 @@ impl Sarsa {
     }
 }
 
+// The algorithm's name is a namespace for its one constructor, like every
+// other algorithm's; the agent it builds is a shared type.
+#[allow(clippy::new_ret_no_self)]
 impl ExpectedSarsa {
     /// A zero-initialised Expected-SARSA table for `env`.
     pub fn new(config: TabularConfig, env: EnvSource, seed: u64) -> Result<TabularAgent> {
@@ -79,6 +88,9 @@ impl ExpectedSarsa {
     }
 }
 
+// The algorithm's name is a namespace for its one constructor, like every
+// other algorithm's; the agent it builds is a shared type.
+#[allow(clippy::new_ret_no_self)]
 impl DynaQ {
     /// Dyna-Q: a zero-initialised Q-learning table for `env` that plans
     /// with a model ([`crate::dyna`]).

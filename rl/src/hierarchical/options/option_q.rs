@@ -84,6 +84,9 @@ pub struct SmdpQ;
 /// Intra-option Q-learning (`drl train intra-option-q`): [`IntraOptionQ::new`].
 pub struct IntraOptionQ;
 
+// The algorithm's name is a namespace for its one constructor, like every
+// other algorithm's; the agent it builds is a shared type.
+#[allow(clippy::new_ret_no_self)]
 impl SmdpQ {
     /// A zero-initialised SMDP Q table for `env`, a four-rooms grid.
     pub fn new(config: OptionQConfig, env: EnvSource, seed: u64) -> Result<OptionQ> {
@@ -91,6 +94,9 @@ impl SmdpQ {
     }
 }
 
+// The algorithm's name is a namespace for its one constructor, like every
+// other algorithm's; the agent it builds is a shared type.
+#[allow(clippy::new_ret_no_self)]
 impl IntraOptionQ {
     /// A zero-initialised intra-option Q table for `env`, a four-rooms grid.
     pub fn new(config: OptionQConfig, env: EnvSource, seed: u64) -> Result<OptionQ> {

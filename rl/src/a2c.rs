@@ -43,9 +43,9 @@ config_struct! {
         /// Anneal the learning rate linearly to 0 over total_timesteps.
         anneal_lr: bool = false,
         /// Parallel envs N.
-        num_envs: usize = 16 => positive,
+        num_envs: usize = 16 => count(crate::config::MAX_ENVS),
         /// Steps per env per update T.
-        n_steps: usize = 5 => positive,
+        n_steps: usize = 5 => count(crate::config::MAX_ITEMS),
         /// Discount factor γ.
         gamma: f64 = 0.99 => unit_interval,
         /// GAE λ (1: n-step returns).
@@ -67,11 +67,11 @@ config_struct! {
         /// One trunk for both: the critic is a linear value head on the actor's last hidden layer.
         shared_trunk: bool = false,
         /// Initial log-std of a Gaussian policy (continuous actions).
-        log_std_init: f64 = 0.0,
+        log_std_init: f64 = 0.0 => finite,
         /// State-dependent exploration (gSDE, Raffin et al. 2022) for a Gaussian policy: log-std becomes an [H, D] matrix over the actor's last hidden features, noise held over several steps.
         use_sde: bool = false,
         /// With use_sde: env steps between draws of the exploration matrices (0: once per rollout, SB3's -1).
-        sde_sample_freq: usize = 0,
+        sde_sample_freq: usize = 0 => up_to(crate::config::MAX_ITEMS),
         /// Normalise observations by running statistics (SB3's VecNormalize).
         normalize_obs: bool = false,
         /// Scale rewards by the running std of the discounted return (SB3's VecNormalize).

@@ -47,7 +47,7 @@ config_struct! {
         /// Anneal the learning rate linearly to 0 over total_timesteps.
         anneal_lr: bool = true,
         /// Parallel envs N (each step updates on N transitions).
-        num_envs: usize = 16 => positive,
+        num_envs: usize = 16 => count(crate::config::MAX_ENVS),
         /// Discount factor γ.
         gamma: f64 = 0.99 => unit_interval,
         /// Entropy bonus coefficient.
@@ -61,7 +61,7 @@ config_struct! {
         /// One trunk for both: the critic is a linear value head on the actor's last hidden layer.
         shared_trunk: bool = false,
         /// Initial log-std of a Gaussian policy (continuous actions).
-        log_std_init: f64 = 0.0,
+        log_std_init: f64 = 0.0 => finite,
     }
 }
 

@@ -67,7 +67,7 @@ config_struct! {
         /// Env steps the exploration, β and learning-rate schedules span ("auto": the run's length).
         total_timesteps: Horizon = Horizon::Auto,
         /// Parallel envs, each step one transition of each (CleanRL: 1).
-        num_envs: usize = 1 => positive,
+        num_envs: usize = 1 => count(crate::config::MAX_ENVS),
         /// The optimizer's step size.
         learning_rate: f64 = 2.3e-3 => positive,
         /// Anneal the learning rate linearly to 0 over total_timesteps (an addition to rl-zoo's settings).
@@ -103,13 +103,13 @@ config_struct! {
         /// Sample by priority (proportional PER) instead of uniformly.
         prioritized_replay: bool = false,
         /// PER priority exponent α.
-        per_alpha: f64 = 0.6,
+        per_alpha: f64 = 0.6 => non_negative,
         /// PER importance-weight exponent β at the start (annealed to 1).
         per_beta: f64 = 0.4 => unit_interval,
         /// PER ε added to |δ|.
-        per_eps: f64 = 1e-6,
+        per_eps: f64 = 1e-6 => positive,
         /// Steps per bootstrapped return (1: the one-step target).
-        n_step: usize = 1 => positive,
+        n_step: usize = 1 => count(crate::config::MAX_ITEMS),
         /// The regression loss on δ: "huber" (smooth L1, as SB3) or "mse" (as CleanRL).
         loss: Loss = Loss::Huber,
     }

@@ -46,7 +46,7 @@ config_struct! {
         /// Env steps before the first update (uniform random actions for DDPG, TD3 and SAC).
         learning_starts: u64 = 100,
         /// Transitions per gradient step.
-        batch_size: usize = 256 => positive,
+        batch_size: usize = 256 => count(crate::config::MAX_ITEMS),
         /// Discount factor γ.
         gamma: f64 = 0.99 => unit_interval,
         /// Target update coefficient τ: θ⁻ ← τθ + (1 − τ)θ⁻ (1: a copy).
@@ -54,7 +54,7 @@ config_struct! {
         /// Env steps between training rounds.
         train_freq: u64 = 1 => positive,
         /// Gradient steps per training round.
-        gradient_steps: usize = 1,
+        gradient_steps: usize = 1 => up_to(crate::config::MAX_REPEATS),
     }
     also batch_fits_buffer;
 }

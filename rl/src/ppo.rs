@@ -63,9 +63,9 @@ config_struct! {
         /// Adam's initial step size (CleanRL: 2.5e-4).
         learning_rate: f64 = 1e-3 => positive,
         /// Parallel envs N (CleanRL: 4).
-        num_envs: usize = 8 => positive,
+        num_envs: usize = 8 => count(crate::config::MAX_ENVS),
         /// Steps per env per rollout T (CleanRL: 128).
-        num_steps: usize = 32 => positive,
+        num_steps: usize = 32 => count(crate::config::MAX_ITEMS),
         /// Anneal the learning rate linearly to 0 over total_timesteps.
         anneal_lr: bool = true,
         /// Discount factor γ (CleanRL: 0.99).
@@ -73,9 +73,9 @@ config_struct! {
         /// GAE λ (CleanRL: 0.95).
         gae_lambda: f64 = 0.8 => unit_interval,
         /// Minibatches per epoch, each N·T / num_minibatches transitions (CleanRL: 4).
-        num_minibatches: usize = 1 => positive,
+        num_minibatches: usize = 1 => count(crate::config::MAX_ITEMS),
         /// Passes over each rollout (CleanRL: 4).
-        update_epochs: usize = 20 => positive,
+        update_epochs: usize = 20 => count(crate::config::MAX_REPEATS),
         /// Normalise advantages per minibatch.
         norm_adv: bool = true,
         /// The surrogate clipping ε.
@@ -95,11 +95,11 @@ config_struct! {
         /// One trunk for both: the critic is a linear value head on the actor's last hidden layer.
         shared_trunk: bool = false,
         /// Initial log-std of a Gaussian policy (continuous actions).
-        log_std_init: f64 = 0.0,
+        log_std_init: f64 = 0.0 => finite,
         /// State-dependent exploration (gSDE, Raffin et al. 2022) for a Gaussian policy: log-std becomes an [H, D] matrix over the actor's last hidden features, noise held over several steps.
         use_sde: bool = false,
         /// With use_sde: env steps between draws of the exploration matrices (0: once per rollout, SB3's -1).
-        sde_sample_freq: usize = 0,
+        sde_sample_freq: usize = 0 => up_to(crate::config::MAX_ITEMS),
         /// Adam's ε.
         adam_eps: f64 = 1e-5 => positive,
         /// Let the critic learn normalised returns (MAPPO's ValueNorm; its outputs are denormalised for GAE).

@@ -54,7 +54,7 @@ config_struct! {
         /// Decay of the running-mean baseline's exponential average.
         baseline_decay: f64 = 0.9 => unit_interval,
         /// Episodes per gradient step.
-        episodes_per_update: usize = 2 => positive,
+        episodes_per_update: usize = 2 => count(crate::config::MAX_ITEMS),
         /// Normalise Gₜ − bₜ over each update (unbiased std).
         normalize_advantage: bool = false,
         /// Entropy bonus coefficient.
@@ -66,7 +66,7 @@ config_struct! {
         /// Hidden widths of the policy (and value) network (tanh).
         net_arch: Vec<usize> = vec![64, 64] => positive,
         /// Initial log-std of a Gaussian policy (continuous actions).
-        log_std_init: f64 = 0.0,
+        log_std_init: f64 = 0.0 => finite,
         /// Report grad_variance, the variance of the single-episode policy-gradient estimate across each update's episodes (one more backward pass per episode).
         measure_grad_variance: bool = false,
     }

@@ -61,12 +61,18 @@ impl<'de> Deserialize<'de> for Horizon {
                 }
             }
             fn visit_u64<E: serde::de::Error>(self, v: u64) -> std::result::Result<Horizon, E> {
+                // A schedule over 0 steps would hold its final value (a
+                // learning rate of 0) for the whole run.
+                if v == 0 {
+                    return Err(E::custom("a schedule must span at least 1 env step, got 0"));
+                }
                 Ok(Horizon::Steps(v))
             }
             fn visit_i64<E: serde::de::Error>(self, v: i64) -> std::result::Result<Horizon, E> {
-                u64::try_from(v)
-                    .map(Horizon::Steps)
-                    .map_err(|_| E::custom(format!("{v} env steps is negative")))
+                match u64::try_from(v) {
+                    Ok(steps) => self.visit_u64(steps),
+                    Err(_) => Err(E::custom(format!("{v} env steps is negative"))),
+                }
             }
         }
         deserializer.deserialize_any(Visitor)
@@ -230,6 +236,52 @@ pub mod ranges {
         }
     }
 
+    /// Every value of `field` is a whole count in 1..=`max`.
+    pub fn count(key: &str, field: &impl RangeValues, max: u64) -> Result<()> {
+        in_bounds(key, field, 1, max)
+    }
+
+    /// Every value of `field` is a whole count in 0..=`max`.
+    pub fn up_to(key: &str, field: &impl RangeValues, max: u64) -> Result<()> {
+        in_bounds(key, field, 0, max)
+    }
+
+    fn in_bounds(key: &str, field: &impl RangeValues, min: u64, max: u64) -> Result<()> {
+        match field
+            .values()
+            .into_iter()
+            .find(|&v| !(min as f64..=max as f64).contains(&v))
+        {
+            Some(v) => Err(super::out_of_range(
+                key,
+                format!("must be between {min} and {max}, got {v}"),
+            )),
+            None => Ok(()),
+        }
+    }
+
+    /// Every value of `field` is a finite number (of either sign).
+    pub fn finite(key: &str, field: &impl RangeValues) -> Result<()> {
+        match field.values().into_iter().find(|v| !v.is_finite()) {
+            Some(v) => Err(super::out_of_range(
+                key,
+                format!("must be a finite number, got {v}"),
+            )),
+            None => Ok(()),
+        }
+    }
+
+    /// Every value of `field` is a fraction in (0, 1].
+    pub fn fraction(key: &str, field: &impl RangeValues) -> Result<()> {
+        match field.values().into_iter().find(|&v| !(v > 0.0 && v <= 1.0)) {
+            Some(v) => Err(super::out_of_range(
+                key,
+                format!("must be in (0, 1], got {v}"),
+            )),
+            None => Ok(()),
+        }
+    }
+
     /// Every value of `field` is positive.
     pub fn positive(key: &str, field: &impl RangeValues) -> Result<()> {
         let values: Vec<(&str, f64)> = field.values().into_iter().map(|v| (key, v)).collect();
@@ -249,28 +301,42 @@ pub mod ranges {
     }
 }
 
-/// Checks that every `(key, value)` is positive.
+/// Checks that every `(key, value)` is a finite number above 0.
 pub fn positive(fields: &[(&str, f64)]) -> Result<()> {
     // NaN fails every check: `v > 0.0` is false for it.
-    match fields
-        .iter()
-        .find(|(_, v)| v.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater))
-    {
-        Some((key, v)) => Err(out_of_range(key, format!("must be positive, got {v}"))),
+    match fields.iter().find(|(_, v)| !(v.is_finite() && *v > 0.0)) {
+        Some((key, v)) => Err(out_of_range(
+            key,
+            format!("must be a finite number > 0, got {v}"),
+        )),
         None => Ok(()),
     }
 }
 
-/// Checks that every `(key, value)` is at least 0.
+/// Checks that every `(key, value)` is a finite number at least 0.
 pub fn non_negative(fields: &[(&str, f64)]) -> Result<()> {
-    match fields
-        .iter()
-        .find(|(_, v)| matches!(v.partial_cmp(&0.0), None | Some(std::cmp::Ordering::Less)))
-    {
-        Some((key, v)) => Err(out_of_range(key, format!("must be ≥ 0, got {v}"))),
+    match fields.iter().find(|(_, v)| !(v.is_finite() && *v >= 0.0)) {
+        Some((key, v)) => Err(out_of_range(
+            key,
+            format!("must be a finite number ≥ 0, got {v}"),
+        )),
         None => Ok(()),
     }
 }
+
+/// The most envs a run steps side by side.
+pub const MAX_ENVS: u64 = 65_536;
+
+/// The most times one update may repeat its work: epochs, CEM rounds,
+/// planning steps, gradient steps per round. (Each repeat is one pass of
+/// the algorithm's own work; far beyond this, one env step would take
+/// hours.)
+pub const MAX_REPEATS: u64 = 100_000;
+
+/// The most items one size-like field may ask for (a batch, a population,
+/// a horizon, options, ensemble members), before the memory check adds up
+/// what they hold together.
+pub const MAX_ITEMS: u64 = 1 << 24;
 
 /// Checks that every `(key, value)` lies in [0, 1].
 pub fn unit_interval(fields: &[(&str, f64)]) -> Result<()> {
@@ -293,7 +359,8 @@ pub fn batch_fits(batch_size: usize, buffer_size: usize) -> Result<()> {
 
 /// Declares a config struct: each field with its type, default, doc (say
 /// the unit there) and, after `=>`, the range it must lie in (`positive`,
-/// `non_negative` or `unit_interval`); derives serde, `Default`, `Clone`
+/// `non_negative`, `unit_interval`, `fraction`, `finite`, `count(max)` or
+/// `up_to(max)`); derives serde, `Default`, `Clone`
 /// and [`AlgoConfig`], whose `validate` checks each range and then, when
 /// the struct names one after `also`, a method of the checks that involve
 /// several fields. After the fields, `flatten name: Type = default;`
@@ -303,7 +370,7 @@ macro_rules! config_struct {
     (
         $(#[$meta:meta])*
         pub struct $name:ident {
-            $( #[doc = $doc:literal] $field:ident : $t:ty = $default:expr $(=> $range:ident)? ),* $(,)?
+            $( #[doc = $doc:literal] $field:ident : $t:ty = $default:expr $(=> $range:ident $(($($arg:expr),+))?)? ),* $(,)?
         }
         $(flatten $group:ident : $gt:ty = $gdefault:expr;)?
         $(also $check:ident;)?
@@ -338,7 +405,7 @@ macro_rules! config_struct {
                 })
             }
             fn validate(&self) -> $crate::Result<()> {
-                $($( $crate::config::ranges::$range(stringify!($field), &self.$field)?; )?)*
+                $($( $crate::config::ranges::$range(stringify!($field), &self.$field $($(, $arg)+)?)?; )?)*
                 $( $crate::config::AlgoConfig::validate(&self.$group)?; )?
                 $( self.$check()?; )?
                 Ok(())

@@ -93,7 +93,7 @@ fn unknown_keys_suggest_and_bad_values_name_their_key() {
     let e = toy_with(&[("learning_rate", "-1")])
         .unwrap_err()
         .to_string();
-    assert!(e.contains("must be positive"), "{e}");
+    assert!(e.contains("must be a finite number > 0"), "{e}");
 }
 
 #[test]

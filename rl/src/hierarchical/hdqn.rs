@@ -28,9 +28,16 @@ config_struct! {
         /// Transitions each level's replay holds.
         buffer_size: usize = 50_000 => positive,
         /// Transitions per gradient step.
-        batch_size: usize = 32 => positive,
+        batch_size: usize = 32 => count(crate::config::MAX_ITEMS),
     }
     flatten hierarchy: HierarchySettings = HierarchySettings::default();
+    also batch_fits_buffer;
+}
+
+impl HdqnConfig {
+    fn batch_fits_buffer(&self) -> Result<()> {
+        crate::config::batch_fits(self.batch_size, self.buffer_size)
+    }
 }
 
 config_struct! {

@@ -49,7 +49,7 @@ config_struct! {
         /// The floor of the controller's per-goal ε (it also follows the meta-controller's schedule).
         controller_min_epsilon: f64 = 0.1 => unit_interval,
         /// Attempts per goal in the controller's success rate.
-        success_window: usize = 100 => positive,
+        success_window: usize = 100 => count(crate::config::MAX_ITEMS),
     }
 }
 

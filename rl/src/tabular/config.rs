@@ -11,7 +11,7 @@ config_struct! {
         /// Discount factor γ.
         gamma: f64 = 0.9 => unit_interval,
         /// Episodes to train (training also stops at the step budget).
-        episodes: u64 = 1000,
+        episodes: u64 = 1000 => positive,
         /// Behaviour policy: "epsilon-greedy" (constant ε), "linear" or "exponential" (ε decayed over episodes), or "boltzmann".
         exploration: Exploration = Exploration::EpsilonGreedy,
         /// ε of ε-greedy; the final ε of the decaying schedules.
@@ -19,7 +19,7 @@ config_struct! {
         /// ε at the first episode, for the decaying schedules.
         epsilon_start: f64 = 1.0 => unit_interval,
         /// Episodes over which ε decays (linear: to its end; exponential: the time constant).
-        epsilon_decay_episodes: f64 = 200.0,
+        epsilon_decay_episodes: f64 = 200.0 => positive,
         /// Temperature T of the Boltzmann policy (in reward units).
         temperature: f64 = 1.0 => positive,
         /// How ε-greedy breaks ties among the greedy actions: "first" (the lowest-numbered) or "random" (uniform among them, as Sutton & Barto's code).
@@ -33,7 +33,7 @@ config_struct! {
     /// random tie-breaking, the 50 episodes of Figure 8.2).
     pub struct DynaQConfig {
         /// Planning updates on pairs drawn from the model after each real step (n; 0 is plain Q-learning).
-        planning_steps: usize = 5,
+        planning_steps: usize = 5 => up_to(crate::config::MAX_REPEATS),
     }
     flatten tabular: TabularConfig = TabularConfig {
         gamma: 0.95,

@@ -171,6 +171,14 @@ impl<L: Learner> Trainer<L> {
         let d = self.obs_dim;
         self.learner
             .act(&self.obs, &self.context(), &mut self.actions)?;
+        // A diverged policy shows first in its actions: stop it as a
+        // divergence, before the env refuses the action.
+        if self.actions.continuous.iter().any(|a| !a.is_finite()) {
+            return Err(RlError::NonFinite {
+                what: "policy's action",
+                step: self.global_step,
+            });
+        }
         self.envs
             .step(self.actions.as_vec_action(&self.action_space))?;
         self.global_step += n as u64;

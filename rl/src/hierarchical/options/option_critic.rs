@@ -52,7 +52,7 @@ config_struct! {
     /// Hyperparameters of the tabular option-critic (Bacon et al. 2017's four rooms).
     pub struct OptionCriticConfig {
         /// The number of options K.
-        num_options: usize = 4 => positive,
+        num_options: usize = 4 => count(crate::config::MAX_ITEMS),
         /// Discount factor γ per step.
         gamma: f64 = 0.99 => unit_interval,
         /// Step size of the critic, Q_Ω and Q_U (the paper: 0.5).
@@ -70,7 +70,7 @@ config_struct! {
         /// Margin ξ added to the advantage in the termination gradient (reward units; Atari: 0.01).
         termination_margin: f64 = 0.0 => non_negative,
         /// Episodes to train (training also stops at the step budget).
-        episodes: u64 = 1000,
+        episodes: u64 = 1000 => positive,
     }
 }
 

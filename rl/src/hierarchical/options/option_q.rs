@@ -51,7 +51,7 @@ config_struct! {
         /// ε of the ε-greedy policy over the choices available in a state.
         epsilon: f64 = 0.1 => unit_interval,
         /// Episodes to train (training also stops at the step budget).
-        episodes: u64 = 1000,
+        episodes: u64 = 1000 => positive,
     }
 }
 

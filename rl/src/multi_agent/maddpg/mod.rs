@@ -51,7 +51,7 @@ config_struct! {
     /// Hyperparameters of MADDPG (the reference code's defaults for MPE).
     pub struct MaddpgConfig {
         /// Parallel envs (the reference code: 1).
-        num_envs: usize = 4 => positive,
+        num_envs: usize = 4 => count(crate::config::MAX_ENVS),
         /// Adam's step size for actors and critics.
         learning_rate: f64 = 1e-2 => positive,
         /// Discount factor γ.
@@ -59,7 +59,7 @@ config_struct! {
         /// Polyak factor τ of the targets (θ′ ← τθ + (1 − τ)θ′).
         tau: f64 = 0.01 => unit_interval,
         /// Joint transitions per update batch.
-        batch_size: usize = 1024 => positive,
+        batch_size: usize = 1024 => count(crate::config::MAX_ITEMS),
         /// Joint transitions the replay holds (the reference code: 1e6).
         buffer_size: usize = 200_000 => positive,
         /// Env steps before the first update.
@@ -76,6 +76,13 @@ config_struct! {
         exploration_noise: f64 = 0.1 => non_negative,
         /// Weight of the actor's output penalty mean z² (the reference code: 1e-3).
         actor_reg: f64 = 1e-3 => non_negative,
+    }
+    also batch_fits_buffer;
+}
+
+impl MaddpgConfig {
+    fn batch_fits_buffer(&self) -> Result<()> {
+        crate::config::batch_fits(self.batch_size, self.buffer_size)
     }
 }
 

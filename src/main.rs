@@ -11,7 +11,15 @@ fn main() {
     std::panic::set_hook(Box::new(|info| {
         eprintln!("drl: internal error: {info}");
     }));
-    let cli = cli::Cli::parse();
+    let cli = match cli::Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) if e.use_stderr() => {
+            eprintln!("{}", one_line(&e.render().to_string()));
+            std::process::exit(2);
+        }
+        // --help and --version.
+        Err(e) => e.exit(),
+    };
     match cli::run(cli) {
         Ok(()) => {}
         Err(cli::CliError::Interrupted) => std::process::exit(130),
@@ -20,4 +28,15 @@ fn main() {
             std::process::exit(e.exit_code());
         }
     }
+}
+
+/// clap's message in one line: its first line, with a tip it gives after
+/// it in parentheses (usage lines and the pointer to --help left out).
+fn one_line(message: &str) -> String {
+    let mut lines = message.lines().map(str::trim).filter(|l| !l.is_empty());
+    let mut out = lines.next().unwrap_or("error: bad arguments").to_string();
+    if let Some(tip) = lines.find_map(|l| l.strip_prefix("tip: ")) {
+        out.push_str(&format!(" ({tip})"));
+    }
+    out
 }

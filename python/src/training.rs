@@ -130,8 +130,8 @@ pub fn train(
     tensorboard: bool,
     hyperparameters: &Bound<'_, PyDict>,
 ) -> PyResult<()> {
-    if threads == Some(0) {
-        return Err(PyValueError::new_err("threads must be at least 1"));
+    if let Some(n) = threads {
+        drl::run::check_threads(n).map_err(|e| PyValueError::new_err(e.to_string()))?;
     }
     let request = TrainRequest {
         algo,

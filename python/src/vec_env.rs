@@ -130,8 +130,11 @@ impl VecEnv {
                 )))
             }
         };
-        if num_envs == 0 {
-            return Err(PyValueError::new_err("num_envs must be at least 1"));
+        let max = drl::rl::config::MAX_ENVS;
+        if num_envs == 0 || num_envs as u64 > max {
+            return Err(PyValueError::new_err(format!(
+                "num_envs must be between 1 and {max}, got {num_envs}"
+            )));
         }
         let options = options.unwrap_or_default();
         let pairs: Vec<(&str, &str)> = options

@@ -105,3 +105,11 @@ def test_errors_are_python_exceptions_with_drls_message(scratch):
         drl.load("missing")
     with pytest.raises(TypeError):
         drl.train("ppo", env=42)
+    # Hostile values are bad input, refused before anything is written.
+    with pytest.raises(ValueError, match="learning_rate"):
+        drl.train("ppo", env="CartPole-v1", steps=300, out="inf-lr", learning_rate=float("inf"))
+    assert not (scratch / "inf-lr").exists()
+    with pytest.raises(ValueError, match="threads"):
+        drl.train("ppo", env="CartPole-v1", steps=300, out="threads", threads=10**6)
+    with pytest.raises(ValueError, match="num_envs"):
+        drl.make_vec("CartPole-v1", 10**9)

@@ -50,6 +50,7 @@ fn random_agents(names: &[String], wanted: &[String]) -> Result<Vec<bool>, CliEr
 
 /// `drl eval`.
 pub fn run(args: EvalArgs) -> Result<(), CliError> {
+    crate::run::check_eval_episodes(args.episodes as u64)?;
     if args.episodes == 0 {
         return Err(CliError::usage("--episodes must be at least 1"));
     }

@@ -25,6 +25,9 @@ use std::time::Instant;
 /// The file a finished run's evaluation is written to.
 pub const FINAL_EVAL: &str = "final_eval.json";
 
+/// The most seeds one sweep runs.
+const MAX_SEEDS: u64 = 10_000;
+
 /// Parses `--seeds`: numbers and ranges, `1-5` or `101,103,105-107`.
 pub fn parse_seeds(text: &str) -> Result<Vec<u64>, String> {
     let mut seeds = Vec::new();
@@ -40,10 +43,19 @@ pub fn parse_seeds(text: &str) -> Result<Vec<u64>, String> {
                 if b < a {
                     return Err(format!("the range {part} in --seeds is empty"));
                 }
+                if b - a >= MAX_SEEDS {
+                    return Err(format!(
+                        "the range {part} in --seeds has {} seeds, more than {MAX_SEEDS}",
+                        (b - a).saturating_add(1)
+                    ));
+                }
                 seeds.extend(a..=b);
             }
             None => seeds.push(number(part)?),
         }
+    }
+    if seeds.len() as u64 > MAX_SEEDS {
+        return Err(format!("--seeds {text} names more than {MAX_SEEDS} seeds"));
     }
     let mut unique = seeds.clone();
     unique.sort_unstable();
@@ -77,6 +89,13 @@ pub fn parse_grid(text: &str) -> Result<(String, Vec<String>), String> {
     out.push(current.trim().to_string());
     if depth != 0 || out.iter().any(String::is_empty) {
         return Err(format!("`{text}`: unbalanced brackets or an empty value"));
+    }
+    if let Some(twice) = out
+        .iter()
+        .enumerate()
+        .find_map(|(i, v)| out[..i].contains(v).then_some(v))
+    {
+        return Err(format!("`{text}` names the value {twice} twice"));
     }
     Ok((key.trim().to_string(), out))
 }
@@ -160,6 +179,15 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
             "--jobs, --threads and --eval-episodes must be at least 1",
         ));
     }
+    let repeated =
+        (1..args.grid.len()).find(|&i| args.grid[..i].iter().any(|(k, _)| *k == args.grid[i].0));
+    if let Some(key) = repeated.map(|i| &args.grid[i].0) {
+        return Err(CliError::usage(format!(
+            "--grid names {key} twice; list its values in one --grid {key}=V1,V2"
+        )));
+    }
+    crate::run::check_threads(args.threads)?;
+    crate::run::check_eval_episodes(args.eval_episodes as u64)?;
     let points = combinations(&args.grid);
     // Every grid point builds before anything runs: a bad key or value
     // fails the sweep at once, not in its tenth process.
@@ -459,6 +487,7 @@ mod tests {
         assert!(parse_grid("gamma=").is_err());
         assert!(parse_grid("net_arch=[64,64").is_err());
         assert!(parse_grid("gamma=0.9,,0.99").is_err());
+        assert!(parse_grid("gamma=0.9,0.9").is_err());
     }
 
     #[test]

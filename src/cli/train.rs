@@ -168,9 +168,7 @@ impl Callback for ProgressDisplay {
 /// Sets the size of the global compute pool.
 pub fn set_threads(threads: Option<usize>) -> Result<(), CliError> {
     if let Some(n) = threads {
-        if n == 0 {
-            return Err(CliError::usage("--threads must be at least 1"));
-        }
+        crate::run::check_threads(n)?;
         rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build_global()

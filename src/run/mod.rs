@@ -110,6 +110,20 @@ impl RunOptions {
     }
 }
 
+/// Refuses a compute pool of `threads` threads unless it is 1 to four per
+/// core of this machine (more only queue behind one another, and a huge
+/// count would spawn threads until the machine runs out).
+pub fn check_threads(threads: usize) -> Result<()> {
+    let cores = std::thread::available_parallelism().map_or(1, usize::from);
+    let limit = 4 * cores;
+    if threads == 0 || threads > limit {
+        return Err(RunError::usage(format!(
+            "--threads must be between 1 and {limit} (4 per core of this machine's {cores}), got {threads}"
+        )));
+    }
+    Ok(())
+}
+
 /// `runs/<algo>-<env>-<seed>-<unix time>`, with a suffix if that exists
 /// (a `/` in the env id, as in `MinAtar/Breakout-v1`, becomes `-`).
 pub fn default_dir(algo: &str, env: &str, seed: u64) -> PathBuf {
@@ -128,10 +142,26 @@ pub fn default_dir(algo: &str, env: &str, seed: u64) -> PathBuf {
     dir
 }
 
+/// The most episodes one evaluation plays.
+pub const MAX_EVAL_EPISODES: u64 = 1_000_000;
+
+/// Refuses a count of evaluation episodes outside 1..=[`MAX_EVAL_EPISODES`].
+pub fn check_eval_episodes(episodes: u64) -> Result<()> {
+    if episodes == 0 || episodes > MAX_EVAL_EPISODES {
+        return Err(RunError::usage(format!(
+            "the episodes of an evaluation must be between 1 and {MAX_EVAL_EPISODES}, got {episodes}"
+        )));
+    }
+    Ok(())
+}
+
 /// Refuses options the run cannot honour, before anything is written.
 fn check_options(options: &RunOptions, env: &str) -> Result<()> {
     if options.checkpoint_every == Some(0) {
         return Err(RunError::usage("--checkpoint-every must be at least 1"));
+    }
+    if let Some(episodes) = options.eval_episodes {
+        check_eval_episodes(episodes)?;
     }
     if options.tensorboard && !cfg!(feature = "tensorboard") {
         return Err(RunError::usage(

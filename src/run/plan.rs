@@ -120,7 +120,24 @@ impl Plan {
         let source = EnvSource::registered(&env)?;
         let preset = match file.preset.as_deref() {
             Some(NO_PRESET) => None,
-            _ => spec.preset(&source)?,
+            named => {
+                let preset = spec.preset(&source)?;
+                match (named, &preset) {
+                    (Some(name), Some(p)) if name != p.name => {
+                        return Err(RunError::usage(format!(
+                            "the config file names the preset `{name}`; {} on {env} has `{}` (or write \"none\")",
+                            spec.name, p.name
+                        )))
+                    }
+                    (Some(name), None) => {
+                        return Err(RunError::usage(format!(
+                            "the config file names the preset `{name}`; {} on {env} has none (write \"none\")",
+                            spec.name
+                        )))
+                    }
+                    _ => preset,
+                }
+            }
         };
         let config = spec.resolve(
             preset.as_ref(),
@@ -143,10 +160,18 @@ impl Plan {
         if steps == 0 {
             return Err(RunError::usage("--steps must be at least 1"));
         }
+        let seed = request.seed.or(file.seed).unwrap_or(DEFAULT_SEED);
+        // config.toml records it as a TOML integer, which is an i64.
+        if i64::try_from(seed).is_err() || i64::try_from(steps).is_err() {
+            return Err(RunError::usage(format!(
+                "--seed and --steps must be at most {} (got seed {seed}, steps {steps})",
+                i64::MAX
+            )));
+        }
         let plan = Plan {
             spec,
             env,
-            seed: request.seed.or(file.seed).unwrap_or(DEFAULT_SEED),
+            seed,
             steps,
             preset: preset.map(|p: Preset| p.name),
             config,

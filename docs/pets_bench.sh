@@ -7,10 +7,15 @@
 # held-out one-step and 25-step errors at every refit. Summarised by
 # docs/pets_summary.py.
 #
+# FIRST_SEED (default 1) starts the seeds; CASES (default all) names the
+# cases to run, e.g. CASES="pendulum-pe-random cartpole-pe-cem".
+#
 #   docs/pets_bench.sh OUT_DIR [SEEDS]
 set -euo pipefail
 out=$1
 seeds=${2:-3}
+first_seed=${FIRST_SEED:-1}
+only=${CASES:-}
 jobs=${JOBS:-2}
 drl=${DRL:-target/release/drl}
 mkdir -p "$out"
@@ -42,11 +47,13 @@ export out drl
 
 for case in "${cases[@]}"; do
   IFS='|' read -r name env sets <<< "$case"
-  for seed in $(seq 1 "$seeds"); do
+  if [ -n "$only" ] && [[ " $only " != *" $name "* ]]; then continue; fi
+  for seed in $(seq "$first_seed" $((first_seed + seeds - 1))); do
     printf '%s|%s|%s|%s\n' "$name" "$env" "$sets" "$seed"
   done
 done | xargs -P "$jobs" -d '\n' -I{} bash -c 'IFS="|" read -r n e s k <<< "{}"; run "$n" "$e" "$s" "$k"'
 python3 "$(dirname "$0")/pets_summary.py" "$out"
+[ -n "$only" ] && exit 0
 "$drl" plot "$out"/pendulum-{d,p,de,pe-cem,pe-random}-s*/ --smooth 3 \
   --label "D: one deterministic net" --label "P: one probabilistic net" \
   --label "DE: deterministic ensemble" --label "PE: probabilistic ensemble (defaults)" \

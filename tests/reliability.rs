@@ -326,120 +326,57 @@ fn a_damaged_checkpoint_is_refused_by_eval_and_resume() {
 #[test]
 fn hostile_arguments_are_refused_in_one_line_before_anything_is_written() {
     let dir = scratch("round-two");
-    let cases: &[(&[&str], &str)] = &[
-        (&["train", "--steps", "-5"], "'-5'"),
-        (&["train", "ppo", "--set", ""], "KEY=VALUE"),
-        (&["train", "--resume", "x", "--out", "y"], "--resume"),
+    // Each command line split at spaces, with the word its refusal names.
+    let cases = [
+        ("train --steps -5", "'-5'"),
+        ("train --resume x --out y", "--resume"),
         (
-            &[
-                "train",
-                "ppo",
-                "--threads",
-                "18446744073709551615",
-                "--out",
-                "r",
-            ],
+            "train ppo --threads 18446744073709551615 --out r",
             "--threads",
         ),
+        ("train ppo --seed 18446744073709551615 --out r", "--seed"),
         (
-            &[
-                "train",
-                "ppo",
-                "--seed",
-                "18446744073709551615",
-                "--out",
-                "r",
-            ],
-            "--seed",
-        ),
-        (
-            &[
-                "train",
-                "ppo",
-                "--eval-episodes",
-                "18446744073709551615",
-                "--out",
-                "r",
-            ],
+            "train ppo --eval-episodes 18446744073709551615 --out r",
             "episodes",
         ),
         (
-            &[
-                "train",
-                "option-critic",
-                "--set",
-                "num_options=100000000000",
-                "--out",
-                "r",
-            ],
+            "train option-critic --set num_options=100000000000 --out r",
             "num_options",
         ),
         (
-            &[
-                "train",
-                "pets",
-                "--set",
-                "cem_iterations=1000000000000",
-                "--out",
-                "r",
-            ],
+            "train pets --set cem_iterations=1000000000000 --out r",
             "cem_iterations",
         ),
+        ("train smdp-q --set episodes=0 --out r", "episodes"),
+        ("train ppo --set learning_rate=inf --out r", "learning_rate"),
         (
-            &["train", "smdp-q", "--set", "episodes=0", "--out", "r"],
-            "episodes",
-        ),
-        (
-            &["train", "ppo", "--set", "learning_rate=inf", "--out", "r"],
-            "learning_rate",
-        ),
-        (
-            &["train", "ppo", "--set", "total_timesteps=0", "--out", "r"],
+            "train ppo --set total_timesteps=0 --out r",
             "total_timesteps",
         ),
         (
-            &[
-                "train",
-                "h-dqn",
-                "--set",
-                "batch_size=100",
-                "--set",
-                "buffer_size=10",
-                "--out",
-                "r",
-            ],
+            "train h-dqn --set batch_size=100 --set buffer_size=10 --out r",
             "batch_size",
         ),
-        (&["eval", "r", "--episodes", "1000000000000"], "episodes"),
+        ("eval r --episodes 1000000000000", "episodes"),
         (
-            &[
-                "sweep",
-                "ppo",
-                "--grid",
-                "gamma=0.9",
-                "--grid",
-                "gamma=0.99",
-                "--out",
-                "s",
-            ],
+            "sweep ppo --grid gamma=0.9 --grid gamma=0.99 --out s",
             "twice",
         ),
-        (
-            &["sweep", "ppo", "--grid", "gamma=0.9,0.9", "--out", "s"],
-            "twice",
-        ),
-        (
-            &["sweep", "ppo", "--seeds", "1-100000000000", "--out", "s"],
-            "--seeds",
-        ),
+        ("sweep ppo --grid gamma=0.9,0.9 --out s", "twice"),
+        ("sweep ppo --seeds 1-100000000000 --out s", "--seeds"),
     ];
-    for (args, needle) in cases {
-        refused(drl(&dir, args), &[needle]);
+    for (line, needle) in cases {
+        let args: Vec<&str> = line.split(' ').collect();
+        refused(drl(&dir, &args), &[needle]);
         assert!(
             !dir.join("r").exists() && !dir.join("s").exists(),
-            "{args:?} wrote a directory"
+            "{line} wrote a directory"
         );
     }
+    refused(
+        drl(&dir, &["train", "ppo", "--set", "", "--out", "r"]),
+        &["KEY=VALUE"],
+    );
     std::fs::write(
         dir.join("bogus.toml"),
         "algo = \"ppo\"\npreset = \"bogus\"\n",

@@ -26,13 +26,19 @@ fn settings(kind: PlannerKind, population: usize, horizon: usize, dim: usize) ->
     }
 }
 
-#[test]
-fn cem_finds_the_maximum_of_a_concave_quadratic() {
-    let optimum = [0.3, -0.7, 0.55, 0.0, -0.2, 0.9];
-    let mut s = settings(PlannerKind::Cem, 200, 1, optimum.len());
-    s.iterations = 30;
-    let mut mean = vec![0.0; optimum.len()];
-    let mut rng = drl_nn::init::rng(3);
+/// CEM's final mean on −|x − optimum|², from the mean `start`, after
+/// `iterations` rounds of `population` candidates.
+fn cem_on_quadratic(
+    optimum: &[f64],
+    start: f64,
+    population: usize,
+    iterations: usize,
+    seed: u64,
+) -> Vec<f64> {
+    let mut s = settings(PlannerKind::Cem, population, 1, optimum.len());
+    s.iterations = iterations;
+    let mut mean = vec![start; optimum.len()];
+    let mut rng = drl_nn::init::rng(seed);
     cem_maximize(
         &s,
         &mut mean,
@@ -42,7 +48,7 @@ fn cem_finds_the_maximum_of_a_concave_quadratic() {
             for (x, score) in xs.chunks_exact(optimum.len()).zip(scores.iter_mut()) {
                 *score = -x
                     .iter()
-                    .zip(&optimum)
+                    .zip(optimum)
                     .map(|(&x, c)| (f64::from(x) - c).powi(2))
                     .sum::<f64>();
             }
@@ -50,6 +56,13 @@ fn cem_finds_the_maximum_of_a_concave_quadratic() {
         },
     )
     .unwrap();
+    mean
+}
+
+#[test]
+fn cem_finds_the_maximum_of_a_concave_quadratic() {
+    let optimum = [0.3, -0.7, 0.55, 0.0, -0.2, 0.9];
+    let mean = cem_on_quadratic(&optimum, 0.0, 200, 30, 3);
     for (m, c) in mean.iter().zip(&optimum) {
         assert!(
             (m - c).abs() < 0.01,
@@ -65,27 +78,7 @@ fn cem_finds_the_maximum_of_a_concave_quadratic() {
 #[test]
 fn cem_leaves_a_warm_start_that_sits_on_a_bound() {
     let optimum = [-0.8, -0.6, 0.9];
-    let mut s = settings(PlannerKind::Cem, 100, 1, optimum.len());
-    s.iterations = 10;
-    let mut mean = vec![1.0; optimum.len()];
-    let mut rng = drl_nn::init::rng(5);
-    cem_maximize(
-        &s,
-        &mut mean,
-        &mut CemScratch::default(),
-        &mut rng,
-        |xs, scores, _| {
-            for (x, score) in xs.chunks_exact(optimum.len()).zip(scores.iter_mut()) {
-                *score = -x
-                    .iter()
-                    .zip(&optimum)
-                    .map(|(&x, c)| (f64::from(x) - c).powi(2))
-                    .sum::<f64>();
-            }
-            Ok(())
-        },
-    )
-    .unwrap();
+    let mean = cem_on_quadratic(&optimum, 1.0, 100, 10, 5);
     for (m, c) in mean.iter().zip(&optimum) {
         assert!(
             (m - c).abs() < (1.0 - c) / 2.0,

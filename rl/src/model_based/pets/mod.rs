@@ -14,8 +14,16 @@
 //!    task's known rule ([`drl_envs::task`]) where there is one; the first
 //!    action is taken and the search repeats at the next step.
 //!
-//! The greedy action (evaluation) is the same search on a planner of its
-//! own, so evaluating does not disturb the training plan's warm start.
+//! **What "greedy" means for a planner.** PETS adds no exploration noise:
+//! a training action and a greedy (evaluation) action are both the first
+//! action of the same search on the same model — only the search's own
+//! sampling is random. The greedy action runs that search on a planner of
+//! its own (its own warm-start plan, reset at each evaluation episode as
+//! the training plan is at each training episode, and its own generator),
+//! so that evaluating does not disturb training. Given the same model,
+//! observation, plan and generator, both choose the same action (a test
+//! pins this). A greedy return differs from a training return only by the
+//! episode's start state, the model at the time, and the search's draws.
 //!
 //! Before each refit, the current model is scored on the transitions it
 //! has not been trained on yet (those since the last fit): the RMSE of its
@@ -31,7 +39,9 @@
 //! members, TS∞). The defaults are smaller than the paper's (200-wide
 //! nets, 500 × 20 particles × horizon 30) so that one action costs a few
 //! tens of milliseconds on two cores; the planning-cost table in
-//! docs/benchmarks.md has the figures.
+//! docs/benchmarks.md has the figures. The horizon is 25: at 15 the search
+//! cannot see a swing-up from a start hanging down, and holds the pendulum
+//! part-way up at full torque instead (about −7.5 a step).
 
 mod data;
 

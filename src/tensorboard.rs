@@ -88,12 +88,13 @@ impl TensorBoard {
             .write_scalar("rollout/ep_len_mean", step, mean(&self.lengths) as f32)
     }
 
-    /// An update's metrics at `global_step`, and the session's speed.
+    /// An update's metrics at `global_step` under SB3's tags
+    /// ([`tag_of`]), and the session's speed.
     pub fn update(&mut self, global_step: u64, metrics: &[(&str, f64)]) -> io::Result<()> {
         let step = global_step as i64;
         for (name, value) in metrics {
-            self.writer
-                .write_scalar(format!("train/{name}"), step, *value as f32)?;
+            let (tag, sign) = tag_of(name);
+            self.writer.write_scalar(tag, step, (sign * value) as f32)?;
         }
         let seconds = self.started.elapsed().as_secs_f64();
         if seconds > 0.0 {
@@ -116,4 +117,25 @@ impl TensorBoard {
         self.writer
             .write_scalar("eval/mean_ep_length", step, mean_length as f32)
     }
+}
+
+/// The TensorBoard tag of an update metric (a `losses.csv` column) and the
+/// sign it is written with: SB3's tag where SB3 logs the same quantity
+/// (PPO and A2C's `train/policy_gradient_loss`, `train/entropy_loss` as
+/// −entropy, `train/clip_fraction`; DQN's `train/loss` and
+/// `rollout/exploration_rate`; SAC, TD3 and DDPG's `train/critic_loss`,
+/// `train/ent_coef`, `train/ent_coef_loss`), `train/<name>` for the rest.
+pub fn tag_of(name: &str) -> (String, f64) {
+    let sb3 = match name {
+        "policy_loss" => "train/policy_gradient_loss",
+        "entropy" => return ("train/entropy_loss".to_string(), -1.0),
+        "clipfrac" => "train/clip_fraction",
+        "td_loss" => "train/loss",
+        "epsilon" => "rollout/exploration_rate",
+        "qf_loss" => "train/critic_loss",
+        "alpha" => "train/ent_coef",
+        "alpha_loss" => "train/ent_coef_loss",
+        other => return (format!("train/{other}"), 1.0),
+    };
+    (sb3.to_string(), 1.0)
 }

@@ -107,10 +107,14 @@ fn tensorboard_reads_back_the_runs_scalars_under_sb3s_tags() {
         );
     }
 
-    // train/: every column of losses.csv; time/fps.
+    // train/: every column of losses.csv, under SB3's tag where SB3 has
+    // one (DQN: train/loss, rollout/exploration_rate); time/fps.
     let header = std::fs::read_to_string(dir.join("losses.csv")).unwrap();
+    for tag in ["train/loss", "rollout/exploration_rate"] {
+        assert!(tb.get(tag).is_some(), "no {tag}");
+    }
     for column in header.lines().next().unwrap().split(',').skip(1) {
-        let tag = format!("train/{column}");
+        let (tag, _) = drl::tensorboard::tag_of(column);
         assert!(
             tb.get(&tag).is_some(),
             "no {tag} in {:?}",

@@ -187,6 +187,9 @@ impl RolloutUpdate for A2cUpdate {
         metrics.push("policy_loss", scalar(pg_loss)?);
         metrics.push("value_loss", scalar(v_loss)?);
         metrics.push("entropy", scalar(entropy)?);
+        // SB3's count: one update per rollout.
+        let rollout = (c.num_envs * c.n_steps) as u64;
+        metrics.push("n_updates", (ctx.global_step / rollout) as f64);
         tape.backward(loss)?;
         net.store.take_grads(tape, &self.bound)?;
         clip_grad_norm(&mut net.store, c.max_grad_norm)?;

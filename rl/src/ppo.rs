@@ -354,6 +354,13 @@ impl RolloutUpdate for PpoUpdate {
             explained_variance(&buffer.values, &buffer.returns),
         );
         metrics.push("learning_rate", policy.optimizer.lr());
+        metrics.push("clip_range", self.config.clip_coef);
+        // SB3's count: every epoch of every rollout, early-stopped or not.
+        let rollout = (self.config.num_envs * self.config.num_steps) as u64;
+        metrics.push(
+            "n_updates",
+            ((ctx.global_step / rollout) * self.config.update_epochs as u64) as f64,
+        );
         Ok(())
     }
 }

@@ -387,3 +387,44 @@ fn hostile_arguments_are_refused_in_one_line_before_anything_is_written() {
         &["bogus"],
     );
 }
+
+/// Refusals say what is wrong in the user's words: the observations of a
+/// tabular agent, a checkpoint that is a directory, and how to raise a
+/// spent episode budget.
+#[test]
+fn refusals_name_the_space_the_file_and_the_way_out() {
+    let dir = scratch("messages");
+    refused(
+        drl(
+            &dir,
+            &["train", "q-learning", "--env", "CartPole-v1", "--out", "r"],
+        ),
+        &["its observations are Box"],
+    );
+    refused(
+        drl(
+            &dir,
+            &["train", "dqn", "--env", "Pendulum-v1", "--out", "r"],
+        ),
+        &["its action space is Box"],
+    );
+    ok(drl(
+        &dir,
+        &[
+            "train",
+            "q-learning",
+            "--steps",
+            "100000",
+            "--out",
+            "budget",
+        ],
+    ));
+    refused(
+        drl(&dir, &["train", "--resume", "budget", "--steps", "200000"]),
+        &["--set episodes=N"],
+    );
+    let checkpoint = dir.join("budget/checkpoint.safetensors");
+    std::fs::remove_file(&checkpoint).unwrap();
+    std::fs::create_dir(&checkpoint).unwrap();
+    refused(drl(&dir, &["eval", "budget"]), &["is a directory"]);
+}

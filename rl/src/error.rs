@@ -22,7 +22,8 @@ pub enum RlError {
         algo: &'static str,
         /// The env id.
         env: String,
-        /// The space it has, described.
+        /// What the env has that the algorithm cannot take, as a clause:
+        /// "its action space is Box(shape [1])", "its observations are …".
         space: String,
     },
     /// An unknown algorithm name.
@@ -58,7 +59,7 @@ impl fmt::Display for RlError {
             RlError::Nn(e) => write!(f, "{e}"),
             RlError::Config { key, message } => write!(f, "config `{key}`: {message}"),
             RlError::UnsupportedSpace { algo, env, space } => {
-                write!(f, "{algo} cannot act in {env}: its action space is {space}")
+                write!(f, "{algo} cannot train on {env}: {space}")
             }
             RlError::UnknownAlgo { name, suggestions } => {
                 write!(f, "unknown algorithm `{name}`")?;

@@ -54,7 +54,7 @@ pub fn crossed(before: u64, after: u64, every: u64) -> bool {
 pub fn episode_budget_spent(ctx: &Context, budget: u64) -> Option<String> {
     (ctx.episodes >= budget).then(|| {
         format!(
-            "its episode budget is spent ({} of episodes = {budget})",
+            "its episode budget is spent ({} of episodes = {budget}; raise it with --set episodes=N)",
             ctx.episodes
         )
     })
@@ -68,7 +68,7 @@ pub fn discrete_actions(algo: &'static str, spaces: &crate::EnvSpaces<'_>) -> Re
         other => Err(crate::RlError::UnsupportedSpace {
             algo,
             env: spaces.id.to_string(),
-            space: other.describe(),
+            space: format!("its action space is {}", other.describe()),
         }),
     }
 }
@@ -90,7 +90,7 @@ pub fn one_hot_states(algo: &'static str, spaces: &crate::EnvSpaces<'_>) -> Resu
             algo,
             env: spaces.id.to_string(),
             space: format!(
-                "observations {} (it needs one-hot states)",
+                "its observations are {} (it needs one-hot states)",
                 other.describe()
             ),
         }),

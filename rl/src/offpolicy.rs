@@ -156,7 +156,7 @@ impl UnitBox {
             other => Err(RlError::UnsupportedSpace {
                 algo,
                 env: env_id.to_string(),
-                space: other.describe(),
+                space: format!("its action space is {}", other.describe()),
             }),
         }
     }

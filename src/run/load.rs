@@ -94,6 +94,12 @@ pub fn load_agent(
 /// missing or corrupt one is a usage error. Returns a note when the file
 /// predates checksums (it loaded, unverified).
 pub fn load_file(agent: &mut dyn Agent, dir: &Path, path: &Path) -> Result<Option<String>> {
+    if path.is_dir() {
+        return Err(RunError::usage(format!(
+            "{} is a directory, not a checkpoint file",
+            path.display()
+        )));
+    }
     if !path.is_file() {
         return Err(RunError::usage(format!(
             "no checkpoint in {}: {} does not exist",

@@ -262,7 +262,7 @@ impl Idqn {
                 return Err(crate::RlError::UnsupportedSpace {
                     algo: "idqn",
                     env: spaces.id.to_string(),
-                    space: spaces.action.describe(),
+                    space: format!("its action space is {}", spaces.action.describe()),
                 });
             }
             let sharing = config.parameter_sharing;

@@ -56,7 +56,7 @@ impl ActionSpec {
             other => Err(RlError::UnsupportedSpace {
                 algo,
                 env: env_id.to_string(),
-                space: other.describe(),
+                space: format!("its action space is {}", other.describe()),
             }),
         }
     }

@@ -169,7 +169,7 @@ impl Tabular {
                 algo: rule.name(),
                 env: env_id.to_string(),
                 space: format!(
-                    "observations {} (tabular agents need one-hot states)",
+                    "its observations are {} (tabular agents need one-hot states)",
                     obs_space.describe()
                 ),
             });

@@ -51,7 +51,7 @@ pub(crate) fn check_four_rooms(algo: &'static str, spaces: &EnvSpaces<'_>) -> Re
             algo,
             env: spaces.id.to_string(),
             space: format!(
-                "{} with observations {} (its hallway options are planned on FourRooms' map: \
+                "its action space is {} with observations {} (its hallway options are planned on FourRooms' map: \
                  it takes FourRooms-v0 or an env id starting with FourRooms)",
                 spaces.action.describe(),
                 spaces.observation.describe()

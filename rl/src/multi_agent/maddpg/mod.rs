@@ -137,7 +137,7 @@ impl MaddpgLearner {
                 return Err(crate::RlError::UnsupportedSpace {
                     algo: "maddpg",
                     env: layout.names.join(", "),
-                    space: other.describe(),
+                    space: format!("its action space is {}", other.describe()),
                 })
             }
         };

@@ -74,6 +74,27 @@ fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> RunDirError + '_ {
     }
 }
 
+/// The most bytes a config file may hold (every algorithm's is a few KB).
+const MAX_CONFIG_BYTES: u64 = 1 << 20;
+
+/// The text of a config file, refused beyond [`MAX_CONFIG_BYTES`] (so that
+/// `--config /dev/zero` is an error, not a read until memory runs out).
+fn read_bounded(path: &Path) -> Result<String> {
+    use std::io::Read;
+    let file = std::fs::File::open(path).map_err(io_error(path))?;
+    let mut bytes = Vec::new();
+    file.take(MAX_CONFIG_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(io_error(path))?;
+    if bytes.len() as u64 > MAX_CONFIG_BYTES {
+        return Err(invalid(
+            path,
+            format!("is larger than {MAX_CONFIG_BYTES} bytes, too large for a config file"),
+        ));
+    }
+    String::from_utf8(bytes).map_err(|_| invalid(path, "is not UTF-8 text"))
+}
+
 fn invalid(path: &Path, message: impl Into<String>) -> RunDirError {
     RunDirError::Invalid {
         path: path.to_path_buf(),
@@ -155,7 +176,7 @@ impl PartialConfig {
 
     /// Reads and parses a config file.
     pub fn read(path: &Path) -> Result<PartialConfig> {
-        let text = std::fs::read_to_string(path).map_err(io_error(path))?;
+        let text = read_bounded(path)?;
         PartialConfig::parse(&text, path)
     }
 }
@@ -243,7 +264,7 @@ impl RunConfig {
     /// Reads `dir/config.toml`.
     pub fn read(dir: &Path) -> Result<RunConfig> {
         let path = dir.join(CONFIG);
-        let text = std::fs::read_to_string(&path).map_err(io_error(&path))?;
+        let text = read_bounded(&path)?;
         RunConfig::parse(&text, &path)
     }
 

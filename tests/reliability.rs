@@ -428,3 +428,32 @@ fn refusals_name_the_space_the_file_and_the_way_out() {
     std::fs::create_dir(&checkpoint).unwrap();
     refused(drl(&dir, &["eval", "budget"]), &["is a directory"]);
 }
+
+/// Input has bounds: an endless config file is refused without reading it
+/// all, and a huge name is refused at once, echoed cut short.
+#[test]
+fn endless_files_and_huge_names_are_refused_quickly_and_briefly() {
+    let dir = scratch("bounded-input");
+    refused(
+        drl(
+            &dir,
+            &["train", "ppo", "--config", "/dev/zero", "--out", "r"],
+        ),
+        &["too large for a config file"],
+    );
+    let huge = "A".repeat(100_000);
+    for args in [
+        ["train", "ppo", "--env", huge.as_str(), "--out", "r"],
+        ["train", huge.as_str(), "--out", "r", "--seed", "1"],
+    ] {
+        let started = Instant::now();
+        let out = drl(&dir, &args);
+        assert!(started.elapsed() < Duration::from_secs(5));
+        assert!(
+            out.stderr.len() < 2_000,
+            "{} bytes of error",
+            out.stderr.len()
+        );
+        refused(out, &["(100000 bytes)"]);
+    }
+}

@@ -233,6 +233,11 @@ pub fn algo(name: &str) -> Result<&'static AlgoSpec> {
 
 /// Up to three of `known` within edit distance 3 of `name`, nearest first.
 pub fn nearest<'a>(name: &str, known: impl Iterator<Item = &'a str>) -> Vec<&'a str> {
+    // Far longer than any name: none is within 3 edits, and the distances
+    // would take seconds.
+    if name.len() > 100 {
+        return Vec::new();
+    }
     let mut by_distance: Vec<(usize, &str)> = known.map(|k| (edit_distance(name, k), k)).collect();
     by_distance.sort();
     by_distance

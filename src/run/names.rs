@@ -3,9 +3,24 @@
 use super::RunError;
 use drl_rl::registry::edit_distance;
 
+/// The longest name worth comparing, and the most of a name an error echoes.
+const MAX_NAME: usize = 100;
+
+/// `name` as an error quotes it: cut at [`MAX_NAME`] characters.
+pub fn echoed(name: &str) -> String {
+    match name.char_indices().nth(MAX_NAME) {
+        Some((end, _)) => format!("{}… ({} bytes)", &name[..end], name.len()),
+        None => name.to_string(),
+    }
+}
+
 /// The names among `known` closest to `name` (case-insensitive edit
 /// distance, prefixes first), at most three.
 pub fn nearest<'a>(name: &str, known: impl IntoIterator<Item = &'a str>) -> Vec<&'a str> {
+    // No name is near one this long, and the distances would take seconds.
+    if name.len() > MAX_NAME {
+        return Vec::new();
+    }
     let lower = name.to_lowercase();
     let mut scored: Vec<(usize, &str)> = known
         .into_iter()
@@ -49,7 +64,8 @@ pub fn env(id: &str) -> Result<drl_envs::EnvInfo, RunError> {
         format!("did you mean {}?", suggestions.join(", "))
     };
     Err(RunError::usage(format!(
-        "unknown env `{id}`; {hint} (see `drl envs`)"
+        "unknown env `{}`; {hint} (see `drl envs`)",
+        echoed(id)
     )))
 }
 
@@ -68,7 +84,8 @@ pub fn algo(name: &str) -> Result<&'static drl_rl::AlgoSpec, RunError> {
                 format!("did you mean {}?", suggestions.join(", "))
             };
             RunError::usage(format!(
-                "unknown algorithm `{name}`; {hint} (see `drl algos`)"
+                "unknown algorithm `{}`; {hint} (see `drl algos`)",
+                echoed(name)
             ))
         }
         other => other.into(),

@@ -226,6 +226,13 @@ impl VecEnv {
                 "seeds and mask need one entry per env ({n})"
             )));
         }
+        // Env i takes `seed + i`: every one of them must be a seed.
+        if let Some(s) = seed.filter(|s| s.checked_add(n as u64 - 1).is_none()) {
+            return Err(PyValueError::new_err(format!(
+                "seed {s} + {} (the last of {n} envs) is beyond 2**64 - 1",
+                n - 1
+            )));
+        }
         let slots = &mut self.slots;
         py.detach(|| -> Result<(), EnvError> {
             for (i, slot) in slots.iter_mut().enumerate() {

@@ -73,3 +73,13 @@ def test_seeds_per_env_and_bad_actions():
         envs.step(np.array([0, -1]))
     with pytest.raises(ValueError):
         envs.step(np.array([0, 7]))
+    # Env i takes seed + i: a seed whose last env's seed would wrap is refused.
+    with pytest.raises(ValueError, match="beyond"):
+        envs.reset(seed=2**64 - 1)
+
+
+def test_runs_in_one_process_each_size_their_own_compute_pool(tmp_path):
+    for threads in (1, 2):
+        run = drl.train("ppo", env="CartPole-v1", steps=256, seed=1,
+                        out=str(tmp_path / f"threads-{threads}"), threads=threads)
+        assert (run / "checkpoint.safetensors").exists()

@@ -457,3 +457,25 @@ fn endless_files_and_huge_names_are_refused_quickly_and_briefly() {
         refused(out, &["(100000 bytes)"]);
     }
 }
+
+/// The memory check adds up what a run holds: an actor and a critic that
+/// each fit, but not together, are refused before either is allocated.
+#[test]
+fn networks_that_fit_alone_but_not_together_are_refused_at_once() {
+    let Some(available) = drl::rl::memory::available() else {
+        return;
+    };
+    // On CartPole each network of one hidden layer of width w holds about
+    // 40 bytes × 7w (actor) or 6w (critic): one alone takes ~0.7 of the
+    // memory available, the two ~1.3.
+    let width = available / 400;
+    let dir = scratch("memory-sum");
+    let arch = format!("net_arch=[{width}]");
+    let started = Instant::now();
+    refused(
+        drl(&dir, &["train", "ppo", "--set", &arch, "--out", "r"]),
+        &["actor and critic"],
+    );
+    assert!(started.elapsed() < Duration::from_secs(10));
+    assert!(!dir.join("r").exists());
+}

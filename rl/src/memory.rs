@@ -29,25 +29,98 @@ pub fn available() -> Option<u64> {
     kib.checked_mul(1024)
 }
 
+thread_local! {
+    /// The build in progress on this thread: the bytes its checks have
+    /// counted so far, and the memory available when it began (`None`: no
+    /// build is counting).
+    static PLANNED: std::cell::Cell<Option<(u64, Option<u64>)>> = const { std::cell::Cell::new(None) };
+}
+
+/// While it lives, every [`check`] on this thread counts toward one total
+/// — the actor, the critic, the replay buffer and the envs of one run
+/// together — measured against the memory available when it began (so
+/// that what the build has already allocated is not counted twice), and a
+/// check fails once the total would not fit. Nested guards join the outer
+/// one's total.
+pub struct Budget {
+    outer: bool,
+}
+
+impl Budget {
+    /// Starts counting (or joins the count in progress).
+    pub fn begin() -> Budget {
+        let outer = PLANNED.with(|p| {
+            let starts = p.get().is_none();
+            if starts {
+                p.set(Some((0, available())));
+            }
+            starts
+        });
+        Budget { outer }
+    }
+}
+
+impl Drop for Budget {
+    fn drop(&mut self) {
+        if self.outer {
+            PLANNED.with(|p| p.set(None));
+        }
+    }
+}
+
 fn gib(bytes: u64) -> String {
     format!("{:.1} GiB", bytes as f64 / f64::from(1u32 << 30))
 }
 
 /// Checks that `bytes` of `what` (set by the config key `key`) can be
-/// allocated: no overflow, and no more than the memory available.
+/// allocated: no overflow, and no more than the memory available (with
+/// what the build in progress has counted, under a [`Budget`]). Counts
+/// them toward that build's total.
 pub fn check(what: &str, key: &str, bytes: Option<u64>) -> Result<()> {
+    let total = fits(what, key, bytes)?;
+    PLANNED.with(|p| {
+        if let Some((_, free)) = p.get() {
+            p.set(Some((total, free)));
+        }
+    });
+    Ok(())
+}
+
+/// [`check`] without counting: whether `bytes` more would fit, for a
+/// builder that checks the sum of its parts before allocating any of them
+/// (each part then counts itself).
+pub fn check_ahead(what: &str, key: &str, bytes: Option<u64>) -> Result<()> {
+    fits(what, key, bytes).map(|_| ())
+}
+
+/// The build's total with `bytes` more, if that fits.
+fn fits(what: &str, key: &str, bytes: Option<u64>) -> Result<u64> {
     let too_big = |message: String| RlError::Config {
         key: key.to_string(),
         message,
     };
-    let bytes = bytes.ok_or_else(|| too_big(format!("the {what} would overflow memory sizes")))?;
-    match available() {
-        Some(free) if bytes > free => Err(too_big(format!(
-            "the {what} would take about {}, and this machine has {} available",
-            gib(bytes),
-            gib(free)
-        ))),
-        _ => Ok(()),
+    let overflow = || too_big(format!("the {what} would overflow memory sizes"));
+    let bytes = bytes.ok_or_else(overflow)?;
+    let (before, free) = PLANNED
+        .with(std::cell::Cell::get)
+        .unwrap_or_else(|| (0, available()));
+    let total = before.checked_add(bytes).ok_or_else(overflow)?;
+    match free {
+        Some(free) if total > free => Err(too_big(if before > 0 {
+            format!(
+                "the {what} would take about {}, with the rest of the run {}, and this machine has {} available",
+                gib(bytes),
+                gib(total),
+                gib(free)
+            )
+        } else {
+            format!(
+                "the {what} would take about {}, and this machine has {} available",
+                gib(bytes),
+                gib(free)
+            )
+        })),
+        _ => Ok(total),
     }
 }
 

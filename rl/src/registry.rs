@@ -138,7 +138,11 @@ macro_rules! spec {
             action_spaces: $spaces,
             resolve: resolve::<$config>,
             docs: <$config as AlgoConfig>::docs,
-            build: |t, env, seed| boxed($build(typed(t)?, env, seed)),
+            build: |t, env, seed| {
+                // Everything the run allocates is checked as one total.
+                let _budget = crate::memory::Budget::begin();
+                boxed($build(typed(t)?, env, seed))
+            },
         }
     };
 }

@@ -75,6 +75,24 @@ pub struct NetworkSpec<'a> {
     pub head_init: LayerInit,
 }
 
+impl NetworkSpec<'_> {
+    /// The memory a network of this spec holds in training, or `None` on
+    /// overflow: parameters, gradients, two optimizer moments, a target
+    /// copy and the tapes they are bound on — ten copies of four bytes.
+    pub fn bytes(&self) -> Option<u64> {
+        let params = match self.obs {
+            ObsShape::Flat(d) => mlp_params(&[&[d], self.hidden, &[self.outputs]].concat()),
+            ObsShape::Image([c, h, w]) => {
+                let conv = (c * 9 + 1) * 16;
+                let flat = 16 * h * w;
+                mlp_params(&[&[flat], self.hidden, &[self.outputs]].concat())
+                    .and_then(|p| p.checked_add(conv as u64))
+            }
+        };
+        params.and_then(|p| p.checked_mul(40))
+    }
+}
+
 /// An MLP or a CNN that reads flat `[B, obs_dim]` observation batches.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Network {
@@ -92,22 +110,7 @@ impl Network {
         prefix: &str,
         rng: &mut Rng,
     ) -> Result<Network> {
-        // Parameters, gradients, two optimizer moments, a target copy and
-        // the tapes they are bound on: ten copies of four bytes.
-        let params = match spec.obs {
-            ObsShape::Flat(d) => mlp_params(&[&[d], spec.hidden, &[spec.outputs]].concat()),
-            ObsShape::Image([c, h, w]) => {
-                let conv = (c * 9 + 1) * 16;
-                let flat = 16 * h * w;
-                mlp_params(&[&[flat], spec.hidden, &[spec.outputs]].concat())
-                    .and_then(|p| p.checked_add(conv as u64))
-            }
-        };
-        crate::memory::check(
-            "network",
-            "net_arch",
-            params.and_then(|p| p.checked_mul(40)),
-        )?;
+        crate::memory::check("network", "net_arch", spec.bytes())?;
         let layers = match spec.obs {
             ObsShape::Flat(d) => {
                 let mut sizes = vec![d];

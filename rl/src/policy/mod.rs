@@ -250,24 +250,26 @@ impl ActorCritic {
                 message: "a shared trunk needs a critic that reads what the actor reads".into(),
             });
         }
-        let mut store = ParamStore::new();
         let own_critic = net.critic && !shared_trunk;
+        let actor_spec = network(input_shape(&actor_input), outputs, inits(0.01));
+        let critic_spec = network(input_shape(&critic_input), 1, inits(1.0));
+        // Both networks are checked together before either is allocated.
+        let both = if own_critic {
+            actor_spec
+                .bytes()
+                .zip(critic_spec.bytes())
+                .and_then(|(a, c)| a.checked_add(c))
+        } else {
+            actor_spec.bytes()
+        };
+        crate::memory::check_ahead("actor and critic", "net_arch", both)?;
+        let mut store = ParamStore::new();
         let mut critic = if own_critic {
-            Some(Network::build(
-                &network(input_shape(&critic_input), 1, inits(1.0)),
-                &mut store,
-                "critic.",
-                rng,
-            )?)
+            Some(Network::build(&critic_spec, &mut store, "critic.", rng)?)
         } else {
             None
         };
-        let actor = Network::build(
-            &network(input_shape(&actor_input), outputs, inits(0.01)),
-            &mut store,
-            "actor.",
-            rng,
-        )?;
+        let actor = Network::build(&actor_spec, &mut store, "actor.", rng)?;
         if shared_trunk {
             let (hidden_init, head_init) = inits(1.0);
             let head = NetworkSpec {

@@ -123,6 +123,7 @@ impl<L: Learner> Trainer<L> {
         seed: u64,
         make: impl FnOnce(&EnvSpaces<'_>) -> Result<L>,
     ) -> Result<Trainer<L>> {
+        let _budget = crate::memory::Budget::begin();
         let (observation, action) = env.spaces()?;
         let agents = env.agents()?;
         let spaces = EnvSpaces {

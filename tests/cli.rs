@@ -131,6 +131,22 @@ fn assert_eval_json(text: &str, algo: &str, env: &str, episodes: u64) -> serde_j
         assert!(json[key].is_number(), "{key} in {json}");
     }
     assert!(json["min_return"].as_f64() <= json["max_return"].as_f64());
+    // Each episode's return and length, whose means are the summary's.
+    let column = |key: &str| -> Vec<f64> {
+        json[key]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect()
+    };
+    let (returns, lengths) = (column("returns"), column("lengths"));
+    assert_eq!(
+        (returns.len() as u64, lengths.len() as u64),
+        (episodes, episodes)
+    );
+    let mean = returns.iter().sum::<f64>() / episodes as f64;
+    assert!((mean - json["mean_return"].as_f64().unwrap()).abs() < 1e-9 * mean.abs().max(1.0));
     json
 }
 

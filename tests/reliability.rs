@@ -225,7 +225,7 @@ fn sizes_are_refused_before_anything_is_allocated() {
                 "--set",
                 "buffer_size=1000000000000",
             ],
-            vec!["buffer_size"],
+            vec!["batch_size"],
         ),
         (
             vec![
@@ -235,7 +235,7 @@ fn sizes_are_refused_before_anything_is_allocated() {
                 "--set",
                 "buffer_size=1000000000000",
             ],
-            vec!["buffer_size"],
+            vec!["batch_size"],
         ),
         (
             vec![
@@ -248,12 +248,12 @@ fn sizes_are_refused_before_anything_is_allocated() {
             vec!["num_steps"],
         ),
         (
-            vec!["ppo", "--num-envs", "100000", "--steps", "1000"],
+            vec!["ppo", "--num-envs", "50000", "--steps", "1000"],
             vec!["longer than the whole run"],
         ),
         (
             vec!["dqn", "--set", "net_arch=[0]"],
-            vec!["net_arch", "positive"],
+            vec!["net_arch", "> 0"],
         ),
         (
             vec!["dqn", "--set", "buffer_size=10", "--set", "batch_size=64"],

@@ -22,6 +22,10 @@ struct EvalJson<'a> {
     min_return: f64,
     max_return: f64,
     mean_length: f64,
+    /// Each episode's return, in order (SB3's `return_episode_rewards`).
+    returns: &'a [f64],
+    /// Each episode's length, in order.
+    lengths: &'a [f64],
     /// On a multi-agent env: each agent's mean return.
     #[serde(skip_serializing_if = "Option::is_none")]
     agent_returns: Option<std::collections::BTreeMap<&'a str, f64>>,
@@ -138,6 +142,8 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
             min_return: summary.min,
             max_return: summary.max,
             mean_length,
+            returns: &returns,
+            lengths: &lengths,
             agent_returns: layout
                 .as_ref()
                 .zip(per_agent.as_ref())

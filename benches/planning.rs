@@ -25,8 +25,9 @@ type Change = fn(&mut PetsConfig);
 /// The cases: the defaults, then one setting changed at a time.
 fn cases() -> Vec<(&'static str, PetsConfig)> {
     let base = PetsConfig::default();
-    let changed: [(&str, Change); 9] = [
+    let changed: [(&str, Change); 10] = [
         ("defaults", |_| {}),
+        ("horizon=15", |c| c.horizon = 15),
         ("population=200", |c| c.population = 200),
         ("population=400", |c| c.population = 400),
         ("horizon=30", |c| c.horizon = 30),

@@ -357,3 +357,35 @@ fn a_directory_that_holds_a_run_is_refused_before_anything_is_written() {
     assert!(e.to_string().contains("--checkpoint-every"), "{e}");
     assert!(!dir.join("other").exists());
 }
+
+/// A stop request reaches inside a long update: DQN with 100,000 gradient
+/// steps a round stops within seconds of the request, abandons the update
+/// it was in, and keeps its last checkpoint (of a whole update).
+#[test]
+fn a_stop_inside_a_long_update_abandons_it_and_keeps_the_last_checkpoint() {
+    let dir = scratch("inside-update");
+    let plan = dqn_plan_with(
+        5000,
+        9,
+        "learning_starts = 200\ntrain_freq = 100\ngradient_steps = 100000\nbuffer_size = 5000",
+    );
+    let mut opts = options(&dir.join("run"));
+    opts.checkpoint_every = Some(100);
+    let mut run = Run::create(plan, opts).unwrap();
+    let stop = run.stop_request();
+    let asker = std::thread::spawn(move || {
+        std::thread::sleep(std::time::Duration::from_secs(1));
+        stop.stop();
+    });
+    let started = std::time::Instant::now();
+    let outcome = run.train().unwrap();
+    asker.join().unwrap();
+    assert!(started.elapsed() < std::time::Duration::from_secs(20));
+    assert_eq!(outcome.stopped, Some(StopReason::Requested));
+    drop(run);
+    // Rounds are due every 100 steps from step 300 (each about a minute of
+    // gradient steps here); the checkpoint kept is the one before the round
+    // that was abandoned.
+    let loaded = drl::run::load(&dir.join("run"), Checkpoint::Last).unwrap();
+    assert_eq!(loaded.agent.global_step() + 100, outcome.global_step);
+}

@@ -376,6 +376,7 @@ impl Learner for DqnLearner {
             let steps = self.config.replay.gradient_steps;
             let (mut loss, mut q) = (0.0, 0.0);
             for _ in 0..steps {
+                crate::interrupt::check()?;
                 let (l, v) = self.gradient_step(step, horizon)?;
                 (loss, q) = (loss + l / steps as f64, q + v / steps as f64);
             }

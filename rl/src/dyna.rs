@@ -195,11 +195,14 @@ impl Planner {
     /// [`Planner::steps`] planning updates of the table `q` (row-major
     /// `[states, actions]`): Q(S, A) ← Q(S, A) + α[R + γ(1 − terminated)·maxₐ Q(S′, a) − Q(S, A)]
     /// on pairs drawn from the model.
-    pub fn plan(&mut self, q: &mut [f64], alpha: f64, gamma: f64) {
+    pub fn plan(&mut self, q: &mut [f64], alpha: f64, gamma: f64) -> crate::Result<()> {
         let actions = self.model.actions;
-        for _ in 0..self.steps {
+        for i in 0..self.steps {
+            if i % 1024 == 1023 {
+                crate::interrupt::check()?;
+            }
             let Some((s, a)) = self.model.sample(&mut self.rng) else {
-                return;
+                return Ok(());
             };
             let o = self.model.outcome(s, a).expect("sampled pairs were tried");
             let next = &q[o.next_state * actions..(o.next_state + 1) * actions];
@@ -212,6 +215,7 @@ impl Planner {
             let value = &mut q[s * actions + a];
             *value += alpha * (target - *value);
         }
+        Ok(())
     }
 
     /// Appends the model and the planning generator to the run state.
@@ -279,22 +283,22 @@ mod tests {
         // One pair known: (0, 1) -> reward 0, state 1, not terminal.
         planner.record(0, 1, outcome(0.0, 1, false));
         let mut q = vec![0.0, 0.0, 4.0, 2.0];
-        planner.plan(&mut q, 0.5, 0.9);
+        planner.plan(&mut q, 0.5, 0.9).unwrap();
         // Q(0, 1) = 0 + ½(0 + 0.9·max(4, 2) − 0) = 1.8.
         assert_eq!(q, [0.0, 1.8, 4.0, 2.0]);
-        planner.plan(&mut q, 0.5, 0.9);
+        planner.plan(&mut q, 0.5, 0.9).unwrap();
         assert!((q[1] - (1.8 + 0.5 * (3.6 - 1.8))).abs() < 1e-12);
         // A terminal outcome does not bootstrap.
         let mut planner = Planner::new(3, 2, 2, 0);
         planner.record(1, 0, outcome(1.0, 0, true));
         let mut q = vec![10.0, 10.0, 0.0, 0.0];
-        planner.plan(&mut q, 0.5, 0.9);
+        planner.plan(&mut q, 0.5, 0.9).unwrap();
         // Three updates toward 1: 1 − ½³.
         assert_eq!(q, [10.0, 10.0, 0.875, 0.0]);
         // No pairs, no updates.
         let mut empty = Planner::new(5, 2, 2, 0);
         let mut q = vec![1.0; 4];
-        empty.plan(&mut q, 0.5, 0.9);
+        empty.plan(&mut q, 0.5, 0.9).unwrap();
         assert_eq!(q, [1.0; 4]);
     }
 
@@ -305,7 +309,7 @@ mod tests {
         planner.record(2, 0, outcome(1.0, 0, true));
         planner.record(1, 0, outcome(0.0, 1, false));
         let mut q = vec![0.5; 6];
-        planner.plan(&mut q, 0.1, 0.95);
+        planner.plan(&mut q, 0.1, 0.95).unwrap();
         let mut out = Encoder::new("test", 1);
         planner.save_state(&mut out);
         let bytes = out.finish();
@@ -315,8 +319,8 @@ mod tests {
         input.finish().unwrap();
         assert_eq!(restored.model(), planner.model());
         let (mut a, mut b) = (q.clone(), q);
-        planner.plan(&mut a, 0.1, 0.95);
-        restored.plan(&mut b, 0.1, 0.95);
+        planner.plan(&mut a, 0.1, 0.95).unwrap();
+        restored.plan(&mut b, 0.1, 0.95).unwrap();
         assert_eq!(a, b);
         let mut other = Planner::new(5, 3, 2, 9);
         let mut input = Decoder::new(&bytes, "test", 1).unwrap();

@@ -43,6 +43,9 @@ pub enum RlError {
     /// Data handed to a model, or state read back for one, does not fit
     /// it (rows of the wrong width, a corrupt standardizer).
     Invalid(String),
+    /// A stop was requested while an update was under way; the update was
+    /// abandoned half done ([`crate::interrupt`]).
+    Interrupted,
     /// A loss, gradient or value became NaN or infinite.
     NonFinite {
         /// What was not finite (e.g. "td loss").
@@ -73,6 +76,7 @@ impl fmt::Display for RlError {
                 "{algo} trains the agents of a multi-agent env, and {env} has one agent (see `drl envs`)"
             ),
             RlError::Invalid(message) => f.write_str(message),
+            RlError::Interrupted => f.write_str("stopped inside an update, which was abandoned"),
             RlError::NonFinite { what, step } => write!(
                 f,
                 "the {what} became NaN or infinite at step {step}; training stopped (lower the learning rate or clip gradients)"

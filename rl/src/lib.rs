@@ -72,6 +72,7 @@ pub mod env_source;
 mod error;
 pub mod exploration;
 pub mod hierarchical;
+pub mod interrupt;
 pub mod learner;
 pub mod losses;
 pub mod memory;

@@ -311,6 +311,7 @@ impl<L: ReplayUpdate> Learner for OffPolicy<L> {
         }
         self.sums.fill(0.0);
         for _ in 0..s.gradient_steps {
+            crate::interrupt::check()?;
             self.replay
                 .sample(s.batch_size, 1.0, &mut self.rng, &mut self.batch);
             self.learner

@@ -328,6 +328,7 @@ impl RolloutUpdate for PpoUpdate {
         let mut sums = MinibatchLoss::default();
         let mut count = 0usize;
         for _ in 0..self.config.update_epochs {
+            crate::interrupt::check()?;
             permutation(batch, &mut policy.rng, &mut self.order);
             let mut approx_kl = 0.0;
             for k in 0..self.config.num_minibatches {

@@ -30,6 +30,12 @@ pub trait Reporter {
     fn should_stop(&self) -> bool {
         false
     }
+    /// A probe of the same request that a long update can call between its
+    /// repeats ([`crate::interrupt`]); `None` (the default): updates run
+    /// to their end.
+    fn stop_probe(&self) -> Option<crate::interrupt::StopProbe> {
+        None
+    }
 }
 
 /// A reporter that ignores everything.

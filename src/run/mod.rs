@@ -568,6 +568,9 @@ impl Run {
         let steps = self.config.steps;
         let checkpoint_every = self.config.checkpoint_every.max(1);
         let mut stopped: Option<StopReason> = None;
+        let mut abandoned = false;
+        let stop = self.stop.clone();
+        let probe: drl_rl::interrupt::StopProbe = std::sync::Arc::new(move || stop.is_stopped());
         loop {
             let step = self.agent.global_step();
             if step >= steps || stopped.is_some() {
@@ -591,6 +594,7 @@ impl Run {
                 wall_offset: self.wall_offset,
                 started: self.session_started,
                 stop: &self.stop,
+                probe: probe.clone(),
                 halt: None,
             };
             let result = self.agent.train(boundary, &mut events);
@@ -599,8 +603,21 @@ impl Run {
             if let Some(Halt::Error(e)) = halt {
                 return Err(e.context("cannot write the run's logs"));
             }
-            if let Err(e) = result {
-                return Err(self.training_error(e));
+            match result {
+                // Abandoned half way through an update: the last checkpoint,
+                // of a whole update, is the one kept.
+                Err(RlError::Interrupted) => {
+                    self.message(&format!(
+                        "stopped inside an update at step {}; the checkpoint of step {} is kept",
+                        self.agent.global_step(),
+                        self.saved_at.map_or("none".to_string(), |s| s.to_string())
+                    ));
+                    stopped = Some(StopReason::Requested);
+                    abandoned = true;
+                    break;
+                }
+                Err(e) => return Err(self.training_error(e)),
+                Ok(()) => {}
             }
             if let Some(Halt::Stop(why)) = halt {
                 stopped = Some(StopReason::Callback(why));
@@ -619,7 +636,7 @@ impl Run {
                 stopped = Some(StopReason::Budget(why));
             }
         }
-        if self.saved_at.is_none() {
+        if self.saved_at.is_none() && !abandoned {
             self.save_checkpoint()?;
         }
         let stopped = stopped.or_else(|| {
@@ -826,6 +843,8 @@ struct Events<'a> {
     wall_offset: f64,
     started: Instant,
     stop: &'a StopRequest,
+    /// The same request, for a long update to look at between its repeats.
+    probe: drl_rl::interrupt::StopProbe,
     halt: Option<Halt>,
 }
 
@@ -921,5 +940,9 @@ impl Reporter for Events<'_> {
 
     fn should_stop(&self) -> bool {
         self.halt.is_some() || self.stop.is_stopped()
+    }
+
+    fn stop_probe(&self) -> Option<drl_rl::interrupt::StopProbe> {
+        Some(self.probe.clone())
     }
 }

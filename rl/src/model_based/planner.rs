@@ -113,6 +113,7 @@ pub fn cem_maximize(
     scratch.candidates.resize(population * n, 0.0);
     scratch.scores.resize(population, 0.0);
     for _ in 0..settings.iterations.max(1) {
+        crate::interrupt::check()?;
         for candidate in scratch.candidates.chunks_exact_mut(n) {
             for ((c, &m), &v) in candidate.iter_mut().zip(mean.iter()).zip(&scratch.variance) {
                 // Draw within 2σ and clip to the bounds. (PETS instead

@@ -384,7 +384,7 @@ impl Learner for Tabular {
                 terminated: step.terminated[0],
             };
             planner.record(s, a, outcome);
-            planner.plan(&mut self.q, self.config.alpha, self.config.gamma);
+            planner.plan(&mut self.q, self.config.alpha, self.config.gamma)?;
         }
         self.episode_ended = step.done(0);
         self.next_action = match a2 {

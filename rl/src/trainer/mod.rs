@@ -170,8 +170,10 @@ impl<L: Learner> Trainer<L> {
     fn step(&mut self, reporter: &mut dyn Reporter) -> Result<()> {
         let n = self.envs.num_envs();
         let d = self.obs_dim;
-        self.learner
-            .act(&self.obs, &self.context(), &mut self.actions)?;
+        let probe = reporter.stop_probe();
+        let ctx = self.context();
+        let (learner, obs, actions) = (&mut self.learner, &self.obs, &mut self.actions);
+        crate::interrupt::during(probe.clone(), || learner.act(obs, &ctx, actions))?;
         // A diverged policy shows first in its actions: stop it as a
         // divergence, before the env refuses the action.
         if self.actions.continuous.iter().any(|a| !a.is_finite()) {
@@ -245,7 +247,8 @@ impl<L: Learner> Trainer<L> {
             &ctx,
         )?;
         self.metrics.clear();
-        self.learner.update(&ctx, &mut self.metrics)?;
+        let (learner, metrics) = (&mut self.learner, &mut self.metrics);
+        crate::interrupt::during(probe, || learner.update(&ctx, metrics))?;
         // The one non-finite check: a diverged loss stops the run here,
         // before anything is saved from it.
         if let Some(&(what, _)) = self.metrics.entries().iter().find(|(_, v)| !v.is_finite()) {

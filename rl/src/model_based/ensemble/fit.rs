@@ -89,6 +89,7 @@ impl DynamicsEnsemble {
         let mut member_x = vec![Vec::new(); members];
         let mut member_y = vec![Vec::new(); members];
         for _ in 0..settings.epochs {
+            crate::interrupt::check()?;
             bootstraps.iter_mut().for_each(|b| b.shuffle(rng));
             epoch_loss = 0.0;
             for k in 0..batches {

@@ -5,6 +5,8 @@
 //! also asks, through [`check`], between repeats. A stop there abandons
 //! the update: the learner is left half-updated, so the run ends without
 //! a new checkpoint and its last one — of a whole update — is what is kept.
+//! (The probe decides when to say yes: `drl::run::Run`'s lets an update
+//! finish if it does so within two seconds of the request.)
 
 use crate::error::{Result, RlError};
 use std::cell::RefCell;

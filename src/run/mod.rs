@@ -63,6 +63,10 @@ use std::time::Instant;
 /// Episodes in the "recent mean return" of progress lines and [`Outcome`].
 pub const RECENT: usize = 20;
 
+/// How long an update under way may still run after a stop request before
+/// it is abandoned ([`drl_rl::interrupt`]).
+pub const UPDATE_GRACE: std::time::Duration = std::time::Duration::from_secs(2);
+
 /// Runs at least this long evaluate during training unless told otherwise.
 const LONG_RUN: u64 = 200_000;
 
@@ -570,7 +574,13 @@ impl Run {
         let mut stopped: Option<StopReason> = None;
         let mut abandoned = false;
         let stop = self.stop.clone();
-        let probe: drl_rl::interrupt::StopProbe = std::sync::Arc::new(move || stop.is_stopped());
+        let asked = std::sync::OnceLock::<Instant>::new();
+        // An update under way when the stop comes may finish within the
+        // grace period (and the run then ends with a checkpoint of it); a
+        // longer one is abandoned.
+        let probe: drl_rl::interrupt::StopProbe = std::sync::Arc::new(move || {
+            stop.is_stopped() && asked.get_or_init(Instant::now).elapsed() >= UPDATE_GRACE
+        });
         loop {
             let step = self.agent.global_step();
             if step >= steps || stopped.is_some() {

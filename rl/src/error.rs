@@ -23,7 +23,7 @@ pub enum RlError {
         /// The env id.
         env: String,
         /// What the env has that the algorithm cannot take, as a clause:
-        /// "its action space is Box(shape [1])", "its observations are …".
+        /// `"its action space is Box(shape [1])"`, `"its observations are …"`.
         space: String,
     },
     /// An unknown algorithm name.

@@ -10,7 +10,7 @@
 //!   in [−1, 1]ᴰ for the first `learning_starts` steps, the algorithm's
 //!   exploring action after them; every transition, with its true next
 //!   observation and `terminated` kept apart from `truncated`, into the
-//!   uniform [`ReplayBuffer`]; every `train_freq` steps, `gradient_steps`
+//!   uniform [`Replay`] buffer; every `train_freq` steps, `gradient_steps`
 //!   updates on minibatches drawn uniformly. The bootstrap targets of all
 //!   three are y = r + γ·(1 − terminated)·V(s′), so a time-limit cut
 //!   (Pendulum's 200 steps) still bootstraps (Pardo et al. 2018).

@@ -24,7 +24,7 @@
 //! seed, steps and the resolved config, from a request, a config file and
 //! a preset), [`callback`] (the events and the two stopping rules of SB3),
 //! [`stop`] (stop requests, Ctrl-C once per process), [`evaluation`] (SB3's
-//! `EvalCallback`), [`load`] (a run read back), [`video`] (episodes as
+//! `EvalCallback`), [`load`](mod@load) (a run read back), [`video`] (episodes as
 //! GIFs). The CSV and TensorBoard writers are the run's own rather than
 //! callbacks, so that they are flushed before every checkpoint is written
 //! and a log is never behind its checkpoint.

@@ -37,7 +37,7 @@ fn describe(action: &drl_rl::PolicyAction) -> String {
 
 /// Runs one greedy episode, seeded by `seed`, drawing each state with a
 /// caption (step, return so far, action); an episode whose subject leaves
-/// the picture is cut after [`OUT_OF_VIEW_FRAMES`] frames.
+/// the picture is cut after `OUT_OF_VIEW_FRAMES` frames.
 pub fn record_gif(
     agent: &mut dyn Agent,
     env_id: &str,

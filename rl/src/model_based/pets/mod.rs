@@ -43,14 +43,17 @@
 //! cannot see a swing-up from a start hanging down, and holds the pendulum
 //! part-way up at full torque instead (about −7.5 a step).
 
+mod config;
 mod data;
 
+pub use config::{PetsConfig, RewardModel};
+
 use super::ensemble::{DynamicsEnsemble, EnsembleSpec, FitSettings};
-use super::imagination::{ActionCoding, Imagination, ImaginationBuffers, Propagation};
+use super::imagination::{ActionCoding, Imagination, ImaginationBuffers};
 use super::planner::{Planner, PlannerKind, PlannerSettings};
 use crate::agent::PolicyAction;
 use crate::buffers::{Batch, Replay};
-use crate::config::{config_struct, named_config};
+use crate::config::named_config;
 use crate::error::Result;
 use crate::learner::{crossed, ActionBatch, Context, Learner, Metrics, StepBatch};
 use crate::run_state::{decode_rng, encode_rng};
@@ -61,104 +64,6 @@ use drl_nn::checkpoint::{Part, PartMut};
 use drl_nn::init::{uniform01, Rng};
 use drl_nn::Activation;
 use std::path::Path;
-
-crate::config::config_enum! {
-    /// Where an imagined step's reward comes from.
-    pub enum RewardModel {
-        /// The env's known rule where [`drl_envs::task::task_rules`] has one, else learned.
-        Auto = "auto",
-        /// Always learned by the ensemble (an extra target column).
-        Learned = "learned",
-    }
-}
-
-config_struct! {
-    /// Hyperparameters of PETS (defaults: the Pendulum-v1 run of
-    /// docs/benchmarks.md; Chua et al.'s names where they have one).
-    pub struct PetsConfig {
-        /// The search: "cem" (the cross-entropy method) or "random" (random shooting).
-        planner: PlannerKind = PlannerKind::Cem,
-        /// Steps H of each planned action sequence.
-        horizon: usize = 25 => count(crate::config::MAX_ITEMS),
-        /// Candidate sequences per search iteration.
-        population: usize = 100 => count(crate::config::MAX_ITEMS),
-        /// CEM iterations per action (random shooting uses one).
-        cem_iterations: usize = 5 => count(crate::config::MAX_REPEATS),
-        /// CEM's fraction of the population kept as elites.
-        elite_fraction: f64 = 0.1 => fraction,
-        /// CEM's α: the weight of the old mean and variance in each update.
-        cem_momentum: f64 = 0.1 => unit_interval,
-        /// Trajectories sampled per candidate.
-        particles: usize = 5 => count(crate::config::MAX_ITEMS),
-        /// Trajectory sampling: "tsinf" (one member per particle) or "ts1" (a fresh member per step).
-        propagation: Propagation = Propagation::TsInf,
-        /// Members of the dynamics ensemble (1: a single network).
-        ensemble_size: usize = 5 => count(crate::config::MAX_ITEMS),
-        /// Gaussian members trained on the NLL (true) or point predictions on the MSE (false).
-        probabilistic: bool = true,
-        /// Hidden widths of each member (ReLU).
-        net_arch: Vec<usize> = vec![64, 64] => positive,
-        /// Adam's step size for the model.
-        learning_rate: f64 = 1e-3 => positive,
-        /// Adam's L2 weight decay on the model.
-        weight_decay: f64 = 5e-5 => non_negative,
-        /// Passes over each member's bootstrap per refit.
-        model_epochs: usize = 20 => count(crate::config::MAX_REPEATS),
-        /// Rows per member per model gradient step.
-        model_batch_size: usize = 64 => count(crate::config::MAX_ITEMS),
-        /// Fraction of the data held out for the validation loss.
-        validation_fraction: f64 = 0.1 => unit_interval,
-        /// Env steps of uniform random actions before the first model.
-        learning_starts: u64 = 200 => positive,
-        /// Env steps between refits of the model.
-        train_freq: u64 = 200 => positive,
-        /// Transitions kept (the oldest are forgotten).
-        buffer_size: usize = 100_000 => positive,
-        /// The imagined reward: "auto" (the env's rule where known) or "learned".
-        reward_model: RewardModel = RewardModel::Auto,
-        /// Steps ahead of the open-loop prediction error `model_rmse_kstep`.
-        error_horizon: usize = 25 => count(crate::config::MAX_ITEMS),
-    }
-    also search_is_bounded;
-}
-
-/// The most imagined trajectories one search step rolls out at once
-/// (population × particles rows of one batched prediction).
-const MAX_IMAGINED_ROWS: u64 = 1 << 20;
-
-/// The most imagined env steps one action may cost (population × particles
-/// × horizon × CEM iterations; the defaults cost 62,500, about 25 ms).
-const MAX_IMAGINED_STEPS_PER_ACTION: u64 = 1_000_000_000;
-
-impl PetsConfig {
-    fn search_is_bounded(&self) -> Result<()> {
-        let rows = (self.population as u64).saturating_mul(self.particles as u64);
-        if rows > MAX_IMAGINED_ROWS {
-            return Err(crate::config::out_of_range(
-                "population",
-                format!(
-                    "population × particles = {rows} imagined trajectories at once, more than {MAX_IMAGINED_ROWS}"
-                ),
-            ));
-        }
-        let rounds = match self.planner {
-            PlannerKind::Cem => self.cem_iterations as u64,
-            PlannerKind::Random => 1,
-        };
-        let steps = rows
-            .saturating_mul(self.horizon as u64)
-            .saturating_mul(rounds);
-        if steps > MAX_IMAGINED_STEPS_PER_ACTION {
-            return Err(crate::config::out_of_range(
-                "horizon",
-                format!(
-                    "population × particles × horizon × cem_iterations = {steps} imagined steps per action, more than {MAX_IMAGINED_STEPS_PER_ACTION}"
-                ),
-            ));
-        }
-        Ok(())
-    }
-}
 
 /// PETS on the shared loop: build one with [`Pets::new`].
 pub type Pets = Trainer<PetsLearner>;
@@ -483,45 +388,4 @@ fn write_env_actions(coding: &ActionCoding, unit: &[f32], actions: &mut ActionBa
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::Agent;
-
-    /// The greedy action is the training planner's search, nothing less and
-    /// nothing added: with the same model, observation, warm-start plan and
-    /// generator, `act` and `greedy` choose the same action, step after step.
-    #[test]
-    fn training_and_evaluation_planners_choose_the_same_actions() {
-        let config = PetsConfig {
-            population: 30,
-            horizon: 8,
-            learning_starts: 100,
-            train_freq: 100,
-            model_epochs: 3,
-            ..PetsConfig::default()
-        };
-        let env = EnvSource::registered("Pendulum-v1").unwrap();
-        let mut agent = Pets::new(config, env, 3).unwrap();
-        agent.train(300, &mut crate::Silent).unwrap();
-        let ctx = Context {
-            global_step: 300,
-            run_length: 300,
-            episodes: 1,
-        };
-        let pets = agent.learner_mut();
-        assert!(pets.fits > 0, "the model was fitted");
-        pets.eval_planner = pets.planner.clone();
-        pets.eval_rng = pets.rng.clone();
-        let mut obs = [0.6f32, -0.8, 1.5];
-        for _ in 0..5 {
-            let mut trained = ActionBatch::default();
-            pets.act(&obs, &ctx, &mut trained).unwrap();
-            let PolicyAction::Continuous(greedy) = pets.greedy(&obs).unwrap() else {
-                panic!("Pendulum's actions are continuous");
-            };
-            assert_eq!(trained.continuous, greedy);
-            assert_eq!(pets.planner.plan(), pets.eval_planner.plan());
-            obs[2] -= 0.3;
-        }
-    }
-}
+mod tests;

@@ -249,7 +249,7 @@ impl<L: Learner> Trainer<L> {
         self.metrics.clear();
         let (learner, metrics) = (&mut self.learner, &mut self.metrics);
         crate::interrupt::during(probe, || learner.update(&ctx, metrics))?;
-        // The one non-finite check: a diverged loss stops the run here,
+        // The non-finite check of the update: a diverged loss stops the run here,
         // before anything is saved from it.
         if let Some(&(what, _)) = self.metrics.entries().iter().find(|(_, v)| !v.is_finite()) {
             return Err(RlError::NonFinite {

@@ -14,7 +14,6 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use drl::rl::learner::Learner;
 use drl::rl::model_based::planner::PlannerKind;
 use drl::rl::model_based::{Pets, PetsConfig};
 use drl::rl::{Agent, EnvSource, Silent};
@@ -64,9 +63,8 @@ fn planning(c: &mut Criterion) {
         let env = EnvSource::registered("Pendulum-v1").unwrap();
         let mut agent = Pets::new(config, env, 1).unwrap();
         agent.train(steps, &mut Silent).unwrap();
-        let learner = agent.learner_mut();
         group.bench_function(BenchmarkId::from_parameter(name), |b| {
-            b.iter(|| black_box(learner.greedy(black_box(&obs)).unwrap()))
+            b.iter(|| black_box(agent.act(black_box(&obs)).unwrap()))
         });
     }
     group.finish();

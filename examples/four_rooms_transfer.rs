@@ -24,20 +24,20 @@ use drl::rl::{Agent, EnvSource, EpisodeLog, Learner, Result, Trainer};
 /// Trains `first` for its episode budget, copies its learner's tables
 /// into `second` (an agent on the moved goal), and trains that; the
 /// episode lengths of both phases.
-fn transfer<L: Learner>(
-    mut first: Trainer<L>,
-    mut second: Trainer<L>,
-    path: &std::path::Path,
-) -> Result<[Vec<usize>; 2]> {
+fn transfer<L: Learner>(mut first: Trainer<L>, mut second: Trainer<L>) -> Result<[Vec<usize>; 2]> {
     let mut before = EpisodeLog::default();
     first.train(u64::MAX / 2, &mut before)?;
-    first.learner().save(path, &[])?;
-    second.learner_mut().load(path)?;
+    // What was learned moves; the counters (and the spent budget) do not.
+    let from = first.learner_mut().persist();
+    let mut to = second.learner_mut().persist();
+    for (to, from) in to.tables.iter_mut().zip(&from.tables) {
+        to.values.clone_from(from.values);
+    }
     second.learner_mut().loaded(&Context {
         global_step: 0,
         run_length: 0,
         episodes: 0,
-    });
+    })?;
     let mut after = EpisodeLog::default();
     second.train(u64::MAX / 2, &mut after)?;
     let lengths = |log: &EpisodeLog| log.episodes.iter().map(|e| e.2).collect();
@@ -59,8 +59,6 @@ fn main() -> Result<()> {
             TimeLimit::new(FourRooms::new(goal).unwrap(), MAX_EPISODE_STEPS)
         })
     };
-    let path =
-        std::env::temp_dir().join(format!("drl-transfer-{}.safetensors", std::process::id()));
     println!("algo,seed,phase,episode,length");
     for seed in 1..=seeds {
         let tabular = TabularConfig {
@@ -79,13 +77,12 @@ fn main() -> Result<()> {
         let o = |rule, env| OptionQ::with_rule(rule, options.clone(), env, seed);
         let c = |env| OptionCritic::new(critic.clone(), env, seed);
         let runs = [
-            ("q-learning", transfer(q(original()?)?, q(moved())?, &path)?),
+            ("q-learning", transfer(q(original()?)?, q(moved())?)?),
             (
                 "smdp-q",
                 transfer(
                     o(OptionRule::Smdp, original()?)?,
                     o(OptionRule::Smdp, moved())?,
-                    &path,
                 )?,
             ),
             (
@@ -93,13 +90,9 @@ fn main() -> Result<()> {
                 transfer(
                     o(OptionRule::IntraOption, original()?)?,
                     o(OptionRule::IntraOption, moved())?,
-                    &path,
                 )?,
             ),
-            (
-                "option-critic",
-                transfer(c(original()?)?, c(moved())?, &path)?,
-            ),
+            ("option-critic", transfer(c(original()?)?, c(moved())?)?),
         ];
         for (algo, phases) in &runs {
             for (phase, lengths) in phases.iter().enumerate() {
@@ -109,6 +102,5 @@ fn main() -> Result<()> {
             }
         }
     }
-    std::fs::remove_file(&path).ok();
     Ok(())
 }

@@ -27,13 +27,12 @@ use crate::agent::PolicyAction;
 use crate::config::{config_struct, named_config, Horizon};
 use crate::distributions::ActionDist;
 use crate::error::{Result, RlError};
-use crate::learner::{checkpoint_parts, ActionBatch, Context, Learner, Metrics, StepBatch};
+use crate::learner::{ActionBatch, Context, Learner, LoopShape, Metrics, PolicyQuery, StepBatch};
+use crate::persist::Persist;
 use crate::policy::{ActorCritic, Forward, NetSpec, PolicyActing};
-use crate::run_state::{decode_rng, encode_rng};
 use crate::schedule::annealed_rate;
 use crate::trainer::{EnvSource, EnvSpaces, Trainer};
 use drl_autograd::Tape;
-use drl_envs::snapshot::{Decoder, Encoder};
 use drl_nn::init::Rng;
 use drl_nn::{clip_grad_norm, Adam, Bound, Optimizer};
 
@@ -134,8 +133,8 @@ impl ActorCriticLearner {
 
 impl Learner for ActorCriticLearner {
     named_config!("actor-critic", config);
-    fn num_envs(&self) -> usize {
-        self.config.num_envs
+    fn shape(&self) -> LoopShape {
+        LoopShape::envs(self.config.num_envs)
     }
 
     /// Samples from π(·|s) recorded on the training tape, which the update
@@ -229,26 +228,26 @@ impl Learner for ActorCriticLearner {
         Ok(())
     }
 
-    fn greedy(&mut self, obs: &[f32]) -> Result<PolicyAction> {
-        self.greedy.greedy(&self.net, obs)
-    }
-
-    checkpoint_parts! {
-        "" => net.store, optimizer;
-    }
-
-    fn loaded(&mut self, _ctx: &Context) {
-        self.forward = None;
-        self.greedy.invalidate();
+    fn predict(
+        &mut self,
+        query: &PolicyQuery<'_>,
+        rng: &mut Rng,
+        out: &mut Vec<PolicyAction>,
+    ) -> Result<()> {
+        self.greedy
+            .predict(&self.net, "actor-critic", query, rng, out)
     }
 
     /// The generator: between vector steps nothing else is pending.
-    fn save_state(&self, out: &mut Encoder) {
-        encode_rng(&self.rng, out);
+    fn persist(&mut self) -> Persist<'_> {
+        Persist::new()
+            .network("", &mut self.net.store, Some(self.optimizer.as_mut()))
+            .state(&mut self.rng)
     }
 
-    fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
-        self.rng = decode_rng(input)?;
+    fn loaded(&mut self, _ctx: &Context) -> Result<()> {
+        self.forward = None;
+        self.greedy.invalidate();
         Ok(())
     }
 }

@@ -78,6 +78,10 @@ pub trait Agent {
     /// taken as the run's length. Returns early with
     /// [`RlError::NonFinite`](crate::RlError::NonFinite) if a loss diverges.
     fn train(&mut self, until_step: u64, reporter: &mut dyn Reporter) -> Result<()>;
+    /// The policy's actions for a batch of observations
+    /// ([`PolicyQuery`](crate::PolicyQuery): greedy or drawn, episode
+    /// starts, action masks), one per row; training is unaffected.
+    fn predict(&mut self, query: &crate::PolicyQuery<'_>) -> Result<Vec<PolicyAction>>;
     /// The greedy (deterministic) action for one observation.
     fn act(&mut self, obs: &[f32]) -> Result<PolicyAction>;
 
@@ -88,11 +92,11 @@ pub trait Agent {
     /// A fresh env like the ones it trains on (for evaluation).
     fn make_env(&self) -> Result<Box<dyn Env>>;
     /// Writes the networks, optimizer state and counters atomically.
-    fn save(&self, path: &Path) -> Result<()>;
+    fn save(&mut self, path: &Path) -> Result<()>;
     /// Writes the networks and counters only (no run state, no replay
     /// buffer): a snapshot of the policy, as `best.safetensors` keeps the
     /// best one seen by evaluation during training. [`Agent::load`] reads it.
-    fn save_policy(&self, path: &Path) -> Result<()> {
+    fn save_policy(&mut self, path: &Path) -> Result<()> {
         self.save(path)
     }
     /// Restores what [`Agent::save`] wrote; errors on a mismatched or corrupt file.

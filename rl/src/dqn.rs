@@ -38,25 +38,23 @@
 //! from 1 to 0.1 over 100k frames, γ 0.99, no gradient clipping.
 
 use crate::acting::ActingCache;
-use crate::agent::PolicyAction;
-use crate::buffers::{annealed_beta, Batch, PrioritySettings, Replay};
+use crate::buffers::{annealed_beta, Batch, PrioritySettings};
 use crate::config::{config_struct, named_config, Horizon, OptimizerKind};
 use crate::error::Result;
 pub use crate::exploration::Exploration;
 use crate::exploration::{argmax, boltzmann};
-use crate::learner::{
-    checkpoint_parts, crossed, discrete_actions, ActionBatch, Context, Learner, Metrics, StepBatch,
-};
+use crate::learner::{crossed, discrete_actions, Context, Metrics};
 use crate::losses::td_loss;
 pub use crate::losses::Loss;
 use crate::networks::Network;
-use crate::offpolicy::OffPolicySettings;
-use crate::run_state::{decode_rng, encode_rng};
+use crate::offpolicy::{
+    ActionKind, OffPolicy, OffPolicySettings, ReplaySpec, ReplayUpdate, StepReport, WarmUp,
+};
+use crate::persist::Persist;
 use crate::schedule::annealed_rate;
-use crate::targets::{NStepTransition, NStepWindow, QTargets};
+use crate::targets::QTargets;
 use crate::trainer::{EnvSource, EnvSpaces, Trainer};
 use drl_autograd::{side_by_side, Tape};
-use drl_envs::snapshot::{Decoder, Encoder};
 use drl_nn::init::{uniform01, Rng};
 use drl_nn::{clip_grad_norm, Bound, Optimizer, ParamStore};
 use rand::Rng as _;
@@ -148,123 +146,155 @@ impl DqnConfig {
     }
 }
 
-/// A DQN agent: the shared loop around [`DqnLearner`].
-pub type Dqn = Trainer<DqnLearner>;
+/// A DQN agent: the off-policy shell around [`DqnUpdate`] on the shared loop.
+pub type Dqn = Trainer<OffPolicy<DqnUpdate>>;
 
 impl Dqn {
     /// A fresh agent on `env` (discrete actions; flat or image observations).
     pub fn new(config: DqnConfig, env: EnvSource, seed: u64) -> Result<Dqn> {
-        Trainer::build(env, seed, |spaces| DqnLearner::new(config, spaces, seed))
+        Trainer::build(env, seed, |spaces| DqnUpdate::learner(config, spaces, seed))
     }
 }
 
-/// The networks, replay and update of DQN.
-pub struct DqnLearner {
+/// DQN's networks and update, run by the off-policy shell.
+pub struct DqnUpdate {
     config: DqnConfig,
     num_actions: usize,
-    obs_dim: usize,
     net: Network,
     online: ParamStore<f32>,
     target: ParamStore<f32>,
     optimizer: Box<dyn Optimizer<f32>>,
-    replay: Replay,
-    windows: Vec<NStepWindow>,
-    rng: Rng,
-    chosen: Vec<usize>,
+    /// ε at the last exploring step.
     epsilon: f64,
     acting: ActingCache,
     targets: QTargets,
-    scratch: Scratch,
-}
-
-/// The buffers an update reuses.
-#[derive(Default)]
-struct Scratch {
     tape: Tape<f32>,
     bound: Bound,
-    batch: Batch,
     action_index: Vec<usize>,
-    td_errors: Vec<f32>,
-    completed: Vec<NStepTransition>,
 }
 
-impl DqnLearner {
-    /// The networks and buffers for observations of `obs_space` and the
-    /// discrete `action_space` of the env `env_id`.
-    pub fn new(config: DqnConfig, spaces: &EnvSpaces<'_>, seed: u64) -> Result<DqnLearner> {
+impl DqnUpdate {
+    /// DQN's learner for observations and discrete actions of `spaces`:
+    /// its update in the off-policy shell, on the generator that
+    /// initialised its networks (CleanRL's single stream).
+    pub fn learner(
+        config: DqnConfig,
+        spaces: &EnvSpaces<'_>,
+        seed: u64,
+    ) -> Result<OffPolicy<DqnUpdate>> {
         crate::config::AlgoConfig::validate(&config)?;
         let num_actions = discrete_actions("dqn", spaces)?;
         let obs_dim = spaces.observation.flat_dim();
+        crate::offpolicy::check_replay(config.replay.buffer_size, obs_dim, 1)?;
         let mut rng = drl_nn::init::rng(seed);
         let (net, online, target) =
             Network::q_pair(spaces.observation, &config.net_arch, num_actions, &mut rng)?;
-        let priorities = config.prioritized_replay.then_some(PrioritySettings {
-            alpha: config.per_alpha,
-            beta_start: config.per_beta,
-            epsilon: config.per_eps,
-        });
-        let row = 2 * obs_dim + 6;
-        let bytes = crate::memory::floats(&[config.replay.buffer_size, row]);
-        crate::memory::check("replay buffer", "buffer_size", bytes)?;
-        let replay = Replay::new(config.replay.buffer_size, obs_dim, 1, priorities);
-        Ok(DqnLearner {
-            windows: (0..config.num_envs)
-                .map(|_| NStepWindow::new(config.n_step, config.replay.gamma, obs_dim, 1))
-                .collect(),
+        let update = DqnUpdate {
             optimizer: config.optimizer(),
             targets: QTargets::new(config.replay.batch_size)?,
             config,
             num_actions,
-            obs_dim,
             net,
             online,
             target,
-            replay,
-            rng,
-            chosen: Vec::new(),
             epsilon: 1.0,
             acting: ActingCache::new(),
-            scratch: Scratch::default(),
-        })
+            tape: Tape::new(),
+            bound: Bound::new(),
+            action_index: Vec::new(),
+        };
+        OffPolicy::new(update, spaces, rng)
     }
 
-    /// Q_θ(s, ·) for one observation, on the inference tape.
-    fn q_values(&mut self, obs: &[f32]) -> Result<&[f32]> {
+    /// Q_θ(s, ·) of one observation.
+    pub fn q_values(&mut self, obs: &[f32]) -> Result<&[f32]> {
         let (tape, bound) = self.acting.begin(&self.online);
         let x = tape.leaf(&[1, obs.len()], obs, false)?;
         let q = self.net.forward(tape, bound, x)?;
         Ok(self.acting.tape().value(q)?.data())
     }
 
-    /// The mean of maxₐ Q_θ(s, a) over `observations` (row-major `[n, obs_dim]`).
-    pub fn mean_max_q(&mut self, observations: &[f32]) -> Result<f64> {
-        let mut total = 0.0;
-        let rows = observations.len() / self.obs_dim.max(1);
-        for row in observations.chunks_exact(self.obs_dim) {
-            total += f64::from(
-                self.q_values(row)?
-                    .iter()
-                    .copied()
-                    .fold(f32::NEG_INFINITY, f32::max),
-            );
+    /// ε-greedy (or Boltzmann) at the current ε, on `rng`.
+    fn choose(&mut self, obs: &[f32], rng: &mut Rng) -> Result<usize> {
+        Ok(if self.config.exploration == Exploration::Boltzmann {
+            let temperature = self.config.exploration_temperature;
+            boltzmann(self.q_values(obs)?, temperature, rng)
+        } else if uniform01(rng) < self.epsilon {
+            rng.random_range(0..self.num_actions)
+        } else {
+            argmax(self.q_values(obs)?)
+        })
+    }
+}
+
+impl ReplayUpdate for DqnUpdate {
+    named_config!("dqn", config);
+
+    fn spec(&self) -> ReplaySpec {
+        let c = &self.config;
+        ReplaySpec {
+            settings: c.replay.clone(),
+            actions: ActionKind::Discrete,
+            num_envs: c.num_envs,
+            n_step: c.n_step,
+            priorities: c.prioritized_replay.then_some(PrioritySettings {
+                alpha: c.per_alpha,
+                beta_start: c.per_beta,
+                epsilon: c.per_eps,
+            }),
+            warm_up: WarmUp::Explore,
+            metric_names: &["td_loss", "q_values"],
         }
-        Ok(total / rows.max(1) as f64)
     }
 
-    /// One gradient step on a replayed minibatch; returns (loss, mean Q(s, a)).
-    fn gradient_step(&mut self, step: u64, horizon: u64) -> Result<(f64, f64)> {
-        let (c, w) = (&self.config, &mut self.scratch);
-        let beta = annealed_beta(c.per_beta, step, horizon);
-        self.replay
-            .sample(c.replay.batch_size, beta, &mut self.rng, &mut w.batch);
-        w.batch.discrete_actions(&mut w.action_index);
+    /// argmaxₐ Q_θ(s, a), as an index.
+    fn greedy(&mut self, obs: &[f32], out: &mut [f32]) -> Result<()> {
+        out[0] = argmax(self.q_values(obs)?) as f32;
+        Ok(())
+    }
+
+    /// ε-greedy on Q_θ with ε at `ctx` (or Boltzmann).
+    fn explore(
+        &mut self,
+        obs: &[f32],
+        ctx: &Context,
+        rng: &mut Rng,
+        out: &mut [f32],
+    ) -> Result<()> {
+        self.epsilon = self
+            .config
+            .epsilon(ctx.global_step, ctx.horizon(self.config.total_timesteps));
+        out[0] = self.choose(obs, rng)? as f32;
+        Ok(())
+    }
+
+    /// ε-greedy at the current ε (SB3's `predict(deterministic=False)`).
+    fn drawn(&mut self, obs: &[f32], rng: &mut Rng, out: &mut [f32]) -> Result<()> {
+        out[0] = self.choose(obs, rng)? as f32;
+        Ok(())
+    }
+
+    /// The annealed learning rate; PER's annealed β.
+    fn begin_round(&mut self, ctx: &Context) -> Result<f64> {
+        let c = &self.config;
+        let horizon = ctx.horizon(c.total_timesteps);
+        if c.anneal_lr {
+            self.optimizer
+                .set_lr(annealed_rate(c.learning_rate, ctx.global_step, horizon))?;
+        }
+        Ok(annealed_beta(c.per_beta, ctx.global_step, horizon))
+    }
+
+    /// One gradient step on the Huber (or squared) loss of δ = Q_θ(s, a) − y.
+    fn update(&mut self, batch: &Batch, _rng: &mut Rng, report: &mut StepReport) -> Result<()> {
+        let c = &self.config;
+        batch.discrete_actions(&mut self.action_index);
 
         // The targets (on their own inference tape) and the online forward
         // pass only read the parameters, so on a network whose forward pass
         // is worth a thread they run side by side; the numbers are the same.
         let (net, online, target) = (&self.net, &self.online, &self.target);
-        let (targets, batch, tape, bound) =
-            (&mut self.targets, &w.batch, &mut w.tape, &mut w.bound);
+        let (targets, tape, bound) = (&mut self.targets, &mut self.tape, &mut self.bound);
         let compute_targets = move || {
             let targets = targets; // moved in: the targets outlive the closure
             targets.compute(net, online, target, batch, c.double_q)
@@ -280,14 +310,14 @@ impl DqnLearner {
         let (y, q) = (y?, q?);
 
         // The loss on the tape: δ = Q_θ(s, a) − y.
-        let tape = &mut w.tape;
-        let q_taken = tape.gather(q, 1, &w.action_index)?;
+        let tape = &mut self.tape;
+        let q_taken = tape.gather(q, 1, &self.action_index)?;
         let y = tape.input(y);
-        let weights = matches!(self.replay, Replay::Prioritized(_)).then_some(&w.batch.weights);
+        let weights = c.prioritized_replay.then_some(&batch.weights);
         let loss = td_loss(tape, q_taken, y, c.loss, weights)?;
         let loss_value = f64::from(tape.value(loss)?.data()[0]);
         tape.backward(loss)?;
-        self.online.take_grads(tape, &w.bound)?;
+        self.online.take_grads(tape, &self.bound)?;
         if c.max_grad_norm > 0.0 {
             clip_grad_norm(&mut self.online, c.max_grad_norm)?;
         }
@@ -296,95 +326,23 @@ impl DqnLearner {
 
         let q_taken = tape.value(q_taken)?.data();
         let mean_q = q_taken.iter().map(|&v| f64::from(v)).sum::<f64>() / q_taken.len() as f64;
-        if let Replay::Prioritized(buffer) = &mut self.replay {
+        if c.prioritized_replay {
             let y = self.targets.y.data();
-            w.td_errors.clear();
-            w.td_errors
+            report
+                .td_errors
                 .extend(q_taken.iter().zip(y).map(|(q, y)| q - y));
-            buffer.update_priorities(&w.batch.indices, &w.td_errors);
         }
-        Ok((loss_value, mean_q))
-    }
-}
-
-impl Learner for DqnLearner {
-    named_config!("dqn", config);
-    fn num_envs(&self) -> usize {
-        self.config.num_envs
-    }
-
-    /// ε-greedy on Q_θ, one draw per env.
-    fn act(&mut self, obs: &[f32], ctx: &Context, actions: &mut ActionBatch) -> Result<()> {
-        self.epsilon = self
-            .config
-            .epsilon(ctx.global_step, ctx.horizon(self.config.total_timesteps));
-        actions.discrete.clear();
-        let temperature = self.config.exploration_temperature;
-        for row in obs.chunks_exact(self.obs_dim) {
-            let action = if self.config.exploration == Exploration::Boltzmann {
-                // q_values' body, so that Q (on the acting tape) and the
-                // generator are borrowed apart.
-                let (tape, bound) = self.acting.begin(&self.online);
-                let x = tape.leaf(&[1, row.len()], row, false)?;
-                let q = self.net.forward(tape, bound, x)?;
-                boltzmann(tape.value(q)?.data(), temperature, &mut self.rng)
-            } else if uniform01(&mut self.rng) < self.epsilon {
-                self.rng.random_range(0..self.num_actions)
-            } else {
-                argmax(self.q_values(row)?)
-            };
-            actions.discrete.push(action);
-        }
-        self.chosen.clone_from(&actions.discrete);
+        report.metrics.copy_from_slice(&[loss_value, mean_q]);
         Ok(())
     }
 
-    /// Every transition, with its true next observation, through its env's
-    /// n-step window into the replay buffer.
-    fn observe(&mut self, step: &StepBatch<'_>, _ctx: &Context) -> Result<()> {
-        let d = self.obs_dim;
-        let completed = &mut self.scratch.completed;
-        for (e, window) in self.windows.iter_mut().enumerate() {
-            completed.clear();
-            window.push(
-                &step.obs[e * d..(e + 1) * d],
-                &[self.chosen[e] as f32],
-                step.rewards[e],
-                &step.real_next_obs[e * d..(e + 1) * d],
-                step.terminated[e],
-                step.truncated[e],
-                completed,
-            );
-            for t in completed.iter() {
-                self.replay.push(t);
-            }
-        }
-        Ok(())
+    fn round_metrics(&self, metrics: &mut Metrics) {
+        metrics.push("epsilon", self.epsilon);
     }
 
-    fn update(&mut self, ctx: &Context, metrics: &mut Metrics) -> Result<()> {
-        let c = &self.config;
-        let step = ctx.global_step;
-        let before = step.saturating_sub(c.num_envs as u64);
-        let horizon = ctx.horizon(c.total_timesteps);
-        let ready = step > c.replay.learning_starts && self.replay.len() >= c.replay.batch_size;
-        if ready && crossed(before, step, c.replay.train_freq) {
-            if c.anneal_lr {
-                self.optimizer
-                    .set_lr(annealed_rate(c.learning_rate, step, horizon))?;
-            }
-            let steps = self.config.replay.gradient_steps;
-            let (mut loss, mut q) = (0.0, 0.0);
-            for _ in 0..steps {
-                crate::interrupt::check()?;
-                let (l, v) = self.gradient_step(step, horizon)?;
-                (loss, q) = (loss + l / steps as f64, q + v / steps as f64);
-            }
-            metrics.push("td_loss", loss);
-            metrics.push("q_values", q);
-            metrics.push("epsilon", self.epsilon);
-        }
-        if crossed(before, step, self.config.target_update_interval) {
+    /// The target net follows every `target_update_interval` env steps.
+    fn after_step(&mut self, before: u64, ctx: &Context) -> Result<()> {
+        if crossed(before, ctx.global_step, self.config.target_update_interval) {
             if self.config.replay.tau >= 1.0 {
                 self.target.copy_from(&self.online)?;
             } else {
@@ -394,42 +352,18 @@ impl Learner for DqnLearner {
         Ok(())
     }
 
-    fn greedy(&mut self, obs: &[f32]) -> Result<PolicyAction> {
-        Ok(PolicyAction::Discrete(argmax(self.q_values(obs)?)))
+    fn persist(&mut self) -> Persist<'_> {
+        Persist::new()
+            .network(
+                "q_network.",
+                &mut self.online,
+                Some(self.optimizer.as_mut()),
+            )
+            .network("target_network.", &mut self.target, None)
+            .state(&mut self.epsilon)
     }
 
-    checkpoint_parts! {
-        "q_network." => online, optimizer;
-        "target_network." => target;
-    }
-
-    fn loaded(&mut self, _ctx: &Context) {
+    fn parameters_changed(&mut self) {
         self.acting.invalidate();
-    }
-
-    fn save_state(&self, out: &mut Encoder) {
-        encode_rng(&self.rng, out);
-        let chosen: Vec<f64> = self.chosen.iter().map(|&a| a as f64).collect();
-        out.f64(self.epsilon).f64s(&chosen);
-        self.windows.iter().for_each(|w| w.encode(out));
-    }
-
-    fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
-        self.rng = decode_rng(input)?;
-        self.epsilon = input.f64("epsilon")?;
-        let chosen = input.f64s(None, "actions")?;
-        self.chosen = chosen.into_iter().map(|a| a as usize).collect();
-        for w in &mut self.windows {
-            w.decode(input)?;
-        }
-        Ok(())
-    }
-
-    fn replay(&self) -> Option<&Replay> {
-        Some(&self.replay)
-    }
-
-    fn replay_mut(&mut self) -> Option<&mut Replay> {
-        Some(&mut self.replay)
     }
 }

@@ -24,14 +24,11 @@
 //! travel in the run state, so a resumed run plans as if it had not
 //! stopped.
 
-use crate::error::Result;
-use crate::run_state::{decode_rng, encode_rng};
-use drl_envs::snapshot::{Decoder, Encoder};
 use drl_nn::init::Rng;
 use rand::Rng as _;
 
 /// What the model predicts for a state and action: the last outcome seen.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Outcome {
     /// The reward R.
     pub reward: f64,
@@ -44,7 +41,7 @@ pub struct Outcome {
 /// The deterministic tabular model: Model(s, a) for every pair tried, and
 /// the states and actions observed so far in the order first seen (what
 /// planning draws from).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Model {
     actions: usize,
     /// Model(s, a), row-major `[states, actions]`.
@@ -98,70 +95,11 @@ impl Model {
         let tried = &self.tried[state];
         Some((state, tried[rng.random_range(0..tried.len())]))
     }
-
-    /// Appends the model: each tried pair with its outcome, in the order
-    /// first seen (so [`Model::decode`] rebuilds the same draw order).
-    fn encode(&self, out: &mut Encoder) {
-        let pairs: usize = self.tried.iter().map(Vec::len).sum();
-        out.usize(pairs);
-        // First-visit order of states, then of actions within each: what
-        // `record` reproduces when replayed in this order.
-        for &state in &self.observed {
-            for &action in &self.tried[state] {
-                let o = self.outcomes[state * self.actions + action].expect("a tried pair");
-                out.usize(state)
-                    .usize(action)
-                    .f64(o.reward)
-                    .usize(o.next_state)
-                    .bool(o.terminated);
-            }
-        }
-    }
-
-    /// Reads what [`Model::encode`] wrote into an empty model of the same
-    /// shape.
-    fn decode(&mut self, input: &mut Decoder<'_>) -> Result<()> {
-        let states = self.tried.len();
-        let pairs = input.usize("model pairs")?;
-        if pairs > self.outcomes.len() {
-            return Err(input
-                .error(format!(
-                    "{pairs} model pairs for a table of {} pairs",
-                    self.outcomes.len()
-                ))
-                .into());
-        }
-        *self = Model::new(states, self.actions);
-        for _ in 0..pairs {
-            let state = input.usize("model state")?;
-            let action = input.usize("model action")?;
-            let reward = input.f64("model reward")?;
-            let next_state = input.usize("model next state")?;
-            let terminated = input.bool("model terminated")?;
-            if state >= states || action >= self.actions || next_state >= states {
-                return Err(input
-                    .error(format!(
-                        "model entry ({state}, {action}) -> {next_state} is outside the table"
-                    ))
-                    .into());
-            }
-            self.record(
-                state,
-                action,
-                Outcome {
-                    reward,
-                    next_state,
-                    terminated,
-                },
-            );
-        }
-        Ok(())
-    }
 }
 
 /// Dyna-Q's planning: the model, the number of planning updates per real
 /// step, and the generator that draws the pairs to update.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Planner {
     /// Planning updates after each real step (`n`).
     pub steps: usize,
@@ -215,29 +153,6 @@ impl Planner {
             let value = &mut q[s * actions + a];
             *value += alpha * (target - *value);
         }
-        Ok(())
-    }
-
-    /// Appends the model and the planning generator to the run state.
-    pub fn save_state(&self, out: &mut Encoder) {
-        out.usize(self.steps);
-        self.model.encode(out);
-        encode_rng(&self.rng, out);
-    }
-
-    /// Restores what [`Planner::save_state`] wrote.
-    pub fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
-        let steps = input.usize("planning steps")?;
-        if steps != self.steps {
-            return Err(input
-                .error(format!(
-                    "the run state plans {steps} steps, the config {}",
-                    self.steps
-                ))
-                .into());
-        }
-        self.model.decode(input)?;
-        self.rng = decode_rng(input)?;
         Ok(())
     }
 }
@@ -310,20 +225,15 @@ mod tests {
         planner.record(1, 0, outcome(0.0, 1, false));
         let mut q = vec![0.5; 6];
         planner.plan(&mut q, 0.1, 0.95).unwrap();
-        let mut out = Encoder::new("test", 1);
-        planner.save_state(&mut out);
-        let bytes = out.finish();
+        use crate::persist::Persistent;
+        let bytes = planner.to_bytes().unwrap();
         let mut restored = Planner::new(4, 3, 2, 123);
-        let mut input = Decoder::new(&bytes, "test", 1).unwrap();
-        restored.load_state(&mut input).unwrap();
-        input.finish().unwrap();
+        let decoded = restored.decode(&bytes).unwrap();
+        restored.assign(decoded).unwrap();
         assert_eq!(restored.model(), planner.model());
         let (mut a, mut b) = (q.clone(), q);
         planner.plan(&mut a, 0.1, 0.95).unwrap();
         restored.plan(&mut b, 0.1, 0.95).unwrap();
         assert_eq!(a, b);
-        let mut other = Planner::new(5, 3, 2, 9);
-        let mut input = Decoder::new(&bytes, "test", 1).unwrap();
-        assert!(other.load_state(&mut input).is_err());
     }
 }

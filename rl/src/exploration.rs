@@ -90,7 +90,7 @@ crate::config::config_enum! {
 /// Noise added to a deterministic policy's action (DDPG, TD3), per
 /// component, as SB3's `NormalActionNoise` and
 /// `OrnsteinUhlenbeckActionNoise`.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum ActionNoise {
     /// Independent draws N(0, σ²) at every step.
     Normal {
@@ -152,27 +152,6 @@ impl ActionNoise {
     pub fn reset(&mut self) {
         if let ActionNoise::OrnsteinUhlenbeck { state, .. } = self {
             state.fill(0.0);
-        }
-    }
-
-    /// The process's current value (empty for independent noise).
-    pub fn state(&self) -> &[f64] {
-        match self {
-            ActionNoise::OrnsteinUhlenbeck { state, .. } => state,
-            ActionNoise::Normal { .. } => &[],
-        }
-    }
-
-    /// Sets the process's current value; its length must be the one
-    /// [`ActionNoise::state`] gives.
-    pub fn set_state(&mut self, values: &[f64]) -> bool {
-        match self {
-            ActionNoise::OrnsteinUhlenbeck { state, .. } if state.len() == values.len() => {
-                state.copy_from_slice(values);
-                true
-            }
-            ActionNoise::Normal { .. } => values.is_empty(),
-            _ => false,
         }
     }
 }

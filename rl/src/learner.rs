@@ -16,10 +16,9 @@
 
 use crate::agent::{GridPolicy, PolicyAction};
 use crate::error::Result;
-use drl_envs::snapshot::{Decoder, Encoder};
+use crate::persist::Persist;
 use drl_envs::{Space, VecAction};
-use drl_nn::checkpoint::{Part, PartMut};
-use std::path::Path;
+use drl_nn::init::Rng;
 
 /// What the trainer tells a learner at each call.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -195,6 +194,143 @@ pub struct Normalization {
     pub gamma: f64,
 }
 
+/// How the loop runs a learner: its envs, its update cycle and the
+/// normalisation its config asks for.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoopShape {
+    /// The envs it steps at once (its `num_envs`).
+    pub num_envs: usize,
+    /// Env steps per update cycle: a run is rounded up to a multiple of
+    /// it, so that the last rollout is learned from (N·T for rollouts, N
+    /// otherwise).
+    pub steps_per_cycle: u64,
+    /// The normalisation its config asks the loop for.
+    pub normalization: Normalization,
+}
+
+impl LoopShape {
+    /// `num_envs` envs, one vector step per cycle, no normalisation.
+    pub fn envs(num_envs: usize) -> LoopShape {
+        LoopShape {
+            num_envs,
+            steps_per_cycle: num_envs as u64,
+            normalization: Normalization::default(),
+        }
+    }
+}
+
+impl Default for LoopShape {
+    fn default() -> LoopShape {
+        LoopShape::envs(1)
+    }
+}
+
+/// What a policy is asked outside training (evaluation, deployment,
+/// Python's `predict`): a batch of observations and, per row, whether it
+/// starts an episode. New inputs (action masks now, recurrent states
+/// later) are fields here, so that the trait does not change for them.
+#[derive(Debug, Clone, Copy)]
+#[non_exhaustive]
+pub struct PolicyQuery<'a> {
+    /// The observations, `[B, obs_dim]` row-major.
+    pub obs: &'a [f32],
+    /// Whether each row is the first observation of an episode, `[B]`:
+    /// policies that keep something across an episode's steps (a plan, a
+    /// current option or goal) start afresh there.
+    pub episode_start: &'a [bool],
+    /// The legal actions per row, `[B, num_actions]`, when the env masks
+    /// its actions; `None`: every action is legal.
+    pub masks: Option<&'a [bool]>,
+    /// The greedy action (true), or one drawn from the policy as it
+    /// explores, without changing what training would do next (false).
+    pub deterministic: bool,
+}
+
+impl<'a> PolicyQuery<'a> {
+    /// The greedy actions for `obs` (`[B, obs_dim]`), with the episode
+    /// starts `episode_start` (`[B]`).
+    pub fn greedy(obs: &'a [f32], episode_start: &'a [bool]) -> PolicyQuery<'a> {
+        PolicyQuery {
+            obs,
+            episode_start,
+            masks: None,
+            deterministic: true,
+        }
+    }
+
+    /// The same query with each row's legal actions.
+    pub fn with_masks(self, masks: &'a [bool]) -> PolicyQuery<'a> {
+        PolicyQuery {
+            masks: Some(masks),
+            ..self
+        }
+    }
+
+    /// The same query, asking for actions drawn from the policy.
+    pub fn stochastic(self) -> PolicyQuery<'a> {
+        PolicyQuery {
+            deterministic: false,
+            ..self
+        }
+    }
+
+    /// The rows (observation, episode start) of observations of `obs_dim`
+    /// values, or the error for what `algo` cannot answer: masks, a
+    /// drawn action where it acts greedily only, rows that do not fit.
+    pub fn rows(
+        &self,
+        algo: &'static str,
+        obs_dim: usize,
+        samples: bool,
+    ) -> Result<impl Iterator<Item = (&'a [f32], bool)> + 'a> {
+        let refuse = |message: String| crate::RlError::Config {
+            key: "predict".into(),
+            message,
+        };
+        if self.masks.is_some() {
+            return Err(refuse(format!("{algo} does not take action masks")));
+        }
+        if !self.deterministic && !samples {
+            return Err(refuse(format!(
+                "{algo} acts greedily outside training (ask for deterministic actions)"
+            )));
+        }
+        let rows = self.episode_start.len();
+        if obs_dim == 0 || self.obs.len() != rows * obs_dim {
+            return Err(refuse(format!(
+                "{} observation values for {rows} rows of {obs_dim}",
+                self.obs.len()
+            )));
+        }
+        Ok(self
+            .obs
+            .chunks_exact(obs_dim)
+            .zip(self.episode_start.iter().copied()))
+    }
+
+    /// The one row of a query to a policy that carries something across an
+    /// episode's steps inside itself (a plan, a current goal or option):
+    /// it follows one episode at a time.
+    pub fn single(
+        &self,
+        algo: &'static str,
+        obs_dim: usize,
+        samples: bool,
+    ) -> Result<(&'a [f32], bool)> {
+        let mut rows = self.rows(algo, obs_dim, samples)?;
+        match (rows.next(), rows.next()) {
+            (Some(row), None) => Ok(row),
+            _ => Err(crate::RlError::Config {
+                key: "predict".into(),
+                message: format!(
+                    "{algo} follows one episode at a time: ask for one observation per call, not {}",
+                    self.episode_start.len()
+                ),
+            }),
+        }
+    }
+}
+
 /// An algorithm on the shared loop.
 pub trait Learner {
     /// The algorithm's name, as `drl train` takes it.
@@ -203,21 +339,9 @@ pub trait Learner {
     /// Its config, serialized (what a run's config.toml records).
     fn config(&self) -> Result<toml::Table>;
 
-    /// The envs it steps at once (its `num_envs`, else 1).
-    fn num_envs(&self) -> usize {
-        1
-    }
-
-    /// The normalisation its config asks the loop for.
-    fn normalization(&self) -> Normalization {
-        Normalization::default()
-    }
-
-    /// Env steps per update cycle: a run is rounded up to a multiple of
-    /// it, so that the last rollout is learned from (N·T for rollouts, N
-    /// otherwise).
-    fn steps_per_cycle(&self) -> u64 {
-        self.num_envs() as u64
+    /// How the loop runs it (one env, no normalisation unless it says).
+    fn shape(&self) -> LoopShape {
+        LoopShape::default()
     }
 
     /// Exploring actions for the observations `obs` (`[N, obs_dim]`), into
@@ -230,12 +354,15 @@ pub trait Learner {
     /// Learns if an update is due; writes its metrics (nothing when none ran).
     fn update(&mut self, ctx: &Context, metrics: &mut Metrics) -> Result<()>;
 
-    /// The greedy action for one observation.
-    fn greedy(&mut self, obs: &[f32]) -> Result<PolicyAction>;
-
-    /// A new episode begins for [`Learner::greedy`] (see
-    /// [`crate::Agent::begin_episode`]).
-    fn begin_episode(&mut self) {}
+    /// The policy's actions for `query`, one per row, into `out` (cleared
+    /// first); drawn actions draw from `rng`. Training is unaffected: the
+    /// run's generators and buffers are not touched.
+    fn predict(
+        &mut self,
+        query: &PolicyQuery<'_>,
+        rng: &mut Rng,
+        out: &mut Vec<PolicyAction>,
+    ) -> Result<()>;
 
     /// Why it will not train further (a spent episode budget), if so.
     fn budget_spent(&self, ctx: &Context) -> Option<String> {
@@ -243,51 +370,14 @@ pub trait Learner {
         None
     }
 
-    /// The stores and optimizers a checkpoint holds, each under its prefix.
-    fn parts(&self) -> Vec<Part<'_, f32>>;
+    /// What its checkpoint holds: networks, tables, run state, replay
+    /// buffers ([`crate::persist`]). The trainer writes and reads them.
+    fn persist(&mut self) -> Persist<'_>;
 
-    /// The same parts, to load into.
-    fn parts_mut(&mut self) -> Vec<PartMut<'_, f32>>;
-
-    /// The parameters were replaced by a load (`ctx` holds the restored
-    /// counters): drop what was derived from them.
-    fn loaded(&mut self, ctx: &Context);
-
-    /// Appends the run state beside the parameters: generators, partial
-    /// rollouts, n-step windows, the episode in progress — what a resumed
-    /// run needs to continue as if it had not stopped ([`crate::run_state`]).
-    fn save_state(&self, out: &mut Encoder) {
-        let _ = out;
-    }
-
-    /// Restores what [`Learner::save_state`] wrote (after [`Learner::loaded`]).
-    fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
-        let _ = input;
-        Ok(())
-    }
-
-    /// The replay buffer, for the learners that keep one.
-    fn replay(&self) -> Option<&crate::buffers::Replay> {
-        None
-    }
-
-    /// The replay buffer, to restore into.
-    fn replay_mut(&mut self) -> Option<&mut crate::buffers::Replay> {
-        None
-    }
-
-    /// Writes the checkpoint: [`Learner::parts`] and the trainer's
-    /// `metadata`, in one atomic file. Learners that keep something other
-    /// than f32 networks (a Q table) write their own.
-    fn save(&self, path: &Path, metadata: &[(&str, String)]) -> Result<()> {
-        drl_nn::checkpoint::save_parts(path, &self.parts(), metadata)?;
-        Ok(())
-    }
-
-    /// Reads what [`Learner::save`] wrote; nothing changes unless the whole
-    /// file checks out.
-    fn load(&mut self, path: &Path) -> Result<()> {
-        drl_nn::checkpoint::load_parts(path, &mut self.parts_mut())?;
+    /// Everything [`Learner::persist`] lists was replaced by a load (`ctx`
+    /// holds the restored counters): drop what was derived from it.
+    fn loaded(&mut self, ctx: &Context) -> Result<()> {
+        let _ = ctx;
         Ok(())
     }
 
@@ -296,30 +386,6 @@ pub trait Learner {
         None
     }
 }
-
-/// Writes a learner's [`Learner::parts`] and [`Learner::parts_mut`] from
-/// one list: `"prefix." => store_field, optimizer_field;` (the optimizer a
-/// `Box<dyn Optimizer<f32>>`, or left out for a target network).
-macro_rules! checkpoint_parts {
-    ($($prefix:literal => $($store:ident).+ $(, $($opt:ident).+)?;)*) => {
-        fn parts(&self) -> Vec<drl_nn::checkpoint::Part<'_, f32>> {
-            vec![$(drl_nn::checkpoint::Part {
-                prefix: $prefix,
-                store: &self.$($store).+,
-                optimizer: None $(.or(Some(self.$($opt).+.as_ref())))?,
-            }),*]
-        }
-
-        fn parts_mut(&mut self) -> Vec<drl_nn::checkpoint::PartMut<'_, f32>> {
-            vec![$(drl_nn::checkpoint::PartMut {
-                prefix: $prefix,
-                store: &mut self.$($store).+,
-                optimizer: None $(.or(Some(self.$($opt).+.as_mut())))?,
-            }),*]
-        }
-    };
-}
-pub(crate) use checkpoint_parts;
 
 #[cfg(test)]
 mod tests {

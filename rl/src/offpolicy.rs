@@ -1,37 +1,44 @@
-//! What the continuous-control off-policy agents — [`crate::ddpg`],
-//! [`crate::td3`] and [`crate::sac`] — share, one place each.
+//! The one off-policy shell (SB3's `OffPolicyAlgorithm`): what DQN, DDPG,
+//! TD3 and SAC share, written once.
 //!
-//! * Action rescaling ([`UnitBox`]). The policies act in [−1, 1]ᴰ (a tanh
-//!   output), mapped onto the env's own bounds by Gymnasium's
-//!   `RescaleAction` arithmetic, so the replay buffer holds actions in
-//!   [−1, 1] (as SB3 stores them). An action space without finite bounds is
-//!   an [`RlError::UnsupportedSpace`].
-//! * The learner on the shared loop, [`OffPolicy`]: uniform random actions
-//!   in [−1, 1]ᴰ for the first `learning_starts` steps, the algorithm's
-//!   exploring action after them; every transition, with its true next
-//!   observation and `terminated` kept apart from `truncated`, into the
-//!   uniform [`Replay`] buffer; every `train_freq` steps, `gradient_steps`
-//!   updates on minibatches drawn uniformly. The bootstrap targets of all
-//!   three are y = r + γ·(1 − terminated)·V(s′), so a time-limit cut
-//!   (Pendulum's 200 steps) still bootstraps (Pardo et al. 2018).
-//! * Their networks live in [`crate::networks`]: the critics
-//!   ([`Critics`]) and the deterministic tanh actor of DDPG and TD3.
+//! * Actions through an adapter: a discrete index (DQN), or a point of
+//!   [−1, 1]ᴰ (a tanh output) mapped onto the env's own bounds by
+//!   Gymnasium's `RescaleAction` arithmetic ([`UnitBox`]), so the replay
+//!   buffer holds actions in [−1, 1] (as SB3 stores them). A box without
+//!   finite bounds is an [`RlError::UnsupportedSpace`].
+//! * The warm-up: uniform random actions for the first `learning_starts`
+//!   steps (DDPG, TD3, SAC), or the algorithm's own exploration from the
+//!   first step (DQN's ε-greedy, which starts at ε = 1).
+//! * Storage: every transition, with its true next observation and
+//!   `terminated` kept apart from `truncated`, through each env's n-step
+//!   window ([`NStepWindow`], n = 1 for all but DQN's `n_step`) into the
+//!   [`Replay`] buffer, uniform or prioritized.
+//! * The update cadence, the one rule: once more than `learning_starts`
+//!   steps are taken and a batch fits, every `train_freq` env steps,
+//!   `gradient_steps` updates on sampled minibatches (prioritized replay's
+//!   priorities set from each update's TD errors). The bootstrap targets
+//!   are y = r + γᵏ·(1 − terminated)·V(s′), so a time-limit cut (Pendulum's
+//!   200 steps) still bootstraps (Pardo et al. 2018).
 //!
-//! An algorithm is a [`ReplayUpdate`]: its networks, optimizers and
-//! update; [`OffPolicy`] runs it as a [`Learner`].
+//! An algorithm is a [`ReplayUpdate`]: its networks, optimizers, action
+//! choice and update; [`OffPolicy`] runs it as a [`Learner`]. Their
+//! networks live in [`crate::networks`].
 
 use crate::agent::PolicyAction;
-use crate::buffers::{Batch, Replay};
+use crate::buffers::{Batch, PrioritySettings, Replay};
 use crate::config::config_struct;
 use crate::error::{Result, RlError};
-use crate::learner::{crossed, ActionBatch, Context, Learner, Metrics, StepBatch};
+use crate::learner::{
+    crossed, discrete_actions, ActionBatch, Context, Learner, LoopShape, Metrics, PolicyQuery,
+    StepBatch,
+};
 pub use crate::networks::{deterministic_actor, Critics};
-use crate::run_state::{decode_rng, encode_rng};
-use crate::trainer::{EnvSource, Trainer};
-use drl_envs::snapshot::{Decoder, Encoder};
+use crate::persist::Persist;
+use crate::targets::{NStepTransition, NStepWindow};
+use crate::trainer::{EnvSource, EnvSpaces, Trainer};
 use drl_envs::Space;
-use drl_nn::checkpoint::{Part, PartMut};
 use drl_nn::init::{uniform01, Rng};
+use rand::Rng as _;
 
 config_struct! {
     /// What every replay-based algorithm sets (SB3's `OffPolicyAlgorithm`):
@@ -77,43 +84,117 @@ impl OffPolicySettings {
     }
 }
 
-/// An off-policy continuous-control algorithm: its networks, optimizers and
-/// update, run by [`OffPolicy`]. Actions are in [−1, 1]ᴰ.
+/// How an algorithm acts: on discrete indices, or on [−1, 1]ᴰ mapped onto
+/// a bounded box.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ActionKind {
+    /// One index of a discrete space (stored as one f32).
+    Discrete,
+    /// A point of [−1, 1]ᴰ for a box with finite bounds.
+    Continuous,
+}
+
+/// What the shell's first `learning_starts` steps do.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WarmUp {
+    /// Uniform random actions (SB3's DDPG, TD3, SAC).
+    Uniform,
+    /// The algorithm's own exploration (CleanRL's DQN: ε-greedy from ε = 1).
+    Explore,
+}
+
+/// What the shell needs of an algorithm, fixed when it is built.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReplaySpec {
+    /// The buffer, the cadence, γ and τ.
+    pub settings: OffPolicySettings,
+    /// How it acts.
+    pub actions: ActionKind,
+    /// Parallel envs.
+    pub num_envs: usize,
+    /// Steps n of the stored returns (1: one-step transitions).
+    pub n_step: usize,
+    /// Prioritized replay's settings (`None`: uniform sampling).
+    pub priorities: Option<PrioritySettings>,
+    /// The warm-up.
+    pub warm_up: WarmUp,
+    /// The names of the metrics [`ReplayUpdate::update`] writes, in order.
+    pub metric_names: &'static [&'static str],
+}
+
+impl ReplaySpec {
+    /// Continuous actions on one env, one-step uniform replay, a uniform
+    /// warm-up: DDPG's, TD3's and SAC's.
+    pub fn continuous(settings: OffPolicySettings, metric_names: &'static [&'static str]) -> Self {
+        ReplaySpec {
+            settings,
+            actions: ActionKind::Continuous,
+            num_envs: 1,
+            n_step: 1,
+            priorities: None,
+            warm_up: WarmUp::Uniform,
+            metric_names,
+        }
+    }
+}
+
+/// What one gradient step reports to the shell.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StepReport {
+    /// Each metric of [`ReplaySpec::metric_names`].
+    pub metrics: Vec<f64>,
+    /// The batch's TD errors, for prioritized replay (empty: none).
+    pub td_errors: Vec<f32>,
+}
+
+/// An off-policy algorithm: its networks, optimizers, action choice and
+/// update, run by [`OffPolicy`]. An action is one row of
+/// [`ReplaySpec::actions`]'s width: an index as f32, or a point of
+/// [−1, 1]ᴰ.
 pub trait ReplayUpdate {
     /// The algorithm's name, as `drl train` takes it.
     fn algo(&self) -> &'static str;
     /// Its config, serialized.
     fn config(&self) -> Result<toml::Table>;
-    /// The settings of the shared learner.
-    fn settings(&self) -> OffPolicySettings;
-    /// The names of the metrics [`ReplayUpdate::update`] writes, in order.
-    fn metric_names(&self) -> &'static [&'static str];
-    /// The greedy action for one observation, into `out` (`[D]`).
+    /// What the shell needs of it.
+    fn spec(&self) -> ReplaySpec;
+    /// The greedy action for one observation, into `out`.
     fn greedy(&mut self, obs: &[f32], out: &mut [f32]) -> Result<()>;
-    /// The exploring action for one observation, into `out` (`[D]`, within
-    /// [−1, 1]).
-    fn explore(&mut self, obs: &[f32], rng: &mut Rng, out: &mut [f32]) -> Result<()>;
+    /// The exploring action for one observation at `ctx`, into `out`.
+    fn explore(&mut self, obs: &[f32], ctx: &Context, rng: &mut Rng, out: &mut [f32])
+        -> Result<()>;
+    /// An action drawn from the policy for one observation, outside
+    /// training (`predict(deterministic=False)`). A deterministic actor's
+    /// is its greedy action, as in SB3; a stochastic policy samples.
+    fn drawn(&mut self, obs: &[f32], rng: &mut Rng, out: &mut [f32]) -> Result<()> {
+        let _ = rng;
+        self.greedy(obs, out)
+    }
     /// A new episode begins (resets temporally correlated noise).
     fn episode_start(&mut self) {}
-    /// One gradient step on `batch`; writes each metric of
-    /// [`ReplayUpdate::metric_names`] into `metrics`.
-    fn update(&mut self, batch: &Batch, rng: &mut Rng, metrics: &mut [f64]) -> Result<()>;
-    /// The stores and optimizers a checkpoint holds, each under its prefix.
-    fn parts(&self) -> Vec<Part<'_, f32>>;
-    /// The same parts, to load into.
-    fn parts_mut(&mut self) -> Vec<PartMut<'_, f32>>;
-    /// The parameters were replaced (by a load): drop what was derived from them.
-    fn parameters_changed(&mut self);
-    /// Appends the state beside the parameters (exploration noise, the
-    /// last metrics of a delayed update).
-    fn save_state(&self, out: &mut Encoder) {
-        let _ = out;
+    /// A round of gradient steps begins at `ctx` (an annealed learning
+    /// rate); returns prioritized replay's β for its samples (1 without).
+    fn begin_round(&mut self, ctx: &Context) -> Result<f64> {
+        let _ = ctx;
+        Ok(1.0)
     }
-    /// Restores what [`ReplayUpdate::save_state`] wrote.
-    fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
-        let _ = input;
+    /// One gradient step on `batch`, reported into `report`.
+    fn update(&mut self, batch: &Batch, rng: &mut Rng, report: &mut StepReport) -> Result<()>;
+    /// The metrics of a whole round, after its steps' means (ε).
+    fn round_metrics(&self, metrics: &mut Metrics) {
+        let _ = metrics;
+    }
+    /// After every vector step (env steps `before` to `ctx.global_step`),
+    /// whether or not a round ran: periodic target copies.
+    fn after_step(&mut self, before: u64, ctx: &Context) -> Result<()> {
+        let _ = (before, ctx);
         Ok(())
     }
+    /// What its checkpoint holds (networks, optimizers, exploration
+    /// noise, the last metrics of a delayed update).
+    fn persist(&mut self) -> Persist<'_>;
+    /// The parameters were replaced (by a load): drop what was derived from them.
+    fn parameters_changed(&mut self);
 }
 
 /// The affine map from [−1, 1]ᴰ onto a box's bounds, in the arithmetic of
@@ -174,47 +255,124 @@ impl UnitBox {
     }
 }
 
-/// A continuous-control algorithm on the shared loop (see the module doc).
+/// The env actions an algorithm's rows stand for.
+#[derive(Debug, Clone, PartialEq)]
+enum ActionAdapter {
+    /// Indices `0..n`.
+    Discrete(usize),
+    /// [−1, 1]ᴰ onto the box.
+    Unit(UnitBox),
+}
+
+impl ActionAdapter {
+    fn width(&self) -> usize {
+        match self {
+            ActionAdapter::Discrete(_) => 1,
+            ActionAdapter::Unit(unit) => unit.dim(),
+        }
+    }
+
+    /// A uniformly random row.
+    fn sample(&self, rng: &mut Rng, out: &mut [f32]) {
+        match self {
+            ActionAdapter::Discrete(n) => out[0] = rng.random_range(0..*n) as f32,
+            ActionAdapter::Unit(_) => {
+                for a in out.iter_mut() {
+                    *a = (2.0 * uniform01(rng) - 1.0) as f32;
+                }
+            }
+        }
+    }
+
+    /// The env's actions for the rows `chosen`.
+    fn to_env(&self, chosen: &[f32], actions: &mut ActionBatch) {
+        match self {
+            ActionAdapter::Discrete(_) => {
+                actions.discrete.clear();
+                actions.discrete.extend(chosen.iter().map(|&a| a as usize));
+            }
+            ActionAdapter::Unit(unit) => {
+                actions.continuous.resize(chosen.len(), 0.0);
+                for (row, out) in chosen
+                    .chunks_exact(unit.dim())
+                    .zip(actions.continuous.chunks_exact_mut(unit.dim()))
+                {
+                    unit.to_env(row, out);
+                }
+            }
+        }
+    }
+
+    /// The policy action for one row.
+    fn policy_action(&self, row: &[f32]) -> PolicyAction {
+        match self {
+            ActionAdapter::Discrete(_) => PolicyAction::Discrete(row[0] as usize),
+            ActionAdapter::Unit(unit) => {
+                let mut action = vec![0.0; unit.dim()];
+                unit.to_env(row, &mut action);
+                PolicyAction::Continuous(action)
+            }
+        }
+    }
+}
+
+/// An off-policy algorithm on the shared loop (see the module doc).
 pub struct OffPolicy<L> {
     learner: L,
-    settings: OffPolicySettings,
-    unit: UnitBox,
+    spec: ReplaySpec,
+    actions: ActionAdapter,
     obs_dim: usize,
     replay: Replay,
-    batch: Batch,
+    /// Each env's n-step window (only for n > 1).
+    windows: Vec<NStepWindow>,
     rng: Rng,
-    /// The last actions in [−1, 1]ᴰ, `[N, D]`, as the buffer stores them.
+    /// The last actions, `[N, width]`, as the buffer stores them.
     chosen: Vec<f32>,
-    step_metrics: Vec<f64>,
+    batch: Batch,
+    report: StepReport,
     sums: Vec<f64>,
+    completed: Vec<NStepTransition>,
 }
 
 impl<L: ReplayUpdate> OffPolicy<L> {
-    /// Runs `learner` on observations of `obs_dim` values and actions of
-    /// `space`; `seed` seeds its generator (exploration, replay sampling,
-    /// target noise).
-    pub fn new(
-        learner: L,
-        obs_dim: usize,
-        space: &Space,
-        env_id: &str,
-        seed: u64,
-    ) -> Result<OffPolicy<L>> {
-        let settings = learner.settings();
-        let unit = UnitBox::of(learner.algo(), env_id, space)?;
-        let n_metrics = learner.metric_names().len();
+    /// Runs `learner` on the observations and actions of `spaces`; `rng`
+    /// is its generator (exploration, replay sampling, target noise).
+    pub fn new(learner: L, spaces: &EnvSpaces<'_>, rng: Rng) -> Result<OffPolicy<L>> {
+        let spec = learner.spec();
+        let actions = match spec.actions {
+            ActionKind::Discrete => {
+                ActionAdapter::Discrete(discrete_actions(learner.algo(), spaces)?)
+            }
+            ActionKind::Continuous => {
+                ActionAdapter::Unit(UnitBox::of(learner.algo(), spaces.id, spaces.action)?)
+            }
+        };
+        let obs_dim = spaces.observation.flat_dim();
+        let width = actions.width();
+        let s = &spec.settings;
+        let windows = if spec.n_step > 1 {
+            (0..spec.num_envs)
+                .map(|_| NStepWindow::new(spec.n_step, s.gamma, obs_dim, width))
+                .collect()
+        } else {
+            Vec::new()
+        };
         Ok(OffPolicy {
-            replay: Replay::new(settings.buffer_size, obs_dim, unit.dim(), None),
-            // A stream apart from the one that initialised the networks.
-            rng: drl_nn::init::rng(seed ^ 0x05ee_d0ff_901c),
+            replay: Replay::new(s.buffer_size, obs_dim, width, spec.priorities),
+            windows,
+            rng,
             learner,
-            settings,
-            unit,
+            report: StepReport {
+                metrics: vec![0.0; spec.metric_names.len()],
+                td_errors: Vec::new(),
+            },
+            sums: vec![0.0; spec.metric_names.len()],
+            spec,
+            actions,
             obs_dim,
             batch: Batch::default(),
             chosen: Vec::new(),
-            step_metrics: vec![0.0; n_metrics],
-            sums: vec![0.0; n_metrics],
+            completed: Vec::new(),
         })
     }
 
@@ -223,29 +381,42 @@ impl<L: ReplayUpdate> OffPolicy<L> {
         &self.learner
     }
 
+    /// The algorithm, to query (its Q values, say).
+    pub fn algorithm_mut(&mut self) -> &mut L {
+        &mut self.learner
+    }
+
     /// Transitions in the replay buffer.
     pub fn replay_len(&self) -> usize {
         self.replay.len()
     }
 }
 
-/// The learner `build(obs_dim, action_dim)` makes, on envs from `env` (a
-/// bounded box action space) in the shared loop; the replay buffer of
-/// `settings` is checked to fit in memory before anything is built.
+/// The memory check of a replay buffer of `buffer_size` transitions of
+/// `obs_dim` observations and `action_width` actions (before it is built).
+pub fn check_replay(buffer_size: usize, obs_dim: usize, action_width: usize) -> Result<()> {
+    let row = 2 * obs_dim + action_width + 4;
+    let bytes = crate::memory::floats(&[buffer_size, row]);
+    crate::memory::check("replay buffer", "buffer_size", bytes)
+}
+
+/// The continuous-control learner `build(obs_dim, action_dim)` makes, on
+/// envs from `env` (a bounded box action space) in the shared loop; the
+/// replay buffer of `settings` is checked to fit in memory before
+/// anything is built.
 pub fn agent<L: ReplayUpdate>(
     settings: &OffPolicySettings,
     build: impl FnOnce(usize, usize) -> Result<L>,
     env: EnvSource,
     seed: u64,
 ) -> Result<Trainer<OffPolicy<L>>> {
-    let (obs_space, action_space) = env.spaces()?;
-    let obs_dim = obs_space.flat_dim();
-    let row = 2 * obs_dim + action_space.flat_dim() + 4;
-    let bytes = crate::memory::floats(&[settings.buffer_size, row]);
-    crate::memory::check("replay buffer", "buffer_size", bytes)?;
-    let learner = build(obs_dim, action_space.flat_dim())?;
-    let learner = OffPolicy::new(learner, obs_dim, &action_space, env.id(), seed)?;
-    Trainer::with_learner(learner, env, seed)
+    Trainer::build(env, seed, |spaces| {
+        let (obs_dim, action_dim) = (spaces.observation.flat_dim(), spaces.action.flat_dim());
+        check_replay(settings.buffer_size, obs_dim, action_dim)?;
+        let learner = build(obs_dim, action_dim)?;
+        // A stream apart from the one that initialised the networks.
+        OffPolicy::new(learner, spaces, drl_nn::init::rng(seed ^ 0x05ee_d0ff_901c))
+    })
 }
 
 impl<L: ReplayUpdate> Learner for OffPolicy<L> {
@@ -255,46 +426,67 @@ impl<L: ReplayUpdate> Learner for OffPolicy<L> {
     fn config(&self) -> Result<toml::Table> {
         self.learner.config()
     }
+    fn shape(&self) -> LoopShape {
+        LoopShape::envs(self.spec.num_envs)
+    }
 
-    /// Uniformly at first, then by the algorithm's exploration.
+    /// As the warm-up says at first, then by the algorithm's exploration.
     fn act(&mut self, obs: &[f32], ctx: &Context, actions: &mut ActionBatch) -> Result<()> {
-        let d = self.unit.dim();
+        let w = self.actions.width();
         let n = obs.len() / self.obs_dim.max(1);
-        self.chosen.resize(n * d, 0.0);
-        actions.continuous.resize(n * d, 0.0);
-        for (row, unit) in obs
+        self.chosen.resize(n * w, 0.0);
+        let warming = self.spec.warm_up == WarmUp::Uniform
+            && ctx.global_step < self.spec.settings.learning_starts;
+        for (row, chosen) in obs
             .chunks_exact(self.obs_dim)
-            .zip(self.chosen.chunks_exact_mut(d))
+            .zip(self.chosen.chunks_exact_mut(w))
         {
-            if ctx.global_step < self.settings.learning_starts {
-                for a in unit.iter_mut() {
-                    *a = (2.0 * uniform01(&mut self.rng) - 1.0) as f32;
-                }
+            if warming {
+                self.actions.sample(&mut self.rng, chosen);
             } else {
-                self.learner.explore(row, &mut self.rng, unit)?;
+                self.learner.explore(row, ctx, &mut self.rng, chosen)?;
             }
         }
-        for (unit, out) in self
-            .chosen
-            .chunks_exact(d)
-            .zip(actions.continuous.chunks_exact_mut(d))
-        {
-            self.unit.to_env(unit, out);
-        }
+        self.actions.to_env(&self.chosen, actions);
         Ok(())
     }
 
+    /// Every transition, with its true next observation, into the buffer
+    /// (through its env's n-step window when n > 1).
     fn observe(&mut self, step: &StepBatch<'_>, _ctx: &Context) -> Result<()> {
-        let (d, a) = (self.obs_dim, self.unit.dim());
+        let (d, w) = (self.obs_dim, self.actions.width());
+        let gamma = self.spec.settings.gamma;
         for e in 0..step.num_envs() {
-            self.replay.push_one(
-                &step.obs[e * d..(e + 1) * d],
-                &self.chosen[e * a..(e + 1) * a],
-                step.rewards[e] as f32,
-                &step.real_next_obs[e * d..(e + 1) * d],
-                (step.terminated[e], step.truncated[e]),
-                self.settings.gamma as f32,
-            );
+            let obs = &step.obs[e * d..(e + 1) * d];
+            let action = &self.chosen[e * w..(e + 1) * w];
+            let next = &step.real_next_obs[e * d..(e + 1) * d];
+            let (terminated, truncated) = (step.terminated[e], step.truncated[e]);
+            match self.windows.get_mut(e) {
+                Some(window) => {
+                    self.completed.clear();
+                    let reward = step.rewards[e];
+                    window.push(
+                        obs,
+                        action,
+                        reward,
+                        next,
+                        terminated,
+                        truncated,
+                        &mut self.completed,
+                    );
+                    for t in &self.completed {
+                        self.replay.push(t);
+                    }
+                }
+                None => self.replay.push_one(
+                    obs,
+                    action,
+                    step.rewards[e] as f32,
+                    next,
+                    (terminated, truncated),
+                    gamma as f32,
+                ),
+            }
             if step.done(e) {
                 self.learner.episode_start();
             }
@@ -302,66 +494,72 @@ impl<L: ReplayUpdate> Learner for OffPolicy<L> {
         Ok(())
     }
 
+    /// The cadence rule (see the module doc), then the algorithm's
+    /// after-step work.
     fn update(&mut self, ctx: &Context, metrics: &mut Metrics) -> Result<()> {
-        let s = self.settings.clone();
-        let before = ctx.global_step.saturating_sub(1);
-        let ready = ctx.global_step > s.learning_starts && self.replay.len() >= s.batch_size;
-        if !(ready && crossed(before, ctx.global_step, s.train_freq)) || s.gradient_steps == 0 {
-            return Ok(());
-        }
-        self.sums.fill(0.0);
-        for _ in 0..s.gradient_steps {
-            crate::interrupt::check()?;
-            self.replay
-                .sample(s.batch_size, 1.0, &mut self.rng, &mut self.batch);
-            self.learner
-                .update(&self.batch, &mut self.rng, &mut self.step_metrics)?;
-            for (sum, v) in self.sums.iter_mut().zip(&self.step_metrics) {
-                *sum += v;
+        let s = &self.spec.settings;
+        let step = ctx.global_step;
+        let before = step.saturating_sub(self.spec.num_envs as u64);
+        let ready = step > s.learning_starts && self.replay.len() >= s.batch_size;
+        if ready && crossed(before, step, s.train_freq) && s.gradient_steps > 0 {
+            let (batch_size, steps) = (s.batch_size, s.gradient_steps);
+            let beta = self.learner.begin_round(ctx)?;
+            self.sums.fill(0.0);
+            for _ in 0..steps {
+                crate::interrupt::check()?;
+                self.replay
+                    .sample(batch_size, beta, &mut self.rng, &mut self.batch);
+                self.report.td_errors.clear();
+                self.learner
+                    .update(&self.batch, &mut self.rng, &mut self.report)?;
+                if let Replay::Prioritized(buffer) = &mut self.replay {
+                    if !self.report.td_errors.is_empty() {
+                        buffer.update_priorities(&self.batch.indices, &self.report.td_errors);
+                    }
+                }
+                for (sum, v) in self.sums.iter_mut().zip(&self.report.metrics) {
+                    *sum += v;
+                }
             }
+            for (name, sum) in self.spec.metric_names.iter().zip(&self.sums) {
+                metrics.push(name, sum / steps as f64);
+            }
+            self.learner.round_metrics(metrics);
         }
-        for (name, sum) in self.learner.metric_names().iter().zip(&self.sums) {
-            metrics.push(name, sum / s.gradient_steps as f64);
+        self.learner.after_step(before, ctx)
+    }
+
+    /// The greedy action in the env's own space (or the drawn one).
+    fn predict(
+        &mut self,
+        query: &PolicyQuery<'_>,
+        rng: &mut Rng,
+        out: &mut Vec<PolicyAction>,
+    ) -> Result<()> {
+        out.clear();
+        let mut row = vec![0.0; self.actions.width()];
+        for (obs, _) in query.rows(self.learner.algo(), self.obs_dim, true)? {
+            if query.deterministic {
+                self.learner.greedy(obs, &mut row)?;
+            } else {
+                self.learner.drawn(obs, rng, &mut row)?;
+            }
+            out.push(self.actions.policy_action(&row));
         }
         Ok(())
     }
 
-    /// The greedy action in the env's own bounds.
-    fn greedy(&mut self, obs: &[f32]) -> Result<PolicyAction> {
-        let mut unit = vec![0.0; self.unit.dim()];
-        self.learner.greedy(obs, &mut unit)?;
-        let mut action = vec![0.0; unit.len()];
-        self.unit.to_env(&unit, &mut action);
-        Ok(PolicyAction::Continuous(action))
+    fn persist(&mut self) -> Persist<'_> {
+        Persist::new()
+            .with(self.learner.persist())
+            .state(&mut self.rng)
+            .state(&mut self.chosen)
+            .state(&mut self.windows)
+            .replay(&mut self.replay)
     }
 
-    fn parts(&self) -> Vec<Part<'_, f32>> {
-        self.learner.parts()
-    }
-    fn parts_mut(&mut self) -> Vec<PartMut<'_, f32>> {
-        self.learner.parts_mut()
-    }
-    fn loaded(&mut self, _ctx: &Context) {
+    fn loaded(&mut self, _ctx: &Context) -> Result<()> {
         self.learner.parameters_changed();
-    }
-
-    fn save_state(&self, out: &mut Encoder) {
-        encode_rng(&self.rng, out);
-        out.f32s(&self.chosen);
-        self.learner.save_state(out);
-    }
-
-    fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
-        self.rng = decode_rng(input)?;
-        self.chosen = input.f32s(None, "actions")?;
-        self.learner.load_state(input)
-    }
-
-    fn replay(&self) -> Option<&Replay> {
-        Some(&self.replay)
-    }
-
-    fn replay_mut(&mut self) -> Option<&mut Replay> {
-        Some(&mut self.replay)
+        Ok(())
     }
 }

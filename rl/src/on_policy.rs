@@ -6,13 +6,11 @@
 use crate::agent::PolicyAction;
 use crate::error::Result;
 use crate::learner::{
-    checkpoint_parts, ActionBatch, Context, Learner, Metrics, Normalization, StepBatch,
+    ActionBatch, Context, Learner, LoopShape, Metrics, Normalization, PolicyQuery, StepBatch,
 };
+use crate::persist::Persist;
 use crate::policy::{ActorCritic, PolicyActing};
 use crate::rollout::{Rollout, RolloutBuffer};
-use crate::run_state::{decode_rng, encode_rng};
-use crate::value_norm::ValueNorm;
-use drl_envs::snapshot::{Decoder, Encoder};
 use drl_nn::init::Rng;
 use drl_nn::Optimizer;
 
@@ -137,14 +135,13 @@ impl<U: RolloutUpdate> Learner for OnPolicy<U> {
     fn config(&self) -> Result<toml::Table> {
         self.update.config()
     }
-    fn num_envs(&self) -> usize {
-        self.settings.num_envs
-    }
-    fn normalization(&self) -> Normalization {
-        self.settings.normalization
-    }
-    fn steps_per_cycle(&self) -> u64 {
-        (self.settings.num_envs * self.settings.num_steps) as u64
+    fn shape(&self) -> LoopShape {
+        let s = self.settings;
+        LoopShape {
+            num_envs: s.num_envs,
+            steps_per_cycle: (s.num_envs * s.num_steps) as u64,
+            normalization: s.normalization,
+        }
     }
 
     fn act(&mut self, obs: &[f32], _ctx: &Context, actions: &mut ActionBatch) -> Result<()> {
@@ -172,33 +169,30 @@ impl<U: RolloutUpdate> Learner for OnPolicy<U> {
         Ok(())
     }
 
-    fn greedy(&mut self, obs: &[f32]) -> Result<PolicyAction> {
-        self.greedy.greedy(&self.policy.net, obs)
+    /// The most probable action (the Gaussian mean, clipped), or one
+    /// drawn from π(·|s) (the Gaussian clipped).
+    fn predict(
+        &mut self,
+        query: &PolicyQuery<'_>,
+        rng: &mut Rng,
+        out: &mut Vec<PolicyAction>,
+    ) -> Result<()> {
+        let algo = self.update.algo();
+        self.greedy.predict(&self.policy.net, algo, query, rng, out)
     }
 
-    checkpoint_parts! {
-        "" => policy.net.store, policy.optimizer;
+    fn persist(&mut self) -> Persist<'_> {
+        let p = &mut self.policy;
+        Persist::new()
+            .network("", &mut p.net.store, Some(p.optimizer.as_mut()))
+            .state(&mut p.rng)
+            .state(&mut self.rollout)
+            .state(&mut p.net.value_norm)
     }
 
-    fn loaded(&mut self, _ctx: &Context) {
+    fn loaded(&mut self, _ctx: &Context) -> Result<()> {
         self.rollout.restart();
         self.greedy.invalidate();
-    }
-
-    fn save_state(&self, out: &mut Encoder) {
-        encode_rng(&self.policy.rng, out);
-        self.rollout.encode(out);
-        if let Some(norm) = &self.policy.net.value_norm {
-            norm.encode(out);
-        }
-    }
-
-    fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
-        self.policy.rng = decode_rng(input)?;
-        self.rollout.decode(input)?;
-        if self.policy.net.value_norm.is_some() {
-            self.policy.net.value_norm = Some(ValueNorm::decode(input)?);
-        }
         Ok(())
     }
 }

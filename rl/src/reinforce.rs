@@ -32,13 +32,12 @@
 use crate::agent::PolicyAction;
 use crate::config::{config_enum, config_struct, named_config};
 use crate::error::Result;
-use crate::learner::{checkpoint_parts, ActionBatch, Context, Learner, Metrics, StepBatch};
+use crate::learner::{ActionBatch, Context, Learner, Metrics, PolicyQuery, StepBatch};
+use crate::persist::Persist;
 use crate::policy::{ActorCritic, NetSpec, PolicyActing};
 use crate::returns::{bootstrap_truncated, normalize, returns_to_go};
-use crate::run_state::{decode_rng, encode_rng};
 use crate::trainer::{EnvSource, EnvSpaces, Trainer};
 use drl_autograd::Tape;
-use drl_envs::snapshot::{Decoder, Encoder};
 use drl_nn::init::Rng;
 use drl_nn::{clip_grad_norm, Adam, Bound, Optimizer};
 
@@ -349,39 +348,32 @@ impl Learner for ReinforceLearner {
         Ok(())
     }
 
-    fn greedy(&mut self, obs: &[f32]) -> Result<PolicyAction> {
-        self.greedy.greedy(&self.net, obs)
+    fn predict(
+        &mut self,
+        query: &PolicyQuery<'_>,
+        rng: &mut Rng,
+        out: &mut Vec<PolicyAction>,
+    ) -> Result<()> {
+        self.greedy.predict(&self.net, "reinforce", query, rng, out)
     }
 
-    checkpoint_parts! {
-        "" => net.store, optimizer;
+    fn persist(&mut self) -> Persist<'_> {
+        Persist::new()
+            .network("", &mut self.net.store, Some(self.optimizer.as_mut()))
+            .state(&mut self.rng)
+            .state(&mut self.running_mean)
+            .state(&mut self.obs)
+            .state(&mut self.actions)
+            .state(&mut self.rewards)
+            .state(&mut self.ends)
+            .state(&mut self.pending)
     }
 
-    /// The episodes in progress are dropped.
-    fn loaded(&mut self, _ctx: &Context) {
+    /// The episodes in progress are dropped (the run state brings them back).
+    fn loaded(&mut self, _ctx: &Context) -> Result<()> {
         self.forget_episodes();
         self.acting.invalidate();
         self.greedy.invalidate();
-    }
-
-    fn save_state(&self, out: &mut Encoder) {
-        encode_rng(&self.rng, out);
-        out.opt_u64(self.running_mean.map(f64::to_bits));
-        out.f32s(&self.obs)
-            .f32s(&self.actions)
-            .f32s(&self.rewards)
-            .f32s(&self.ends)
-            .usize(self.pending);
-    }
-
-    fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
-        self.rng = decode_rng(input)?;
-        self.running_mean = input.opt_u64("running mean")?.map(f64::from_bits);
-        self.obs = input.f32s(None, "observations")?;
-        self.actions = input.f32s(None, "actions")?;
-        self.rewards = input.f32s(None, "rewards")?;
-        self.ends = input.f32s(Some(self.rewards.len()), "episode ends")?;
-        self.pending = input.usize("finished episodes")?;
         Ok(())
     }
 }

@@ -2,8 +2,6 @@
 //! into a progress bar, CSV files and plots, and that tests use to collect
 //! episode returns.
 
-use crate::error::RlError;
-
 /// Receives what happens during training. Every method has a default that
 /// ignores it.
 pub trait Reporter {
@@ -71,7 +69,7 @@ impl Reporter for EpisodeLog {
 /// however the run is cut into calls; the sums in progress are part of the
 /// run state, so a stopped and resumed run reports what an uninterrupted
 /// one does.
-#[derive(Default)]
+#[derive(Default, serde::Serialize, serde::Deserialize)]
 pub(crate) struct MetricWindow {
     sums: Vec<(String, f64, usize)>,
     pub(crate) last_report: u64,
@@ -117,34 +115,5 @@ impl MetricWindow {
         for (_, sum, count) in &mut self.sums {
             (*sum, *count) = (0.0, 0);
         }
-    }
-
-    /// Writes the sums in progress (the report position is written on its
-    /// own, where run states have always kept it).
-    pub(crate) fn encode_sums(&self, out: &mut drl_envs::snapshot::Encoder) {
-        out.usize(self.sums.len());
-        for (name, sum, count) in &self.sums {
-            out.bytes(name.as_bytes()).f64(*sum).u64(*count as u64);
-        }
-    }
-
-    /// Reads what [`MetricWindow::encode_sums`] wrote.
-    pub(crate) fn decode_sums(
-        &mut self,
-        input: &mut drl_envs::snapshot::Decoder<'_>,
-    ) -> crate::error::Result<()> {
-        let n = input.count(8, "metric count")?;
-        self.sums.clear();
-        for _ in 0..n {
-            let name = std::str::from_utf8(input.bytes("metric name")?)
-                .map_err(|_| {
-                    RlError::Invalid("a metric name in the run state is not UTF-8".into())
-                })?
-                .to_string();
-            let sum = input.f64("metric sum")?;
-            let count = input.u64("metric count")? as usize;
-            self.sums.push((name, sum, count));
-        }
-        Ok(())
     }
 }

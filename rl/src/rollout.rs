@@ -15,12 +15,10 @@ use crate::error::Result;
 use crate::learner::{ActionBatch, StepBatch};
 use crate::policy::{ActionSpec, ActorCritic, PolicyActing};
 use crate::returns::{bootstrap_truncated, gae, GaeInput};
-use drl_envs::snapshot::{Decoder, Encoder};
-use drl_envs::EnvError;
 use drl_nn::init::Rng;
 
 /// Time-major `[T, N]` on-policy storage with GAE and minibatches.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct RolloutBuffer {
     /// Steps T per rollout.
     pub num_steps: usize,
@@ -164,11 +162,15 @@ pub fn permutation(n: usize, rng: &mut Rng, out: &mut Vec<usize>) {
     }
 }
 
-/// A [`RolloutBuffer`] being filled, one vector step per call pair.
+/// A [`RolloutBuffer`] being filled, one vector step per call pair. The
+/// rollout in progress is part of the run state (the acting path's caches
+/// and scratch are not).
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct Rollout {
     /// The storage.
     pub buffer: RolloutBuffer,
     /// The acting path (its log-probabilities and values are stored).
+    #[serde(skip)]
     pub acting: PolicyActing,
     /// Steps stored in the current rollout.
     t: usize,
@@ -176,9 +178,13 @@ pub struct Rollout {
     next_done: Vec<f32>,
     /// The current observations, for the bootstrap after the last step.
     next_obs: Vec<f32>,
+    #[serde(skip)]
     next_value: Vec<f32>,
+    #[serde(skip)]
     final_rows: Vec<f32>,
+    #[serde(skip)]
     final_index: Vec<usize>,
+    #[serde(skip)]
     final_values: Vec<f32>,
     /// gSDE's exploration matrices, one per env, when the policy has them.
     noise: Option<ExplorationNoise>,
@@ -303,78 +309,5 @@ impl Rollout {
         self.t = 0;
         self.next_done.fill(0.0);
         self.acting.invalidate();
-    }
-}
-
-impl Rollout {
-    /// Appends the rollout in progress: its step, the episode starts and
-    /// observations it continues from, and every stored array.
-    pub fn encode(&self, out: &mut Encoder) {
-        let b = &self.buffer;
-        out.usize(self.t).f32s(&self.next_done).f32s(&self.next_obs);
-        for v in [
-            &b.obs,
-            &b.actions,
-            &b.log_probs,
-            &b.values,
-            &b.rewards,
-            &b.dones,
-        ] {
-            out.f32s(v);
-        }
-        if let Some(noise) = &self.noise {
-            noise.encode(out);
-        }
-    }
-
-    /// Restores what [`Rollout::encode`] wrote into a rollout of the same
-    /// shape; nothing changes on an error.
-    pub fn decode(&mut self, input: &mut Decoder<'_>) -> std::result::Result<(), EnvError> {
-        let t = input.usize("rollout step")?;
-        if t > self.buffer.num_steps {
-            return Err(input.error(format!(
-                "step {t} of a {}-step rollout",
-                self.buffer.num_steps
-            )));
-        }
-        let next_done = input.f32s(Some(self.next_done.len()), "episode starts")?;
-        let next_obs = input.f32s(Some(self.next_obs.len()), "observations")?;
-        let b = &self.buffer;
-        let mut arrays = Vec::with_capacity(6);
-        for (len, what) in [
-            (b.obs.len(), "stored observations"),
-            (b.actions.len(), "stored actions"),
-            (b.log_probs.len(), "log-probabilities"),
-            (b.values.len(), "values"),
-            (b.rewards.len(), "rewards"),
-            (b.dones.len(), "episode starts"),
-        ] {
-            arrays.push(input.f32s(Some(len), what)?);
-        }
-        let noise = match &self.noise {
-            Some(held) => {
-                let mut noise = held.clone();
-                noise.decode(input)?;
-                Some(noise)
-            }
-            None => None,
-        };
-        let b = &mut self.buffer;
-        for (v, a) in [
-            &mut b.obs,
-            &mut b.actions,
-            &mut b.log_probs,
-            &mut b.values,
-            &mut b.rewards,
-            &mut b.dones,
-        ]
-        .into_iter()
-        .zip(arrays)
-        {
-            *v = a;
-        }
-        (self.t, self.next_done, self.next_obs) = (t, next_done, next_obs);
-        self.noise = noise;
-        Ok(())
     }
 }

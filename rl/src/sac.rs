@@ -41,13 +41,15 @@ use crate::buffers::Batch;
 use crate::config::{config_struct, named_config};
 use crate::distributions::{sac_log_std, TanhGaussian};
 use crate::error::Result;
-use crate::learner::checkpoint_parts;
+use crate::learner::Context;
 use crate::networks::{mean_of, scalar};
-use crate::offpolicy::{Critics, OffPolicy, OffPolicySettings, ReplayUpdate};
+use crate::offpolicy::{
+    Critics, OffPolicy, OffPolicySettings, ReplaySpec, ReplayUpdate, StepReport,
+};
+use crate::persist::Persist;
 use crate::targets::batch_targets;
 use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::{Tape, Tensor, Var};
-use drl_envs::snapshot::{Decoder, Encoder};
 use drl_nn::init::{standard_normal, Rng};
 use drl_nn::{Activation, Adam, Bound, Mlp, Optimizer, ParamStore, Sequential};
 
@@ -242,18 +244,16 @@ impl SacLearner {
 
 impl ReplayUpdate for SacLearner {
     named_config!("sac", config);
-    fn settings(&self) -> OffPolicySettings {
-        self.config.replay.clone()
-    }
-    fn metric_names(&self) -> &'static [&'static str] {
-        &[
+    fn spec(&self) -> ReplaySpec {
+        let names = &[
             "qf_loss",
             "qf1_values",
             "actor_loss",
             "alpha",
             "alpha_loss",
             "entropy",
-        ]
+        ];
+        ReplaySpec::continuous(self.config.replay.clone(), names)
     }
 
     /// tanh(μ_φ(s)).
@@ -267,7 +267,7 @@ impl ReplayUpdate for SacLearner {
     }
 
     /// tanh(μ + σ·ε), ε ~ N(0, I).
-    fn explore(&mut self, obs: &[f32], rng: &mut Rng, out: &mut [f32]) -> Result<()> {
+    fn explore(&mut self, obs: &[f32], _: &Context, rng: &mut Rng, out: &mut [f32]) -> Result<()> {
         let d = self.action_dim;
         let head = self.actor_head(obs)?;
         for (k, a) in out.iter_mut().enumerate() {
@@ -277,7 +277,7 @@ impl ReplayUpdate for SacLearner {
         Ok(())
     }
 
-    fn update(&mut self, batch: &Batch, rng: &mut Rng, metrics: &mut [f64]) -> Result<()> {
+    fn update(&mut self, batch: &Batch, rng: &mut Rng, report: &mut StepReport) -> Result<()> {
         let alpha = self.alpha();
         let actor_turn = (self.critic_steps + 1).is_multiple_of(self.config.policy_frequency);
         // 1–2: the policy's sample on s and the entropy step.
@@ -349,15 +349,32 @@ impl ReplayUpdate for SacLearner {
                 .polyak(&self.critics.store, self.config.replay.tau)?;
         }
         self.last = [actor_loss, alpha_loss, entropy];
-        metrics.copy_from_slice(&[qf_loss, q1, actor_loss, alpha, alpha_loss, entropy]);
+        report
+            .metrics
+            .copy_from_slice(&[qf_loss, q1, actor_loss, alpha, alpha_loss, entropy]);
         Ok(())
     }
 
-    checkpoint_parts! {
-        "actor." => actor, actor_optimizer;
-        "critic." => critics.store, q_optimizer;
-        "target_critic." => critics_target.store;
-        "entropy." => log_alpha, alpha_optimizer;
+    fn persist(&mut self) -> Persist<'_> {
+        Persist::new()
+            .network(
+                "actor.",
+                &mut self.actor,
+                Some(self.actor_optimizer.as_mut()),
+            )
+            .network(
+                "critic.",
+                &mut self.critics.store,
+                Some(self.q_optimizer.as_mut()),
+            )
+            .network("target_critic.", &mut self.critics_target.store, None)
+            .network(
+                "entropy.",
+                &mut self.log_alpha,
+                Some(self.alpha_optimizer.as_mut()),
+            )
+            // The metrics of the last actor step, reported until the next one.
+            .state(&mut self.last)
     }
 
     fn parameters_changed(&mut self) {
@@ -365,14 +382,14 @@ impl ReplayUpdate for SacLearner {
         self.critic_steps = self.q_optimizer.steps();
     }
 
-    /// The metrics of the last actor step, reported until the next one.
-    fn save_state(&self, out: &mut Encoder) {
-        out.f64s(&self.last);
-    }
-
-    fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
-        let last = input.f64s(Some(3), "last actor metrics")?;
-        self.last.copy_from_slice(&last);
+    /// tanh(μ + σ·ε), as it explores.
+    fn drawn(&mut self, obs: &[f32], rng: &mut Rng, out: &mut [f32]) -> Result<()> {
+        let d = self.action_dim;
+        let head = self.actor_head(obs)?;
+        for (k, a) in out.iter_mut().enumerate() {
+            let std = sac_log_std(f64::from(head[d + k])).exp();
+            *a = (f64::from(head[k]) + std * standard_normal(rng)).tanh() as f32;
+        }
         Ok(())
     }
 }

@@ -104,7 +104,7 @@ pub fn nstep_targets(
 /// action, discounted reward sum, the observation n steps later, whether a
 /// terminal state was reached, and the bootstrap discount γᵏ) come out as
 /// the window fills or the episode ends.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct NStepWindow {
     n: usize,
     gamma: f64,
@@ -188,45 +188,6 @@ impl NStepWindow {
                 break;
             }
         }
-    }
-}
-
-impl NStepWindow {
-    /// Appends the steps waiting in the window.
-    pub fn encode(&self, out: &mut drl_envs::snapshot::Encoder) {
-        out.usize(self.rewards.len());
-        for ((o, a), &r) in self.obs.iter().zip(&self.actions).zip(&self.rewards) {
-            out.f32s(o).f32s(a).f64(r);
-        }
-    }
-
-    /// Restores what [`NStepWindow::encode`] wrote.
-    pub fn decode(
-        &mut self,
-        input: &mut drl_envs::snapshot::Decoder<'_>,
-    ) -> std::result::Result<(), drl_envs::EnvError> {
-        let pending = input.usize("pending steps")?;
-        if pending >= self.n.max(2) {
-            return Err(input.error(format!(
-                "{pending} pending steps in a {}-step window",
-                self.n
-            )));
-        }
-        let mut steps = Vec::with_capacity(pending);
-        for _ in 0..pending {
-            let o = input.f32s(Some(self.obs_dim), "observation")?;
-            let a = input.f32s(Some(self.action_dim), "action")?;
-            steps.push((o, a, input.f64("reward")?));
-        }
-        self.obs.clear();
-        self.actions.clear();
-        self.rewards.clear();
-        for (o, a, r) in steps {
-            self.obs.push_back(o);
-            self.actions.push_back(a);
-            self.rewards.push_back(r);
-        }
-        Ok(())
     }
 }
 

@@ -35,13 +35,16 @@ use crate::buffers::Batch;
 use crate::config::{config_struct, to_table};
 use crate::error::Result;
 use crate::exploration::{ActionNoise, NoiseType};
-use crate::learner::checkpoint_parts;
+use crate::learner::Context;
 use crate::networks::scalar;
-use crate::offpolicy::{deterministic_actor, Critics, OffPolicy, OffPolicySettings, ReplayUpdate};
+use crate::offpolicy::{
+    deterministic_actor, Critics, OffPolicy, OffPolicySettings, ReplaySpec, ReplayUpdate,
+    StepReport,
+};
+use crate::persist::Persist;
 use crate::targets::batch_targets;
 use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::{Tape, Tensor};
-use drl_envs::snapshot::{Decoder, Encoder};
 use drl_nn::init::{standard_normal, Rng};
 use drl_nn::{Adam, Bound, Optimizer, ParamStore, Sequential};
 
@@ -257,11 +260,9 @@ impl ReplayUpdate for Td3Learner {
     fn config(&self) -> Result<toml::Table> {
         Ok(self.s.config.clone())
     }
-    fn settings(&self) -> OffPolicySettings {
-        self.s.loop_settings.clone()
-    }
-    fn metric_names(&self) -> &'static [&'static str] {
-        &["qf_loss", "qf1_values", "actor_loss"]
+    fn spec(&self) -> ReplaySpec {
+        let names = &["qf_loss", "qf1_values", "actor_loss"];
+        ReplaySpec::continuous(self.s.loop_settings.clone(), names)
     }
 
     fn greedy(&mut self, obs: &[f32], out: &mut [f32]) -> Result<()> {
@@ -272,7 +273,7 @@ impl ReplayUpdate for Td3Learner {
         Ok(())
     }
 
-    fn explore(&mut self, obs: &[f32], rng: &mut Rng, out: &mut [f32]) -> Result<()> {
+    fn explore(&mut self, obs: &[f32], _: &Context, rng: &mut Rng, out: &mut [f32]) -> Result<()> {
         self.greedy(obs, out)?;
         self.noise.add(rng, out);
         for a in out.iter_mut() {
@@ -285,7 +286,7 @@ impl ReplayUpdate for Td3Learner {
         self.noise.reset();
     }
 
-    fn update(&mut self, batch: &Batch, rng: &mut Rng, metrics: &mut [f64]) -> Result<()> {
+    fn update(&mut self, batch: &Batch, rng: &mut Rng, report: &mut StepReport) -> Result<()> {
         self.compute_targets(batch, rng)?;
         let (qf_loss, q1) = self.critics.regress(
             &mut self.critic_tape,
@@ -302,30 +303,32 @@ impl ReplayUpdate for Td3Learner {
                 .store
                 .polyak(&self.critics.store, self.s.tau)?;
         }
-        metrics.copy_from_slice(&[qf_loss, q1, self.actor_loss]);
+        report
+            .metrics
+            .copy_from_slice(&[qf_loss, q1, self.actor_loss]);
         Ok(())
     }
 
-    checkpoint_parts! {
-        "actor." => actor, actor_optimizer;
-        "critic." => critics.store, q_optimizer;
-        "target_actor." => actor_target;
-        "target_critic." => critics_target.store;
+    fn persist(&mut self) -> Persist<'_> {
+        Persist::new()
+            .network(
+                "actor.",
+                &mut self.actor,
+                Some(self.actor_optimizer.as_mut()),
+            )
+            .network(
+                "critic.",
+                &mut self.critics.store,
+                Some(self.q_optimizer.as_mut()),
+            )
+            .network("target_actor.", &mut self.actor_target, None)
+            .network("target_critic.", &mut self.critics_target.store, None)
+            .state(&mut self.noise)
+            .state(&mut self.actor_loss)
     }
 
     fn parameters_changed(&mut self) {
         self.acting.invalidate();
         self.critic_steps = self.q_optimizer.steps();
-    }
-
-    fn save_state(&self, out: &mut Encoder) {
-        out.f64s(self.noise.state()).f64(self.actor_loss);
-    }
-
-    fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
-        let noise = input.f64s(Some(self.noise.state().len()), "exploration noise")?;
-        self.noise.set_state(&noise);
-        self.actor_loss = input.f64("actor loss")?;
-        Ok(())
     }
 }

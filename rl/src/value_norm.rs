@@ -12,11 +12,8 @@
 //! back into returns, `V = σ·v + μ`, wherever they meet rewards (GAE, the
 //! bootstrap of truncated episodes).
 
-use drl_envs::snapshot::{Decoder, Encoder};
-use drl_envs::EnvError;
-
 /// MAPPO's running return statistics (see the module doc).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ValueNorm {
     mean: f64,
     mean_sq: f64,
@@ -82,20 +79,6 @@ impl ValueNorm {
             *v = (f64::from(*v) * std + mean) as f32;
         }
     }
-
-    /// Appends the moments.
-    pub fn encode(&self, out: &mut Encoder) {
-        out.f64(self.mean).f64(self.mean_sq).f64(self.debias);
-    }
-
-    /// Restores what [`ValueNorm::encode`] wrote.
-    pub fn decode(input: &mut Decoder<'_>) -> Result<ValueNorm, EnvError> {
-        Ok(ValueNorm {
-            mean: input.f64("value mean")?,
-            mean_sq: input.f64("value mean square")?,
-            debias: input.f64("value debias")?,
-        })
-    }
 }
 
 #[cfg(test)]
@@ -103,7 +86,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn stats_are_the_debiased_moments_and_round_trip() {
+    fn stats_are_the_debiased_moments() {
         let mut norm = ValueNorm::new();
         assert_eq!(norm.stats(), (0.0, 0.1));
         norm.update(&[-20.0, -30.0]);

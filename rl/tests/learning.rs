@@ -148,7 +148,12 @@ fn dqn_bootstraps_through_truncation() {
     };
     let mut agent = Dqn::new(config, env, 0).unwrap();
     agent.train(6000, &mut EpisodeLog::default()).unwrap();
-    let q = agent.learner_mut().mean_max_q(&[1.0]).unwrap();
+    let q_values = agent
+        .learner_mut()
+        .algorithm_mut()
+        .q_values(&[1.0])
+        .unwrap();
+    let q = f64::from(q_values.iter().copied().fold(f32::NEG_INFINITY, f32::max));
     assert!((q - 10.0).abs() < 1.0, "Q = {q}, expected about 10");
 }
 
@@ -209,8 +214,10 @@ fn the_same_seed_gives_the_same_run() {
             log.episodes,
             agent
                 .learner_mut()
-                .mean_max_q(&[0.0, 0.1, 0.0, -0.1])
-                .unwrap(),
+                .algorithm_mut()
+                .q_values(&[0.0, 0.1, 0.0, -0.1])
+                .unwrap()
+                .to_vec(),
         )
     };
     assert_eq!(dqn(3), dqn(3));

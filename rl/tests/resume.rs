@@ -158,9 +158,9 @@ fn cases() -> Vec<Case> {
     ]
 }
 
-#[test]
-fn a_resumed_run_continues_as_if_it_had_not_stopped() {
-    let dir = scratch("all");
+/// Runs `case` to its N steps whole and cut at `cut` (saved, loaded into
+/// a fresh agent, continued), and checks the two agree number for number.
+fn resumes_exactly((name, env, steps, set): &Case, cut: u64, dir: &std::path::Path) {
     // The final policies are compared on a first observation of the env.
     let probe = |agent: &dyn drl_rl::Agent| -> Vec<f32> {
         let mut env = agent.make_env().unwrap();
@@ -168,47 +168,69 @@ fn a_resumed_run_continues_as_if_it_had_not_stopped() {
         env.reset(Some(7), &mut obs).unwrap();
         obs
     };
-    for (name, env, steps, set) in cases() {
-        let spec = drl_rl::algo(name).unwrap();
-        let make = || {
-            let mut agent = spec.make(env, 3, &set).unwrap();
-            agent.set_run_length(steps);
-            agent
-        };
-        // Uninterrupted (but trained in the same two calls).
-        let mut whole = make();
-        let mut whole_log = Log::default();
-        whole.train(steps / 2, &mut whole_log).unwrap();
-        whole.train(steps, &mut whole_log).unwrap();
+    let spec = drl_rl::algo(name).unwrap();
+    let make = || {
+        let mut agent = spec.make(env, 3, set).unwrap();
+        agent.set_run_length(*steps);
+        agent
+    };
+    // Uninterrupted (but trained in the same two calls).
+    let mut whole = make();
+    let mut whole_log = Log::default();
+    whole.train(cut, &mut whole_log).unwrap();
+    whole.train(*steps, &mut whole_log).unwrap();
 
-        // Stopped at N/2, saved, loaded into a fresh agent, continued.
-        let mut first = make();
-        let mut log = Log::default();
-        first.train(steps / 2, &mut log).unwrap();
-        let path = dir.join(format!("{name}-{}.safetensors", env.replace('/', "-")));
-        first.save(&path).unwrap();
-        drop(first);
-        let mut resumed = make();
-        resumed.load(&path).unwrap();
-        assert_eq!(resumed.resume_note(), None, "{name} on {env}");
-        resumed.train(steps, &mut log).unwrap();
+    // Stopped at the cut, saved, loaded into a fresh agent, continued.
+    let mut first = make();
+    let mut log = Log::default();
+    first.train(cut, &mut log).unwrap();
+    let path = dir.join(format!("{name}-{}.safetensors", env.replace('/', "-")));
+    first.save(&path).unwrap();
+    drop(first);
+    let mut resumed = make();
+    resumed.load(&path).unwrap();
+    assert_eq!(resumed.resume_note(), None, "{name} on {env}");
+    resumed.train(*steps, &mut log).unwrap();
 
-        assert_eq!(
-            log.episodes, whole_log.episodes,
-            "{name} on {env}: episodes"
-        );
-        assert_eq!(log.updates, whole_log.updates, "{name} on {env}: updates");
-        assert!(!log.updates.is_empty(), "{name} on {env}: no update ran");
-        let obs = probe(whole.as_ref());
-        assert_eq!(
-            resumed.act(&obs).unwrap(),
-            whole.act(&obs).unwrap(),
-            "{name} on {env}: final policy"
-        );
-        assert_eq!(resumed.global_step(), whole.global_step());
-        assert_eq!(resumed.episodes(), whole.episodes());
+    let at = format!("{name} on {env}, cut at {cut}");
+    assert_eq!(log.episodes, whole_log.episodes, "{at}: episodes");
+    assert_eq!(log.updates, whole_log.updates, "{at}: updates");
+    assert!(!log.updates.is_empty(), "{at}: no update ran");
+    let obs = probe(whole.as_ref());
+    assert_eq!(
+        resumed.act(&obs).unwrap(),
+        whole.act(&obs).unwrap(),
+        "{at}: final policy"
+    );
+    assert_eq!(resumed.global_step(), whole.global_step(), "{at}");
+    assert_eq!(resumed.episodes(), whole.episodes(), "{at}");
+}
+
+#[test]
+fn a_resumed_run_continues_as_if_it_had_not_stopped() {
+    let dir = scratch("all");
+    for case in cases() {
+        resumes_exactly(&case, case.2 / 2, &dir);
     }
     std::fs::remove_dir_all(&dir).ok();
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig {
+        cases: 12,
+        ..proptest::prelude::ProptestConfig::default()
+    })]
+    /// Wherever a run is cut — inside a rollout, an n-step window, an
+    /// episode, a warm-up — every learner's state round-trips through its
+    /// serialized form and the run goes on bit for bit.
+    #[test]
+    fn a_run_cut_anywhere_resumes_bit_for_bit(which in 0usize..64, fraction in 0.02f64..0.98) {
+        let cases = cases();
+        let case = &cases[which % cases.len()];
+        let dir = scratch(&format!("cut-{which}"));
+        resumes_exactly(case, ((case.2 as f64 * fraction) as u64).max(1), &dir);
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }
 
 /// The files beside a checkpoint are named by their checksums; a save

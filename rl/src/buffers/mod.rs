@@ -14,6 +14,7 @@ use crate::targets::NStepTransition;
 use drl_nn::init::Rng;
 
 /// A uniform or a prioritized replay buffer, chosen by a config switch.
+#[derive(serde::Serialize, serde::Deserialize)]
 pub enum Replay {
     /// Uniform sampling.
     Uniform(ReplayBuffer),
@@ -81,36 +82,6 @@ impl Replay {
         match self {
             Replay::Uniform(b) => b.sample(batch_size, rng, batch),
             Replay::Prioritized(b) => b.sample(batch_size, beta, rng, batch),
-        }
-    }
-}
-
-impl Replay {
-    /// The bytes [`Replay::encode`] writes, about.
-    pub fn encoded_size(&self) -> usize {
-        match self {
-            Replay::Uniform(b) => b.encoded_size(),
-            Replay::Prioritized(b) => b.encoded_size(),
-        }
-    }
-
-    /// Appends the buffer: its kind, then its contents.
-    pub fn encode(&self, out: &mut drl_envs::snapshot::Encoder) {
-        match self {
-            Replay::Uniform(b) => b.encode(out.u8(0)),
-            Replay::Prioritized(b) => b.encode(out.u8(1)),
-        }
-    }
-
-    /// Restores what [`Replay::encode`] wrote into a buffer of the same kind.
-    pub fn decode(
-        &mut self,
-        input: &mut drl_envs::snapshot::Decoder<'_>,
-    ) -> Result<(), drl_envs::EnvError> {
-        match (input.u8("replay kind")?, self) {
-            (0, Replay::Uniform(b)) => b.decode(input),
-            (1, Replay::Prioritized(b)) => b.decode(input),
-            _ => Err(input.error("a replay buffer of the other kind (uniform or prioritized)")),
         }
     }
 }

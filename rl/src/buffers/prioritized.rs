@@ -15,7 +15,7 @@ use super::sum_tree::SumTree;
 use drl_nn::init::{uniform01, Rng};
 
 /// The α, β and ε of prioritized replay.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PrioritySettings {
     /// How strongly priorities shape sampling (0: uniform). Paper: 0.6.
     pub alpha: f64,
@@ -36,7 +36,7 @@ impl Default for PrioritySettings {
 }
 
 /// A replay buffer with proportional prioritized sampling.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct PrioritizedReplayBuffer {
     buffer: ReplayBuffer,
     tree: SumTree,
@@ -134,33 +134,6 @@ impl PrioritizedReplayBuffer {
             self.max_priority = self.max_priority.max(p);
             self.tree.set(i, p.powf(self.settings.alpha));
         }
-    }
-}
-
-impl PrioritizedReplayBuffer {
-    /// The bytes [`PrioritizedReplayBuffer::encode`] writes, about.
-    pub fn encoded_size(&self) -> usize {
-        self.buffer.encoded_size() + 32 * self.buffer.capacity()
-    }
-
-    /// Appends the transitions, the priorities and the largest priority.
-    pub fn encode(&self, out: &mut drl_envs::snapshot::Encoder) {
-        self.buffer.encode(out);
-        self.tree.encode(out);
-        out.f64(self.max_priority);
-    }
-
-    /// Restores what [`PrioritizedReplayBuffer::encode`] wrote.
-    pub fn decode(
-        &mut self,
-        input: &mut drl_envs::snapshot::Decoder<'_>,
-    ) -> Result<(), drl_envs::EnvError> {
-        let (mut buffer, mut tree) = (self.buffer.clone(), self.tree.clone());
-        buffer.decode(input)?;
-        tree.decode(input)?;
-        let max_priority = input.f64("largest priority")?;
-        (self.buffer, self.tree, self.max_priority) = (buffer, tree, max_priority);
-        Ok(())
     }
 }
 

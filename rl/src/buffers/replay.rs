@@ -7,8 +7,6 @@
 //! the first of the next episode), so a time-limit cut still bootstraps.
 
 use drl_autograd::{copy_values, Tensor};
-use drl_envs::snapshot::{Decoder, Encoder};
-use drl_envs::EnvError;
 use drl_nn::init::Rng;
 use rand::Rng as _;
 
@@ -197,64 +195,68 @@ impl ReplayBuffer {
     }
 }
 
-impl ReplayBuffer {
-    /// The bytes [`ReplayBuffer::encode`] writes, about.
-    pub fn encoded_size(&self) -> usize {
-        self.len * (4 * (2 * self.obs_dim + self.action_dim + 2) + 2)
-    }
+/// A buffer's filled rows as serde writes and reads them: a buffer of a
+/// million rows that holds a thousand saves a thousand.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Stored<O> {
+    capacity: usize,
+    obs_dim: usize,
+    action_dim: usize,
+    next: usize,
+    obs: O,
+    next_obs: O,
+    actions: O,
+    rewards: O,
+    terminated: Vec<bool>,
+    truncated: Vec<bool>,
+    discounts: O,
+}
 
-    /// Appends the stored transitions and the ring's position.
-    pub fn encode(&self, out: &mut Encoder) {
+impl serde::Serialize for ReplayBuffer {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
         let (o, a, n) = (self.obs_dim, self.action_dim, self.len);
-        out.usize(self.capacity)
-            .usize(o)
-            .usize(a)
-            .usize(self.next)
-            .usize(n);
-        out.f32s(&self.obs[..n * o])
-            .f32s(&self.next_obs[..n * o])
-            .f32s(&self.actions[..n * a])
-            .f32s(&self.rewards[..n])
-            .bools(&self.terminated[..n])
-            .bools(&self.truncated[..n])
-            .f32s(&self.discounts[..n]);
+        Stored {
+            capacity: self.capacity,
+            obs_dim: o,
+            action_dim: a,
+            next: self.next,
+            obs: &self.obs[..n * o],
+            next_obs: &self.next_obs[..n * o],
+            actions: &self.actions[..n * a],
+            rewards: &self.rewards[..n],
+            terminated: self.terminated[..n].to_vec(),
+            truncated: self.truncated[..n].to_vec(),
+            discounts: &self.discounts[..n],
+        }
+        .serialize(serializer)
     }
+}
 
-    /// Restores what [`ReplayBuffer::encode`] wrote into a buffer of the
-    /// same capacity and widths; nothing changes on an error.
-    pub fn decode(&mut self, input: &mut Decoder<'_>) -> Result<(), EnvError> {
-        let shape = (
-            input.usize("capacity")?,
-            input.usize("observation width")?,
-            input.usize("action width")?,
-        );
-        let (o, a) = (self.obs_dim, self.action_dim);
-        if shape != (self.capacity, o, a) {
-            return Err(input.error(format!(
-                "a replay buffer of {} × ({}, {}) transitions, not {} × ({o}, {a})",
-                shape.0, shape.1, shape.2, self.capacity
-            )));
+impl<'de> serde::Deserialize<'de> for ReplayBuffer {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let s = Stored::<Vec<f32>>::deserialize(deserializer)?;
+        let (o, a, n) = (s.obs_dim, s.action_dim, s.rewards.len());
+        let fits = n <= s.capacity
+            && (s.next < s.capacity || s.capacity == 0)
+            && [s.obs.len(), s.next_obs.len()] == [n * o; 2]
+            && s.actions.len() == n * a
+            && [s.terminated.len(), s.truncated.len(), s.discounts.len()] == [n; 3];
+        if !fits {
+            return Err(D::Error::custom(
+                "a replay buffer whose lengths do not fit its capacity and widths",
+            ));
         }
-        let (next, n) = (input.usize("ring position")?, input.usize("length")?);
-        if n > self.capacity || next >= self.capacity {
-            return Err(input.error(format!("ring position {next} or length {n} out of range")));
-        }
-        let obs = input.f32s(Some(n * o), "observations")?;
-        let next_obs = input.f32s(Some(n * o), "next observations")?;
-        let actions = input.f32s(Some(n * a), "actions")?;
-        let rewards = input.f32s(Some(n), "rewards")?;
-        let terminated = input.bools(Some(n), "terminated flags")?;
-        let truncated = input.bools(Some(n), "truncated flags")?;
-        let discounts = input.f32s(Some(n), "discounts")?;
-        self.obs[..n * o].copy_from_slice(&obs);
-        self.next_obs[..n * o].copy_from_slice(&next_obs);
-        self.actions[..n * a].copy_from_slice(&actions);
-        self.rewards[..n].copy_from_slice(&rewards);
-        self.terminated[..n].copy_from_slice(&terminated);
-        self.truncated[..n].copy_from_slice(&truncated);
-        self.discounts[..n].copy_from_slice(&discounts);
-        (self.next, self.len) = (next, n);
-        Ok(())
+        let mut buffer = ReplayBuffer::new(s.capacity, o, a);
+        buffer.obs[..n * o].copy_from_slice(&s.obs);
+        buffer.next_obs[..n * o].copy_from_slice(&s.next_obs);
+        buffer.actions[..n * a].copy_from_slice(&s.actions);
+        buffer.rewards[..n].copy_from_slice(&s.rewards);
+        buffer.terminated[..n].copy_from_slice(&s.terminated);
+        buffer.truncated[..n].copy_from_slice(&s.truncated);
+        buffer.discounts[..n].copy_from_slice(&s.discounts);
+        (buffer.next, buffer.len) = (s.next, n);
+        Ok(buffer)
     }
 }
 

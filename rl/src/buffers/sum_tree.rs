@@ -4,7 +4,7 @@
 //! gives the smallest priority (for importance-weight normalisation).
 
 /// Sum and min trees over `capacity` leaves (rounded up to a power of two).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct SumTree {
     leaves: usize,
     sum: Vec<f64>,
@@ -65,27 +65,5 @@ impl SumTree {
             }
         }
         node - self.leaves
-    }
-}
-impl SumTree {
-    /// Appends every node of both trees.
-    pub fn encode(&self, out: &mut drl_envs::snapshot::Encoder) {
-        out.usize(self.leaves).f64s(&self.sum).f64s(&self.min);
-    }
-
-    /// Restores what [`SumTree::encode`] wrote into a tree of as many
-    /// leaves; nothing changes on an error.
-    pub fn decode(
-        &mut self,
-        input: &mut drl_envs::snapshot::Decoder<'_>,
-    ) -> Result<(), drl_envs::EnvError> {
-        let leaves = input.usize("leaves")?;
-        if leaves != self.leaves {
-            return Err(input.error(format!("a tree of {leaves} leaves, not {}", self.leaves)));
-        }
-        let sum = input.f64s(Some(2 * leaves), "sums")?;
-        let min = input.f64s(Some(2 * leaves), "minima")?;
-        (self.sum, self.min) = (sum, min);
-        Ok(())
     }
 }

@@ -22,8 +22,6 @@
 //! afresh every step gives that same Gaussian's independent samples.
 
 use drl_autograd::{Result, Tape, Var};
-use drl_envs::snapshot::{Decoder, Encoder};
-use drl_envs::EnvError;
 use drl_nn::init::{standard_normal, Rng};
 
 /// Added to σ̂² (SB3's `epsilon`), so a state whose features vanish keeps a
@@ -44,7 +42,7 @@ pub fn gsde_log_std(tape: &mut Tape<f32>, features: Var, log_std: Var) -> Result
 }
 
 /// The exploration matrices θ_ε of `envs` envs, each `[latent, dim]`.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ExplorationNoise {
     latent: usize,
     dim: usize,
@@ -89,17 +87,6 @@ impl ExplorationNoise {
                 }
             }
         }
-    }
-
-    /// Appends the matrices.
-    pub fn encode(&self, out: &mut Encoder) {
-        out.f32s(&self.matrices);
-    }
-
-    /// Restores what [`ExplorationNoise::encode`] wrote, for the same shape.
-    pub fn decode(&mut self, input: &mut Decoder<'_>) -> std::result::Result<(), EnvError> {
-        self.matrices = input.f32s(Some(self.matrices.len()), "gSDE exploration matrices")?;
-        Ok(())
     }
 }
 

@@ -24,12 +24,10 @@
 use super::q_level::Level;
 use crate::agent::PolicyAction;
 use crate::config::config_struct;
-use crate::error::{Result, RlError};
+use crate::error::Result;
 use crate::exploration::LinearSchedule;
-use crate::learner::{crossed, ActionBatch, Context, Learner, Metrics, StepBatch};
-use crate::run_state::{decode_rng, encode_rng};
-use drl_envs::snapshot::{Decoder, Encoder};
-use drl_nn::checkpoint::{Part, PartMut};
+use crate::learner::{crossed, ActionBatch, Context, Learner, Metrics, PolicyQuery, StepBatch};
+use crate::persist::Persist;
 use drl_nn::init::Rng;
 use std::collections::VecDeque;
 
@@ -54,7 +52,7 @@ config_struct! {
 }
 
 /// The goal being attempted.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 struct Attempt {
     goal: usize,
     start: Vec<f32>,
@@ -236,85 +234,45 @@ impl<L: Level> Learner for Hierarchy<L> {
         Ok(())
     }
 
-    fn greedy(&mut self, obs: &[f32]) -> Result<PolicyAction> {
+    /// The meta-controller's greedy goal until it is reached or the
+    /// episode ends, and the controller's greedy action toward it.
+    fn predict(
+        &mut self,
+        query: &PolicyQuery<'_>,
+        _rng: &mut Rng,
+        out: &mut Vec<PolicyAction>,
+    ) -> Result<()> {
+        let (obs, episode_start) = query.single(self.algo, self.goals, false)?;
+        if episode_start {
+            self.greedy_goal = None;
+        }
         let goal = match self.greedy_goal {
             Some(g) if obs[g] < 0.5 => g,
             _ => self.meta.greedy(obs)?,
         };
         self.greedy_goal = Some(goal);
         Hierarchy::<L>::with_goal(obs, goal, self.goals, &mut self.input);
-        Ok(PolicyAction::Discrete(self.controller.greedy(&self.input)?))
+        out.clear();
+        out.push(PolicyAction::Discrete(self.controller.greedy(&self.input)?));
+        Ok(())
     }
 
-    fn begin_episode(&mut self) {
-        self.greedy_goal = None;
+    /// Both levels; the generator, the attempt in progress, the last
+    /// action and the success records.
+    fn persist(&mut self) -> Persist<'_> {
+        Persist::new()
+            .with(self.meta.persist("meta.", "meta_target."))
+            .with(self.controller.persist("controller.", "controller_target."))
+            .state(&mut self.rng)
+            .state(&mut self.attempt)
+            .state(&mut self.action)
+            .state(&mut self.successes)
     }
 
-    fn parts(&self) -> Vec<Part<'_, f32>> {
-        let mut parts = self.meta.parts("meta.", "meta_target.");
-        parts.extend(self.controller.parts("controller.", "controller_target."));
-        parts
-    }
-
-    fn parts_mut(&mut self) -> Vec<PartMut<'_, f32>> {
-        let mut parts = self.meta.parts_mut("meta.", "meta_target.");
-        parts.extend(
-            self.controller
-                .parts_mut("controller.", "controller_target."),
-        );
-        parts
-    }
-
-    fn loaded(&mut self, _ctx: &Context) {
+    fn loaded(&mut self, _ctx: &Context) -> Result<()> {
         self.meta.loaded();
         self.controller.loaded();
         self.greedy_goal = None;
-    }
-
-    /// The generator, the attempt in progress, the success records and
-    /// both replay buffers.
-    fn save_state(&self, out: &mut Encoder) {
-        encode_rng(&self.rng, out);
-        match &self.attempt {
-            Some(a) => {
-                out.bool(true).usize(a.goal).f32s(&a.start).f64(a.extrinsic);
-            }
-            None => {
-                out.bool(false);
-            }
-        }
-        out.usize(self.action);
-        for record in &self.successes {
-            let bits: Vec<bool> = record.iter().copied().collect();
-            out.bools(&bits);
-        }
-        self.meta.encode(out);
-        self.controller.encode(out);
-    }
-
-    fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
-        self.rng = decode_rng(input)?;
-        self.attempt = if input.bool("attempt in progress")? {
-            let goal = input.usize("goal")?;
-            if goal >= self.goals {
-                return Err(RlError::Env(
-                    input.error(format!("goal {goal} of {}", self.goals)),
-                ));
-            }
-            Some(Attempt {
-                goal,
-                start: input.f32s(Some(self.goals), "attempt start")?,
-                extrinsic: input.f64("attempt reward")?,
-            })
-        } else {
-            None
-        };
-        self.action = input.usize("last action")?;
-        for record in &mut self.successes {
-            *record = input.bools(None, "success record")?.into_iter().collect();
-        }
-        self.meta.decode(input)?;
-        self.controller.decode(input)?;
         Ok(())
     }
 }

@@ -11,11 +11,10 @@ use crate::error::Result;
 use crate::exploration::argmax;
 use crate::losses::{td_loss, Loss};
 use crate::networks::Network;
+use crate::persist::Persist;
 use crate::targets::QTargets;
 use drl_autograd::Tape;
-use drl_envs::snapshot::{Decoder, Encoder};
 use drl_envs::Space;
-use drl_nn::checkpoint::{Part, PartMut};
 use drl_nn::init::{uniform01, Rng};
 use drl_nn::{Adam, Bound, Optimizer, ParamStore};
 use rand::Rng as _;
@@ -49,29 +48,12 @@ pub trait Level {
     /// Copies the online values into the target, for levels that have one.
     fn sync_target(&mut self) {}
 
-    /// The checkpoint parts, under `prefix` (a target, if any, under `target_prefix`).
-    fn parts<'a>(&'a self, prefix: &'a str, target_prefix: &'a str) -> Vec<Part<'a, f32>>;
-
-    /// The same parts, to load into.
-    fn parts_mut<'a>(
-        &'a mut self,
-        prefix: &'a str,
-        target_prefix: &'a str,
-    ) -> Vec<PartMut<'a, f32>>;
+    /// What its checkpoint holds, its networks under `prefix` (a target,
+    /// if any, under `target_prefix`).
+    fn persist<'a>(&'a mut self, prefix: &'a str, target_prefix: &'a str) -> Persist<'a>;
 
     /// The parameters were replaced: forget what was derived from them.
     fn loaded(&mut self) {}
-
-    /// Appends the run state (a replay buffer).
-    fn encode(&self, out: &mut Encoder) {
-        let _ = out;
-    }
-
-    /// Restores what [`Level::encode`] wrote.
-    fn decode(&mut self, input: &mut Decoder<'_>) -> Result<()> {
-        let _ = input;
-        Ok(())
-    }
 }
 
 /// The settings one level learns with.
@@ -206,52 +188,14 @@ impl Level for QLevel {
         self.target = self.online.clone();
     }
 
-    fn parts<'a>(&'a self, prefix: &'a str, target_prefix: &'a str) -> Vec<Part<'a, f32>> {
-        vec![
-            Part {
-                prefix,
-                store: &self.online,
-                optimizer: Some(self.optimizer.as_ref()),
-            },
-            Part {
-                prefix: target_prefix,
-                store: &self.target,
-                optimizer: None,
-            },
-        ]
-    }
-
-    fn parts_mut<'a>(
-        &'a mut self,
-        prefix: &'a str,
-        target_prefix: &'a str,
-    ) -> Vec<PartMut<'a, f32>> {
-        vec![
-            PartMut {
-                prefix,
-                store: &mut self.online,
-                optimizer: Some(self.optimizer.as_mut()),
-            },
-            PartMut {
-                prefix: target_prefix,
-                store: &mut self.target,
-                optimizer: None,
-            },
-        ]
+    fn persist<'a>(&'a mut self, prefix: &'a str, target_prefix: &'a str) -> Persist<'a> {
+        Persist::new()
+            .network(prefix, &mut self.online, Some(self.optimizer.as_mut()))
+            .network(target_prefix, &mut self.target, None)
+            .replay(&mut self.replay)
     }
 
     fn loaded(&mut self) {
         self.acting.invalidate();
-    }
-
-    fn encode(&self, out: &mut Encoder) {
-        self.replay.encode(out);
-    }
-
-    fn decode(&mut self, input: &mut Decoder<'_>) -> Result<()> {
-        let mut replay = self.replay.clone();
-        replay.decode(input)?;
-        self.replay = replay;
-        Ok(())
     }
 }

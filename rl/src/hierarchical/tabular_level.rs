@@ -13,8 +13,8 @@
 use super::q_level::Level;
 use crate::error::{Result, RlError};
 use crate::exploration::argmax;
+use crate::persist::Persist;
 use drl_autograd::Tensor;
-use drl_nn::checkpoint::{Part, PartMut};
 use drl_nn::init::Rng;
 use drl_nn::{ParamId, ParamStore};
 
@@ -108,24 +108,8 @@ impl Level for TabularLevel {
         Ok(None)
     }
 
-    fn parts<'a>(&'a self, prefix: &'a str, _target_prefix: &'a str) -> Vec<Part<'a, f32>> {
-        vec![Part {
-            prefix,
-            store: &self.store,
-            optimizer: None,
-        }]
-    }
-
-    fn parts_mut<'a>(
-        &'a mut self,
-        prefix: &'a str,
-        _target_prefix: &'a str,
-    ) -> Vec<PartMut<'a, f32>> {
-        vec![PartMut {
-            prefix,
-            store: &mut self.store,
-            optimizer: None,
-        }]
+    fn persist<'a>(&'a mut self, prefix: &'a str, _target_prefix: &'a str) -> Persist<'a> {
+        Persist::new().network(prefix, &mut self.store, None)
     }
 }
 

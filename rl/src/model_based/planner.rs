@@ -68,7 +68,7 @@ pub trait PlanningModel {
 }
 
 /// The search's settings.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PlannerSettings {
     /// Random shooting or CEM.
     pub kind: PlannerKind,
@@ -175,22 +175,33 @@ fn best_indices(scores: &[f64], k: usize, order: &mut Vec<usize>) {
     order.truncate(k.max(1));
 }
 
-/// A receding-horizon planner with its warm start and buffers.
-#[derive(Debug, Clone)]
+/// A receding-horizon planner with its warm start and buffers (a run
+/// state keeps the settings and the warm start, not the buffers).
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Planner {
     settings: PlannerSettings,
     /// The current plan μ, `[H, D]` (CEM's warm start).
     plan: Vec<f64>,
+    #[serde(skip)]
     cem: CemScratch,
     // Rollout buffers, `rows = population × particles`.
+    #[serde(skip)]
     obs: Vec<f32>,
+    #[serde(skip)]
     next_obs: Vec<f32>,
+    #[serde(skip)]
     actions: Vec<f32>,
+    #[serde(skip)]
     rewards: Vec<f64>,
+    #[serde(skip)]
     terminal: Vec<bool>,
+    #[serde(skip)]
     alive: Vec<bool>,
+    #[serde(skip)]
     returns: Vec<f64>,
+    #[serde(skip)]
     uniform: Vec<f32>,
+    #[serde(skip)]
     uniform_scores: Vec<f64>,
 }
 
@@ -221,13 +232,6 @@ impl Planner {
     /// The current plan μ (`[H, D]`), the next search's warm start.
     pub fn plan(&self) -> &[f64] {
         &self.plan
-    }
-
-    /// Restores a plan (a resumed run's).
-    pub fn set_plan(&mut self, plan: &[f64]) {
-        if plan.len() == self.plan.len() {
-            self.plan.copy_from_slice(plan);
-        }
     }
 
     /// A new episode: forget the warm start.

@@ -17,10 +17,10 @@
 pub use super::agent_view::{layout_of, AgentSpaces, Inputs};
 use crate::agent::PolicyAction;
 use crate::error::{Result, RlError};
-use crate::learner::{ActionBatch, Context, Learner, Metrics, Normalization, StepBatch};
+use crate::learner::{ActionBatch, Context, Learner, LoopShape, Metrics, PolicyQuery, StepBatch};
+use crate::persist::Persist;
 use drl_envs::multi_agent::AgentLayout;
-use drl_envs::snapshot::{Decoder, Encoder};
-use drl_nn::checkpoint::{Part, PartMut};
+use drl_nn::init::Rng;
 
 /// Single-agent learners on the agents of a multi-agent env (see the
 /// module doc).
@@ -60,7 +60,7 @@ impl<L: Learner> Independent<L> {
         layout: &AgentLayout,
         num_envs: usize,
         columns: Vec<usize>,
-        learners: Vec<L>,
+        mut learners: Vec<L>,
         discrete: bool,
     ) -> Result<Independent<L>> {
         if learners.len() != 1 && learners.len() != layout.num_agents {
@@ -77,10 +77,11 @@ impl<L: Learner> Independent<L> {
             Vec::new()
         } else {
             learners
-                .iter()
+                .iter_mut()
                 .zip(&layout.names)
                 .map(|(l, name)| {
-                    l.parts()
+                    l.persist()
+                        .networks
                         .iter()
                         .map(|p| format!("{name}.{}", p.prefix))
                         .collect()
@@ -183,14 +184,13 @@ impl<L: Learner> Learner for Independent<L> {
     fn config(&self) -> Result<toml::Table> {
         Ok(self.config.clone())
     }
-    fn num_envs(&self) -> usize {
-        self.num_envs
-    }
-    fn normalization(&self) -> Normalization {
-        self.learners[0].normalization()
-    }
-    fn steps_per_cycle(&self) -> u64 {
-        (self.learners[0].steps_per_cycle() / self.scale()).max(1)
+    fn shape(&self) -> LoopShape {
+        let inner = self.learners[0].shape();
+        LoopShape {
+            num_envs: self.num_envs,
+            steps_per_cycle: (inner.steps_per_cycle / self.scale()).max(1),
+            normalization: inner.normalization,
+        }
     }
 
     fn act(&mut self, obs: &[f32], ctx: &Context, actions: &mut ActionBatch) -> Result<()> {
@@ -277,107 +277,74 @@ impl<L: Learner> Learner for Independent<L> {
         Ok(())
     }
 
-    /// Each agent's greedy action on its row of the joint observation.
-    fn greedy(&mut self, obs: &[f32]) -> Result<PolicyAction> {
+    /// Each agent's action from its own learner (or the shared one) on its
+    /// own columns, joined.
+    fn predict(
+        &mut self,
+        query: &PolicyQuery<'_>,
+        rng: &mut Rng,
+        out: &mut Vec<PolicyAction>,
+    ) -> Result<()> {
         let row_dim = self.layout.row_dim();
-        let (mut indices, mut values) = (Vec::new(), Vec::new());
-        for agent in 0..self.layout.num_agents {
-            let j = if self.shared() { 0 } else { agent };
-            let s = &mut self.scratch;
-            gather(
-                obs,
-                row_dim,
-                std::iter::once(agent),
-                &self.columns,
-                &mut s.next_obs,
-            );
-            match self.learners[j].greedy(&s.next_obs)? {
-                PolicyAction::Discrete(a) => indices.push(a),
-                PolicyAction::Continuous(v) => values.extend_from_slice(&v),
-                PolicyAction::MultiDiscrete(v) => indices.extend_from_slice(&v),
-            }
-        }
-        Ok(if self.discrete {
-            PolicyAction::MultiDiscrete(indices)
-        } else {
-            PolicyAction::Continuous(values)
-        })
-    }
-
-    fn parts(&self) -> Vec<Part<'_, f32>> {
-        if self.shared() {
-            return self.learners[0].parts();
-        }
-        let mut all = Vec::new();
-        for (learner, prefixes) in self.learners.iter().zip(&self.prefixes) {
-            for (part, prefix) in learner.parts().into_iter().zip(prefixes) {
-                all.push(Part { prefix, ..part });
-            }
-        }
-        all
-    }
-
-    fn parts_mut(&mut self) -> Vec<PartMut<'_, f32>> {
-        if self.learners.len() == 1 {
-            return self.learners[0].parts_mut();
-        }
-        let mut all = Vec::new();
-        for (learner, prefixes) in self.learners.iter_mut().zip(&self.prefixes) {
-            for (part, prefix) in learner.parts_mut().into_iter().zip(prefixes) {
-                all.push(PartMut { prefix, ..part });
-            }
-        }
-        all
-    }
-
-    fn loaded(&mut self, ctx: &Context) {
-        let inner = self.inner(ctx);
-        for learner in &mut self.learners {
-            learner.loaded(&inner);
-        }
-    }
-
-    /// Each learner's run state; with separate learners, their replay
-    /// buffers too (the trainer keeps one buffer beside the checkpoint).
-    fn save_state(&self, out: &mut Encoder) {
-        let separate = !self.shared();
-        for learner in &self.learners {
-            learner.save_state(out);
-            if separate {
-                if let Some(replay) = learner.replay() {
-                    replay.encode(out);
+        let k = self.layout.num_agents;
+        let mut inner = Vec::new();
+        out.clear();
+        for (obs, episode_start) in query.rows(self.algo, k * row_dim, true)? {
+            let (mut indices, mut values) = (Vec::new(), Vec::new());
+            for agent in 0..k {
+                let j = if self.shared() { 0 } else { agent };
+                let s = &mut self.scratch;
+                gather(
+                    obs,
+                    row_dim,
+                    std::iter::once(agent),
+                    &self.columns,
+                    &mut s.next_obs,
+                );
+                let start = [episode_start];
+                let one = PolicyQuery {
+                    obs: &s.next_obs,
+                    episode_start: &start,
+                    ..*query
+                };
+                self.learners[j].predict(&one, rng, &mut inner)?;
+                match inner.pop() {
+                    Some(PolicyAction::Discrete(a)) => indices.push(a),
+                    Some(PolicyAction::Continuous(v)) => values.extend_from_slice(&v),
+                    Some(PolicyAction::MultiDiscrete(v)) => indices.extend_from_slice(&v),
+                    None => {}
                 }
             }
-        }
-    }
-
-    fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
-        let separate = !self.shared();
-        for learner in &mut self.learners {
-            learner.load_state(input)?;
-            if separate {
-                if let Some(replay) = learner.replay_mut() {
-                    replay.decode(input)?;
-                }
-            }
+            out.push(if self.discrete {
+                PolicyAction::MultiDiscrete(indices)
+            } else {
+                PolicyAction::Continuous(values)
+            });
         }
         Ok(())
     }
 
-    fn replay(&self) -> Option<&crate::buffers::Replay> {
-        if self.shared() {
-            self.learners[0].replay()
-        } else {
-            None
+    /// Each learner's, its networks under its agent's prefixes (a shared
+    /// learner's as they are).
+    fn persist(&mut self) -> Persist<'_> {
+        let mut all = Persist::new();
+        for (j, learner) in self.learners.iter_mut().enumerate() {
+            let mut inner = learner.persist();
+            if let Some(prefixes) = self.prefixes.get(j) {
+                for (part, prefix) in inner.networks.iter_mut().zip(prefixes) {
+                    part.prefix = prefix;
+                }
+            }
+            all = all.with(inner);
         }
+        all
     }
 
-    fn replay_mut(&mut self) -> Option<&mut crate::buffers::Replay> {
-        if self.learners.len() == 1 {
-            self.learners[0].replay_mut()
-        } else {
-            None
-        }
+    fn loaded(&mut self, ctx: &Context) -> Result<()> {
+        let inner = self.inner(ctx);
+        self.learners
+            .iter_mut()
+            .try_for_each(|learner| learner.loaded(&inner))
     }
 }
 

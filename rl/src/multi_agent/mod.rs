@@ -34,8 +34,9 @@ pub use independent::{layout_of, AgentSpaces, Independent, Inputs};
 pub use maddpg::{Maddpg, MaddpgConfig, MaddpgLearner};
 
 use crate::config::{config_struct, to_table};
-use crate::dqn::{DqnConfig, DqnLearner};
+use crate::dqn::{DqnConfig, DqnUpdate};
 use crate::error::Result;
+use crate::offpolicy::OffPolicy;
 use crate::offpolicy::OffPolicySettings;
 use crate::on_policy::{OnPolicy, PolicyLearner};
 use crate::policy::{ActionSpec, ActorCritic, NetSpec};
@@ -125,7 +126,7 @@ config_struct! {
 pub type MultiPpo = Trainer<Independent<OnPolicy<PpoUpdate>>>;
 
 /// Independent DQN on the shared loop.
-pub type Idqn = Trainer<Independent<DqnLearner>>;
+pub type Idqn = Trainer<Independent<OffPolicy<DqnUpdate>>>;
 
 /// IPPO (`drl train ippo`): [`Ippo::new`].
 pub struct Ippo;
@@ -280,7 +281,7 @@ impl Idqn {
             };
             let learners = (0..count)
                 .map(|j| {
-                    DqnLearner::new(
+                    DqnUpdate::learner(
                         inner.clone(),
                         &agent.view(spaces.id),
                         seed.wrapping_add(j as u64),

@@ -129,10 +129,16 @@ impl PolicyActing {
         Ok(())
     }
 
-    /// The greedy action for one observation: the most probable action, or
-    /// the Gaussian mean clipped to the bounds.
-    pub fn greedy(&mut self, net: &ActorCritic, obs: &[f32]) -> Result<PolicyAction> {
-        self.act(net, obs, None)?;
+    /// The action for one observation: greedy without `rng` (the most
+    /// probable action, or the Gaussian mean clipped to the bounds), drawn
+    /// from π(·|s) with it (a Gaussian sample clipped to the bounds).
+    pub fn action(
+        &mut self,
+        net: &ActorCritic,
+        obs: &[f32],
+        rng: Option<&mut Rng>,
+    ) -> Result<PolicyAction> {
+        self.act(net, obs, rng)?;
         Ok(match &net.spec {
             ActionSpec::Discrete(_) => PolicyAction::Discrete(self.discrete[0]),
             ActionSpec::Continuous { .. } => {
@@ -141,6 +147,26 @@ impl PolicyActing {
                 PolicyAction::Continuous(a)
             }
         })
+    }
+}
+
+impl PolicyActing {
+    /// [`Learner::predict`](crate::Learner::predict) of a learner of
+    /// `algo` whose policy is `net`: greedy or drawn actions, row by row.
+    pub fn predict(
+        &mut self,
+        net: &ActorCritic,
+        algo: &'static str,
+        query: &crate::PolicyQuery<'_>,
+        rng: &mut Rng,
+        out: &mut Vec<PolicyAction>,
+    ) -> Result<()> {
+        out.clear();
+        for (obs, _) in query.rows(algo, net.obs_dim, true)? {
+            let sample = (!query.deterministic).then_some(&mut *rng);
+            out.push(self.action(net, obs, sample)?);
+        }
+        Ok(())
     }
 }
 

@@ -24,17 +24,14 @@ use crate::config::to_table;
 use crate::dyna::{Outcome, Planner};
 use crate::error::{Result, RlError};
 use crate::exploration::{ExponentialSchedule, LinearSchedule};
-use crate::learner::{discrete_actions, ActionBatch, Context, Learner, Metrics, StepBatch};
-use crate::run_state::{decode_rng, encode_rng};
+use crate::learner::{
+    discrete_actions, ActionBatch, Context, Learner, Metrics, PolicyQuery, StepBatch,
+};
+use crate::persist::Persist;
 use crate::trainer::{EnvSource, EnvSpaces, Trainer};
-use drl_autograd::Tensor;
-use drl_envs::snapshot::{Decoder, Encoder};
 use drl_envs::Space;
-use drl_nn::checkpoint::{Part, PartMut};
 use drl_nn::init::{uniform01, Rng};
-use drl_nn::ParamStore;
 use rand::Rng as _;
-use std::path::Path;
 
 mod algorithms;
 mod config;
@@ -234,15 +231,6 @@ impl Tabular {
         }
         self.actions - 1
     }
-
-    fn store(&self) -> Result<ParamStore<f64>> {
-        let mut store = ParamStore::new();
-        store.add(
-            "q_table",
-            Tensor::from_vec(&[self.states, self.actions], self.q.clone())?,
-        )?;
-        Ok(store)
-    }
 }
 
 /// maxₐ Q(s, a) of one row of the table.
@@ -348,60 +336,8 @@ impl Learner for Tabular {
         Ok(())
     }
 
-    fn greedy(&mut self, obs: &[f32]) -> Result<PolicyAction> {
-        Ok(PolicyAction::Discrete(greedy(
-            self.q_values(self.state_of(obs)),
-        )))
-    }
-
     fn budget_spent(&self, ctx: &Context) -> Option<String> {
         crate::learner::episode_budget_spent(ctx, self.config.episodes)
-    }
-
-    fn parts(&self) -> Vec<Part<'_, f32>> {
-        Vec::new()
-    }
-    fn parts_mut(&mut self) -> Vec<PartMut<'_, f32>> {
-        Vec::new()
-    }
-    fn loaded(&mut self, _ctx: &Context) {
-        self.next_action = None;
-    }
-
-    fn save_state(&self, out: &mut Encoder) {
-        encode_rng(&self.rng, out);
-        out.f64(self.epsilon)
-            .usize(self.current.0)
-            .usize(self.current.1)
-            .opt_u64(self.next_action.map(|a| a as u64));
-        if let Some(planner) = &self.planner {
-            planner.save_state(out);
-        }
-    }
-
-    fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
-        self.rng = decode_rng(input)?;
-        self.epsilon = input.f64("epsilon")?;
-        self.current = (input.usize("state")?, input.usize("action")?);
-        self.next_action = input.opt_u64("next action")?.map(|a| a as usize);
-        if let Some(planner) = &mut self.planner {
-            planner.load_state(input)?;
-        }
-        Ok(())
-    }
-
-    /// The table in f64, as it learns.
-    fn save(&self, path: &Path, metadata: &[(&str, String)]) -> Result<()> {
-        drl_nn::checkpoint::save_with_metadata(path, &self.store()?, None, metadata)?;
-        Ok(())
-    }
-
-    fn load(&mut self, path: &Path) -> Result<()> {
-        let mut store = self.store()?;
-        drl_nn::checkpoint::load(path, &mut store)?;
-        self.q
-            .copy_from_slice(store.iter().next().map(|p| p.value().data()).unwrap_or(&[]));
-        Ok(())
     }
 
     fn grid_policy(&self) -> Option<GridPolicy> {
@@ -424,5 +360,46 @@ impl Learner for Tabular {
             actions: self.greedy_actions(),
             goal: (goal / side, goal % side),
         })
+    }
+
+    /// The greedy action, or one the behaviour policy draws (ε-greedy or
+    /// Boltzmann at the current ε) from `rng`.
+    fn predict(
+        &mut self,
+        query: &PolicyQuery<'_>,
+        rng: &mut Rng,
+        out: &mut Vec<PolicyAction>,
+    ) -> Result<()> {
+        out.clear();
+        for (obs, _) in query.rows(self.algo(), self.states, true)? {
+            let s = self.state_of(obs);
+            let action = if query.deterministic {
+                greedy(self.q_values(s))
+            } else {
+                // The behaviour policy's own draw, on the caller's generator.
+                std::mem::swap(&mut self.rng, rng);
+                let action = self.choose(s, self.epsilon);
+                std::mem::swap(&mut self.rng, rng);
+                action
+            };
+            out.push(PolicyAction::Discrete(action));
+        }
+        Ok(())
+    }
+
+    /// The table in f64, as it learns.
+    fn persist(&mut self) -> Persist<'_> {
+        Persist::new()
+            .table("q_table", &[self.states, self.actions], &mut self.q)
+            .state(&mut self.rng)
+            .state(&mut self.epsilon)
+            .state(&mut self.current)
+            .state(&mut self.next_action)
+            .state(&mut self.planner)
+    }
+
+    fn loaded(&mut self, _ctx: &Context) -> Result<()> {
+        self.next_action = None;
+        Ok(())
     }
 }

@@ -14,7 +14,7 @@ use crate::agent::{Agent, GridPolicy, PolicyAction};
 pub use crate::env_source::{EnvSource, EnvSpaces};
 
 use crate::error::{Result, RlError};
-use crate::learner::{ActionBatch, Context, Learner, Metrics, StepBatch};
+use crate::learner::{ActionBatch, Context, Learner, Metrics, PolicyQuery, StepBatch};
 use crate::report::{MetricWindow, Reporter};
 use drl_envs::wrappers::{NormalizeSettings, VecNormalize};
 use drl_envs::{Env, EnvError, Space, VecEnv};
@@ -59,20 +59,26 @@ pub struct Trainer<L> {
     agent_returns: Vec<f64>,
     metrics: Metrics,
     window: MetricWindow,
-    greedy_obs: Vec<f32>,
+    /// Whether [`Agent::act`]'s next observation starts an episode
+    /// ([`Agent::begin_episode`] since the last act).
+    greedy_episode_start: bool,
+    /// The generator of [`Agent::predict`]'s drawn actions: a stream of
+    /// its own, so that predicting leaves training's numbers as they are.
+    predict_rng: drl_nn::init::Rng,
 }
 
 impl<L: Learner> Trainer<L> {
-    /// Runs `learner` on `learner.num_envs()` envs from `source`; `seed`
+    /// Runs `learner` on its [`LoopShape`](crate::LoopShape)'s envs from `source`; `seed`
     /// seeds their first reset (env `i` with `seed + i`).
     pub fn with_learner(learner: L, source: EnvSource, seed: u64) -> Result<Trainer<L>> {
-        let n = learner.num_envs().max(1);
+        let shape = learner.shape();
+        let n = shape.num_envs.max(1);
         let envs = source.make_vec(n)?;
         let obs_dim = envs.obs_dim();
         let agents = envs.envs()[0]
             .agents()
             .map_or(0, |layout| layout.num_agents);
-        let norm = learner.normalization();
+        let norm = shape.normalization;
         let normalizer = if norm.obs || norm.reward {
             Some(VecNormalize::new(
                 obs_dim,
@@ -112,7 +118,8 @@ impl<L: Learner> Trainer<L> {
             agent_returns: vec![0.0; n * agents],
             metrics: Metrics::default(),
             window: MetricWindow::default(),
-            greedy_obs: vec![0.0; obs_dim],
+            greedy_episode_start: true,
+            predict_rng: drl_nn::init::rng(seed ^ 0x9e37_79b9_7f4a_7c15),
         })
     }
 
@@ -287,7 +294,7 @@ impl<L: Learner> Agent for Trainer<L> {
         self.run_length = Some(steps);
     }
     fn steps_per_cycle(&self) -> u64 {
-        self.learner.steps_per_cycle().max(1)
+        self.learner.shape().steps_per_cycle.max(1)
     }
     fn budget_spent(&self) -> Option<String> {
         self.learner.budget_spent(&self.context())
@@ -318,28 +325,45 @@ impl<L: Learner> Agent for Trainer<L> {
         Ok(())
     }
 
-    fn act(&mut self, obs: &[f32]) -> Result<PolicyAction> {
-        if obs.len() != self.obs_dim {
+    fn predict(&mut self, query: &PolicyQuery<'_>) -> Result<Vec<PolicyAction>> {
+        let rows = query.episode_start.len();
+        if query.obs.len() != rows * self.obs_dim {
             return Err(RlError::Env(EnvError::WrongObservationLength {
-                expected: self.obs_dim,
-                got: obs.len(),
+                expected: rows * self.obs_dim,
+                got: query.obs.len(),
             }));
         }
+        let mut out = Vec::with_capacity(rows);
         match &self.normalizer {
             Some(norm) => {
-                self.greedy_obs.copy_from_slice(obs);
-                norm.observation_frozen(&mut self.greedy_obs)?;
-                let obs = std::mem::take(&mut self.greedy_obs);
-                let action = self.learner.greedy(&obs);
-                self.greedy_obs = obs;
-                action
+                let mut obs = query.obs.to_vec();
+                for row in obs.chunks_exact_mut(self.obs_dim.max(1)) {
+                    norm.observation_frozen(row)?;
+                }
+                let query = PolicyQuery {
+                    obs: &obs,
+                    ..*query
+                };
+                self.learner
+                    .predict(&query, &mut self.predict_rng, &mut out)?;
             }
-            None => self.learner.greedy(obs),
+            None => self
+                .learner
+                .predict(query, &mut self.predict_rng, &mut out)?,
         }
+        Ok(out)
+    }
+
+    fn act(&mut self, obs: &[f32]) -> Result<PolicyAction> {
+        let start = [std::mem::replace(&mut self.greedy_episode_start, false)];
+        let mut actions = self.predict(&PolicyQuery::greedy(obs, &start))?;
+        actions
+            .pop()
+            .ok_or_else(|| RlError::Invalid("the policy answered no action".into()))
     }
 
     fn begin_episode(&mut self) {
-        self.learner.begin_episode();
+        self.greedy_episode_start = true;
     }
 
     fn make_env(&self) -> Result<Box<dyn Env>> {
@@ -349,7 +373,7 @@ impl<L: Learner> Agent for Trainer<L> {
     /// Writes the networks, optimizers, counters and normalisation
     /// statistics, and beside them the run state and the replay buffer
     /// ([`crate::run_state`]).
-    fn save(&self, path: &Path) -> Result<()> {
+    fn save(&mut self, path: &Path) -> Result<()> {
         self.save_checkpoint(path)
     }
 
@@ -361,7 +385,7 @@ impl<L: Learner> Agent for Trainer<L> {
         self.load_checkpoint(path)
     }
 
-    fn save_policy(&self, path: &Path) -> Result<()> {
+    fn save_policy(&mut self, path: &Path) -> Result<()> {
         self.save_weights(path)
     }
 

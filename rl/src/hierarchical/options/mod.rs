@@ -35,9 +35,6 @@ pub use option_q::{IntraOptionQ, OptionQ, OptionQConfig, OptionQLearner, OptionR
 
 use crate::error::{Result, RlError};
 use crate::trainer::EnvSpaces;
-use drl_autograd::Tensor;
-use drl_nn::ParamStore;
-use std::path::Path;
 
 /// Checks that the env is a four-rooms grid (its id starts with
 /// `FourRooms`, one-hot cells, four moves), whose map the hallway options
@@ -75,37 +72,4 @@ pub(crate) fn argmax_where(values: &[f64], allowed: impl Fn(usize) -> bool) -> u
         }
     }
     best.unwrap_or(0)
-}
-
-/// One named f64 table of a learner, row-major in `shape`.
-pub(crate) struct Table<'a> {
-    pub name: &'static str,
-    pub shape: Vec<usize>,
-    pub values: &'a [f64],
-}
-
-fn store_of(tables: &[Table<'_>]) -> Result<ParamStore<f64>> {
-    let mut store = ParamStore::new();
-    for t in tables {
-        store.add(t.name, Tensor::from_vec(&t.shape, t.values.to_vec())?)?;
-    }
-    Ok(store)
-}
-
-/// Writes the tables and the trainer's metadata, in one atomic file.
-pub(crate) fn save_tables(
-    path: &Path,
-    tables: &[Table<'_>],
-    metadata: &[(&str, String)],
-) -> Result<()> {
-    drl_nn::checkpoint::save_with_metadata(path, &store_of(tables)?, None, metadata)?;
-    Ok(())
-}
-
-/// Reads tables of the layout of `tables` from `path`; nothing is returned
-/// unless the whole file checks out.
-pub(crate) fn load_tables(path: &Path, tables: &[Table<'_>]) -> Result<Vec<Vec<f64>>> {
-    let mut store = store_of(tables)?;
-    drl_nn::checkpoint::load(path, &mut store)?;
-    Ok(store.iter().map(|p| p.value().data().to_vec()).collect())
 }

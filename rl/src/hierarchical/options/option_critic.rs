@@ -34,19 +34,18 @@
 //! and ends the option where β_ω(s) > ½;
 //! [`crate::Agent::begin_episode`] starts afresh.
 
-use super::{argmax_where, load_tables, save_tables, state_of, Table};
+use super::{argmax_where, state_of};
 use crate::agent::PolicyAction;
 use crate::config::{config_struct, named_config};
-use crate::error::{Result, RlError};
+use crate::error::Result;
 use crate::learner::one_hot_states;
-use crate::learner::{discrete_actions, ActionBatch, Context, Learner, Metrics, StepBatch};
-use crate::run_state::{decode_rng, encode_rng};
+use crate::learner::{
+    discrete_actions, ActionBatch, Context, Learner, Metrics, PolicyQuery, StepBatch,
+};
+use crate::persist::Persist;
 use crate::trainer::{EnvSource, Trainer};
-use drl_envs::snapshot::{Decoder, Encoder};
-use drl_nn::checkpoint::{Part, PartMut};
 use drl_nn::init::{uniform01, Rng};
 use rand::Rng as _;
-use std::path::Path;
 
 config_struct! {
     /// Hyperparameters of the tabular option-critic (Bacon et al. 2017's four rooms).
@@ -202,32 +201,6 @@ impl OptionCriticLearner {
         self.probs = probs;
         action
     }
-
-    fn tables(&self) -> [Table<'_>; 4] {
-        let (s, k, a) = (self.states, self.options, self.actions);
-        [
-            Table {
-                name: "q_omega",
-                shape: vec![s, k],
-                values: &self.q_omega,
-            },
-            Table {
-                name: "q_u",
-                shape: vec![s, k, a],
-                values: &self.q_u,
-            },
-            Table {
-                name: "theta",
-                shape: vec![k, s, a],
-                values: &self.theta,
-            },
-            Table {
-                name: "upsilon",
-                shape: vec![k, s],
-                values: &self.upsilon,
-            },
-        ]
-    }
 }
 
 impl Learner for OptionCriticLearner {
@@ -321,7 +294,18 @@ impl Learner for OptionCriticLearner {
         Ok(())
     }
 
-    fn greedy(&mut self, obs: &[f32]) -> Result<PolicyAction> {
+    /// The greedy option, kept until it more likely terminates than not,
+    /// and its most preferred action.
+    fn predict(
+        &mut self,
+        query: &PolicyQuery<'_>,
+        _rng: &mut Rng,
+        out: &mut Vec<PolicyAction>,
+    ) -> Result<()> {
+        let (obs, episode_start) = query.single("option-critic", self.states, false)?;
+        if episode_start {
+            self.greedy_option = None;
+        }
         let s = state_of(obs);
         let option = match self.greedy_option {
             Some(w) if self.termination(w, s) <= 0.5 => w,
@@ -330,65 +314,34 @@ impl Learner for OptionCriticLearner {
         self.greedy_option = Some(option);
         let row = (option * self.states + s) * self.actions;
         let best = argmax_where(&self.theta[row..row + self.actions], |_| true);
-        Ok(PolicyAction::Discrete(best))
-    }
-
-    fn begin_episode(&mut self) {
-        self.greedy_option = None;
+        out.clear();
+        out.push(PolicyAction::Discrete(best));
+        Ok(())
     }
 
     fn budget_spent(&self, ctx: &Context) -> Option<String> {
         crate::learner::episode_budget_spent(ctx, self.config.episodes)
     }
 
-    fn parts(&self) -> Vec<Part<'_, f32>> {
-        Vec::new()
+    /// The four tables in f64, as they learn; the generator, the option in
+    /// progress, the step in progress and the next action.
+    fn persist(&mut self) -> Persist<'_> {
+        let (s, k, a) = (self.states, self.options, self.actions);
+        Persist::new()
+            .table("q_omega", &[s, k], &mut self.q_omega)
+            .table("q_u", &[s, k, a], &mut self.q_u)
+            .table("theta", &[k, s, a], &mut self.theta)
+            .table("upsilon", &[k, s], &mut self.upsilon)
+            .state(&mut self.rng)
+            .state(&mut self.option)
+            .state(&mut self.current)
+            .state(&mut self.next_action)
     }
-    fn parts_mut(&mut self) -> Vec<PartMut<'_, f32>> {
-        Vec::new()
-    }
-    fn loaded(&mut self, _ctx: &Context) {
+
+    fn loaded(&mut self, _ctx: &Context) -> Result<()> {
         self.option = None;
         self.next_action = None;
         self.greedy_option = None;
-    }
-
-    /// The generator, the option in progress, the step in progress and
-    /// the next action.
-    fn save_state(&self, out: &mut Encoder) {
-        encode_rng(&self.rng, out);
-        out.opt_u64(self.option.map(|w| w as u64))
-            .usize(self.current.0)
-            .usize(self.current.1)
-            .opt_u64(self.next_action.map(|a| a as u64));
-    }
-
-    fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
-        self.rng = decode_rng(input)?;
-        let option = input.opt_u64("option")?.map(|w| w as usize);
-        if let Some(w) = option.filter(|&w| w >= self.options) {
-            return Err(RlError::Env(
-                input.error(format!("option {w} of {}", self.options)),
-            ));
-        }
-        self.option = option;
-        self.current = (input.usize("state")?, input.usize("action")?);
-        self.next_action = input.opt_u64("next action")?.map(|a| a as usize);
-        Ok(())
-    }
-
-    /// The four tables in f64, as they learn.
-    fn save(&self, path: &Path, metadata: &[(&str, String)]) -> Result<()> {
-        save_tables(path, &self.tables(), metadata)
-    }
-
-    fn load(&mut self, path: &Path) -> Result<()> {
-        let mut loaded = load_tables(path, &self.tables())?.into_iter();
-        let mut next = || loaded.next().unwrap_or_default();
-        self.q_omega = next();
-        self.q_u = next();
-        self.theta = next();
-        self.upsilon = next();
         Ok(())
     }
 }

@@ -28,18 +28,16 @@
 //! [`crate::Agent::begin_episode`] starts afresh.
 
 use super::hallway::HallwayOptions;
-use super::{argmax_where, check_four_rooms, load_tables, save_tables, state_of, Table};
+use super::{argmax_where, check_four_rooms, state_of};
 use crate::agent::PolicyAction;
 use crate::config::{config_struct, to_table};
-use crate::error::{Result, RlError};
-use crate::learner::{ActionBatch, Context, Learner, Metrics, StepBatch};
-use crate::run_state::{decode_rng, encode_rng};
+use crate::error::Result;
+use crate::learner::{ActionBatch, Context, Learner, Metrics, PolicyQuery, StepBatch};
+use crate::persist::Persist;
 use crate::trainer::{EnvSource, Trainer};
-use drl_envs::snapshot::{Decoder, Encoder};
-use drl_nn::checkpoint::{Part, PartMut};
+use drl_envs::four_rooms::NUM_CELLS;
 use drl_nn::init::{uniform01, Rng};
 use rand::Rng as _;
-use std::path::Path;
 
 config_struct! {
     /// Hyperparameters of SMDP and intra-option Q-learning (Sutton et al. 1999's).
@@ -123,7 +121,7 @@ impl OptionQ {
 
 /// The option in progress: which, where it started, its discounted return
 /// and its length so far.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 struct Running {
     choice: usize,
     start: usize,
@@ -208,14 +206,6 @@ impl OptionQLearner {
         self.td.0 += delta.abs();
         self.td.1 += 1;
     }
-
-    fn tables(&self) -> [Table<'_>; 1] {
-        [Table {
-            name: "q_table",
-            shape: vec![drl_envs::four_rooms::NUM_CELLS, self.choices],
-            values: &self.q,
-        }]
-    }
 }
 
 impl Learner for OptionQLearner {
@@ -292,7 +282,18 @@ impl Learner for OptionQLearner {
         Ok(())
     }
 
-    fn greedy(&mut self, obs: &[f32]) -> Result<PolicyAction> {
+    /// The greedy choice at the current cell, kept while it runs (a
+    /// primitive lasts one step), and its action.
+    fn predict(
+        &mut self,
+        query: &PolicyQuery<'_>,
+        _rng: &mut Rng,
+        out: &mut Vec<PolicyAction>,
+    ) -> Result<()> {
+        let (obs, episode_start) = query.single(self.rule.name(), NUM_CELLS, false)?;
+        if episode_start {
+            self.greedy_choice = None;
+        }
         let cell = state_of(obs);
         let choice = match self.greedy_choice {
             Some(o) if self.options.termination(o, cell) < 1.0 => o,
@@ -300,78 +301,30 @@ impl Learner for OptionQLearner {
         };
         // A primitive lasts one step: choose again at the next.
         self.greedy_choice = (choice >= drl_envs::four_rooms::NUM_ACTIONS).then_some(choice);
-        Ok(PolicyAction::Discrete(
+        out.clear();
+        out.push(PolicyAction::Discrete(
             self.options.action(choice, cell).unwrap_or(0),
-        ))
-    }
-
-    fn begin_episode(&mut self) {
-        self.greedy_choice = None;
+        ));
+        Ok(())
     }
 
     fn budget_spent(&self, ctx: &Context) -> Option<String> {
         crate::learner::episode_budget_spent(ctx, self.config.episodes)
     }
 
-    fn parts(&self) -> Vec<Part<'_, f32>> {
-        Vec::new()
+    /// The table in f64, as it learns; the generator, the option in
+    /// progress and the step in progress.
+    fn persist(&mut self) -> Persist<'_> {
+        Persist::new()
+            .table("q_table", &[NUM_CELLS, self.choices], &mut self.q)
+            .state(&mut self.rng)
+            .state(&mut self.running)
+            .state(&mut self.current)
     }
-    fn parts_mut(&mut self) -> Vec<PartMut<'_, f32>> {
-        Vec::new()
-    }
-    fn loaded(&mut self, _ctx: &Context) {
+
+    fn loaded(&mut self, _ctx: &Context) -> Result<()> {
         self.running = None;
         self.greedy_choice = None;
-    }
-
-    /// The generator, the option in progress and the step in progress.
-    fn save_state(&self, out: &mut Encoder) {
-        encode_rng(&self.rng, out);
-        match self.running {
-            Some(r) => {
-                out.bool(true)
-                    .usize(r.choice)
-                    .usize(r.start)
-                    .f64(r.reward)
-                    .u32(r.steps);
-            }
-            None => {
-                out.bool(false);
-            }
-        }
-        out.usize(self.current.0).usize(self.current.1);
-    }
-
-    fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
-        self.rng = decode_rng(input)?;
-        self.running = if input.bool("option in progress")? {
-            let choice = input.usize("option")?;
-            if choice >= self.choices {
-                return Err(RlError::Env(
-                    input.error(format!("option {choice} of {}", self.choices)),
-                ));
-            }
-            Some(Running {
-                choice,
-                start: input.usize("option start")?,
-                reward: input.f64("option return")?,
-                steps: input.u32("option length")?,
-            })
-        } else {
-            None
-        };
-        self.current = (input.usize("cell")?, input.usize("action")?);
-        Ok(())
-    }
-
-    /// The table in f64, as it learns.
-    fn save(&self, path: &Path, metadata: &[(&str, String)]) -> Result<()> {
-        save_tables(path, &self.tables(), metadata)
-    }
-
-    fn load(&mut self, path: &Path) -> Result<()> {
-        let mut loaded = load_tables(path, &self.tables())?;
-        self.q = loaded.remove(0);
         Ok(())
     }
 }

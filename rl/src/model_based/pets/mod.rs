@@ -55,15 +55,12 @@ use crate::agent::PolicyAction;
 use crate::buffers::{Batch, Replay};
 use crate::config::named_config;
 use crate::error::Result;
-use crate::learner::{crossed, ActionBatch, Context, Learner, Metrics, StepBatch};
-use crate::run_state::{decode_rng, encode_rng};
+use crate::learner::{crossed, ActionBatch, Context, Learner, Metrics, PolicyQuery, StepBatch};
+use crate::persist::Persist;
 use crate::trainer::{EnvSource, Trainer};
-use drl_envs::snapshot::{Decoder, Encoder};
 use drl_envs::task::TaskRules;
-use drl_nn::checkpoint::{Part, PartMut};
 use drl_nn::init::{uniform01, Rng};
 use drl_nn::Activation;
-use std::path::Path;
 
 /// PETS on the shared loop: build one with [`Pets::new`].
 pub type Pets = Trainer<PetsLearner>;
@@ -281,87 +278,49 @@ impl Learner for PetsLearner {
         Ok(())
     }
 
-    fn greedy(&mut self, obs: &[f32]) -> Result<PolicyAction> {
+    /// The evaluation planner's action: the same search without
+    /// exploration, warm-started per episode ([`Learner::predict`]'s
+    /// greedy action for a planner).
+    fn predict(
+        &mut self,
+        query: &PolicyQuery<'_>,
+        _rng: &mut Rng,
+        out: &mut Vec<PolicyAction>,
+    ) -> Result<()> {
+        let (obs, episode_start) = query.single("pets", self.obs_dim, false)?;
+        if episode_start {
+            self.eval_planner.reset();
+        }
         let mut unit = vec![0.0; self.coding.unit_dim()];
         self.plan(obs, true, &mut unit)?;
         let mut batch = ActionBatch::default();
         write_env_actions(&self.coding, &unit, &mut batch);
-        Ok(match self.coding {
+        out.clear();
+        out.push(match self.coding {
             ActionCoding::Discrete(_) => PolicyAction::Discrete(batch.discrete[0]),
             ActionCoding::Box(_) => PolicyAction::Continuous(batch.continuous),
-        })
-    }
-
-    fn begin_episode(&mut self) {
-        self.eval_planner.reset();
-    }
-
-    fn parts(&self) -> Vec<Part<'_, f32>> {
-        vec![
-            Part {
-                prefix: "model.",
-                store: self.ensemble.store(),
-                optimizer: Some(self.ensemble.optimizer()),
-            },
-            Part {
-                prefix: "normalizer.",
-                store: self.ensemble.norm_store(),
-                optimizer: None,
-            },
-        ]
-    }
-
-    fn parts_mut(&mut self) -> Vec<PartMut<'_, f32>> {
-        let (store, optimizer, norm) = self.ensemble.parts_mut();
-        vec![
-            PartMut {
-                prefix: "model.",
-                store,
-                optimizer: Some(optimizer),
-            },
-            PartMut {
-                prefix: "normalizer.",
-                store: norm,
-                optimizer: None,
-            },
-        ]
-    }
-
-    fn loaded(&mut self, _ctx: &Context) {}
-
-    fn load(&mut self, path: &Path) -> Result<()> {
-        drl_nn::checkpoint::load_parts(path, &mut self.parts_mut())?;
-        self.ensemble.parameters_changed()
-    }
-
-    fn save_state(&self, out: &mut Encoder) {
-        encode_rng(&self.rng, out);
-        encode_rng(&self.eval_rng, out);
-        out.u64(self.fits)
-            .f32s(&self.chosen)
-            .f64s(self.planner.plan())
-            .f64s(self.eval_planner.plan());
-    }
-
-    fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
-        self.rng = decode_rng(input)?;
-        self.eval_rng = decode_rng(input)?;
-        self.fits = input.u64("model fits")?;
-        self.chosen = input.f32s(None, "actions")?;
-        let plan_len = self.planner.plan().len();
-        let plan = input.f64s(Some(plan_len), "plan")?;
-        self.planner.set_plan(&plan);
-        let plan = input.f64s(Some(plan_len), "evaluation plan")?;
-        self.eval_planner.set_plan(&plan);
+        });
         Ok(())
     }
 
-    fn replay(&self) -> Option<&Replay> {
-        Some(&self.replay)
+    /// The ensemble and its standardizers; the generators, the fit count,
+    /// the last actions, both planners' warm starts; the replay buffer.
+    fn persist(&mut self) -> Persist<'_> {
+        let (store, optimizer, norm) = self.ensemble.parts_mut();
+        Persist::new()
+            .network("model.", store, Some(optimizer))
+            .network("normalizer.", norm, None)
+            .state(&mut self.rng)
+            .state(&mut self.eval_rng)
+            .state(&mut self.fits)
+            .state(&mut self.chosen)
+            .state(&mut self.planner)
+            .state(&mut self.eval_planner)
+            .replay(&mut self.replay)
     }
 
-    fn replay_mut(&mut self) -> Option<&mut Replay> {
-        Some(&mut self.replay)
+    fn loaded(&mut self, _ctx: &Context) -> Result<()> {
+        self.ensemble.parameters_changed()
     }
 }
 

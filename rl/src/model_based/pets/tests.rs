@@ -5,7 +5,7 @@ use crate::Agent;
 
 /// The greedy action is the training planner's search, nothing less and
 /// nothing added: with the same model, observation, warm-start plan and
-/// generator, `act` and `greedy` choose the same action, step after step.
+/// generator, `act` and `predict` choose the same action, step after step.
 #[test]
 fn training_and_evaluation_planners_choose_the_same_actions() {
     let config = PetsConfig {
@@ -32,7 +32,11 @@ fn training_and_evaluation_planners_choose_the_same_actions() {
     for _ in 0..5 {
         let mut trained = ActionBatch::default();
         pets.act(&obs, &ctx, &mut trained).unwrap();
-        let PolicyAction::Continuous(greedy) = pets.greedy(&obs).unwrap() else {
+        let mut predicted = Vec::new();
+        let query = PolicyQuery::greedy(&obs, &[false]);
+        let mut unused = drl_nn::init::rng(0);
+        pets.predict(&query, &mut unused, &mut predicted).unwrap();
+        let Some(PolicyAction::Continuous(greedy)) = predicted.pop() else {
             panic!("Pendulum's actions are continuous");
         };
         assert_eq!(trained.continuous, greedy);

@@ -27,14 +27,14 @@
 use crate::agent::PolicyAction;
 use crate::config::{config_struct, named_config};
 use crate::error::Result;
-use crate::learner::{crossed, ActionBatch, Context, Learner, Metrics, StepBatch};
-use crate::run_state::{decode_rng, encode_rng};
+use crate::learner::{
+    crossed, ActionBatch, Context, Learner, LoopShape, Metrics, PolicyQuery, StepBatch,
+};
+use crate::persist::Persist;
 use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::{Tape, Tensor};
 use drl_envs::multi_agent::AgentLayout;
-use drl_envs::snapshot::{Decoder, Encoder};
 use drl_envs::Space;
-use drl_nn::checkpoint::{Part, PartMut};
 use drl_nn::init::{standard_normal, uniform01, Rng};
 use drl_nn::{Activation, Adam, Bound, Mlp, Optimizer, ParamStore};
 
@@ -274,8 +274,8 @@ impl MaddpgLearner {
 
 impl Learner for MaddpgLearner {
     named_config!("maddpg", config);
-    fn num_envs(&self) -> usize {
-        self.config.num_envs
+    fn shape(&self) -> LoopShape {
+        LoopShape::envs(self.config.num_envs)
     }
 
     fn act(&mut self, obs: &[f32], ctx: &Context, out: &mut ActionBatch) -> Result<()> {
@@ -350,92 +350,51 @@ impl Learner for MaddpgLearner {
         Ok(())
     }
 
-    fn greedy(&mut self, obs: &[f32]) -> Result<PolicyAction> {
+    /// Every agent's greedy action: its actor's deterministic output.
+    fn predict(
+        &mut self,
+        query: &PolicyQuery<'_>,
+        _rng: &mut Rng,
+        out: &mut Vec<PolicyAction>,
+    ) -> Result<()> {
         let k = self.layout.num_agents;
-        let mut all = Vec::new();
-        let mut chosen = Vec::new();
-        for i in 0..k {
-            self.local_rows(obs, i);
-            self.agent_actions(i, 1, false, &mut chosen)?;
-            all.extend_from_slice(&chosen);
-        }
-        Ok(match self.nets.actions {
-            Actions::Discrete(_) => {
-                PolicyAction::MultiDiscrete(all.iter().map(|&a| a as usize).collect())
+        out.clear();
+        let (mut all, mut chosen) = (Vec::new(), Vec::new());
+        for (obs, _) in query.rows("maddpg", k * self.layout.row_dim(), false)? {
+            all.clear();
+            for i in 0..k {
+                self.local_rows(obs, i);
+                self.agent_actions(i, 1, false, &mut chosen)?;
+                all.extend_from_slice(&chosen);
             }
-            Actions::Box { .. } => PolicyAction::Continuous(all),
-        })
-    }
-
-    fn parts(&self) -> Vec<Part<'_, f32>> {
-        let mut parts = Vec::new();
-        for (i, nets) in self.nets.agents.iter().enumerate() {
-            let p = &self.prefixes[4 * i..4 * i + 4];
-            parts.push(Part {
-                prefix: &p[0],
-                store: &nets.actor,
-                optimizer: Some(self.optimizers[2 * i].as_ref()),
-            });
-            parts.push(Part {
-                prefix: &p[1],
-                store: &nets.critic,
-                optimizer: Some(self.optimizers[2 * i + 1].as_ref()),
-            });
-            parts.push(Part {
-                prefix: &p[2],
-                store: &nets.actor_target,
-                optimizer: None,
-            });
-            parts.push(Part {
-                prefix: &p[3],
-                store: &nets.critic_target,
-                optimizer: None,
+            out.push(match self.nets.actions {
+                Actions::Discrete(_) => {
+                    PolicyAction::MultiDiscrete(all.iter().map(|&a| a as usize).collect())
+                }
+                Actions::Box { .. } => PolicyAction::Continuous(all.clone()),
             });
         }
-        parts
+        Ok(())
     }
 
-    fn parts_mut(&mut self) -> Vec<PartMut<'_, f32>> {
-        let mut parts = Vec::new();
+    /// Each agent's actor, critic and their targets; the generator and the
+    /// joint replay buffer.
+    fn persist(&mut self) -> Persist<'_> {
+        let mut persist = Persist::new();
         let mut optimizers = self.optimizers.iter_mut();
         for (nets, p) in self.nets.agents.iter_mut().zip(self.prefixes.chunks(4)) {
-            let (actor_opt, critic_opt) = (optimizers.next(), optimizers.next());
-            parts.push(PartMut {
-                prefix: &p[0],
-                store: &mut nets.actor,
-                optimizer: actor_opt.map(|o| o.as_mut() as &mut dyn Optimizer<f32>),
-            });
-            parts.push(PartMut {
-                prefix: &p[1],
-                store: &mut nets.critic,
-                optimizer: critic_opt.map(|o| o.as_mut() as &mut dyn Optimizer<f32>),
-            });
-            parts.push(PartMut {
-                prefix: &p[2],
-                store: &mut nets.actor_target,
-                optimizer: None,
-            });
-            parts.push(PartMut {
-                prefix: &p[3],
-                store: &mut nets.critic_target,
-                optimizer: None,
-            });
+            let mut optimizer = || {
+                optimizers
+                    .next()
+                    .map(|o| o.as_mut() as &mut dyn Optimizer<f32>)
+            };
+            let (actor, critic) = (optimizer(), optimizer());
+            persist = persist
+                .network(&p[0], &mut nets.actor, actor)
+                .network(&p[1], &mut nets.critic, critic)
+                .network(&p[2], &mut nets.actor_target, None)
+                .network(&p[3], &mut nets.critic_target, None);
         }
-        parts
-    }
-
-    fn loaded(&mut self, _ctx: &Context) {}
-
-    /// The generator and the replay buffer (joint transitions do not fit
-    /// the trainer's single-reward buffer).
-    fn save_state(&self, out: &mut Encoder) {
-        encode_rng(&self.rng, out);
-        self.replay.encode(out);
-    }
-
-    fn load_state(&mut self, input: &mut Decoder<'_>) -> Result<()> {
-        self.rng = decode_rng(input)?;
-        self.replay.decode(input)?;
-        Ok(())
+        persist.state(&mut self.rng).replay(&mut self.replay)
     }
 }

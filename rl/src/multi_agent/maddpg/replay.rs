@@ -1,20 +1,21 @@
 //! MADDPG's replay buffer of joint transitions.
 
 use crate::buffers::{Batch, ReplayBuffer};
-use crate::error::Result;
 use crate::learner::StepBatch;
 use drl_envs::multi_agent::AgentLayout;
-use drl_envs::snapshot::{Decoder, Encoder};
 
 /// MADDPG's replay: joint transitions in a [`ReplayBuffer`] (observation
 /// `[o₁ … o_K | x]`, action `[a₁ … a_K]`), each agent's reward beside it
 /// in a ring of the same slots.
+#[derive(serde::Serialize, serde::Deserialize)]
 pub(super) struct JointReplay {
     pub(super) buffer: ReplayBuffer,
     rewards: Vec<f32>,
     num_agents: usize,
     pub(super) width: usize,
+    #[serde(skip)]
     transition: Vec<f32>,
+    #[serde(skip)]
     next: Vec<f32>,
 }
 
@@ -88,20 +89,6 @@ impl JointReplay {
     /// Agent `i`'s reward of sampled transition `row`.
     pub(super) fn reward(&self, batch: &Batch, row: usize, i: usize) -> f32 {
         self.rewards[batch.indices[row] * self.num_agents + i]
-    }
-
-    pub(super) fn encode(&self, out: &mut Encoder) {
-        self.buffer.encode(out);
-        out.f32s(&self.rewards[..self.len() * self.num_agents]);
-    }
-
-    pub(super) fn decode(&mut self, input: &mut Decoder<'_>) -> Result<()> {
-        let mut buffer = self.buffer.clone();
-        buffer.decode(input)?;
-        let rewards = input.f32s(Some(buffer.len() * self.num_agents), "agent rewards")?;
-        self.rewards[..rewards.len()].copy_from_slice(&rewards);
-        self.buffer = buffer;
-        Ok(())
     }
 }
 

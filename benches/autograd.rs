@@ -6,10 +6,15 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use drl::autograd::{MatMut, MatRef, Scalar, Tape, Tensor, Var};
 use std::hint::black_box;
 
-/// Deterministic values in [−1, 1) (`drl::bench_cases::filled`, as the
-/// network benches use).
+/// Deterministic values in [−1, 1) from PCG-64 seeded by `seed` (as the
+/// network benches' `filled`).
 fn filled(dims: &[usize], seed: u64) -> Tensor<f32> {
-    drl::bench_cases::filled(dims, seed).unwrap()
+    let mut rng = drl::nn::init::rng(seed);
+    let n: usize = dims.iter().product();
+    let values = (0..n)
+        .map(|_| 2.0 * drl::nn::init::uniform01(&mut rng) as f32 - 1.0)
+        .collect();
+    Tensor::from_vec(dims, values).unwrap()
 }
 
 fn matmul(c: &mut Criterion) {

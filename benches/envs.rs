@@ -5,7 +5,7 @@
 //! `vec_env::PARALLEL_THRESHOLD`). The MinAtar games are timed on their
 //! `-v1` ids, and MinAtar Breakout in the batch comparison too.
 //!
-//! As in `shared/peers/bench_envs.py`, actions are drawn uniformly from the
+//! As in `python/benches/peer_envs.py`, actions are drawn uniformly from the
 //! action space beforehand and an episode that ends is reset, so the
 //! figures include resets and the registered time limits.
 //!

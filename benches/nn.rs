@@ -1,15 +1,19 @@
-//! Whole network steps in f32, the cases of `shared/peers/bench_torch.py`:
+//! Whole network steps in f32, the cases of `python/benches/peer_torch.py`:
 //! (i) MLP 4→64→64→2 tanh batch-1 inference, (ii) the same net at batch 64:
 //! forward, MSE, backward, Adam, (iii) MLP 8→256→256→4 relu at batch 256,
 //! (iv) a Double-DQN update on 4→128→64→2 relu nets at batch 64 with the
 //! Huber loss, (v) the MinAtar CNN update at batch 32 (and its batch-1
 //! inference), (vi) the Nature-DQN CNN update at batch 32. Figures and the
 //! comparison with PyTorch are in docs/benchmarks.md. The steps themselves are
-//! `drl::bench_cases`, which `drl bench ops` times too.
+//! `src/bench_cases.rs` (included here by path), which `drl bench ops` times too.
 
 use criterion::{criterion_group, Criterion};
-use drl::bench_cases::{filled, mlp, DdqnUpdate, GreedyAct, TrainStep};
-use drl::nn::{init, Activation, Adam, Cnn, Optimizer, ParamStore, RmsProp};
+// `src/bench_cases.rs` names these as `crate::autograd` and `crate::nn`.
+use drl::{autograd, nn};
+#[path = "../src/bench_cases.rs"]
+mod bench_cases;
+use bench_cases::{filled, mlp, DdqnUpdate, GreedyAct, TrainStep};
+use nn::{init, Activation, Adam, Cnn, Optimizer, ParamStore, RmsProp};
 use std::hint::black_box;
 use std::time::Duration;
 

@@ -1,7 +1,7 @@
 //! The network steps that drl times, written once for the criterion bench
-//! (`benches/nn.rs`) and `drl bench ops`: the cases of
-//! `shared/peers/bench_torch.py`, so that both compare with PyTorch on the
-//! same work.
+//! (`benches/nn.rs`, which includes this file by path) and `drl bench
+//! ops`: the cases of `python/benches/peer_torch.py`, so that both compare
+//! with PyTorch on the same work. Not part of the library's API.
 
 use crate::autograd::{Tape, Tensor};
 use crate::nn::{init, Activation, Adam, Bound, Mlp, Optimizer, ParamStore, Result, Sequential};

@@ -15,7 +15,6 @@
 //! * [`stats`]: means, standard deviations and moving averages.
 //! * [`tensorboard`] (feature `tensorboard`): the run's TensorBoard event
 //!   file, under SB3's tag names.
-//! * [`bench_cases`]: the timed network steps, shared by `benches/nn.rs` and `drl bench`.
 //! * [`cli`] (feature `cli`, on by default): the `drl` command line itself.
 //!
 //! A program that embeds drl depends on it with `default-features = false`
@@ -32,7 +31,10 @@ pub use drl_rl as rl;
 /// so that a caller builds them with the same version drl reads.
 pub use toml;
 
-pub mod bench_cases;
+/// The timed network steps of `drl bench ops` (and, included by path,
+/// `benches/nn.rs`).
+#[cfg(feature = "cli")]
+mod bench_cases;
 #[cfg(feature = "cli")]
 pub mod cli;
 #[cfg(feature = "video")]

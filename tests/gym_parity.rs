@@ -1,8 +1,8 @@
 //! Parity of drl's classic-control envs with Gymnasium.
 //!
 //! Reads every `*.jsonl` file under `$DRL_PARITY_DIR` (default
-//! `tests/data/parity`, an in-repo copy of `shared/parity/public`; the format
-//! is described in `shared/parity/README.md`), whatever the files are called.
+//! `tests/data/parity`, the public reference set recorded from Gymnasium
+//! 1.4.0), whatever the files are called.
 //! Each line with an `env_id` is one Gymnasium episode of a registered env
 //! with its reset seed, initial state, actions, and after every step the
 //! observation, state, reward and flags. Nothing here assumes the public

@@ -8,7 +8,7 @@
 //! checkpoint and evaluate to the same returns, episode by episode. (One
 //! directory per algorithm family; `docs/old_checkpoints.sh` made them.)
 
-use drl::rl::agent::evaluate;
+use drl::rl::evaluate;
 use drl::rl::multi_agent::evaluate_agents;
 use drl::run::{load, Checkpoint};
 use std::path::PathBuf;

@@ -44,7 +44,7 @@ pub use error::{Error, Result};
 pub use gradcheck::{gradcheck, gradcheck_directional, GradcheckOptions, GradcheckReport};
 pub use ops::Unary;
 pub use parallel::{side_by_side, worth_a_thread, JOIN_MIN_MACS};
-pub use scalar::{tanh_f32, MatMut, MatRef, Scalar, Threads, PARALLEL_MIN_FLOPS};
+pub use scalar::{MatMut, MatRef, Scalar, Threads, PARALLEL_MIN_FLOPS};
 pub use shape::{Shape, MAX_DIMS};
 pub use tape::{Tape, TapeMark, Var};
 pub use tensor::Tensor;

@@ -136,7 +136,7 @@ pub const PARALLEL_MIN_FLOPS: usize = 256 * 256 * 256;
 /// that LLVM vectorizes, which matters on the tanh MLPs of RL; measured
 /// error ≤ 4.4e-7 absolute over [−12, 12] (tested in this module).
 #[inline]
-pub fn tanh_f32(x: f32) -> f32 {
+pub(crate) fn tanh_f32(x: f32) -> f32 {
     const CLAMP: f32 = 7.905_311;
     let x = x.clamp(-CLAMP, CLAMP);
     let x2 = x * x;

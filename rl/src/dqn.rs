@@ -42,7 +42,7 @@ use crate::buffers::{annealed_beta, Batch, PrioritySettings};
 use crate::config::{config_struct, named_config, Horizon, OptimizerKind};
 use crate::error::Result;
 pub use crate::exploration::Exploration;
-use crate::exploration::{argmax, boltzmann};
+use crate::exploration::{argmax, boltzmann, epsilon_greedy};
 use crate::learner::{crossed, discrete_actions, Context, Metrics};
 use crate::losses::td_loss;
 pub use crate::losses::Loss;
@@ -55,9 +55,8 @@ use crate::schedule::annealed_rate;
 use crate::targets::QTargets;
 use crate::trainer::{EnvSource, EnvSpaces, Trainer};
 use drl_autograd::{side_by_side, Tape};
-use drl_nn::init::{uniform01, Rng};
+use drl_nn::init::Rng;
 use drl_nn::{clip_grad_norm, Bound, Optimizer, ParamStore};
-use rand::Rng as _;
 
 config_struct! {
     /// Hyperparameters of DQN (rl-zoo's CartPole-v1 settings; SB3's names).
@@ -216,14 +215,12 @@ impl DqnUpdate {
 
     /// ε-greedy (or Boltzmann) at the current ε, on `rng`.
     fn choose(&mut self, obs: &[f32], rng: &mut Rng) -> Result<usize> {
-        Ok(if self.config.exploration == Exploration::Boltzmann {
+        if self.config.exploration == Exploration::Boltzmann {
             let temperature = self.config.exploration_temperature;
-            boltzmann(self.q_values(obs)?, temperature, rng)
-        } else if uniform01(rng) < self.epsilon {
-            rng.random_range(0..self.num_actions)
-        } else {
-            argmax(self.q_values(obs)?)
-        })
+            return Ok(boltzmann(self.q_values(obs)?, temperature, rng));
+        }
+        let (epsilon, n) = (self.epsilon, self.num_actions);
+        epsilon_greedy(epsilon, n, rng, || Ok(argmax(self.q_values(obs)?)))
     }
 }
 

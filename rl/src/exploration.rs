@@ -52,12 +52,19 @@ pub fn argmax(values: &[f32]) -> usize {
     best
 }
 
-/// With probability ε a uniformly random action, else the greedy one.
-pub fn epsilon_greedy(q: &[f32], epsilon: f64, rng: &mut Rng) -> usize {
+/// With probability ε a uniformly random one of `n` actions, else
+/// `greedy()` (evaluated only then: the greedy action may cost a forward
+/// pass). One uniform draw decides; a random action costs a second.
+pub fn epsilon_greedy<E>(
+    epsilon: f64,
+    n: usize,
+    rng: &mut Rng,
+    greedy: impl FnOnce() -> Result<usize, E>,
+) -> Result<usize, E> {
     if uniform01(rng) < epsilon {
-        rng.random_range(0..q.len())
+        Ok(rng.random_range(0..n))
     } else {
-        argmax(q)
+        greedy()
     }
 }
 
@@ -215,10 +222,13 @@ mod tests {
     fn epsilon_zero_is_greedy_and_one_is_uniform() {
         let mut rng = drl_nn::init::rng(4);
         let q = [0.0f32, 5.0, 1.0, 2.0];
-        assert!((0..100).all(|_| epsilon_greedy(&q, 0.0, &mut rng) == 1));
+        let pick = |epsilon, rng: &mut Rng| {
+            epsilon_greedy(epsilon, q.len(), rng, || Ok::<_, ()>(argmax(&q))).unwrap()
+        };
+        assert!((0..100).all(|_| pick(0.0, &mut rng) == 1));
         let mut counts = [0usize; 4];
         for _ in 0..40_000 {
-            counts[epsilon_greedy(&q, 1.0, &mut rng)] += 1;
+            counts[pick(1.0, &mut rng)] += 1;
         }
         assert!(
             counts

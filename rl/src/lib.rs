@@ -58,51 +58,82 @@
 
 #![warn(missing_docs)]
 
+// The algorithms, each with its config and agent type.
 pub mod a2c;
-pub mod acting;
 pub mod actor_critic;
-pub mod agent;
-pub mod buffers;
-pub mod config;
 pub mod ddpg;
-pub mod distributions;
 pub mod dqn;
 pub mod dyna;
-pub mod env_source;
-mod error;
-pub mod exploration;
 pub mod hierarchical;
-pub mod interrupt;
-pub mod learner;
-pub mod losses;
-pub mod memory;
 pub mod model_based;
 pub mod multi_agent;
+pub mod ppo;
+pub mod reinforce;
+pub mod sac;
+pub mod tabular;
+pub mod td3;
+
+// What an algorithm is built from, for one's own.
+pub mod buffers;
+pub mod config;
+pub mod distributions;
+pub mod learner;
 pub mod networks;
 pub mod offpolicy;
 pub mod on_policy;
 pub mod persist;
 pub mod policy;
-pub mod ppo;
-pub mod presets;
-pub mod registry;
-pub mod reinforce;
-pub mod report;
 pub mod returns;
 pub mod rollout;
-pub mod run_state;
-pub mod sac;
-pub mod schedule;
-pub mod tabular;
 pub mod targets;
-pub mod td3;
-pub mod trainer;
-pub mod value_norm;
 
-pub use agent::{evaluate, evaluate_on, Agent, GridPolicy, PolicyAction};
+// Around the loop.
+pub mod interrupt;
+pub mod memory;
+pub mod presets;
+pub mod registry;
+
+mod acting;
+mod agent;
+mod env_source;
+mod error;
+mod exploration;
+mod losses;
+mod report;
+mod run_state;
+mod schedule;
+mod trainer;
+mod value_norm;
+
+pub use agent::{evaluate, evaluate_on, Agent, GridPolicy, PolicyAction, EVAL_MAX_STEPS};
 pub use config::{AlgoConfig, Horizon};
 pub use error::{Result, RlError};
 pub use learner::{Learner, LoopShape, PolicyQuery};
 pub use registry::{algo, algos, AlgoSpec};
 pub use report::{EpisodeLog, Reporter, Silent};
-pub use trainer::{EnvSource, EnvSpaces, Trainer};
+pub use run_state::REPLAY_SAVE_LIMIT;
+pub use trainer::{EnvSource, EnvSpaces, Trainer, REPORT_EVERY};
+
+/// What a program that trains and deploys agents needs, in one `use`:
+/// `use drl_rl::prelude::*;`.
+pub mod prelude {
+    pub use crate::a2c::{A2c, A2cConfig};
+    pub use crate::actor_critic::{ActorCriticConfig, OneStepActorCritic};
+    pub use crate::ddpg::{Ddpg, DdpgConfig};
+    pub use crate::dqn::{Dqn, DqnConfig};
+    pub use crate::hierarchical::{Hdqn, HdqnConfig, OptionCritic, OptionCriticConfig};
+    pub use crate::model_based::{Pets, PetsConfig};
+    pub use crate::multi_agent::{
+        Idqn, IdqnConfig, Ippo, IppoConfig, Maddpg, MaddpgConfig, Mappo, MappoConfig,
+    };
+    pub use crate::offpolicy::OffPolicySettings;
+    pub use crate::ppo::{Ppo, PpoConfig};
+    pub use crate::reinforce::{Reinforce, ReinforceConfig};
+    pub use crate::sac::{Sac, SacConfig};
+    pub use crate::tabular::{QLearning, Sarsa, TabularConfig};
+    pub use crate::td3::{Td3, Td3Config};
+    pub use crate::{
+        evaluate, Agent, EnvSource, EpisodeLog, Horizon, PolicyAction, PolicyQuery, Reporter,
+        Result, RlError, Silent,
+    };
+}

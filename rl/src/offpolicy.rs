@@ -32,7 +32,6 @@ use crate::learner::{
     crossed, discrete_actions, ActionBatch, Context, Learner, LoopShape, Metrics, PolicyQuery,
     StepBatch,
 };
-pub use crate::networks::{deterministic_actor, Critics};
 use crate::persist::Persist;
 use crate::targets::{NStepTransition, NStepWindow};
 use crate::trainer::{EnvSource, EnvSpaces, Trainer};

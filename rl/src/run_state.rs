@@ -16,10 +16,7 @@
 //! such a run resumes with an empty buffer (and says so).
 
 use crate::error::{Result, RlError};
-use drl_envs::snapshot::{Decoder, Encoder};
 use drl_envs::wrappers::VecNormalizeState;
-use drl_envs::EnvError;
-use drl_nn::init::Rng;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
@@ -30,20 +27,6 @@ pub const REPLAY_SAVE_LIMIT: usize = 512 << 20;
 const STATE_KEY: &str = "drl.run_state";
 /// The header entry naming the replay file.
 const REPLAY_KEY: &str = "drl.replay";
-
-/// Appends a PCG-64 generator's whole state.
-pub fn encode_rng(rng: &Rng, out: &mut Encoder) {
-    // rand_pcg keeps its state private; serde is its one door to it.
-    let bytes = serde_json::to_vec(rng).unwrap_or_default();
-    out.bytes(&bytes);
-}
-
-/// Reads what [`encode_rng`] wrote.
-pub fn decode_rng(input: &mut Decoder<'_>) -> std::result::Result<Rng, EnvError> {
-    let bytes = input.bytes("generator")?;
-    serde_json::from_slice(bytes)
-        .map_err(|e| input.error(format!("generator state does not parse: {e}")))
-}
 
 /// The file beside `checkpoint` for one part, named by its checksum.
 fn sidecar(checkpoint: &Path, part: &str, bytes: &[u8]) -> PathBuf {

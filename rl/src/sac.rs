@@ -42,10 +42,9 @@ use crate::config::{config_struct, named_config};
 use crate::distributions::{sac_log_std, TanhGaussian};
 use crate::error::Result;
 use crate::learner::Context;
+use crate::networks::Critics;
 use crate::networks::{mean_of, scalar};
-use crate::offpolicy::{
-    Critics, OffPolicy, OffPolicySettings, ReplaySpec, ReplayUpdate, StepReport,
-};
+use crate::offpolicy::{OffPolicy, OffPolicySettings, ReplaySpec, ReplayUpdate, StepReport};
 use crate::persist::Persist;
 use crate::targets::batch_targets;
 use crate::trainer::{EnvSource, Trainer};

@@ -37,10 +37,8 @@ use crate::error::Result;
 use crate::exploration::{ActionNoise, NoiseType};
 use crate::learner::Context;
 use crate::networks::scalar;
-use crate::offpolicy::{
-    deterministic_actor, Critics, OffPolicy, OffPolicySettings, ReplaySpec, ReplayUpdate,
-    StepReport,
-};
+use crate::networks::{deterministic_actor, Critics};
+use crate::offpolicy::{OffPolicy, OffPolicySettings, ReplaySpec, ReplayUpdate, StepReport};
 use crate::persist::Persist;
 use crate::targets::batch_targets;
 use crate::trainer::{EnvSource, Trainer};

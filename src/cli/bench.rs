@@ -398,7 +398,7 @@ pub fn learning(args: LearningArgs) -> Result<(), CliError> {
         let start = Instant::now();
         let mut agent = train_seed(&plan, seed, &mut drl_rl::Silent)?;
         let wall = start.elapsed().as_secs_f64();
-        let results = drl_rl::agent::evaluate(
+        let results = drl_rl::evaluate(
             agent.as_mut(),
             args.eval_episodes,
             super::eval::DEFAULT_SEED,

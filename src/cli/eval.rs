@@ -97,8 +97,8 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
             )
         }
         None => {
-            let results = drl_rl::agent::evaluate(agent.as_mut(), args.episodes, args.seed)
-                .map_err(failed)?;
+            let results =
+                drl_rl::evaluate(agent.as_mut(), args.episodes, args.seed).map_err(failed)?;
             let returns = results.iter().map(|r| r.0).collect();
             (returns, results.iter().map(|r| r.1 as f64).collect(), None)
         }

@@ -145,7 +145,7 @@ pub trait Callback {
 
     /// The averaged metrics of the updates since the last report (a report
     /// each time the run passes a multiple of
-    /// [`drl_rl::trainer::REPORT_EVERY`] env steps, and at each
+    /// [`drl_rl::REPORT_EVERY`] env steps, and at each
     /// checkpoint; for an on-policy learner with longer rollouts one per
     /// rollout, SB3's `on_rollout_end`).
     fn on_update(&mut self, global_step: u64, metrics: &[(&str, f64)]) -> Result<Control> {

@@ -7,8 +7,8 @@
 use super::RunError;
 use crate::run_dir::{self, LossLog};
 use crate::stats::{self, Summary};
-use drl_rl::agent::{evaluate_on, EVAL_MAX_STEPS};
 use drl_rl::Agent;
+use drl_rl::{evaluate_on, EVAL_MAX_STEPS};
 use std::path::{Path, PathBuf};
 
 /// The seeds of evaluation episodes start this far from the run's seed.

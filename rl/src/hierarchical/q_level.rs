@@ -8,16 +8,15 @@
 use crate::acting::ActingCache;
 use crate::buffers::{Batch, ReplayBuffer};
 use crate::error::Result;
-use crate::exploration::argmax;
+use crate::exploration::{argmax, epsilon_greedy};
 use crate::losses::{td_loss, Loss};
 use crate::networks::Network;
 use crate::persist::Persist;
 use crate::targets::QTargets;
 use drl_autograd::Tape;
 use drl_envs::Space;
-use drl_nn::init::{uniform01, Rng};
+use drl_nn::init::Rng;
 use drl_nn::{Adam, Bound, Optimizer, ParamStore};
-use rand::Rng as _;
 
 /// What a hierarchy needs of each of its levels: choose among its
 /// choices for an input, store (and, if tabular, learn from) transitions,
@@ -31,11 +30,7 @@ pub trait Level {
 
     /// An ε-greedy choice for `input`: uniform with probability ε.
     fn choose(&mut self, input: &[f32], epsilon: f64, rng: &mut Rng) -> Result<usize> {
-        if uniform01(rng) < epsilon {
-            Ok(rng.random_range(0..self.choices()))
-        } else {
-            self.greedy(input)
-        }
+        epsilon_greedy(epsilon, self.choices(), rng, || self.greedy(input))
     }
 
     /// One transition (bootstrapped unless `terminated`).

@@ -10,7 +10,7 @@ use common::{
     assert_close_f64, fixture_docs, fixtures_dir, indices, section_cases, skip_or_fail, tensor,
 };
 use drl::autograd::Tape;
-use drl::rl::buffers::{PrioritizedReplayBuffer, PrioritySettings};
+use drl::rl::buffers::{PrioritizedReplayBuffer, PrioritySettings, Transition};
 use drl::rl::targets::{double_dqn_targets, dqn_targets, nstep_targets};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -146,7 +146,15 @@ fn prioritized_replay_probabilities_and_weights() {
         };
         let mut per = PrioritizedReplayBuffer::new(n, 1, 1, settings);
         for _ in 0..n {
-            per.push(&[0.0], &[0.0], 0.0, &[0.0], false, false, 0.99);
+            per.push(Transition {
+                obs: &[0.0],
+                action: &[0.0],
+                reward: 0.0,
+                next_obs: &[0.0],
+                terminated: false,
+                truncated: false,
+                discount: 0.99,
+            });
         }
         let slots: Vec<usize> = (0..n).collect();
         let errors: Vec<f32> = priorities.data().iter().map(|&p| p as f32).collect();

@@ -24,7 +24,7 @@
 use crate::config::{config_struct, named_config, Horizon, OptimizerKind};
 use crate::error::{Result, RlError};
 use crate::learner::{Context, Metrics};
-use crate::on_policy::{OnPolicy, PolicyLearner, RolloutSettings, RolloutUpdate};
+use crate::on_policy::{OnPolicy, PolicyModel, RolloutSettings, RolloutUpdate};
 use crate::policy::{ActorCritic, NetSpec};
 use crate::returns::normalize;
 use crate::rollout::RolloutBuffer;
@@ -109,7 +109,7 @@ impl A2c {
             };
             OnPolicy::new(
                 update,
-                PolicyLearner {
+                PolicyModel {
                     net,
                     optimizer,
                     rng,
@@ -142,7 +142,7 @@ impl RolloutUpdate for A2cUpdate {
     /// L = −mean(Â·log π) − c_ent·mean H + c_v·mean (R − V)², one step.
     fn update(
         &mut self,
-        policy: &mut PolicyLearner,
+        policy: &mut PolicyModel,
         b: &mut RolloutBuffer,
         ctx: &Context,
         metrics: &mut Metrics,

@@ -228,14 +228,8 @@ impl Learner for ActorCriticLearner {
         Ok(())
     }
 
-    fn predict(
-        &mut self,
-        query: &PolicyQuery<'_>,
-        rng: &mut Rng,
-        out: &mut Vec<PolicyAction>,
-    ) -> Result<()> {
-        self.greedy
-            .predict(&self.net, "actor-critic", query, rng, out)
+    fn predict(&mut self, query: &PolicyQuery<'_>, rng: &mut Rng) -> Result<Vec<PolicyAction>> {
+        self.greedy.predict(&self.net, "actor-critic", query, rng)
     }
 
     /// The generator: between vector steps nothing else is pending.

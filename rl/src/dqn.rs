@@ -350,12 +350,9 @@ impl ReplayUpdate for DqnUpdate {
     }
 
     fn persist(&mut self) -> Persist<'_> {
+        let optimizer = self.optimizer.as_mut();
         Persist::new()
-            .network(
-                "q_network.",
-                &mut self.online,
-                Some(self.optimizer.as_mut()),
-            )
+            .network("q_network.", &mut self.online, Some(optimizer))
             .network("target_network.", &mut self.target, None)
             .state(&mut self.epsilon)
     }

@@ -354,15 +354,10 @@ pub trait Learner {
     /// Learns if an update is due; writes its metrics (nothing when none ran).
     fn update(&mut self, ctx: &Context, metrics: &mut Metrics) -> Result<()>;
 
-    /// The policy's actions for `query`, one per row, into `out` (cleared
-    /// first); drawn actions draw from `rng`. Training is unaffected: the
-    /// run's generators and buffers are not touched.
-    fn predict(
-        &mut self,
-        query: &PolicyQuery<'_>,
-        rng: &mut Rng,
-        out: &mut Vec<PolicyAction>,
-    ) -> Result<()>;
+    /// The policy's actions for `query`, one per row; drawn actions draw
+    /// from `rng`. Training is unaffected: the run's generators and buffers
+    /// are not touched.
+    fn predict(&mut self, query: &PolicyQuery<'_>, rng: &mut Rng) -> Result<Vec<PolicyAction>>;
 
     /// Why it will not train further (a spent episode budget), if so.
     fn budget_spent(&self, ctx: &Context) -> Option<String> {

@@ -25,7 +25,7 @@
 //! networks live in [`crate::networks`].
 
 use crate::agent::PolicyAction;
-use crate::buffers::{Batch, PrioritySettings, Replay};
+use crate::buffers::{Batch, PrioritySettings, Replay, Transition};
 use crate::config::config_struct;
 use crate::error::{Result, RlError};
 use crate::learner::{
@@ -474,17 +474,18 @@ impl<L: ReplayUpdate> Learner for OffPolicy<L> {
                         &mut self.completed,
                     );
                     for t in &self.completed {
-                        self.replay.push(t);
+                        self.replay.push(t.as_stored());
                     }
                 }
-                None => self.replay.push_one(
+                None => self.replay.push(Transition {
                     obs,
                     action,
-                    step.rewards[e] as f32,
-                    next,
-                    (terminated, truncated),
-                    gamma as f32,
-                ),
+                    reward: step.rewards[e] as f32,
+                    next_obs: next,
+                    terminated,
+                    truncated,
+                    discount: gamma as f32,
+                }),
             }
             if step.done(e) {
                 self.learner.episode_start();
@@ -529,13 +530,8 @@ impl<L: ReplayUpdate> Learner for OffPolicy<L> {
     }
 
     /// The greedy action in the env's own space (or the drawn one).
-    fn predict(
-        &mut self,
-        query: &PolicyQuery<'_>,
-        rng: &mut Rng,
-        out: &mut Vec<PolicyAction>,
-    ) -> Result<()> {
-        out.clear();
+    fn predict(&mut self, query: &PolicyQuery<'_>, rng: &mut Rng) -> Result<Vec<PolicyAction>> {
+        let mut out = Vec::new();
         let mut row = vec![0.0; self.actions.width()];
         for (obs, _) in query.rows(self.learner.algo(), self.obs_dim, true)? {
             if query.deterministic {
@@ -545,15 +541,13 @@ impl<L: ReplayUpdate> Learner for OffPolicy<L> {
             }
             out.push(self.actions.policy_action(&row));
         }
-        Ok(())
+        Ok(out)
     }
 
     fn persist(&mut self) -> Persist<'_> {
         Persist::new()
             .with(self.learner.persist())
-            .state(&mut self.rng)
-            .state(&mut self.chosen)
-            .state(&mut self.windows)
+            .states([&mut self.rng, &mut self.chosen, &mut self.windows])
             .replay(&mut self.replay)
     }
 

@@ -78,7 +78,7 @@ pub trait RolloutUpdate {
     /// `policy`; writes its metrics.
     fn update(
         &mut self,
-        policy: &mut PolicyLearner,
+        policy: &mut PolicyModel,
         buffer: &mut RolloutBuffer,
         ctx: &Context,
         metrics: &mut Metrics,
@@ -86,7 +86,7 @@ pub trait RolloutUpdate {
 }
 
 /// The networks, optimizer and generator an on-policy update works on.
-pub struct PolicyLearner {
+pub struct PolicyModel {
     /// Actor and critic.
     pub net: ActorCritic,
     /// The optimizer of every parameter of `net`.
@@ -100,14 +100,14 @@ pub struct PolicyLearner {
 pub struct OnPolicy<U> {
     update: U,
     settings: RolloutSettings,
-    policy: PolicyLearner,
+    policy: PolicyModel,
     rollout: Rollout,
     greedy: PolicyActing,
 }
 
 impl<U: RolloutUpdate> OnPolicy<U> {
     /// `update` on `policy`'s networks.
-    pub fn new(update: U, policy: PolicyLearner) -> Result<OnPolicy<U>> {
+    pub fn new(update: U, policy: PolicyModel) -> Result<OnPolicy<U>> {
         let settings = update.settings();
         let row = 2 * policy.net.obs_dim + policy.net.spec.width() + 8;
         let bytes = crate::memory::floats(&[settings.num_envs, settings.num_steps, row]);
@@ -171,23 +171,16 @@ impl<U: RolloutUpdate> Learner for OnPolicy<U> {
 
     /// The most probable action (the Gaussian mean, clipped), or one
     /// drawn from π(·|s) (the Gaussian clipped).
-    fn predict(
-        &mut self,
-        query: &PolicyQuery<'_>,
-        rng: &mut Rng,
-        out: &mut Vec<PolicyAction>,
-    ) -> Result<()> {
+    fn predict(&mut self, query: &PolicyQuery<'_>, rng: &mut Rng) -> Result<Vec<PolicyAction>> {
         let algo = self.update.algo();
-        self.greedy.predict(&self.policy.net, algo, query, rng, out)
+        self.greedy.predict(&self.policy.net, algo, query, rng)
     }
 
     fn persist(&mut self) -> Persist<'_> {
         let p = &mut self.policy;
         Persist::new()
             .network("", &mut p.net.store, Some(p.optimizer.as_mut()))
-            .state(&mut p.rng)
-            .state(&mut self.rollout)
-            .state(&mut p.net.value_norm)
+            .states([&mut p.rng, &mut self.rollout, &mut p.net.value_norm])
     }
 
     fn loaded(&mut self, _ctx: &Context) -> Result<()> {

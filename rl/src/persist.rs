@@ -140,6 +140,12 @@ impl<'a> Persist<'a> {
         self
     }
 
+    /// Adds several values to the run state, in order.
+    pub fn states<const N: usize>(mut self, values: [&'a mut dyn Persistent; N]) -> Persist<'a> {
+        self.state.extend(values);
+        self
+    }
+
     /// Adds a replay buffer.
     pub fn replay(mut self, buffer: &'a mut dyn Persistent) -> Persist<'a> {
         self.replays.push(buffer);
@@ -217,8 +223,7 @@ mod tests {
     fn a_state_round_trips_and_a_mismatched_one_changes_nothing() {
         let (mut a, mut b) = (vec![1.5f32, -2.0], (7u64, Some(3usize)));
         let saved = Persist::new()
-            .state(&mut a)
-            .state(&mut b)
+            .states([&mut a, &mut b])
             .state_bytes()
             .unwrap();
         let (mut a2, mut b2) = (Vec::<f32>::new(), (0u64, None::<usize>));

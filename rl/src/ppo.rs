@@ -45,7 +45,7 @@ use crate::config::{config_struct, named_config, out_of_range, Horizon};
 use crate::error::{Result, RlError};
 use crate::learner::{Context, Metrics};
 pub use crate::losses::{ppo_loss, PpoBatch, PpoLoss, PpoLossConfig};
-use crate::on_policy::{OnPolicy, PolicyLearner, RolloutSettings, RolloutUpdate};
+use crate::on_policy::{OnPolicy, PolicyModel, RolloutSettings, RolloutUpdate};
 use crate::policy::{ActorCritic, NetSpec};
 use crate::returns::explained_variance;
 use crate::rollout::{permutation, Minibatch, RolloutBuffer};
@@ -167,7 +167,7 @@ impl Ppo {
             let optimizer = Box::new(Adam::new(config.learning_rate).eps(config.adam_eps));
             OnPolicy::new(
                 PpoUpdate::new(config),
-                PolicyLearner {
+                PolicyModel {
                     net,
                     optimizer,
                     rng,
@@ -213,7 +213,7 @@ impl PpoUpdate {
     }
 
     /// One Adam step on the gathered minibatch; returns its loss terms.
-    fn minibatch_step(&mut self, policy: &mut PolicyLearner) -> Result<MinibatchLoss> {
+    fn minibatch_step(&mut self, policy: &mut PolicyModel) -> Result<MinibatchLoss> {
         let loss_config = self.loss_config();
         let net = &mut policy.net;
         let tape = &mut self.tape;
@@ -297,7 +297,7 @@ impl RolloutUpdate for PpoUpdate {
     /// `target_kl`).
     fn update(
         &mut self,
-        policy: &mut PolicyLearner,
+        policy: &mut PolicyModel,
         buffer: &mut RolloutBuffer,
         ctx: &Context,
         metrics: &mut Metrics,

@@ -348,25 +348,22 @@ impl Learner for ReinforceLearner {
         Ok(())
     }
 
-    fn predict(
-        &mut self,
-        query: &PolicyQuery<'_>,
-        rng: &mut Rng,
-        out: &mut Vec<PolicyAction>,
-    ) -> Result<()> {
-        self.greedy.predict(&self.net, "reinforce", query, rng, out)
+    fn predict(&mut self, query: &PolicyQuery<'_>, rng: &mut Rng) -> Result<Vec<PolicyAction>> {
+        self.greedy.predict(&self.net, "reinforce", query, rng)
     }
 
     fn persist(&mut self) -> Persist<'_> {
         Persist::new()
             .network("", &mut self.net.store, Some(self.optimizer.as_mut()))
-            .state(&mut self.rng)
-            .state(&mut self.running_mean)
-            .state(&mut self.obs)
-            .state(&mut self.actions)
-            .state(&mut self.rewards)
-            .state(&mut self.ends)
-            .state(&mut self.pending)
+            .states([
+                &mut self.rng,
+                &mut self.running_mean,
+                &mut self.obs,
+                &mut self.actions,
+                &mut self.rewards,
+                &mut self.ends,
+                &mut self.pending,
+            ])
     }
 
     /// The episodes in progress are dropped (the run state brings them back).

@@ -74,10 +74,10 @@ config_struct! {
 }
 
 /// SAC on the off-policy loop: build one with [`Sac::new`].
-pub type Sac = Trainer<OffPolicy<SacLearner>>;
+pub type Sac = Trainer<OffPolicy<SacUpdate>>;
 
 /// The networks, optimizers and update of SAC.
-pub struct SacLearner {
+pub struct SacUpdate {
     config: SacConfig,
     action_dim: usize,
     target_entropy: f64,
@@ -104,7 +104,7 @@ pub struct SacLearner {
     targets: Tensor<f32>,
 }
 
-/// What [`SacLearner::policy`] records.
+/// What [`SacUpdate::policy`] records.
 struct PolicySample {
     action: Var,
     log_prob: Var,
@@ -116,15 +116,15 @@ impl Sac {
         crate::config::AlgoConfig::validate(&config)?;
         crate::offpolicy::agent(
             &config.replay.clone(),
-            |obs_dim, action_dim| SacLearner::new(config, obs_dim, action_dim, seed),
+            |obs_dim, action_dim| SacUpdate::new(config, obs_dim, action_dim, seed),
             env,
             seed,
         )
     }
 }
 
-impl SacLearner {
-    fn new(config: SacConfig, obs_dim: usize, action_dim: usize, seed: u64) -> Result<SacLearner> {
+impl SacUpdate {
+    fn new(config: SacConfig, obs_dim: usize, action_dim: usize, seed: u64) -> Result<SacUpdate> {
         let mut rng = drl_nn::init::rng(seed);
         let mut sizes = vec![obs_dim];
         sizes.extend(&config.net_arch);
@@ -142,7 +142,7 @@ impl SacLearner {
         };
         log_alpha.add("log_alpha", Tensor::full(&[1], start)?)?;
         let batch = config.replay.batch_size;
-        Ok(SacLearner {
+        Ok(SacUpdate {
             action_dim,
             target_entropy: -(action_dim as f64),
             actor_net,
@@ -241,7 +241,7 @@ impl SacLearner {
     }
 }
 
-impl ReplayUpdate for SacLearner {
+impl ReplayUpdate for SacUpdate {
     named_config!("sac", config);
     fn spec(&self) -> ReplaySpec {
         let names = &[
@@ -354,25 +354,17 @@ impl ReplayUpdate for SacLearner {
         Ok(())
     }
 
+    /// The actor, the twin critics and their target, log α, each with its
+    /// optimizer; the metrics of the last actor step, reported until the
+    /// next one.
     fn persist(&mut self) -> Persist<'_> {
+        let (actor, critics) = (self.actor_optimizer.as_mut(), self.q_optimizer.as_mut());
+        let alpha = self.alpha_optimizer.as_mut();
         Persist::new()
-            .network(
-                "actor.",
-                &mut self.actor,
-                Some(self.actor_optimizer.as_mut()),
-            )
-            .network(
-                "critic.",
-                &mut self.critics.store,
-                Some(self.q_optimizer.as_mut()),
-            )
+            .network("actor.", &mut self.actor, Some(actor))
+            .network("critic.", &mut self.critics.store, Some(critics))
             .network("target_critic.", &mut self.critics_target.store, None)
-            .network(
-                "entropy.",
-                &mut self.log_alpha,
-                Some(self.alpha_optimizer.as_mut()),
-            )
-            // The metrics of the last actor step, reported until the next one.
+            .network("entropy.", &mut self.log_alpha, Some(alpha))
             .state(&mut self.last)
     }
 

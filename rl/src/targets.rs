@@ -134,6 +134,21 @@ pub struct NStepTransition {
     pub discount: f64,
 }
 
+impl NStepTransition {
+    /// The transition as the replay buffers store it.
+    pub fn as_stored(&self) -> crate::buffers::Transition<'_> {
+        crate::buffers::Transition {
+            obs: &self.obs,
+            action: &self.action,
+            reward: self.reward as f32,
+            next_obs: &self.next_obs,
+            terminated: self.terminated,
+            truncated: self.truncated,
+            discount: self.discount as f32,
+        }
+    }
+}
+
 impl NStepWindow {
     /// A window of `n ≥ 1` steps for discount γ.
     pub fn new(n: usize, gamma: f64, obs_dim: usize, action_dim: usize) -> NStepWindow {

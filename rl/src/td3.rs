@@ -88,11 +88,11 @@ pub(crate) struct DeterministicSettings {
 
 /// TD3 (and DDPG) on the off-policy loop: build one with [`Td3::new`]
 /// (or [`crate::ddpg::Ddpg::new`]).
-pub type Td3 = Trainer<OffPolicy<Td3Learner>>;
+pub type Td3 = Trainer<OffPolicy<Td3Update>>;
 
 /// A deterministic actor with one or two critics: TD3, and DDPG as its
 /// special case.
-pub struct Td3Learner {
+pub struct Td3Update {
     s: DeterministicSettings,
     action_dim: usize,
     actor_net: Sequential,
@@ -147,20 +147,20 @@ impl Td3 {
     ) -> Result<Td3> {
         crate::offpolicy::agent(
             &s.loop_settings.clone(),
-            |obs_dim, action_dim| Td3Learner::new(s, obs_dim, action_dim, seed),
+            |obs_dim, action_dim| Td3Update::new(s, obs_dim, action_dim, seed),
             env,
             seed,
         )
     }
 }
 
-impl Td3Learner {
+impl Td3Update {
     fn new(
         s: DeterministicSettings,
         obs_dim: usize,
         action_dim: usize,
         seed: u64,
-    ) -> Result<Td3Learner> {
+    ) -> Result<Td3Update> {
         let mut rng = drl_nn::init::rng(seed);
         let mut actor = ParamStore::new();
         let actor_net =
@@ -168,7 +168,7 @@ impl Td3Learner {
         let critics = Critics::new(obs_dim, action_dim, &s.net_arch, s.n_critics, &mut rng)?;
         let noise = ActionNoise::new(s.noise_type, s.exploration_noise, action_dim);
         let batch = s.loop_settings.batch_size;
-        Ok(Td3Learner {
+        Ok(Td3Update {
             action_dim,
             actor_net,
             actor_target: actor.clone(),
@@ -251,7 +251,7 @@ impl Td3Learner {
     }
 }
 
-impl ReplayUpdate for Td3Learner {
+impl ReplayUpdate for Td3Update {
     fn algo(&self) -> &'static str {
         self.s.algo
     }
@@ -307,22 +307,17 @@ impl ReplayUpdate for Td3Learner {
         Ok(())
     }
 
+    /// The actor, the twin critics and both targets; the exploration
+    /// noise's process and the last actor loss (reported between delayed
+    /// actor steps).
     fn persist(&mut self) -> Persist<'_> {
+        let (actor, critics) = (self.actor_optimizer.as_mut(), self.q_optimizer.as_mut());
         Persist::new()
-            .network(
-                "actor.",
-                &mut self.actor,
-                Some(self.actor_optimizer.as_mut()),
-            )
-            .network(
-                "critic.",
-                &mut self.critics.store,
-                Some(self.q_optimizer.as_mut()),
-            )
+            .network("actor.", &mut self.actor, Some(actor))
+            .network("critic.", &mut self.critics.store, Some(critics))
             .network("target_actor.", &mut self.actor_target, None)
             .network("target_critic.", &mut self.critics_target.store, None)
-            .state(&mut self.noise)
-            .state(&mut self.actor_loss)
+            .states([&mut self.noise, &mut self.actor_loss])
     }
 
     fn parameters_changed(&mut self) {

@@ -1,7 +1,7 @@
 //! The sum tree behind prioritized replay, as properties.
 
 use drl_nn::init::{rng, uniform01};
-use drl_rl::buffers::{Batch, PrioritizedReplayBuffer, PrioritySettings, SumTree};
+use drl_rl::buffers::{Batch, PrioritizedReplayBuffer, PrioritySettings, SumTree, Transition};
 use proptest::prelude::*;
 
 proptest! {
@@ -81,15 +81,15 @@ fn alpha_zero_gives_unit_weights() {
     };
     let mut per = PrioritizedReplayBuffer::new(16, 2, 1, settings);
     for k in 0..16 {
-        per.push(
-            &[k as f32, 0.0],
-            &[0.0],
-            1.0,
-            &[0.0, 0.0],
-            false,
-            false,
-            0.99,
-        );
+        per.push(Transition {
+            obs: &[k as f32, 0.0],
+            action: &[0.0],
+            reward: 1.0,
+            next_obs: &[0.0, 0.0],
+            terminated: false,
+            truncated: false,
+            discount: 0.99,
+        });
     }
     per.update_priorities(&[0, 3, 5], &[10.0, 0.001, 3.0]);
     let mut batch = Batch::default();

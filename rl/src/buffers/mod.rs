@@ -7,10 +7,9 @@ mod replay;
 mod sum_tree;
 
 pub use prioritized::{annealed_beta, PrioritizedReplayBuffer, PrioritySettings};
-pub use replay::{Batch, ReplayBuffer};
+pub use replay::{Batch, ReplayBuffer, Transition};
 pub use sum_tree::SumTree;
 
-use crate::targets::NStepTransition;
 use drl_nn::init::Rng;
 
 /// A uniform or a prioritized replay buffer, chosen by a config switch.
@@ -52,27 +51,11 @@ impl Replay {
         self.len() == 0
     }
 
-    /// Stores one (n-step) transition.
-    pub fn push(&mut self, t: &NStepTransition) {
-        let done = (t.terminated, t.truncated);
-        let (reward, discount) = (t.reward as f32, t.discount as f32);
-        self.push_one(&t.obs, &t.action, reward, &t.next_obs, done, discount);
-    }
-
-    /// Stores one one-step transition (`done` is (terminated, truncated)).
-    pub fn push_one(
-        &mut self,
-        obs: &[f32],
-        action: &[f32],
-        reward: f32,
-        next_obs: &[f32],
-        done: (bool, bool),
-        discount: f32,
-    ) {
-        let (term, trunc) = done;
+    /// Stores one transition.
+    pub fn push(&mut self, t: Transition<'_>) {
         match self {
-            Replay::Uniform(b) => b.push(obs, action, reward, next_obs, term, trunc, discount),
-            Replay::Prioritized(b) => b.push(obs, action, reward, next_obs, term, trunc, discount),
+            Replay::Uniform(b) => b.push(t),
+            Replay::Prioritized(b) => b.push(t),
         };
     }
 

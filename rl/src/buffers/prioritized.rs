@@ -10,7 +10,7 @@
 //! w_i = (p_iᵅ / min_j p_jᵅ)^(−β). The batch is drawn stratified: one draw
 //! from each of B equal slices of the total priority mass.
 
-use super::replay::{Batch, ReplayBuffer};
+use super::replay::{Batch, ReplayBuffer, Transition};
 use super::sum_tree::SumTree;
 use drl_nn::init::{uniform01, Rng};
 
@@ -76,20 +76,8 @@ impl PrioritizedReplayBuffer {
     }
 
     /// Stores a transition at the largest priority seen so far.
-    #[allow(clippy::too_many_arguments)]
-    pub fn push(
-        &mut self,
-        obs: &[f32],
-        action: &[f32],
-        reward: f32,
-        next_obs: &[f32],
-        terminated: bool,
-        truncated: bool,
-        discount: f32,
-    ) -> usize {
-        let i = self.buffer.push(
-            obs, action, reward, next_obs, terminated, truncated, discount,
-        );
+    pub fn push(&mut self, t: Transition<'_>) -> usize {
+        let i = self.buffer.push(t);
         self.tree
             .set(i, self.max_priority.powf(self.settings.alpha));
         i

@@ -55,6 +55,27 @@ impl Batch {
     }
 }
 
+/// One transition as the buffers store it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Transition<'a> {
+    /// The observation the action was chosen on.
+    pub obs: &'a [f32],
+    /// The action (an index as f32 for a discrete one).
+    pub action: &'a [f32],
+    /// The reward (the discounted sum of k rewards for a k-step one).
+    pub reward: f32,
+    /// The observation the step really produced (the final one at an
+    /// episode's end).
+    pub next_obs: &'a [f32],
+    /// Whether it reached a terminal state (no bootstrap).
+    pub terminated: bool,
+    /// Whether a time limit cut it (still bootstrapped).
+    pub truncated: bool,
+    /// The factor on the bootstrap value: γ for a one-step transition, γᵏ
+    /// for k steps.
+    pub discount: f32,
+}
+
 /// A fixed-capacity ring of transitions.
 #[derive(Debug, Clone)]
 pub struct ReplayBuffer {
@@ -109,28 +130,17 @@ impl ReplayBuffer {
     }
 
     /// Stores one transition, overwriting the oldest when full; returns its
-    /// slot. `discount` is the factor on the bootstrap value (γ for a
-    /// one-step transition).
-    #[allow(clippy::too_many_arguments)]
-    pub fn push(
-        &mut self,
-        obs: &[f32],
-        action: &[f32],
-        reward: f32,
-        next_obs: &[f32],
-        terminated: bool,
-        truncated: bool,
-        discount: f32,
-    ) -> usize {
+    /// slot.
+    pub fn push(&mut self, t: Transition<'_>) -> usize {
         let i = self.next;
         let (o, a) = (self.obs_dim, self.action_dim);
-        self.obs[i * o..(i + 1) * o].copy_from_slice(obs);
-        self.next_obs[i * o..(i + 1) * o].copy_from_slice(next_obs);
-        self.actions[i * a..(i + 1) * a].copy_from_slice(action);
-        self.rewards[i] = reward;
-        self.terminated[i] = terminated;
-        self.truncated[i] = truncated;
-        self.discounts[i] = discount;
+        self.obs[i * o..(i + 1) * o].copy_from_slice(t.obs);
+        self.next_obs[i * o..(i + 1) * o].copy_from_slice(t.next_obs);
+        self.actions[i * a..(i + 1) * a].copy_from_slice(t.action);
+        self.rewards[i] = t.reward;
+        self.terminated[i] = t.terminated;
+        self.truncated[i] = t.truncated;
+        self.discounts[i] = t.discount;
         self.next = (i + 1) % self.capacity;
         self.len = (self.len + 1).min(self.capacity);
         i
@@ -267,9 +277,21 @@ mod tests {
     #[test]
     fn the_ring_overwrites_the_oldest_and_keeps_both_end_flags() {
         let mut buf = ReplayBuffer::new(2, 1, 1);
-        buf.push(&[1.0], &[0.0], 1.0, &[2.0], false, false, 0.9);
-        buf.push(&[2.0], &[1.0], 2.0, &[3.0], false, true, 0.9);
-        buf.push(&[3.0], &[0.0], 3.0, &[4.0], true, false, 0.9);
+        for (x, action, terminated, truncated) in [
+            (1.0, 0.0, false, false),
+            (2.0, 1.0, false, true),
+            (3.0, 0.0, true, false),
+        ] {
+            buf.push(Transition {
+                obs: &[x],
+                action: &[action],
+                reward: x,
+                next_obs: &[x + 1.0],
+                terminated,
+                truncated,
+                discount: 0.9,
+            });
+        }
         assert_eq!(buf.len(), 2);
         let mut batch = Batch::default();
         let mut rng = drl_nn::init::rng(0);

@@ -236,12 +236,7 @@ impl<L: Level> Learner for Hierarchy<L> {
 
     /// The meta-controller's greedy goal until it is reached or the
     /// episode ends, and the controller's greedy action toward it.
-    fn predict(
-        &mut self,
-        query: &PolicyQuery<'_>,
-        _rng: &mut Rng,
-        out: &mut Vec<PolicyAction>,
-    ) -> Result<()> {
+    fn predict(&mut self, query: &PolicyQuery<'_>, _rng: &mut Rng) -> Result<Vec<PolicyAction>> {
         let (obs, episode_start) = query.single(self.algo, self.goals, false)?;
         if episode_start {
             self.greedy_goal = None;
@@ -252,9 +247,9 @@ impl<L: Level> Learner for Hierarchy<L> {
         };
         self.greedy_goal = Some(goal);
         Hierarchy::<L>::with_goal(obs, goal, self.goals, &mut self.input);
-        out.clear();
-        out.push(PolicyAction::Discrete(self.controller.greedy(&self.input)?));
-        Ok(())
+        Ok(vec![PolicyAction::Discrete(
+            self.controller.greedy(&self.input)?,
+        )])
     }
 
     /// Both levels; the generator, the attempt in progress, the last
@@ -263,10 +258,12 @@ impl<L: Level> Learner for Hierarchy<L> {
         Persist::new()
             .with(self.meta.persist("meta.", "meta_target."))
             .with(self.controller.persist("controller.", "controller_target."))
-            .state(&mut self.rng)
-            .state(&mut self.attempt)
-            .state(&mut self.action)
-            .state(&mut self.successes)
+            .states([
+                &mut self.rng,
+                &mut self.attempt,
+                &mut self.action,
+                &mut self.successes,
+            ])
     }
 
     fn loaded(&mut self, _ctx: &Context) -> Result<()> {

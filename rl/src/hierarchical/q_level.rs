@@ -6,7 +6,7 @@
 //! ([`super::tabular_level`] is the tabular one).
 
 use crate::acting::ActingCache;
-use crate::buffers::{Batch, ReplayBuffer};
+use crate::buffers::{Batch, ReplayBuffer, Transition};
 use crate::error::Result;
 use crate::exploration::{argmax, epsilon_greedy};
 use crate::losses::{td_loss, Loss};
@@ -139,15 +139,15 @@ impl Level for QLevel {
 
     fn push(&mut self, obs: &[f32], choice: usize, reward: f64, next: &[f32], terminated: bool) {
         let gamma = self.settings.gamma as f32;
-        self.replay.push(
+        self.replay.push(Transition {
             obs,
-            &[choice as f32],
-            reward as f32,
-            next,
+            action: &[choice as f32],
+            reward: reward as f32,
+            next_obs: next,
             terminated,
-            false,
-            gamma,
-        );
+            truncated: false,
+            discount: gamma,
+        });
     }
 
     /// One gradient step on a replayed batch, once anything is stored.

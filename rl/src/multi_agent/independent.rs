@@ -279,16 +279,10 @@ impl<L: Learner> Learner for Independent<L> {
 
     /// Each agent's action from its own learner (or the shared one) on its
     /// own columns, joined.
-    fn predict(
-        &mut self,
-        query: &PolicyQuery<'_>,
-        rng: &mut Rng,
-        out: &mut Vec<PolicyAction>,
-    ) -> Result<()> {
+    fn predict(&mut self, query: &PolicyQuery<'_>, rng: &mut Rng) -> Result<Vec<PolicyAction>> {
         let row_dim = self.layout.row_dim();
         let k = self.layout.num_agents;
-        let mut inner = Vec::new();
-        out.clear();
+        let mut out = Vec::new();
         for (obs, episode_start) in query.rows(self.algo, k * row_dim, true)? {
             let (mut indices, mut values) = (Vec::new(), Vec::new());
             for agent in 0..k {
@@ -307,8 +301,7 @@ impl<L: Learner> Learner for Independent<L> {
                     episode_start: &start,
                     ..*query
                 };
-                self.learners[j].predict(&one, rng, &mut inner)?;
-                match inner.pop() {
+                match self.learners[j].predict(&one, rng)?.pop() {
                     Some(PolicyAction::Discrete(a)) => indices.push(a),
                     Some(PolicyAction::Continuous(v)) => values.extend_from_slice(&v),
                     Some(PolicyAction::MultiDiscrete(v)) => indices.extend_from_slice(&v),
@@ -321,7 +314,7 @@ impl<L: Learner> Learner for Independent<L> {
                 PolicyAction::Continuous(values)
             });
         }
-        Ok(())
+        Ok(out)
     }
 
     /// Each learner's, its networks under its agent's prefixes (a shared

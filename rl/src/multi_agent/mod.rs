@@ -38,7 +38,7 @@ use crate::dqn::{DqnConfig, DqnUpdate};
 use crate::error::Result;
 use crate::offpolicy::OffPolicy;
 use crate::offpolicy::OffPolicySettings;
-use crate::on_policy::{OnPolicy, PolicyLearner};
+use crate::on_policy::{OnPolicy, PolicyModel};
 use crate::policy::{ActionSpec, ActorCritic, NetSpec};
 use crate::ppo::{PpoConfig, PpoUpdate};
 use crate::trainer::{EnvSource, Trainer};
@@ -233,7 +233,7 @@ fn multi_ppo(
                 let optimizer = Box::new(Adam::new(ppo.learning_rate).eps(ppo.adam_eps));
                 OnPolicy::new(
                     PpoUpdate::new(inner.clone()),
-                    PolicyLearner {
+                    PolicyModel {
                         net,
                         optimizer,
                         rng,

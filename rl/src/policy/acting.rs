@@ -159,14 +159,11 @@ impl PolicyActing {
         algo: &'static str,
         query: &crate::PolicyQuery<'_>,
         rng: &mut Rng,
-        out: &mut Vec<PolicyAction>,
-    ) -> Result<()> {
-        out.clear();
-        for (obs, _) in query.rows(algo, net.obs_dim, true)? {
-            let sample = (!query.deterministic).then_some(&mut *rng);
-            out.push(self.action(net, obs, sample)?);
-        }
-        Ok(())
+    ) -> Result<Vec<PolicyAction>> {
+        query
+            .rows(algo, net.obs_dim, true)?
+            .map(|(obs, _)| self.action(net, obs, (!query.deterministic).then_some(&mut *rng)))
+            .collect()
     }
 }
 

@@ -364,13 +364,8 @@ impl Learner for Tabular {
 
     /// The greedy action, or one the behaviour policy draws (ε-greedy or
     /// Boltzmann at the current ε) from `rng`.
-    fn predict(
-        &mut self,
-        query: &PolicyQuery<'_>,
-        rng: &mut Rng,
-        out: &mut Vec<PolicyAction>,
-    ) -> Result<()> {
-        out.clear();
+    fn predict(&mut self, query: &PolicyQuery<'_>, rng: &mut Rng) -> Result<Vec<PolicyAction>> {
+        let mut out = Vec::new();
         for (obs, _) in query.rows(self.algo(), self.states, true)? {
             let s = self.state_of(obs);
             let action = if query.deterministic {
@@ -384,18 +379,20 @@ impl Learner for Tabular {
             };
             out.push(PolicyAction::Discrete(action));
         }
-        Ok(())
+        Ok(out)
     }
 
     /// The table in f64, as it learns.
     fn persist(&mut self) -> Persist<'_> {
         Persist::new()
             .table("q_table", &[self.states, self.actions], &mut self.q)
-            .state(&mut self.rng)
-            .state(&mut self.epsilon)
-            .state(&mut self.current)
-            .state(&mut self.next_action)
-            .state(&mut self.planner)
+            .states([
+                &mut self.rng,
+                &mut self.epsilon,
+                &mut self.current,
+                &mut self.next_action,
+                &mut self.planner,
+            ])
     }
 
     fn loaded(&mut self, _ctx: &Context) -> Result<()> {

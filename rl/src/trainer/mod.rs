@@ -333,7 +333,6 @@ impl<L: Learner> Agent for Trainer<L> {
                 got: query.obs.len(),
             }));
         }
-        let mut out = Vec::with_capacity(rows);
         match &self.normalizer {
             Some(norm) => {
                 let mut obs = query.obs.to_vec();
@@ -344,14 +343,10 @@ impl<L: Learner> Agent for Trainer<L> {
                     obs: &obs,
                     ..*query
                 };
-                self.learner
-                    .predict(&query, &mut self.predict_rng, &mut out)?;
+                self.learner.predict(&query, &mut self.predict_rng)
             }
-            None => self
-                .learner
-                .predict(query, &mut self.predict_rng, &mut out)?,
+            None => self.learner.predict(query, &mut self.predict_rng),
         }
-        Ok(out)
     }
 
     fn act(&mut self, obs: &[f32]) -> Result<PolicyAction> {

@@ -296,12 +296,7 @@ impl Learner for OptionCriticLearner {
 
     /// The greedy option, kept until it more likely terminates than not,
     /// and its most preferred action.
-    fn predict(
-        &mut self,
-        query: &PolicyQuery<'_>,
-        _rng: &mut Rng,
-        out: &mut Vec<PolicyAction>,
-    ) -> Result<()> {
+    fn predict(&mut self, query: &PolicyQuery<'_>, _rng: &mut Rng) -> Result<Vec<PolicyAction>> {
         let (obs, episode_start) = query.single("option-critic", self.states, false)?;
         if episode_start {
             self.greedy_option = None;
@@ -314,9 +309,7 @@ impl Learner for OptionCriticLearner {
         self.greedy_option = Some(option);
         let row = (option * self.states + s) * self.actions;
         let best = argmax_where(&self.theta[row..row + self.actions], |_| true);
-        out.clear();
-        out.push(PolicyAction::Discrete(best));
-        Ok(())
+        Ok(vec![PolicyAction::Discrete(best)])
     }
 
     fn budget_spent(&self, ctx: &Context) -> Option<String> {
@@ -332,10 +325,12 @@ impl Learner for OptionCriticLearner {
             .table("q_u", &[s, k, a], &mut self.q_u)
             .table("theta", &[k, s, a], &mut self.theta)
             .table("upsilon", &[k, s], &mut self.upsilon)
-            .state(&mut self.rng)
-            .state(&mut self.option)
-            .state(&mut self.current)
-            .state(&mut self.next_action)
+            .states([
+                &mut self.rng,
+                &mut self.option,
+                &mut self.current,
+                &mut self.next_action,
+            ])
     }
 
     fn loaded(&mut self, _ctx: &Context) -> Result<()> {

@@ -284,12 +284,7 @@ impl Learner for OptionQLearner {
 
     /// The greedy choice at the current cell, kept while it runs (a
     /// primitive lasts one step), and its action.
-    fn predict(
-        &mut self,
-        query: &PolicyQuery<'_>,
-        _rng: &mut Rng,
-        out: &mut Vec<PolicyAction>,
-    ) -> Result<()> {
+    fn predict(&mut self, query: &PolicyQuery<'_>, _rng: &mut Rng) -> Result<Vec<PolicyAction>> {
         let (obs, episode_start) = query.single(self.rule.name(), NUM_CELLS, false)?;
         if episode_start {
             self.greedy_choice = None;
@@ -301,11 +296,9 @@ impl Learner for OptionQLearner {
         };
         // A primitive lasts one step: choose again at the next.
         self.greedy_choice = (choice >= drl_envs::four_rooms::NUM_ACTIONS).then_some(choice);
-        out.clear();
-        out.push(PolicyAction::Discrete(
+        Ok(vec![PolicyAction::Discrete(
             self.options.action(choice, cell).unwrap_or(0),
-        ));
-        Ok(())
+        )])
     }
 
     fn budget_spent(&self, ctx: &Context) -> Option<String> {
@@ -317,9 +310,7 @@ impl Learner for OptionQLearner {
     fn persist(&mut self) -> Persist<'_> {
         Persist::new()
             .table("q_table", &[NUM_CELLS, self.choices], &mut self.q)
-            .state(&mut self.rng)
-            .state(&mut self.running)
-            .state(&mut self.current)
+            .states([&mut self.rng, &mut self.running, &mut self.current])
     }
 
     fn loaded(&mut self, _ctx: &Context) -> Result<()> {

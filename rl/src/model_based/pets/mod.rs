@@ -52,7 +52,7 @@ use super::ensemble::{DynamicsEnsemble, EnsembleSpec, FitSettings};
 use super::imagination::{ActionCoding, Imagination, ImaginationBuffers};
 use super::planner::{Planner, PlannerKind, PlannerSettings};
 use crate::agent::PolicyAction;
-use crate::buffers::{Batch, Replay};
+use crate::buffers::{Batch, Replay, Transition};
 use crate::config::named_config;
 use crate::error::Result;
 use crate::learner::{crossed, ActionBatch, Context, Learner, Metrics, PolicyQuery, StepBatch};
@@ -220,14 +220,15 @@ impl Learner for PetsLearner {
         for e in 0..step.num_envs() {
             self.coding
                 .features(&self.chosen[e * d..(e + 1) * d], &mut self.features);
-            self.replay.push_one(
-                &step.obs[e * o..(e + 1) * o],
-                &self.features,
-                step.rewards[e] as f32,
-                &step.real_next_obs[e * o..(e + 1) * o],
-                (step.terminated[e], step.truncated[e]),
-                1.0,
-            );
+            self.replay.push(Transition {
+                obs: &step.obs[e * o..(e + 1) * o],
+                action: &self.features,
+                reward: step.rewards[e] as f32,
+                next_obs: &step.real_next_obs[e * o..(e + 1) * o],
+                terminated: step.terminated[e],
+                truncated: step.truncated[e],
+                discount: 1.0,
+            });
             if step.done(e) {
                 self.planner.reset();
             }
@@ -281,12 +282,7 @@ impl Learner for PetsLearner {
     /// The evaluation planner's action: the same search without
     /// exploration, warm-started per episode ([`Learner::predict`]'s
     /// greedy action for a planner).
-    fn predict(
-        &mut self,
-        query: &PolicyQuery<'_>,
-        _rng: &mut Rng,
-        out: &mut Vec<PolicyAction>,
-    ) -> Result<()> {
+    fn predict(&mut self, query: &PolicyQuery<'_>, _rng: &mut Rng) -> Result<Vec<PolicyAction>> {
         let (obs, episode_start) = query.single("pets", self.obs_dim, false)?;
         if episode_start {
             self.eval_planner.reset();
@@ -295,12 +291,10 @@ impl Learner for PetsLearner {
         self.plan(obs, true, &mut unit)?;
         let mut batch = ActionBatch::default();
         write_env_actions(&self.coding, &unit, &mut batch);
-        out.clear();
-        out.push(match self.coding {
+        Ok(vec![match self.coding {
             ActionCoding::Discrete(_) => PolicyAction::Discrete(batch.discrete[0]),
             ActionCoding::Box(_) => PolicyAction::Continuous(batch.continuous),
-        });
-        Ok(())
+        }])
     }
 
     /// The ensemble and its standardizers; the generators, the fit count,
@@ -310,12 +304,14 @@ impl Learner for PetsLearner {
         Persist::new()
             .network("model.", store, Some(optimizer))
             .network("normalizer.", norm, None)
-            .state(&mut self.rng)
-            .state(&mut self.eval_rng)
-            .state(&mut self.fits)
-            .state(&mut self.chosen)
-            .state(&mut self.planner)
-            .state(&mut self.eval_planner)
+            .states([
+                &mut self.rng,
+                &mut self.eval_rng,
+                &mut self.fits,
+                &mut self.chosen,
+                &mut self.planner,
+                &mut self.eval_planner,
+            ])
             .replay(&mut self.replay)
     }
 

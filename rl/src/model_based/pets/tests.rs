@@ -32,10 +32,9 @@ fn training_and_evaluation_planners_choose_the_same_actions() {
     for _ in 0..5 {
         let mut trained = ActionBatch::default();
         pets.act(&obs, &ctx, &mut trained).unwrap();
-        let mut predicted = Vec::new();
         let query = PolicyQuery::greedy(&obs, &[false]);
         let mut unused = drl_nn::init::rng(0);
-        pets.predict(&query, &mut unused, &mut predicted).unwrap();
+        let mut predicted = pets.predict(&query, &mut unused).unwrap();
         let Some(PolicyAction::Continuous(greedy)) = predicted.pop() else {
             panic!("Pendulum's actions are continuous");
         };

@@ -351,14 +351,9 @@ impl Learner for MaddpgLearner {
     }
 
     /// Every agent's greedy action: its actor's deterministic output.
-    fn predict(
-        &mut self,
-        query: &PolicyQuery<'_>,
-        _rng: &mut Rng,
-        out: &mut Vec<PolicyAction>,
-    ) -> Result<()> {
+    fn predict(&mut self, query: &PolicyQuery<'_>, _rng: &mut Rng) -> Result<Vec<PolicyAction>> {
         let k = self.layout.num_agents;
-        out.clear();
+        let mut out = Vec::new();
         let (mut all, mut chosen) = (Vec::new(), Vec::new());
         for (obs, _) in query.rows("maddpg", k * self.layout.row_dim(), false)? {
             all.clear();
@@ -374,7 +369,7 @@ impl Learner for MaddpgLearner {
                 Actions::Box { .. } => PolicyAction::Continuous(all.clone()),
             });
         }
-        Ok(())
+        Ok(out)
     }
 
     /// Each agent's actor, critic and their targets; the generator and the

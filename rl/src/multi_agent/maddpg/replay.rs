@@ -1,6 +1,6 @@
 //! MADDPG's replay buffer of joint transitions.
 
-use crate::buffers::{Batch, ReplayBuffer};
+use crate::buffers::{Batch, ReplayBuffer, Transition};
 use crate::learner::StepBatch;
 use drl_envs::multi_agent::AgentLayout;
 
@@ -64,15 +64,16 @@ impl JointReplay {
             JointReplay::joint_obs(layout, step.real_next_obs, e, &mut self.next);
             let action = &actions[e * k * w..(e + 1) * k * w];
             let (terminated, truncated) = (step.terminated[e], step.truncated[e]);
-            let slot = self.buffer.push(
-                &self.transition,
+            let slot = self.buffer.push(Transition {
+                obs: &self.transition,
                 action,
-                0.0,
-                &self.next,
+                // Each agent's reward is in the ring beside it.
+                reward: 0.0,
+                next_obs: &self.next,
                 terminated,
                 truncated,
-                gamma,
-            );
+                discount: gamma,
+            });
             for (out, &r) in self.rewards[slot * k..(slot + 1) * k]
                 .iter_mut()
                 .zip(&step.agent_rewards[e * k..])

@@ -128,6 +128,8 @@ pub struct PartialConfig {
     pub eval_episodes: Option<u64>,
     /// The preset the run started from (`"none"`: no preset).
     pub preset: Option<String>,
+    /// The run's id (a run's own config.toml; a new run takes a new one).
+    pub run_id: Option<String>,
     /// Hyperparameters, in file order.
     pub hyperparameters: toml::Table,
 }
@@ -162,6 +164,7 @@ impl PartialConfig {
                 "eval_every" => config.eval_every = Some(count(&key, &value)?),
                 "eval_episodes" => config.eval_episodes = Some(count(&key, &value)?),
                 "preset" => config.preset = Some(string(&key, &value)?),
+                "run_id" => config.run_id = Some(string(&key, &value)?),
                 "hyperparameters" => match value {
                     toml::Value::Table(inner) => config.hyperparameters.extend(inner),
                     _ => return Err(invalid(path, "`hyperparameters` must be a table")),
@@ -210,6 +213,9 @@ pub struct RunConfig {
     pub eval_episodes: u64,
     /// The preset the run started from, if any.
     pub preset: Option<String>,
+    /// The run's id, which its checkpoints carry (`None` for runs written
+    /// before runs had ids).
+    pub run_id: Option<String>,
     /// Every hyperparameter of the agent: its config struct serialized.
     pub hyperparameters: toml::Table,
 }
@@ -237,6 +243,9 @@ impl RunConfig {
             "preset = {}\n",
             toml::Value::from(self.preset.as_deref().unwrap_or(NO_PRESET))
         ));
+        if let Some(id) = &self.run_id {
+            out.push_str(&format!("run_id = {}\n", toml::Value::from(id.as_str())));
+        }
         out.push_str("\n[hyperparameters]\n");
         out.push_str(&hyperparameters_toml(&self.hyperparameters, docs));
         out
@@ -257,6 +266,7 @@ impl RunConfig {
             eval_every: partial.eval_every.unwrap_or(0),
             eval_episodes: partial.eval_episodes.unwrap_or(10),
             preset: partial.preset.filter(|p| p != NO_PRESET),
+            run_id: partial.run_id,
             hyperparameters: partial.hyperparameters,
         })
     }
@@ -685,6 +695,7 @@ mod tests {
             eval_every: 0,
             eval_episodes: 10,
             preset: Some("rl-zoo dqn CartPole-v1".into()),
+            run_id: Some("0123456789abcdef".into()),
             hyperparameters,
         };
         let docs = [drl_rl::config::FieldDoc {

@@ -48,6 +48,8 @@ fn every_old_checkpoint_loads_and_evaluates_to_its_recorded_returns() {
         let mut run = load(&dir, Checkpoint::Last)
             .unwrap_or_else(|e| panic!("{} does not load: {e}", dir.display()));
         assert_eq!(run.agent.algo(), expected.algo, "{}", dir.display());
+        let note = run.agent.resume_note().unwrap_or_default();
+        assert!(note.contains("unverified"), "{}: {note}", dir.display());
         let agent = run.agent.as_mut();
         // As `drl eval` does: a multi-agent env's return is the team's.
         let agents = agent.make_env().unwrap().agents().map(|l| l.num_agents);

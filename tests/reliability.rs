@@ -318,6 +318,88 @@ fn a_damaged_checkpoint_is_refused_by_eval_and_resume() {
     );
 }
 
+/// A checkpoint is bound to its run: files beside it of another run or
+/// save, another run's whole checkpoint set, and a config.toml whose run
+/// was relabelled are refused by eval and resume, in one line, the run
+/// directory left as it was.
+#[test]
+fn checkpoints_and_their_files_are_bound_to_their_run() {
+    let dir = scratch("bound");
+    let train = |out: &str, seed: &str| {
+        ok(drl(
+            &dir,
+            &[
+                "train",
+                "dqn",
+                "--steps",
+                "1200",
+                "--seed",
+                seed,
+                "--set",
+                "learning_starts=200",
+                "--out",
+                out,
+            ],
+        ))
+    };
+    train("a", "1");
+    train("b", "1");
+    train("c", "2");
+    let beside = |run: &str, part: &str| -> PathBuf {
+        std::fs::read_dir(dir.join(run))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .find(|p| p.to_string_lossy().contains(&format!(".{part}-")))
+            .unwrap()
+    };
+    let resume = |run: &str| drl(&dir, &["train", "--resume", run, "--steps", "2400"]);
+
+    // Another run's run state (and replay) copied under this run's names
+    // (run c's: runs a and b, one config and seed, write the same bytes).
+    for part in ["state", "replay"] {
+        let mine = beside("a", part);
+        let saved = std::fs::read(&mine).unwrap();
+        std::fs::copy(beside("c", part), &mine).unwrap();
+        let before = contents(&dir.join("a"));
+        refused(resume("a"), &["another file's"]);
+        refused(drl(&dir, &["eval", "a"]), &["another file's"]);
+        assert_eq!(contents(&dir.join("a")), before);
+        std::fs::write(&mine, saved).unwrap();
+    }
+
+    // Run b's whole checkpoint set copied into run a (same algorithm, env
+    // and seed: only the run ids differ).
+    let a = dir.join("a");
+    for entry in std::fs::read_dir(&a).unwrap() {
+        let path = entry.unwrap().path();
+        if path.to_string_lossy().contains("checkpoint.safetensors") {
+            std::fs::remove_file(path).unwrap();
+        }
+    }
+    for entry in std::fs::read_dir(dir.join("b")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.to_string_lossy().contains("checkpoint.safetensors") {
+            std::fs::copy(&path, a.join(path.file_name().unwrap())).unwrap();
+        }
+    }
+    refused(resume("a"), &["another run", "written by run"]);
+    refused(drl(&dir, &["eval", "a"]), &["another run"]);
+
+    // Run c relabelled as seed 1 by hand.
+    let config = dir.join("c/config.toml");
+    let text = std::fs::read_to_string(&config).unwrap();
+    std::fs::write(&config, text.replace("seed = 2", "seed = 1")).unwrap();
+    refused(
+        resume("c"),
+        &["another run", "seed 2, not dqn on CartPole-v1, seed 1"],
+    );
+    refused(drl(&dir, &["eval", "c"]), &["another run"]);
+
+    // Run b itself still resumes and evaluates.
+    ok(resume("b"));
+    ok(drl(&dir, &["eval", "b"]));
+}
+
 /// Issue 36's second round, at the command line: argument errors in one
 /// line, counts bounded by the machine or by a stated limit, sweeps that
 /// name a key or a value twice, seeds a config file cannot hold, and an

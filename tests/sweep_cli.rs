@@ -147,3 +147,97 @@ fn a_bad_grid_fails_before_any_run() {
         assert_eq!(out.status.code(), Some(2), "--seeds {seeds}");
     }
 }
+
+/// A sweep holds its directory: a second sweep on it at once is refused,
+/// SIGINT to the sweep stops its running `drl train` (after a final
+/// checkpoint, the same command continuing it), and a rerun with fewer
+/// steps than its finished runs is refused before sweep.md changes.
+#[test]
+fn a_sweep_locks_its_directory_stops_its_runs_and_keeps_its_table() {
+    let dir = scratch("sweep-cli", "lock");
+    let long = [
+        "sweep",
+        "ppo",
+        "--env",
+        "CartPole-v1",
+        "--steps",
+        "400000",
+        "--seeds",
+        "1",
+        "--out",
+        "sw",
+    ];
+    let mut first = std::process::Command::new(env!("CARGO_BIN_EXE_drl"))
+        .args(long)
+        .current_dir(&dir)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // The run is under way once its config is written.
+    let run = dir.join("sw/s1");
+    let start = std::time::Instant::now();
+    while !run.join("config.toml").exists() {
+        assert!(
+            start.elapsed().as_secs() < 60,
+            "the sweep's run never started"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let second = drl(&dir, &long);
+    assert_eq!(second.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&second.stderr);
+    assert!(err.contains("in use"), "{err}");
+
+    // The child's pid, from its run's lock file.
+    let lock = std::fs::read_to_string(run.join(".lock")).unwrap();
+    let child: u32 = lock.split_whitespace().nth(1).unwrap().parse().unwrap();
+    let killed = std::process::Command::new("kill")
+        .args(["-INT", &first.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let status = first.wait().unwrap();
+    assert_eq!(
+        status.code(),
+        Some(130),
+        "the sweep says it was interrupted"
+    );
+    assert!(
+        !Path::new(&format!("/proc/{child}")).exists(),
+        "drl train {child} outlived its sweep"
+    );
+    assert!(
+        run.join("checkpoint.safetensors").exists(),
+        "the stopped run kept a checkpoint"
+    );
+
+    // A finished sweep, then a rerun asking for fewer steps.
+    let short = |steps: &str| {
+        drl(
+            &dir,
+            &[
+                "sweep",
+                "q-learning",
+                "--env",
+                "GridWorld-5x5",
+                "--steps",
+                steps,
+                "--seeds",
+                "1",
+                "--out",
+                "done",
+            ],
+        )
+    };
+    success(short("1000"));
+    let table = std::fs::read_to_string(dir.join("done/sweep.md")).unwrap();
+    let again = short("500");
+    assert_eq!(again.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&again.stderr);
+    assert!(err.contains("past --steps 500"), "{err}");
+    assert_eq!(
+        std::fs::read_to_string(dir.join("done/sweep.md")).unwrap(),
+        table
+    );
+}

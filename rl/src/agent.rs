@@ -101,6 +101,12 @@ pub trait Agent {
     }
     /// Restores what [`Agent::save`] wrote; errors on a mismatched or corrupt file.
     fn load(&mut self, path: &Path) -> Result<()>;
+    /// Names the run this agent belongs to (a run directory's `run_id`):
+    /// its checkpoints carry the name, and [`Agent::load`] refuses a
+    /// checkpoint of another run. The default keeps no name.
+    fn bind_to_run(&mut self, run_id: &str) {
+        let _ = run_id;
+    }
     /// The greedy policy as a grid, for tabular agents on the grid world.
     fn grid_policy(&self) -> Option<GridPolicy> {
         None

@@ -98,24 +98,43 @@ pub struct Sidecars {
 }
 
 /// The run state and replay files `metadata` names beside `checkpoint`.
+/// A name is a file beside the checkpoint, of its own stem and part, and
+/// the file's checksum must be the one its name carries: a file of
+/// another run or another save, copied under this name, is refused.
 pub fn read(checkpoint: &Path, metadata: &HashMap<String, String>) -> Result<Sidecars> {
-    let read_one = |key: &str| -> Result<Option<Vec<u8>>> {
+    let read_one = |key: &str, part: &str| -> Result<Option<Vec<u8>>> {
         let Some(name) = metadata.get(key) else {
             return Ok(None);
         };
-        let path = checkpoint.with_file_name(name);
-        std::fs::read(&path).map(Some).map_err(|e| RlError::Config {
+        let refuse = |message: String| RlError::Config {
             key: key.to_string(),
-            message: format!(
-                "the checkpoint {} goes with {}, which cannot be read: {e}",
-                checkpoint.display(),
+            message: format!("the checkpoint {} {message}", checkpoint.display()),
+        };
+        let stem = checkpoint.file_name().unwrap_or_default().to_string_lossy();
+        let beside = Path::new(name).file_name().map(|n| n.to_string_lossy()) == Some(name.into());
+        if !beside || !name.starts_with(&format!("{stem}.{part}-")) {
+            return Err(refuse(format!(
+                "names {name:?} as its {part} file, which is not a file of its own beside it"
+            )));
+        }
+        let path = checkpoint.with_file_name(name);
+        let bytes = std::fs::read(&path).map_err(|e| {
+            refuse(format!(
+                "goes with {}, which cannot be read: {e}",
                 path.display()
-            ),
-        })
+            ))
+        })?;
+        if sidecar(checkpoint, part, &bytes) != path {
+            return Err(refuse(format!(
+                "goes with {}, whose contents are another file's (of another run or save)",
+                path.display()
+            )));
+        }
+        Ok(Some(bytes))
     };
     Ok(Sidecars {
-        state: read_one(STATE_KEY)?,
-        replay: read_one(REPLAY_KEY)?,
+        state: read_one(STATE_KEY, "state")?,
+        replay: read_one(REPLAY_KEY, "replay")?,
     })
 }
 
@@ -156,4 +175,41 @@ pub(crate) fn decode_normalizer(
         ret_count: counts[3],
         returns: returns.to_vec(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_header_cannot_name_files_outside_its_checkpoint_or_of_other_contents() {
+        let dir = std::env::temp_dir().join(format!("drl-run-state-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let checkpoint = dir.join("checkpoint.safetensors");
+        let entries = write(&checkpoint, b"state bytes, checksum last", None).unwrap();
+        let named: HashMap<String, String> = entries
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.clone()))
+            .collect();
+        assert!(read(&checkpoint, &named).unwrap().state.is_some());
+        for name in [
+            "../b/checkpoint.safetensors.state-0000000000000000".to_string(),
+            "/etc/passwd".to_string(),
+            "other.safetensors.state-0000000000000000".to_string(),
+            "checkpoint.safetensors.replay-0000000000000000".to_string(),
+        ] {
+            let header = HashMap::from([(STATE_KEY.to_string(), name.clone())]);
+            let err = read(&checkpoint, &header).unwrap_err().to_string();
+            assert!(
+                err.contains("not a file of its own beside it"),
+                "{name}: {err}"
+            );
+        }
+        // The named file's contents replaced: refused by its name's checksum.
+        let path = checkpoint.with_file_name(&named[STATE_KEY]);
+        std::fs::write(&path, b"other state bytes, other sum").unwrap();
+        let err = read(&checkpoint, &named).unwrap_err().to_string();
+        assert!(err.contains("another file's"), "{err}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

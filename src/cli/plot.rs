@@ -255,6 +255,7 @@ mod tests {
             eval_every: 0,
             eval_episodes: 10,
             preset: None,
+            run_id: None,
             hyperparameters,
         }
     }

@@ -14,10 +14,11 @@
 //! training of the run.
 
 use super::{CliError, PlotArgs, PlotKind, PlotX, PlotY, SweepArgs};
+use crate::run::StopRequest;
 use crate::run::{Plan, Request};
 use crate::stats::Summary;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
@@ -222,6 +223,8 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
     let logs = out.join("logs");
     std::fs::create_dir_all(&logs)
         .map_err(|e| CliError::usage(format!("cannot create {}: {e}", logs.display())))?;
+    // One sweep per directory at a time, as one run per run directory.
+    let _lock = crate::run_dir::RunLock::acquire(&out).map_err(CliError::usage)?;
     let jobs: Vec<Job> = plans
         .iter()
         .enumerate()
@@ -249,8 +252,16 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
         args.jobs.min(jobs.len()),
         out.display()
     );
+    check_finished_lengths(&jobs, args.steps)?;
     let exe = std::env::current_exe()
         .map_err(|e| CliError::failed(format!("cannot find the drl executable: {e}")))?;
+    // Ctrl-C (or SIGINT to this process alone) stops the sweep: no new
+    // run starts, and each running one is asked to stop after a final
+    // checkpoint, so that the same command continues the sweep.
+    let stop = StopRequest::new()
+        .on_ctrl_c()
+        .map_err(|e| CliError::failed(format!("cannot watch Ctrl-C: {e}")))?;
+    let _watching = stop.watch();
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<Result<Outcome, String>>>> =
@@ -258,9 +269,12 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
     std::thread::scope(|scope| {
         for _ in 0..args.jobs.min(jobs.len()) {
             scope.spawn(|| loop {
+                if stop.is_stopped() {
+                    break;
+                }
                 let i = next.fetch_add(1, Ordering::SeqCst);
                 let Some(job) = jobs.get(i) else { break };
-                let outcome = run_job(&exe, &args, &label(&points[job.point]), job);
+                let outcome = run_job(&exe, &args, &label(&points[job.point]), job, &stop);
                 let finished = done.fetch_add(1, Ordering::SeqCst) + 1;
                 match &outcome {
                     Ok(o) => outln!(
@@ -290,9 +304,19 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
             None => failures.push(format!("{}: not run", job.dir.display())),
         }
     }
+    if stop.is_stopped() {
+        outln!(
+            "sweep stopped: {} of {} runs finished; the same command continues it",
+            finished.len(),
+            jobs.len()
+        );
+    }
     let table = summary_table(&points, &finished);
-    crate::run_dir::write_atomic(&out.join("sweep.md"), table.as_bytes())
-        .map_err(|e| CliError::failed(format!("cannot write sweep.md: {e}")))?;
+    // A table of no finished run would only erase the last one written.
+    if !finished.is_empty() {
+        crate::run_dir::write_atomic(&out.join("sweep.md"), table.as_bytes())
+            .map_err(|e| CliError::failed(format!("cannot write sweep.md: {e}")))?;
+    }
     out!("{table}");
     if !finished.is_empty() {
         let dirs: Vec<PathBuf> = finished.iter().map(|(job, _)| job.dir.clone()).collect();
@@ -311,7 +335,9 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
             })?;
         }
     }
-    if failures.is_empty() {
+    if stop.is_stopped() {
+        Err(CliError::Interrupted)
+    } else if failures.is_empty() {
         Ok(())
     } else {
         Err(CliError::failed(format!(
@@ -324,7 +350,68 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
 }
 
 /// Trains (or resumes, or skips) one run, then evaluates it.
-fn run_job(exe: &Path, args: &SweepArgs, label: &str, job: &Job) -> Result<Outcome, String> {
+/// Refuses a `--steps` shorter than what finished runs of this sweep were
+/// trained to (they cannot be trained back; their table would be lost).
+fn check_finished_lengths(jobs: &[Job], steps: Option<u64>) -> Result<(), CliError> {
+    let Some(steps) = steps else { return Ok(()) };
+    for job in jobs {
+        let Ok(text) = std::fs::read_to_string(job.dir.join(FINAL_EVAL)) else {
+            continue;
+        };
+        if let Ok(Outcome {
+            steps: Some(done), ..
+        }) = serde_json::from_str::<Outcome>(&text)
+        {
+            if done > steps {
+                return Err(CliError::usage(format!(
+                    "{} finished at {done} steps, past --steps {steps}: give --steps of at least {done}, or another --out",
+                    job.dir.display()
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Waits for `child`; a stop request is passed on to it as SIGINT (it
+/// stops after a final checkpoint) and then waited for as well.
+fn wait_or_stop(child: &mut Child, stop: &StopRequest) -> std::io::Result<ExitStatus> {
+    let mut asked = false;
+    loop {
+        if let Some(status) = child.try_wait()? {
+            return Ok(status);
+        }
+        if stop.is_stopped() && !asked {
+            interrupt(child);
+            asked = true;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+}
+
+#[cfg(unix)]
+fn interrupt(child: &mut Child) {
+    if let Ok(pid) = libc::pid_t::try_from(child.id()) {
+        // SAFETY: kill(2) with a child's pid (not yet reaped: try_wait saw
+        // it running) and a valid signal number; it touches no memory.
+        unsafe {
+            libc::kill(pid, libc::SIGINT);
+        }
+    }
+}
+
+#[cfg(not(unix))]
+fn interrupt(child: &mut Child) {
+    let _ = child.kill();
+}
+
+fn run_job(
+    exe: &Path,
+    args: &SweepArgs,
+    label: &str,
+    job: &Job,
+    stop: &StopRequest,
+) -> Result<Outcome, String> {
     let name = format!("{label} seed {}", job.seed);
     let marker = job.dir.join(FINAL_EVAL);
     // Finished at this length: done. At another length (a sweep run
@@ -377,13 +464,22 @@ fn run_job(exe: &Path, args: &SweepArgs, label: &str, job: &Job) -> Result<Outco
             .arg(&job.dir);
     }
     train.arg("--threads").arg(args.threads.to_string());
+    // A process group of its own: a terminal's Ctrl-C reaches the sweep
+    // alone, which passes it on once (a second SIGINT would make the run
+    // quit without its final checkpoint).
+    #[cfg(unix)]
+    std::os::unix::process::CommandExt::process_group(&mut train, 0);
     let start = Instant::now();
-    let status = train
+    let mut child = train
         .stdout(output(&log)?)
         .stderr(output(&log)?)
-        .status()
+        .spawn()
         .map_err(|e| format!("{name}: cannot start drl train: {e}"))?;
+    let status = wait_or_stop(&mut child, stop).map_err(|e| format!("{name}: drl train: {e}"))?;
     let train_wall_s = start.elapsed().as_secs_f64();
+    if stop.is_stopped() && !status.success() {
+        return Err(format!("{name}: stopped; its checkpoint continues it"));
+    }
     if !status.success() {
         return Err(format!(
             "{name}: drl train failed ({status}); see {}",

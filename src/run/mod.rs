@@ -128,6 +128,25 @@ pub fn check_threads(threads: usize) -> Result<()> {
     Ok(())
 }
 
+/// A new run's id: 16 hex digits from the clock, the process and a
+/// counter, mixed by SplitMix64's finalizer: distinct for runs started
+/// apart in time, in different processes, or one after another in one.
+fn new_run_id() -> String {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static STARTED: AtomicU64 = AtomicU64::new(0);
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64);
+    let mut z = nanos
+        ^ u64::from(std::process::id()).rotate_left(40)
+        ^ STARTED
+            .fetch_add(1, Ordering::Relaxed)
+            .wrapping_mul(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    format!("{:016x}", z ^ (z >> 31))
+}
+
 /// `runs/<algo>-<env>-<seed>-<unix time>`, with a suffix if that exists
 /// (a `/` in the env id, as in `MinAtar/Breakout-v1`, becomes `-`).
 pub fn default_dir(algo: &str, env: &str, seed: u64) -> PathBuf {
@@ -247,7 +266,10 @@ impl Run {
                 dir.display()
             )));
         }
-        Run::start(plan, built, options, lock, false, Vec::new())
+        let mut built = built;
+        let run_id = new_run_id();
+        built.agent.bind_to_run(&run_id);
+        Run::start(plan, built, options, lock, (run_id, false), Vec::new())
     }
 
     /// Continues the run in `dir` from its checkpoint to `steps` env steps
@@ -272,6 +294,9 @@ impl Run {
         check_options(&options, &plan.env)?;
         let mut built = plan.build(plan.seed)?;
         let lock = RunLock::acquire(dir).map_err(RunError::usage)?;
+        // A run written before runs had ids takes one now.
+        let run_id = stored.run_id.clone().unwrap_or_else(new_run_id);
+        built.agent.bind_to_run(&run_id);
         let mut notes = Vec::new();
         let checkpoint = dir.join(run_dir::CHECKPOINT);
         if checkpoint.exists() {
@@ -308,15 +333,16 @@ impl Run {
         // A run that never reached its first checkpoint starts over whole:
         // its logs are written again from their headers.
         let resumed = checkpoint.exists();
-        Run::start(plan, built, options, lock, resumed, notes)
+        Run::start(plan, built, options, lock, (run_id, resumed), notes)
     }
 
+    /// The run of `built`, its id and whether it resumed a checkpoint.
     fn start(
         plan: Plan,
         built: plan::Built,
         options: RunOptions,
         lock: RunLock,
-        resumed: bool,
+        (run_id, resumed): (String, bool),
         mut notes: Vec<String>,
     ) -> Result<Run> {
         let plan::Built {
@@ -347,6 +373,7 @@ impl Run {
             eval_every,
             eval_episodes,
             preset: plan.preset.clone(),
+            run_id: Some(run_id),
             hyperparameters: agent.config()?,
         };
         config.write(&dir, plan.spec.docs())?;

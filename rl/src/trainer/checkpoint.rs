@@ -25,6 +25,13 @@ const REPLAY_KIND: &str = "drl-replay";
 /// such a run resumes with fresh episodes, as one without a run state.
 const FORMAT: u16 = 2;
 
+/// The header entry naming the run a checkpoint is of: its algorithm, env
+/// and seed (what hand-editing config.toml would change).
+const RUN_KEY: &str = "drl.run";
+/// The header entry of the run directory's id (two runs of one algorithm,
+/// env and seed are still two runs).
+const RUN_ID_KEY: &str = "drl.run_id";
+
 /// The loop's part of the run state, then the learner's values.
 #[derive(Serialize, Deserialize)]
 struct RunState {
@@ -129,6 +136,10 @@ impl<L: Learner> Trainer<L> {
     /// The checkpoint header's entries: counters and normalisation.
     fn header(&self) -> Vec<(&'static str, String)> {
         let mut metadata = agent::counter_metadata(self.global_step, self.episodes).to_vec();
+        metadata.push((RUN_KEY, self.run_name()));
+        if let Some(id) = &self.run_id {
+            metadata.push((RUN_ID_KEY, id.clone()));
+        }
         if let Some(norm) = &self.normalizer {
             metadata.push((
                 agent::NORMALIZER_KEY,
@@ -138,26 +149,84 @@ impl<L: Learner> Trainer<L> {
         metadata
     }
 
-    /// A diverged network is never written over a good checkpoint.
-    fn check_finite(&mut self) -> Result<()> {
-        let persist = self.learner.persist();
-        let finite_store = |store: &ParamStore<f32>| {
-            store
-                .iter()
-                .all(|p| p.value().data().iter().all(|v| v.is_finite()))
+    /// The run this trainer is: "ppo on CartPole-v1, seed 3".
+    fn run_name(&self) -> String {
+        format!(
+            "{} on {}, seed {}",
+            self.learner.algo(),
+            self.source.id(),
+            self.seed
+        )
+    }
+
+    /// Refuses a checkpoint (header `metadata`, at `path`) of another run;
+    /// the note for one written before checkpoints named their run.
+    fn check_run(
+        &self,
+        metadata: &std::collections::HashMap<String, String>,
+        path: &Path,
+    ) -> Result<Option<String>> {
+        let another = |what: String| RlError::Config {
+            key: RUN_KEY.into(),
+            message: format!("{} is a checkpoint of another run: {what}", path.display()),
         };
-        let networks = persist.networks.iter().all(|p| finite_store(p.store));
-        let tables = persist
+        let ours = self.run_name();
+        match metadata.get(RUN_KEY) {
+            Some(theirs) if *theirs != ours => {
+                return Err(another(format!("{theirs}, not {ours}")));
+            }
+            Some(_) => {}
+            None => {
+                return Ok(Some(format!(
+                    "{} was written before checkpoints named their run: that it is this run's is unverified",
+                    path.display()
+                )))
+            }
+        }
+        match (metadata.get(RUN_ID_KEY), &self.run_id) {
+            (Some(theirs), Some(ours)) if theirs != ours => Err(another(format!(
+                "it was written by run {theirs}, this directory is run {ours}"
+            ))),
+            _ => Ok(None),
+        }
+    }
+
+    /// A diverged run is never written over a good checkpoint: every
+    /// number a checkpoint holds is checked — parameters, optimizer state,
+    /// f64 tables, normalisation statistics.
+    fn check_finite(&mut self) -> Result<()> {
+        let finite = |values: &[f32]| values.iter().all(|v| v.is_finite());
+        let persist = self.learner.persist();
+        let mut diverged = None;
+        for part in &persist.networks {
+            if !part.store.iter().all(|p| finite(p.value().data())) {
+                diverged = Some("parameters");
+            }
+            let state = part.optimizer.as_ref().map(|o| o.state());
+            if state.is_some_and(|s| !s.buffers.iter().all(|(_, b)| b.iter().all(|v| finite(v)))) {
+                diverged = Some("optimizer state");
+            }
+        }
+        if !persist
             .tables
             .iter()
-            .all(|t| t.values.iter().all(|v| v.is_finite()));
-        if networks && tables {
-            Ok(())
-        } else {
-            Err(RlError::NonFinite {
-                what: "parameters",
+            .all(|t| t.values.iter().all(|v| v.is_finite()))
+        {
+            diverged = Some("value tables");
+        }
+        let norm = self
+            .normalizer
+            .as_ref()
+            .map(|n| run_state::encode_normalizer(&n.state()));
+        if norm.is_some_and(|floats| !floats.iter().all(|v| v.is_finite())) {
+            diverged = Some("normalisation statistics");
+        }
+        match diverged {
+            Some(what) => Err(RlError::NonFinite {
+                what,
                 step: self.global_step,
-            })
+            }),
+            None => Ok(()),
         }
     }
 
@@ -208,6 +277,7 @@ impl<L: Learner> Trainer<L> {
     pub(super) fn load_checkpoint(&mut self, path: &Path) -> Result<()> {
         let metadata = drl_nn::checkpoint::read_metadata(path)?;
         let (global_step, episodes) = agent::read_counters(&metadata, path)?;
+        let unverified = self.check_run(&metadata, path)?;
         let norm_state = match &self.normalizer {
             Some(norm) => {
                 let floats = agent::decode_floats(&metadata, agent::NORMALIZER_KEY, path)?;
@@ -306,6 +376,12 @@ impl<L: Learner> Trainer<L> {
                 ))
             }
             None => {}
+        }
+        if let Some(note) = unverified {
+            self.resume_note = Some(match self.resume_note.take() {
+                Some(earlier) => format!("{earlier}; {note}"),
+                None => note,
+            });
         }
         Ok(())
     }

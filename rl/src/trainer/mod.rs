@@ -45,6 +45,8 @@ pub struct Trainer<L> {
     /// after a resume that could not restore the envs.
     reset_seed: u64,
     resume_note: Option<String>,
+    /// The run directory's id, when a run owns this trainer.
+    run_id: Option<String>,
     // Reused buffers of one vector step.
     obs: Vec<f32>,
     next_obs: Vec<f32>,
@@ -107,6 +109,7 @@ impl<L: Learner> Trainer<L> {
             normalizer,
             reset_seed: seed,
             resume_note: None,
+            run_id: None,
             obs: vec![0.0; n * obs_dim],
             next_obs: vec![0.0; n * obs_dim],
             real_next_obs: vec![0.0; n * obs_dim],
@@ -382,6 +385,10 @@ impl<L: Learner> Agent for Trainer<L> {
 
     fn save_policy(&mut self, path: &Path) -> Result<()> {
         self.save_weights(path)
+    }
+
+    fn bind_to_run(&mut self, run_id: &str) {
+        self.run_id = Some(run_id.to_string());
     }
 
     fn resume_note(&self) -> Option<String> {

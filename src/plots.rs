@@ -16,7 +16,7 @@ use drl_rl::GridPolicy;
 use plotters::prelude::*;
 use plotters::style::{register_font, FontStyle};
 use std::fmt;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Once;
 
 /// The font every plot's text is drawn in (DejaVu Sans, see `assets/fonts`).
@@ -54,9 +54,10 @@ fn ensure_font() {
     });
 }
 
-/// A `.png` path that can be written: checked before drawing, so a
-/// read-only or missing folder is one clear line naming the file.
-fn check_png(path: &Path) -> Result<()> {
+/// Checks that `path` is a `.png` in a folder that can be written (so a
+/// read-only or missing folder is one clear line naming the file), and
+/// gives the partial file beside it that the picture is drawn into.
+fn check_png(path: &Path) -> Result<PathBuf> {
     match path.extension().and_then(|e| e.to_str()) {
         Some(ext) if ext.eq_ignore_ascii_case("png") => {}
         _ => {
@@ -66,13 +67,45 @@ fn check_png(path: &Path) -> Result<()> {
             )))
         }
     }
+    let name = path.file_name().unwrap_or_default().to_string_lossy();
+    let partial = path.with_file_name(format!(".{name}.partial.png"));
     std::fs::OpenOptions::new()
         .write(true)
         .create(true)
-        .truncate(false)
-        .open(path)
+        .truncate(true)
+        .open(&partial)
         .map(drop)
-        .map_err(|e| PlotError(format!("{}: cannot write it: {e}", path.display())))
+        .map_err(|e| PlotError(format!("{}: cannot write it: {e}", path.display())))?;
+    Ok(partial)
+}
+
+/// Moves a finished drawing from `partial` onto `path` in one rename, so
+/// that a reader sees the old picture or the new one, never half of one;
+/// on any error the partial file goes and the error is one line naming
+/// `path` (a full disk, say), the old picture left as it was.
+fn finish(drawn: Result<()>, partial: &Path, path: &Path) -> Result<()> {
+    let moved =
+        drawn.and_then(|()| std::fs::rename(partial, path).map_err(|e| PlotError(e.to_string())));
+    moved.map_err(|e| {
+        let _ = std::fs::remove_file(partial);
+        PlotError(format!(
+            "{}: cannot write it: {}",
+            path.display(),
+            os_message(&e.0)
+        ))
+    })
+}
+
+/// The OS's own words in an error that plotters renders as a Debug dump
+/// (`IOError(Os { …, message: "No space left on device" })`), else its
+/// first line, cut at 200 characters.
+fn os_message(text: &str) -> String {
+    let quoted = text
+        .split_once("message: \"")
+        .and_then(|(_, rest)| rest.split_once('"'))
+        .map(|(message, _)| message);
+    let line = quoted.unwrap_or_else(|| text.lines().next().unwrap_or(""));
+    line.chars().take(200).collect()
 }
 
 /// Pads a value range so a flat curve still has a visible axis.
@@ -97,7 +130,17 @@ pub fn reward_curve(
     evals: &[(u64, f64)],
     title: &str,
 ) -> Result<()> {
-    check_png(path)?;
+    let partial = check_png(path)?;
+    let drawn = draw_reward_curve(&partial, rows, evals, title);
+    finish(drawn, &partial, path)
+}
+
+fn draw_reward_curve(
+    path: &Path,
+    rows: &[EpisodeRow],
+    evals: &[(u64, f64)],
+    title: &str,
+) -> Result<()> {
     ensure_font();
     let xs: Vec<f64> = rows.iter().map(|r| r.global_step as f64).collect();
     let ys: Vec<f64> = rows.iter().map(|r| r.episode_return).collect();
@@ -288,7 +331,12 @@ const PALETTE: [RGBColor; 6] = [
 /// against `x_desc` (env steps, episodes or seconds), the y axis labelled
 /// `y_desc`.
 pub fn bands(path: &Path, bands: &[Band], title: &str, x_desc: &str, y_desc: &str) -> Result<()> {
-    check_png(path)?;
+    let partial = check_png(path)?;
+    let drawn = draw_bands(&partial, bands, title, x_desc, y_desc);
+    finish(drawn, &partial, path)
+}
+
+fn draw_bands(path: &Path, bands: &[Band], title: &str, x_desc: &str, y_desc: &str) -> Result<()> {
     ensure_font();
     let x_max = bands
         .iter()
@@ -366,7 +414,12 @@ pub struct FinalBar {
 /// Draws each group's mean as a bar and its runs as points (a results
 /// table's picture), into a PNG.
 pub fn finals(path: &Path, bars: &[FinalBar], title: &str, y_desc: &str) -> Result<()> {
-    check_png(path)?;
+    let partial = check_png(path)?;
+    let drawn = draw_finals(&partial, bars, title, y_desc);
+    finish(drawn, &partial, path)
+}
+
+fn draw_finals(path: &Path, bars: &[FinalBar], title: &str, y_desc: &str) -> Result<()> {
     ensure_font();
     let all = bars.iter().flat_map(|b| b.values.iter().copied());
     let (lo, hi) = padded(all.clone().fold(0.0, f64::min), all.fold(0.0, f64::max));
@@ -472,7 +525,12 @@ fn colormap(t: f64) -> RGBColor {
 /// high), an arrow for its greedy action, its value written below, the goal
 /// marked `G`. Into a PNG.
 pub fn policy_map(path: &Path, policy: &GridPolicy, title: &str) -> Result<()> {
-    check_png(path)?;
+    let partial = check_png(path)?;
+    let drawn = draw_policy_map(&partial, policy, title);
+    finish(drawn, &partial, path)
+}
+
+fn draw_policy_map(path: &Path, policy: &GridPolicy, title: &str) -> Result<()> {
     ensure_font();
     let (rows, cols) = (policy.rows.max(1), policy.cols.max(1));
     if policy.values.len() < rows * cols || policy.actions.len() < rows * cols {
@@ -589,6 +647,30 @@ pub fn policy_map(path: &Path, policy: &GridPolicy, title: &str) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A drawing that fails leaves the old picture and no partial file,
+    /// and says so in one line with the OS's own words.
+    #[test]
+    fn a_failed_drawing_leaves_the_old_picture_and_one_line() {
+        let dir = std::env::temp_dir().join(format!("drl-plots-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("curve.png");
+        std::fs::write(&path, b"the old picture").unwrap();
+        let partial = check_png(&path).unwrap();
+        assert!(partial.exists());
+        let dump = r#"Drawing backend error: IOError(Os { code: 28, kind: StorageFull, message: "No space left on device" })"#;
+        let err = finish(Err(PlotError(dump.into())), &partial, &path).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            format!(
+                "plot: {}: cannot write it: No space left on device",
+                path.display()
+            )
+        );
+        assert!(!partial.exists());
+        assert_eq!(std::fs::read(&path).unwrap(), b"the old picture");
+        std::fs::remove_dir_all(&dir).ok();
+    }
 
     #[test]
     fn short_numbers() {

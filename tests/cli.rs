@@ -767,6 +767,12 @@ fn plot_groups_runs_by_config_and_keeps_runs_of_different_lengths() {
         "{out}"
     );
     assert_png(&cwd.join("plot.png"));
+    // A run named twice (or by another path) counts once.
+    let twice = ok(drl_in(
+        &cwd,
+        &["plot", "b1", "b1", "./b1", "--out", "once.png"],
+    ));
+    assert!(twice.contains("1 run (2000 steps)"), "{twice}");
     ok(drl_in(
         &cwd,
         &[

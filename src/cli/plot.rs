@@ -53,27 +53,18 @@ fn group(runs: Vec<(RunConfig, Vec<EpisodeRow>)>) -> Vec<Group> {
     groups
 }
 
-/// Each group's label: what differs between the groups (the algorithm, the
-/// env, `key=value` of each hyperparameter not shared by all), or
-/// `algo on env` for a single group.
+/// The longest label, in characters (one line under the picture).
+const MAX_LABEL: usize = 80;
+
+/// Each group's label, one line of at most [`MAX_LABEL`] characters: the
+/// algorithm and env where they differ between the groups, then
+/// `key=value` of each hyperparameter that differs among the groups of
+/// the same algorithm (another algorithm's keys are not compared with
+/// it); `algo on env` where nothing differs.
 fn labels(groups: &[Group]) -> Vec<String> {
-    let differs = |f: &dyn Fn(&Group) -> String| groups.iter().any(|g| f(g) != f(&groups[0]));
-    let algo_differs = differs(&|g| g.algo.clone());
-    let env_differs = differs(&|g| g.env.clone());
-    let mut keys: Vec<&String> = groups
-        .iter()
-        .flat_map(|g| g.hyperparameters.keys())
-        .collect();
-    keys.sort();
-    keys.dedup();
-    let keys: Vec<&String> = keys
-        .into_iter()
-        .filter(|k| {
-            groups
-                .iter()
-                .any(|g| g.hyperparameters.get(*k) != groups[0].hyperparameters.get(*k))
-        })
-        .collect();
+    let differs = |f: &dyn Fn(&Group) -> &str| groups.iter().any(|g| f(g) != f(&groups[0]));
+    let algo_differs = differs(&|g| &g.algo);
+    let env_differs = differs(&|g| &g.env);
     groups
         .iter()
         .map(|g| {
@@ -84,17 +75,23 @@ fn labels(groups: &[Group]) -> Vec<String> {
             if env_differs {
                 parts.push(g.env.clone());
             }
-            for k in &keys {
-                let value = g
-                    .hyperparameters
-                    .get(*k)
-                    .map_or_else(|| "unset".to_string(), |v| v.to_string());
-                parts.push(format!("{k}={}", value.trim_matches('"')));
+            let peers: Vec<&Group> = groups.iter().filter(|p| p.algo == g.algo).collect();
+            for (key, value) in &g.hyperparameters {
+                if peers
+                    .iter()
+                    .any(|p| p.hyperparameters.get(key) != Some(value))
+                {
+                    parts.push(format!("{key}={}", value.to_string().trim_matches('"')));
+                }
             }
-            if parts.is_empty() {
+            let label = if parts.is_empty() {
                 format!("{} on {}", g.algo, g.env)
             } else {
                 parts.join(", ")
+            };
+            match label.char_indices().nth(MAX_LABEL - 1) {
+                Some((cut, _)) => format!("{}…", &label[..cut]),
+                None => label,
             }
         })
         .collect()
@@ -125,7 +122,14 @@ fn curve(rows: &[EpisodeRow], x: PlotX, y: PlotY) -> (Vec<f64>, Vec<f64>) {
 /// `drl plot`.
 pub fn run(args: PlotArgs) -> Result<(), CliError> {
     let mut runs = Vec::new();
+    // A run named twice (`drl plot r r`, or `r` and `./r`) counts once.
+    let mut seen = Vec::new();
     for dir in &args.dirs {
+        let canonical = std::fs::canonicalize(dir).unwrap_or_else(|_| dir.clone());
+        if seen.contains(&canonical) {
+            continue;
+        }
+        seen.push(canonical);
         let config = read_run(dir)?;
         let path = dir.join(run_dir::METRICS);
         let rows = run_dir::read_metrics(&path)
@@ -272,5 +276,44 @@ mod tests {
         assert_eq!(labels(&groups), vec!["gamma=0.99", "gamma=0.98"]);
         let one = group(vec![(config(0.99, 1, 1000), vec![])]);
         assert_eq!(labels(&one), vec!["dqn on CartPole-v1"]);
+    }
+
+    #[test]
+    fn mixed_algorithms_are_labelled_by_what_differs_within_each_in_one_short_line() {
+        let mut ppo = config(0.99, 1, 1000);
+        ppo.algo = "ppo".into();
+        ppo.hyperparameters = (0..60)
+            .map(|i| (format!("key_{i}"), toml::Value::Integer(i)))
+            .collect();
+        let mut ppo_other = ppo.clone();
+        ppo_other
+            .hyperparameters
+            .insert("key_3".into(), toml::Value::Integer(-3));
+        let groups = group(vec![
+            (config(0.99, 1, 1000), vec![]),
+            (config(0.98, 1, 1000), vec![]),
+            (ppo, vec![]),
+            (ppo_other, vec![]),
+        ]);
+        assert_eq!(
+            labels(&groups),
+            vec![
+                "dqn, gamma=0.99",
+                "dqn, gamma=0.98",
+                "ppo, key_3=3",
+                "ppo, key_3=-3"
+            ]
+        );
+        // Nothing unset is named, and a long label is cut to one line.
+        let mut wide = config(0.99, 1, 1000);
+        wide.hyperparameters
+            .insert("note".into(), toml::Value::from("x".repeat(300)));
+        let labels = labels(&group(vec![
+            (config(0.99, 1, 1000), vec![]),
+            (wide, vec![]),
+        ]));
+        assert_eq!(labels[0], "dqn on CartPole-v1");
+        assert_eq!(labels[1].chars().count(), MAX_LABEL);
+        assert!(labels[1].starts_with("note=xxx") && labels[1].ends_with('…'));
     }
 }

@@ -7,7 +7,7 @@ use std::borrow::Cow;
 use std::fmt;
 use std::fs::File;
 use std::io::BufWriter;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Writing a GIF failed.
 #[derive(Debug)]
@@ -22,12 +22,20 @@ impl fmt::Display for GifError {
 impl std::error::Error for GifError {}
 
 /// Writes an episode, one env state per frame, to an animated GIF that loops.
+///
+/// Frames go to a partial file beside the GIF, renamed onto it by
+/// [`GifRecorder::finish`]; a recorder dropped unfinished (an error, a full
+/// disk) removes it, so a GIF is whole or absent.
 pub struct GifRecorder {
+    path: PathBuf,
+    partial: PathBuf,
+    finished: bool,
     scene: Scene,
     canvas: Canvas,
     quantizer: Quantizer,
     indexed: Vec<u8>,
-    encoder: gif::Encoder<BufWriter<File>>,
+    /// Taken by [`GifRecorder::finish`].
+    encoder: Option<gif::Encoder<BufWriter<File>>>,
     frames: usize,
 }
 
@@ -35,7 +43,10 @@ impl GifRecorder {
     /// Creates the file and writes the GIF header.
     pub fn create(path: &Path, scene: Scene) -> Result<GifRecorder, GifError> {
         let (w, h) = scene.size();
-        let file = File::create(path).map_err(|e| GifError(format!("{}: {e}", path.display())))?;
+        let name = path.file_name().unwrap_or_default().to_string_lossy();
+        let partial = path.with_file_name(format!(".{name}.partial"));
+        let file =
+            File::create(&partial).map_err(|e| GifError(format!("{}: {e}", path.display())))?;
         let palette: Vec<u8> = gif_palette().iter().flatten().copied().collect();
         let mut encoder = gif::Encoder::new(BufWriter::new(file), w as u16, h as u16, &palette)
             .map_err(|e| GifError(e.to_string()))?;
@@ -43,11 +54,14 @@ impl GifRecorder {
             .set_repeat(gif::Repeat::Infinite)
             .map_err(|e| GifError(e.to_string()))?;
         Ok(GifRecorder {
+            path: path.to_path_buf(),
+            partial,
+            finished: false,
             scene,
             canvas: Canvas::new(w, h),
             quantizer: Quantizer::new(),
             indexed: Vec::with_capacity(w * h),
-            encoder,
+            encoder: Some(encoder),
             frames: 0,
         })
     }
@@ -79,6 +93,8 @@ impl GifRecorder {
             ..gif::Frame::default()
         };
         self.encoder
+            .as_mut()
+            .ok_or_else(|| GifError("the recording is finished".into()))?
             .write_frame(&frame)
             .map_err(|e| GifError(e.to_string()))?;
         self.frames += 1;
@@ -90,23 +106,53 @@ impl GifRecorder {
         self.frames
     }
 
-    /// Writes the trailer and closes the file.
-    pub fn finish(self) -> Result<(), GifError> {
-        let writer = self
+    /// Writes the trailer, closes the file and moves it onto the GIF's path.
+    pub fn finish(mut self) -> Result<(), GifError> {
+        let path = self.path.clone();
+        let failed = |e: &dyn fmt::Display| GifError(format!("{}: {e}", path.display()));
+        let encoder = self
             .encoder
+            .take()
+            .ok_or_else(|| failed(&"the recording is finished"))?;
+        let file = encoder
             .into_inner()
-            .map_err(|e| GifError(e.to_string()))?;
-        writer
+            .map_err(|e| failed(&e))?
             .into_inner()
-            .map_err(|e| GifError(e.to_string()))?
-            .sync_all()
-            .map_err(|e| GifError(e.to_string()))
+            .map_err(|e| failed(e.error()))?;
+        file.sync_all().map_err(|e| failed(&e))?;
+        std::fs::rename(&self.partial, &self.path).map_err(|e| failed(&e))?;
+        self.finished = true;
+        Ok(())
+    }
+}
+
+impl Drop for GifRecorder {
+    fn drop(&mut self) {
+        if !self.finished {
+            let _ = std::fs::remove_file(&self.partial);
+        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_unfinished_gif_leaves_no_file() {
+        let dir = std::env::temp_dir().join(format!("drl-gif-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("episode.gif");
+        let mut rec = GifRecorder::create(&path, Scene::Acrobot).unwrap();
+        rec.push(&[0.3, 0.1, 0.0, 0.0], None).unwrap();
+        drop(rec);
+        assert_eq!(
+            std::fs::read_dir(&dir).unwrap().count(),
+            0,
+            "no GIF, no partial file"
+        );
+        std::fs::remove_dir_all(&dir).ok();
+    }
 
     #[test]
     fn a_gif_holds_every_frame_with_its_blended_edges() {

@@ -46,28 +46,54 @@ class _Adapter:
         return flat, float(reward), bool(terminated), bool(truncated)
 
 
+_registered_spaces = {}
+"""The spaces ``(observation, action)`` (dicts) of each env registered from
+Python in this process, by id."""
+
+
+def _is_known(env_id):
+    try:
+        _drl.env_builtin(env_id)
+        return True
+    except ValueError:
+        return False
+
+
 def register(env, env_id=None):
     """Registers a user's env under a drl id and returns the id.
 
     ``env`` is a ``gymnasium.Env`` (each copy drl makes beyond the first is
     a ``copy.deepcopy`` of it) or a callable that returns a new one. Its
-    time limit, if any, is its own (wrap it in ``TimeLimit``)."""
+    time limit, if any, is its own (wrap it in ``TimeLimit``). Without
+    ``env_id`` the id is ``python/<ClassName>-<n>``, the first ``n`` that
+    no env of this process has."""
+    spaces = {}
+
+    def adapter(instance):
+        made = _Adapter(instance)
+        spaces.setdefault("both", (made.observation_space(), made.action_space()))
+        return made
+
     if isinstance(env, gym.Env):
         first = [env]
 
         def factory():
-            return _Adapter(first.pop() if first else copy.deepcopy(env))
+            return adapter(first.pop() if first else copy.deepcopy(env))
 
         name = type(env.unwrapped).__name__
     elif callable(env):
         def factory():
-            return _Adapter(env())
+            return adapter(env())
 
         name = getattr(env, "__name__", "env")
     else:
         raise TypeError("env must be a drl id, a gymnasium.Env or a callable returning one")
-    env_id = env_id or f"python/{name}-{next(_registered)}"
+    if env_id is None:
+        env_id = f"python/{name}-{next(_registered)}"
+        while _is_known(env_id):
+            env_id = f"python/{name}-{next(_registered)}"
     _drl.register_env(env_id, factory, None, f"the Python env {name}")
+    _registered_spaces[env_id] = spaces["both"]
     return env_id
 
 

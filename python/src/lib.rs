@@ -5,9 +5,14 @@
 //! * [`VecEnv`]: `num_envs` of them whose batch Rust writes into numpy
 //!   arrays in place, with Gymnasium 1.x's autoreset modes
 //!   (`drl.make_vec` wraps it as a `gymnasium.vector.VectorEnv`).
-//! * [`run_cli`]: runs `drl` command lines (`drl.train`), the GIL released.
-//! * [`register_env`]: a Python env factory as a drl env id, so every agent
-//!   trains on a user's `gymnasium.Env` (stepped through Python).
+//! * `train`: one [`drl::run::Run`] (`drl.train`), the GIL released.
+//! * [`Model`]: an agent that outlives its runs (`drl.PPO`, `drl.DQN`, …,
+//!   `drl.Model`): `learn` again and again, batched `predict`, save and
+//!   load, parameters as arrays, callbacks ([`model`], [`callbacks`]), all
+//!   of it on a thread of the model's own compute pool ([`worker`]).
+//! * `register_env`: a Python env factory as a drl env id, so every agent
+//!   trains on a user's `gymnasium.Env` (stepped through Python), and
+//!   `register_saved_spaces`, the env of a model loaded without it.
 //! * [`Policy`]: a trained run's greedy policy (`drl.load`).
 //! * [`ParallelEnv`]: the multi-agent envs with PettingZoo's Parallel API
 //!   semantics (`drl.pettingzoo.parallel_env`).
@@ -16,11 +21,15 @@
 //! for bad input (an unknown id, an action out of range), `RuntimeError`
 //! when the work fails.
 
+mod callbacks;
+mod model;
 mod parallel_env;
+mod params;
 mod policy;
 mod training;
 mod user_env;
 mod vec_env;
+mod worker;
 
 use drl::draw::{Canvas, Scene};
 use drl::envs::{Action, EnvError, Space};
@@ -29,6 +38,7 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+pub use model::Model;
 pub use parallel_env::ParallelEnv;
 pub use policy::Policy;
 pub use vec_env::VecEnv;
@@ -135,6 +145,7 @@ impl ActionBuffer {
 #[pyclass(module = "drl._drl", unsendable)]
 pub struct Env {
     id: String,
+    options: Vec<(String, String)>,
     env: Box<dyn drl::envs::Env>,
     obs: Vec<f32>,
     obs_shape: Vec<usize>,
@@ -162,6 +173,7 @@ impl Env {
         Ok(Env {
             action_space,
             id: id.to_string(),
+            options,
             obs: vec![0.0; env.obs_dim()],
             obs_shape,
             env,
@@ -187,6 +199,12 @@ impl Env {
     #[getter]
     fn action_space<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         space_dict(py, self.env.action_space())
+    }
+
+    /// The Gymnasium keyword arguments it was built with, as text pairs.
+    #[getter]
+    fn options(&self) -> Vec<(String, String)> {
+        self.options.clone()
     }
 
     /// The time limit, if the env has one.
@@ -275,6 +293,13 @@ fn env_ids() -> Vec<&'static str> {
     drl::envs::registered().into_iter().map(|i| i.id).collect()
 }
 
+/// Whether `id` is one of drl's own envs (rather than registered in this
+/// process); an unknown id is a `ValueError`.
+#[pyfunction]
+fn env_builtin(id: &str) -> PyResult<bool> {
+    Ok(drl::envs::env_info(id).map_err(env_error)?.builtin)
+}
+
 /// The Python module.
 #[pymodule]
 fn _drl(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -282,6 +307,11 @@ fn _drl(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<VecEnv>()?;
     m.add_class::<Policy>()?;
     m.add_class::<ParallelEnv>()?;
+    m.add_class::<Model>()?;
+    m.add_function(wrap_pyfunction!(model::read_parameters, m)?)?;
+    m.add_function(wrap_pyfunction!(model::checkpoint_files, m)?)?;
+    m.add_function(wrap_pyfunction!(user_env::register_saved_spaces, m)?)?;
+    m.add_function(wrap_pyfunction!(env_builtin, m)?)?;
     m.add_function(wrap_pyfunction!(training::train, m)?)?;
     m.add_function(wrap_pyfunction!(env_ids, m)?)?;
     m.add_function(wrap_pyfunction!(user_env::register_env, m)?)?;

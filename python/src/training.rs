@@ -88,9 +88,8 @@ struct TrainRequest {
 }
 
 impl TrainRequest {
-    /// Builds the run and trains it; `Ok(false)` when a stop request
-    /// (Ctrl-C) ended it.
-    fn train(self) -> Result<bool, RunError> {
+    /// Builds the run and trains it; `Ok(false)` when `stop` ended it.
+    fn train(self, stop: StopRequest) -> Result<bool, RunError> {
         let plan = Plan::new(&Request {
             algo: self.algo.as_deref(),
             env: self.env.as_deref(),
@@ -100,10 +99,7 @@ impl TrainRequest {
             overrides: self.overrides,
         })?;
         let mut run = Run::create(plan, self.options)?;
-        // Ctrl-C is installed once per process, so every run stops on it.
-        if let Ok(stop) = StopRequest::new().on_ctrl_c() {
-            run.set_stop_request(stop);
-        }
+        run.set_stop_request(stop);
         let outcome = run.train()?;
         Ok(outcome.stopped != Some(StopReason::Requested))
     }
@@ -112,7 +108,8 @@ impl TrainRequest {
 /// Trains `algo` on the registered env `env` into the run directory `out`
 /// (a fresh one), with `hyperparameters` (a dict) over the env's preset;
 /// `threads` sizes a compute pool of its own for this run. The GIL is
-/// released while Rust trains.
+/// released while Rust trains; Ctrl-C (any exception a signal handler
+/// raises) stops the run after a final checkpoint and is then raised.
 #[pyfunction]
 #[pyo3(signature = (algo, env, steps, seed, out, threads, checkpoint_every, eval_every, eval_episodes, tensorboard, hyperparameters))]
 #[allow(clippy::too_many_arguments)]
@@ -130,9 +127,20 @@ pub fn train(
     tensorboard: bool,
     hyperparameters: &Bound<'_, PyDict>,
 ) -> PyResult<()> {
-    if let Some(n) = threads {
-        drl::run::check_threads(n).map_err(|e| PyValueError::new_err(e.to_string()))?;
-    }
+    let pool = match threads {
+        Some(n) => {
+            drl::run::check_threads(n).map_err(|e| PyValueError::new_err(e.to_string()))?;
+            Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(n)
+                    .build()
+                    .map_err(|e| {
+                        PyRuntimeError::new_err(format!("cannot start {n} threads: {e}"))
+                    })?,
+            )
+        }
+        None => None,
+    };
     let request = TrainRequest {
         algo,
         env,
@@ -149,14 +157,13 @@ pub fn train(
     };
     // Trained on a thread of a compute pool, as `drl train` is (the
     // autograd's side-by-side products need one).
-    let finished = py.detach(|| match threads {
-        Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .map_err(|e| RunError::failed(format!("cannot start {n} threads: {e}")))?
-            .install(|| request.train()),
-        None => rayon::scope(|_| request.train()),
-    });
+    let stop = StopRequest::new();
+    let asked = stop.clone();
+    let (finished, interrupted) =
+        crate::worker::run_interruptibly(py, pool, &stop, move || request.train(asked))?;
+    if let Some(raised) = interrupted {
+        return Err(raised);
+    }
     match finished.map_err(run_error)? {
         true => Ok(()),
         false => Err(PyKeyboardInterrupt::new_err(

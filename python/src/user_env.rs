@@ -178,3 +178,70 @@ impl Env for BrokenEnv {
         Err(EnvError::InvalidConfig(self.0.clone()))
     }
 }
+
+/// The env of a model loaded without it: the spaces it was saved with, so
+/// that its agent is rebuilt and its policy answers `predict`, and a clear
+/// refusal to be stepped.
+struct SavedSpaces {
+    id: String,
+    observation_space: Space,
+    action_space: Space,
+}
+
+impl SavedSpaces {
+    fn refusal(&self) -> EnvError {
+        EnvError::InvalidConfig(format!(
+            "{} is the env of a model loaded without it: it only carries the saved spaces; \
+             load the model with env= to train or evaluate it",
+            self.id
+        ))
+    }
+}
+
+impl Env for SavedSpaces {
+    fn observation_space(&self) -> &Space {
+        &self.observation_space
+    }
+    fn action_space(&self) -> &Space {
+        &self.action_space
+    }
+    fn reset(&mut self, _seed: Option<u64>, _obs: &mut [f32]) -> Result<(), EnvError> {
+        Err(self.refusal())
+    }
+    fn step(&mut self, _action: Action<'_>, _obs: &mut [f32]) -> Result<Step, EnvError> {
+        Err(self.refusal())
+    }
+    fn observe(&self, _obs: &mut [f32]) -> Result<(), EnvError> {
+        Err(self.refusal())
+    }
+}
+
+/// Registers under `id` an env that has the spaces `observation_space`
+/// and `action_space` (dicts, as `drl.spaces.to_dict` writes them) and
+/// refuses to be reset or stepped: the env of a saved model loaded in a
+/// process that does not have it.
+#[pyfunction]
+#[pyo3(signature = (id, observation_space, action_space, max_episode_steps = None))]
+pub fn register_saved_spaces(
+    id: &str,
+    observation_space: &Bound<'_, PyAny>,
+    action_space: &Bound<'_, PyAny>,
+    max_episode_steps: Option<usize>,
+) -> PyResult<()> {
+    let observation_space = space_from(observation_space)?;
+    let action_space = space_from(action_space)?;
+    let owned = id.to_string();
+    drl::envs::register(
+        id,
+        "the spaces of a saved model's env (it cannot be stepped)",
+        max_episode_steps,
+        move || {
+            Box::new(SavedSpaces {
+                id: owned.clone(),
+                observation_space: observation_space.clone(),
+                action_space: action_space.clone(),
+            }) as Box<dyn Env>
+        },
+    )
+    .map_err(crate::env_error)
+}

@@ -26,7 +26,7 @@
 use crate::callbacks::{Bridge, Progress, Raised, Record, Recorder};
 use crate::params::{companion_files, Checkpoint as Weights};
 use crate::training::{run_error, toml_table};
-use crate::worker::Worker;
+use crate::worker::{ThreadState, Worker};
 use drl::rl::{Agent, PolicyAction, PolicyQuery};
 use drl::run::{
     Checkpoint, Outcome, Plan, Request, Run, RunError, RunOptions, StopReason, StopRequest,
@@ -652,7 +652,9 @@ impl Model {
         };
         let pending = self.worker.send(move |state: &mut Option<Core>| {
             let core = core(state)?;
+            let python = ThreadState::keep();
             let outcome = core.learn(job);
+            drop(python);
             let dir = core.run_dir.clone();
             let steps = core.agent.global_step();
             outcome.map(|o| (o, dir, steps))

@@ -15,8 +15,11 @@
 //! or whatever exception a handler raises) asks the run to stop after its
 //! current step, the run writes its final checkpoint, and then the
 //! exception is raised. No handler of drl's replaces Python's, so Ctrl-C
-//! outside `learn` behaves as Python's always does; a second Ctrl-C while
-//! the run stops raises at once (the run still stops, in the background).
+//! outside `learn` behaves as Python's always does. The caller always
+//! waits for the run to end (a second Ctrl-C does not cut that short: the
+//! run stops within one step, or the 2 s an update under way may take), so
+//! that no thread of drl's calls into Python after its caller has gone on,
+//! perhaps to exit.
 
 use drl::run::StopRequest;
 use pyo3::exceptions::PyRuntimeError;
@@ -144,7 +147,7 @@ impl<R: Send> Pending<R> {
     /// Waits for the result with the GIL released, letting Python's signal
     /// handlers run every [`POLL`]. The first exception a handler raises
     /// (Ctrl-C's `KeyboardInterrupt`) asks `stop`, and is returned beside
-    /// the result once the job ends; a second is raised at once.
+    /// the result once the job ends.
     pub fn wait_interruptibly(
         self,
         py: Python<'_>,
@@ -158,12 +161,12 @@ impl<R: Send> Pending<R> {
             match got {
                 Ok(outcome) => return Ok((outcome.map_err(ended)?, interrupted)),
                 Err(RecvTimeoutError::Timeout) => {
+                    // A later press while the run stops (within a step, or
+                    // the 2 s an update under way may take) is not raised:
+                    // the first one is, once the run has stopped.
                     if let Err(raised) = py.check_signals() {
-                        if interrupted.is_some() {
-                            return Err(raised);
-                        }
                         stop.stop();
-                        interrupted = Some(raised);
+                        interrupted.get_or_insert(raised);
                     }
                 }
                 Err(RecvTimeoutError::Disconnected) => {
@@ -171,6 +174,52 @@ impl<R: Send> Pending<R> {
                         "the model's worker thread ended before answering",
                     ))
                 }
+            }
+        }
+    }
+}
+
+/// The Python thread state of a thread that Python did not start, kept
+/// while the guard lives, the GIL released.
+///
+/// Without it every `Python::attach` on such a thread (a callback's step,
+/// a Python env's step) makes a thread state and destroys it again on
+/// release; with it an attach only takes the GIL. A `learn` keeps one on
+/// its training thread for the whole run, and releases it before its
+/// caller (waiting for it) is answered, so the thread never touches
+/// Python while the interpreter may be finalizing.
+pub struct ThreadState {
+    kept: Option<(pyo3::ffi::PyGILState_STATE, *mut pyo3::ffi::PyThreadState)>,
+}
+
+impl ThreadState {
+    /// Keeps this thread's Python thread state (makes one if it has none).
+    pub fn keep() -> ThreadState {
+        // SAFETY: `Py_IsInitialized` may be called at any time. Then
+        // `PyGILState_Ensure` takes the GIL with this thread's state (made
+        // if needed), and `PyEval_SaveThread` releases the GIL, leaving the
+        // state bound to the thread with its count at one; `drop` undoes
+        // both in reverse order on the same thread (the guard is neither
+        // `Send` nor `Sync`: it holds a raw pointer).
+        let kept = unsafe {
+            (pyo3::ffi::Py_IsInitialized() != 0).then(|| {
+                let gstate = pyo3::ffi::PyGILState_Ensure();
+                (gstate, pyo3::ffi::PyEval_SaveThread())
+            })
+        };
+        ThreadState { kept }
+    }
+}
+
+impl Drop for ThreadState {
+    fn drop(&mut self) {
+        if let Some((gstate, tstate)) = self.kept.take() {
+            // SAFETY: the matching calls of `keep`, on the same thread,
+            // with the GIL not held by this thread (every attach since has
+            // been released).
+            unsafe {
+                pyo3::ffi::PyEval_RestoreThread(tstate);
+                pyo3::ffi::PyGILState_Release(gstate);
             }
         }
     }
@@ -187,8 +236,10 @@ pub fn run_interruptibly<R: Send + 'static>(
 ) -> PyResult<(R, Option<PyErr>)> {
     let (reply, result) = mpsc::channel();
     let job = move || {
+        let python = ThreadState::keep();
         let outcome =
             catch_unwind(AssertUnwindSafe(work)).map_err(|panic| panic_message(panic.as_ref()));
+        drop(python);
         let _ = reply.send(outcome);
     };
     match pool {

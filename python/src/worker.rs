@@ -66,7 +66,7 @@ impl<S: Default + 'static> Worker<S> {
             let _ = id.set(std::thread::current().id());
             let mut state = S::default();
             // Ends when the worker (its sender) is dropped.
-            for job in queue {
+            while let Some(job) = receive(&queue) {
                 job(&mut state);
             }
         });
@@ -114,6 +114,27 @@ impl<S: Default + 'static> Worker<S> {
     }
 }
 
+/// How long a thread waiting for a short job's answer, or a worker for its
+/// next job, polls before it sleeps: a `predict` in a loop (an evaluation,
+/// a user's env loop) then costs no thread wake-ups.
+const SPIN: Duration = Duration::from_micros(100);
+
+/// The next message, polled for [`SPIN`] before sleeping on it; `None`
+/// once every sender is gone.
+fn receive<T>(queue: &Receiver<T>) -> Option<T> {
+    let started = std::time::Instant::now();
+    loop {
+        match queue.try_recv() {
+            Ok(message) => return Some(message),
+            Err(mpsc::TryRecvError::Disconnected) => return None,
+            Err(mpsc::TryRecvError::Empty) if started.elapsed() < SPIN => {
+                std::hint::spin_loop();
+            }
+            Err(mpsc::TryRecvError::Empty) => return queue.recv().ok(),
+        }
+    }
+}
+
 /// What a panic carried, as text.
 fn panic_message(panic: &(dyn std::any::Any + Send)) -> String {
     panic
@@ -136,9 +157,9 @@ impl<R: Send> Pending<R> {
     /// Waits for the result with the GIL released.
     pub fn wait(self, py: Python<'_>) -> PyResult<R> {
         let result = self.result;
-        match py.detach(move || result.recv()) {
-            Ok(outcome) => outcome.map_err(ended),
-            Err(_) => Err(PyRuntimeError::new_err(
+        match py.detach(move || receive(&result)) {
+            Some(outcome) => outcome.map_err(ended),
+            None => Err(PyRuntimeError::new_err(
                 "the model's worker thread ended before answering",
             )),
         }

@@ -181,7 +181,8 @@ impl Env for BrokenEnv {
 
 /// The env of a model loaded without it: the spaces it was saved with, so
 /// that its agent is rebuilt and its policy answers `predict`, and a clear
-/// refusal to be stepped.
+/// refusal to be stepped. A reset (which an agent may make as it is built,
+/// to look at the env) gives the observation space's point nearest zero.
 struct SavedSpaces {
     id: String,
     observation_space: Space,
@@ -205,8 +206,16 @@ impl Env for SavedSpaces {
     fn action_space(&self) -> &Space {
         &self.action_space
     }
-    fn reset(&mut self, _seed: Option<u64>, _obs: &mut [f32]) -> Result<(), EnvError> {
-        Err(self.refusal())
+    fn reset(&mut self, _seed: Option<u64>, obs: &mut [f32]) -> Result<(), EnvError> {
+        match &self.observation_space {
+            Space::Box { low, high, .. } if low.len() == obs.len() && high.len() == obs.len() => {
+                for ((o, &lo), &hi) in obs.iter_mut().zip(low).zip(high) {
+                    *o = 0.0f32.max(lo).min(hi);
+                }
+            }
+            _ => obs.fill(0.0),
+        }
+        Ok(())
     }
     fn step(&mut self, _action: Action<'_>, _obs: &mut [f32]) -> Result<Step, EnvError> {
         Err(self.refusal())
@@ -218,8 +227,8 @@ impl Env for SavedSpaces {
 
 /// Registers under `id` an env that has the spaces `observation_space`
 /// and `action_space` (dicts, as `drl.spaces.to_dict` writes them) and
-/// refuses to be reset or stepped: the env of a saved model loaded in a
-/// process that does not have it.
+/// refuses to be stepped: the env of a saved model loaded in a process
+/// that does not have it.
 #[pyfunction]
 #[pyo3(signature = (id, observation_space, action_space, max_episode_steps = None))]
 pub fn register_saved_spaces(

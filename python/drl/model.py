@@ -499,15 +499,35 @@ class Model:
         finally:
             shutil.rmtree(stage, ignore_errors=True)
 
+    def set_env(self, env, force_reset=True):
+        """Trains on ``env`` from now on (an env with the model's spaces:
+        the env itself, a callable, or a drl id); the policy, optimizer
+        state and step count go on."""
+        stage = tempfile.mkdtemp(prefix="set-env-", dir=self._scratch)
+        other = type(self).load(self.save(pathlib.Path(stage) / "model.zip"), env=env,
+                                verbose=self.verbose, tensorboard_log=self.tensorboard_log,
+                                threads=self._threads)
+        # This model becomes the loaded one, its temporary directory too.
+        other._finalizer.detach()
+        self._finalizer()
+        self._core, self._scratch, self._runs = other._core, other._scratch, other._runs
+        self._finalizer = weakref.finalize(self, shutil.rmtree, self._scratch, True)
+        self._described(other._env_kind, *other._spaces, missing=other._env_missing)
+        self.env = env
+
     @classmethod
     def load(cls, path, env=None, device="auto", custom_objects=None, print_system_info=False,
-             force_reset=True, verbose=0, tensorboard_log=None, threads=None, **kwargs):
+             force_reset=True, verbose=0, tensorboard_log=None, threads=None,
+             **hyperparameters):
         """The model saved at ``path`` (``path.zip`` too). Without ``env``
-        it predicts (and evaluates on drl's own envs); a model of a Python
-        env is given ``env`` (the env, a callable, or an id with the same
-        spaces) to train or be evaluated again."""
-        if kwargs:
-            raise ValueError(f"load does not take {', '.join(sorted(kwargs))}")
+        it predicts (and evaluates and trains on drl's own envs); a model of
+        a Python env is given ``env`` (the env, a callable, or an id with
+        the same spaces) to train again. Keyword arguments are
+        hyperparameters laid over the saved ones for the runs it makes from
+        now on (``learning_rate=1e-4``), checked as the constructor's."""
+        if custom_objects:
+            raise ValueError("drl takes new hyperparameters as keyword arguments of load, "
+                             "not custom_objects")
         if device not in ("auto", "cpu"):
             raise ValueError(f"drl runs on the CPU: device must be 'auto' or 'cpu', not {device!r}")
         path = pathlib.Path(path)
@@ -547,7 +567,8 @@ class Model:
                 env_id = f"{saved_id}-saved{n}"
             _drl.register_saved_spaces(env_id, obs, act)
             missing = True
-        model._core = _drl.Model.load(str(run_dir), model._scratch, env_id, threads)
+        model._core = _drl.Model.load(str(run_dir), model._scratch, env_id, threads,
+                                      hyperparameters)
         model._described(kind, obs, act, missing)
         model.env = env
         return model

@@ -82,6 +82,9 @@ enum Origin {
 /// The model on its worker thread.
 struct Core {
     spec: Spec,
+    /// Hyperparameters laid over the run's own when it is resumed (given
+    /// to `load`).
+    resume_overrides: drl::toml::Table,
     agent: Box<dyn Agent>,
     origin: Origin,
     run_dir: Option<PathBuf>,
@@ -144,12 +147,7 @@ impl Core {
         let mut run = match continuing {
             Some(dir) => {
                 let to = self.agent.global_step().saturating_add(job.steps);
-                Run::resume(
-                    &dir,
-                    Some(to),
-                    &drl::toml::Table::new(),
-                    options(dir.clone()),
-                )?
+                Run::resume(&dir, Some(to), &self.resume_overrides, options(dir.clone()))?
             }
             None => {
                 let seed = self.spec.seed.wrapping_add(self.fresh_runs);
@@ -506,6 +504,7 @@ impl Model {
             let agent = plan.build(seed)?.agent;
             Ok(Core {
                 spec,
+                resume_overrides: drl::toml::Table::new(),
                 agent,
                 origin: Origin::Built,
                 run_dir: None,
@@ -517,18 +516,25 @@ impl Model {
         Ok(model)
     }
 
-    /// `Model.load(run_dir, scratch, env=None, threads=None)`: the model
-    /// whose run directory (config.toml and checkpoint) is `run_dir`; with
-    /// `env`, its config is first rewritten to train on that env id.
+    /// `Model.load(run_dir, scratch, env=None, threads=None,
+    /// hyperparameters=None)`: the model whose run directory (config.toml
+    /// and checkpoint) is `run_dir`; with `env`, its config is first
+    /// rewritten to train on that env id; `hyperparameters` are laid over
+    /// its own for the runs it makes from now on.
     #[staticmethod]
-    #[pyo3(signature = (run_dir, scratch, env = None, threads = None))]
+    #[pyo3(signature = (run_dir, scratch, env = None, threads = None, hyperparameters = None))]
     fn load(
         py: Python<'_>,
         run_dir: PathBuf,
         scratch: PathBuf,
         env: Option<String>,
         threads: Option<usize>,
+        hyperparameters: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Model> {
+        let overrides = match hyperparameters {
+            Some(d) => toml_table(d)?,
+            None => drl::toml::Table::new(),
+        };
         Model::start(py, threads, move || {
             if let Some(env) = env {
                 let mut config = drl::run::read_run(&run_dir)?;
@@ -544,14 +550,19 @@ impl Model {
             }
             let loaded = drl::run::load(&run_dir, Checkpoint::Last)?;
             let config = loaded.config;
+            // Checked now, so that a bad name or value is refused by load.
+            Plan::resumed(&config, None, &overrides)?;
+            let mut hyperparameters = config.hyperparameters;
+            hyperparameters.extend(overrides.clone());
             Ok(Core {
                 preset: config.preset.clone(),
                 spec: Spec {
                     algo: config.algo,
                     env: config.env,
                     seed: config.seed,
-                    overrides: config.hyperparameters,
+                    overrides: hyperparameters,
                 },
+                resume_overrides: overrides,
                 agent: loaded.agent,
                 origin: Origin::Run,
                 run_dir: Some(run_dir),

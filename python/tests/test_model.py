@@ -360,3 +360,19 @@ def test_bad_arguments_are_errors_that_name_them(scratch):
         drl.PPO.load("junk.zip")
     with pytest.raises(ValueError, match="other spaces"):
         drl.DQN.load("dqn", env="Acrobot-v1")
+
+
+def test_load_takes_new_hyperparameters_and_set_env_a_new_env(scratch):
+    drl.PPO("CartPole-v1", seed=1).learn(512).save("m")
+    loaded = drl.PPO.load("m", learning_rate=1e-4)
+    loaded.learn(256, reset_num_timesteps=False)
+    assert loaded.num_timesteps == 768
+    assert loaded.hyperparameters["learning_rate"] == 1e-4
+    with pytest.raises(ValueError, match="learning_rat"):
+        drl.PPO.load("m", learning_rat=1e-4)
+    model = drl.DQN(Corridor(), seed=1, learning_starts=100, train_freq=10).learn(500)
+    model.set_env(Corridor)
+    model.learn(300, reset_num_timesteps=False)
+    assert model.num_timesteps == 800
+    with pytest.raises(ValueError, match="other spaces"):
+        model.set_env("CartPole-v1")

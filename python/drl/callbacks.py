@@ -71,6 +71,7 @@ class BaseCallback:
         pass
 
     def on_training_start(self, locals_, globals_):
+        """Called when a run starts: ``locals_`` becomes ``self.locals``."""
         self.locals = locals_
         self.globals = globals_
         self.num_timesteps = self.model.num_timesteps
@@ -80,6 +81,7 @@ class BaseCallback:
         pass
 
     def on_rollout_start(self):
+        """Called when a run starts and after each rollout's end."""
         self._on_rollout_start()
 
     def _on_rollout_start(self):
@@ -95,23 +97,26 @@ class BaseCallback:
         return True
 
     def on_rollout_end(self):
+        """Called at each report of the run's updates."""
         self._on_rollout_end()
 
     def _on_rollout_end(self):
         pass
 
     def on_training_end(self):
+        """Called when the run ends (after its final checkpoint)."""
         self._on_training_end()
 
     def _on_training_end(self):
         pass
 
     def update_locals(self, locals_):
+        """Adds ``locals_`` to ``self.locals`` and the children's."""
         self.locals.update(locals_)
         self.update_child_locals(locals_)
 
     def update_child_locals(self, locals_):
-        pass
+        """Adds ``locals_`` to the children's ``locals``."""
 
     # -- what the run calls on the root of the tree ------------------------
 
@@ -119,10 +124,18 @@ class BaseCallback:
         """This callback and every one it calls."""
         return [self]
 
+    def _drl_per_step(self):
+        """Whether it acts on every step or rollout (then the run calls
+        Python at each)."""
+        kind = type(self)
+        return (kind._on_step is not BaseCallback._on_step
+                or kind._on_rollout_start is not BaseCallback._on_rollout_start
+                or kind._on_rollout_end is not BaseCallback._on_rollout_end)
+
     def _drl_needs(self):
-        """``(per_step, checkpoints)``: whether it acts on every step, and
-        on checkpoints."""
-        return type(self)._on_step is not BaseCallback._on_step, False
+        """``(per_step, checkpoints)``: whether it acts on every step or
+        rollout, and on checkpoints."""
+        return self._drl_per_step(), False
 
     def _drl_training_start(self, info):
         self.on_training_start({"total_timesteps": info["total_timesteps"],
@@ -408,8 +421,7 @@ class EvalCallback(EventCallback):
             self.callback_on_new_best.init_callback(self.model)
 
     def _drl_needs(self):
-        per_step = type(self)._on_step is not BaseCallback._on_step
-        return per_step, self.best_model_save_path is not None
+        return self._drl_per_step(), self.best_model_save_path is not None
 
     def _drl_tree(self):
         return [self]
@@ -480,7 +492,7 @@ class CheckpointCallback(BaseCallback):
         os.makedirs(self.save_path, exist_ok=True)
 
     def _drl_needs(self):
-        return type(self)._on_step is not BaseCallback._on_step, True
+        return self._drl_per_step(), True
 
     def _drl_training_start(self, info):
         self._saved = int(info["start_step"])

@@ -179,7 +179,8 @@ pub struct Bridge {
 
 impl Bridge {
     /// A bridge to `root`; `per_step`: whether any callback of the tree
-    /// acts on each step, `checkpoints`: whether one acts on checkpoints.
+    /// acts on each step or rollout, `checkpoints`: whether one acts on
+    /// checkpoints.
     pub fn new(root: Py<PyAny>, per_step: bool, checkpoints: bool, raised: Raised) -> Bridge {
         Bridge {
             root,
@@ -261,6 +262,9 @@ impl Callback for Bridge {
     }
 
     fn on_update(&mut self, global_step: u64, metrics: &[(&str, f64)]) -> Result<Control> {
+        if !self.per_step {
+            return Ok(Control::Continue);
+        }
         Python::attach(|py| {
             let d = PyDict::new(py);
             for &(name, value) in metrics {

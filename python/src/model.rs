@@ -615,7 +615,7 @@ impl Model {
 
     /// Trains `steps` more env steps, as the module doc says (a fresh run
     /// goes into `fresh_dir`), with the run options given, the Python
-    /// callback tree `callback` (`per_step`: it acts on every step,
+    /// callback tree `callback` (`per_step`: it acts on every step or rollout,
     /// `checkpoints`: on checkpoints) and what `printer` prints
     /// ([`Progress`]); returns `(num_timesteps, why it stopped early or
     /// None, run directory)`. An exception a Python

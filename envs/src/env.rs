@@ -156,6 +156,13 @@ pub trait Env: Send {
     fn agent_rewards(&self) -> &[f64] {
         &[]
     }
+
+    /// The actions legal in the current state, one flag per action of a
+    /// discrete space (sb3-contrib's `action_masks()`), for envs whose
+    /// legal moves change; None (the default): every action is legal.
+    fn action_mask(&self) -> Option<&[bool]> {
+        None
+    }
 }
 
 impl<E: Env + ?Sized> Env for Box<E> {
@@ -197,5 +204,8 @@ impl<E: Env + ?Sized> Env for Box<E> {
     }
     fn agent_rewards(&self) -> &[f64] {
         (**self).agent_rewards()
+    }
+    fn action_mask(&self) -> Option<&[bool]> {
+        (**self).action_mask()
     }
 }

@@ -72,6 +72,7 @@ pub mod minatar;
 pub mod mpe;
 pub mod multi_agent;
 mod numerics;
+pub mod pick_each;
 mod registry;
 pub mod rng;
 pub mod snapshot;
@@ -93,6 +94,7 @@ pub use mpe::{
 pub use multi_agent::{
     make_parallel, parallel_registry, AgentSteps, Entity, EntityKind, JointEnv, ParallelEnv,
 };
+pub use pick_each::PickEach;
 pub use registry::{
     env_info, make, make_unwrapped, make_with, register, registered, registry, EnvInfo,
     EnvRegistration, EnvSpec,

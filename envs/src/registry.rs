@@ -26,6 +26,7 @@ use crate::error::EnvError;
 use crate::four_rooms::FourRooms;
 use crate::grid_world::GridWorld;
 use crate::minatar::registered as minatar;
+use crate::pick_each::PickEach;
 use crate::stochastic_mdp::StochasticMdp;
 use crate::wrappers::TimeLimit;
 
@@ -103,6 +104,13 @@ static REGISTRY: &[EnvSpec] = &[
         max_episode_steps: Some(100),
         reward_threshold: None,
         constructor: boxed::<GridWorld>,
+    },
+    EnvSpec {
+        id: "PickEach-v0",
+        description: "pick each of 6 cells once: +1 a fresh cell, -1 and the end for a repeat; the action mask says which are free (6 actions, 6 flags)",
+        max_episode_steps: Some(50),
+        reward_threshold: Some(6.0),
+        constructor: boxed::<PickEach>,
     },
     EnvSpec {
         id: "DynaMaze-v0",

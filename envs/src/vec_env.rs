@@ -270,6 +270,33 @@ impl<E: Env> VecEnv<E> {
         self.trackers[index].finished
     }
 
+    /// Every copy's legal actions in its current state (the one its
+    /// observation in [`VecEnv::observations`] shows), `[N, n]` into `out`;
+    /// false (and `out` empty) when the env does not mask its actions.
+    pub fn action_masks(&self, out: &mut Vec<bool>) -> bool {
+        out.clear();
+        for env in &self.envs {
+            match env.action_mask() {
+                Some(mask) => out.extend_from_slice(mask),
+                None => {
+                    out.clear();
+                    return false;
+                }
+            }
+        }
+        true
+    }
+
+    /// Whether the env masks its actions: the first copy is reset with
+    /// `seed` and asked ([`Env::action_mask`]). The batch counts as not
+    /// reset afterwards (reset it before stepping).
+    pub fn masks_actions(&mut self, seed: Option<u64>) -> Result<bool, EnvError> {
+        let mut obs = vec![0.0; self.obs_dim];
+        self.envs[0].reset(seed, &mut obs)?;
+        self.has_reset = false;
+        Ok(self.envs[0].action_mask().is_some())
+    }
+
     /// Resets every copy: with `Some(seed)`, copy `i` gets seed `seed + i`.
     /// Returns the observations.
     pub fn reset(&mut self, seed: Option<u64>) -> Result<&[f32], EnvError> {

@@ -165,7 +165,7 @@ impl RolloutUpdate for A2cUpdate {
         tape.reset();
         net.store.bind_into(tape, &mut self.bound);
         let obs = tape.leaf(&[m, b.obs_dim], &b.obs, false)?;
-        let f = net.forward(tape, &self.bound, obs)?;
+        let f = net.forward_masked(tape, &self.bound, obs, b.all_masks())?;
         let (lp, ent) = ActorCritic::log_prob_entropy(tape, &f.dist, &b.actions, &mut self.index)?;
         let value = f.value.ok_or_else(|| RlError::Config {
             key: "critic".into(),

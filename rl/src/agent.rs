@@ -101,9 +101,12 @@ pub trait Agent {
     }
     /// Restores what [`Agent::save`] wrote; errors on a mismatched or corrupt file.
     fn load(&mut self, path: &Path) -> Result<()>;
-    /// Names the run this agent belongs to (a run directory's `run_id`):
-    /// its checkpoints carry the name, and [`Agent::load`] refuses a
-    /// checkpoint of another run. The default keeps no name.
+    /// Names the run this agent belongs to (a run directory's `run_id`;
+    /// empty for a run directory written before runs had ids): its
+    /// checkpoints carry the name, and [`Agent::load`] refuses a
+    /// checkpoint of another run (another algorithm, env or seed, or
+    /// another run id). An agent never bound loads any checkpoint whose
+    /// tensors fit it. The default keeps no name.
     fn bind_to_run(&mut self, run_id: &str) {
         let _ = run_id;
     }
@@ -188,6 +191,26 @@ pub(crate) fn decode_floats(
 /// loses.
 pub const EVAL_MAX_STEPS: usize = 108_000;
 
+/// The agent's greedy action for `obs`, the current observation of `env`,
+/// among the env's legal actions when it masks them; `episode_start` says
+/// whether `obs` is an episode's first.
+pub fn greedy_in(
+    agent: &mut dyn Agent,
+    env: &dyn Env,
+    obs: &[f32],
+    episode_start: bool,
+) -> Result<PolicyAction> {
+    let Some(mask) = env.action_mask() else {
+        return agent.act(obs);
+    };
+    let start = [episode_start];
+    let query = crate::PolicyQuery::greedy(obs, &start).with_masks(mask);
+    agent
+        .predict(&query)?
+        .pop()
+        .ok_or_else(|| crate::RlError::Invalid("the policy answered no action".into()))
+}
+
 /// Runs `episodes` episodes of the agent's greedy policy on a fresh env
 /// like its own ([`Agent::make_env`]), the first reset seeded by `seed` (later resets continue the
 /// env's random stream, as in Gymnasium); returns each episode's
@@ -212,7 +235,7 @@ pub fn evaluate_on(
         agent.begin_episode();
         let (mut ret, mut len) = (0.0, 0);
         while len < max_steps {
-            let action = agent.act(&obs)?;
+            let action = greedy_in(agent, env, &obs, len == 0)?;
             let step = env.step(action.as_env_action(), &mut obs)?;
             ret += step.reward;
             len += 1;

@@ -21,8 +21,8 @@ use drl_envs::{Space, VecAction};
 use drl_nn::init::Rng;
 
 /// What the trainer tells a learner at each call.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Context {
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Context<'a> {
     /// Env steps so far, over all envs (before the step in
     /// [`Learner::act`], after it in [`Learner::observe`] and
     /// [`Learner::update`]).
@@ -32,9 +32,12 @@ pub struct Context {
     pub run_length: u64,
     /// Episodes finished so far, over all envs.
     pub episodes: u64,
+    /// In [`Learner::act`], the legal actions of each observation, `[N, n]`,
+    /// when the env masks its actions (`None`: all are legal).
+    pub masks: Option<&'a [bool]>,
 }
 
-impl Context {
+impl Context<'_> {
     /// The span of a schedule in env steps (the one run-length rule).
     pub fn horizon(&self, horizon: crate::config::Horizon) -> u64 {
         horizon.resolve(self.run_length).max(1)
@@ -206,15 +209,21 @@ pub struct LoopShape {
     pub steps_per_cycle: u64,
     /// The normalisation its config asks the loop for.
     pub normalization: Normalization,
+    /// Whether it takes action masks ([`Context::masks`]): an env that
+    /// masks its actions is refused by a learner that does not, before it
+    /// could take an illegal action.
+    pub takes_masks: bool,
 }
 
 impl LoopShape {
-    /// `num_envs` envs, one vector step per cycle, no normalisation.
+    /// `num_envs` envs, one vector step per cycle, no normalisation, no
+    /// masks.
     pub fn envs(num_envs: usize) -> LoopShape {
         LoopShape {
             num_envs,
             steps_per_cycle: num_envs as u64,
             normalization: Normalization::default(),
+            takes_masks: false,
         }
     }
 }
@@ -283,29 +292,50 @@ impl<'a> PolicyQuery<'a> {
         obs_dim: usize,
         samples: bool,
     ) -> Result<impl Iterator<Item = (&'a [f32], bool)> + 'a> {
-        let refuse = |message: String| crate::RlError::Config {
-            key: "predict".into(),
-            message,
-        };
         if self.masks.is_some() {
-            return Err(refuse(format!("{algo} does not take action masks")));
+            return Err(refusal(format!("{algo} does not take action masks")));
         }
+        Ok(self
+            .masked_rows(algo, obs_dim, 0, samples)?
+            .map(|(obs, start, _)| (obs, start)))
+    }
+
+    /// The rows with each row's legal actions among `num_actions` (`None`
+    /// where the query has no masks), for the policies that take masks.
+    pub fn masked_rows(
+        &self,
+        algo: &'static str,
+        obs_dim: usize,
+        num_actions: usize,
+        samples: bool,
+    ) -> Result<impl Iterator<Item = QueryRow<'a>> + 'a> {
         if !self.deterministic && !samples {
-            return Err(refuse(format!(
+            return Err(refusal(format!(
                 "{algo} acts greedily outside training (ask for deterministic actions)"
             )));
         }
         let rows = self.episode_start.len();
         if obs_dim == 0 || self.obs.len() != rows * obs_dim {
-            return Err(refuse(format!(
+            return Err(refusal(format!(
                 "{} observation values for {rows} rows of {obs_dim}",
                 self.obs.len()
             )));
         }
+        if let Some(masks) = self.masks {
+            if num_actions == 0 || masks.len() != rows * num_actions {
+                return Err(refusal(format!(
+                    "{} mask flags for {rows} rows of {num_actions} actions",
+                    masks.len()
+                )));
+            }
+        }
+        let masks = self.masks.map(|m| m.chunks_exact(num_actions.max(1)));
+        let mut masks = masks.into_iter().flatten();
         Ok(self
             .obs
             .chunks_exact(obs_dim)
-            .zip(self.episode_start.iter().copied()))
+            .zip(self.episode_start.iter().copied())
+            .map(move |(obs, start)| (obs, start, masks.next())))
     }
 
     /// The one row of a query to a policy that carries something across an
@@ -328,6 +358,18 @@ impl<'a> PolicyQuery<'a> {
                 ),
             }),
         }
+    }
+}
+
+/// One row of a [`PolicyQuery`]: the observation, whether it starts an
+/// episode, and its legal actions (when the query has masks).
+pub type QueryRow<'a> = (&'a [f32], bool, Option<&'a [bool]>);
+
+/// A query a policy cannot answer, as an error naming `predict`.
+fn refusal(message: String) -> crate::RlError {
+    crate::RlError::Config {
+        key: "predict".into(),
+        message,
     }
 }
 

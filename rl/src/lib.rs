@@ -105,7 +105,9 @@ mod schedule;
 mod trainer;
 mod value_norm;
 
-pub use agent::{evaluate, evaluate_on, Agent, GridPolicy, PolicyAction, EVAL_MAX_STEPS};
+pub use agent::{
+    evaluate, evaluate_on, greedy_in, Agent, GridPolicy, PolicyAction, EVAL_MAX_STEPS,
+};
 pub use config::{AlgoConfig, Horizon};
 pub use error::{Result, RlError};
 pub use learner::{Learner, LoopShape, PolicyQuery};

@@ -141,12 +141,14 @@ impl<U: RolloutUpdate> Learner for OnPolicy<U> {
             num_envs: s.num_envs,
             steps_per_cycle: (s.num_envs * s.num_steps) as u64,
             normalization: s.normalization,
+            takes_masks: matches!(self.policy.net.spec, crate::policy::ActionSpec::Discrete(_)),
         }
     }
 
-    fn act(&mut self, obs: &[f32], _ctx: &Context, actions: &mut ActionBatch) -> Result<()> {
+    fn act(&mut self, obs: &[f32], ctx: &Context, actions: &mut ActionBatch) -> Result<()> {
         let p = &mut self.policy;
-        self.rollout.act(&p.net, obs, &mut p.rng, actions)
+        self.rollout
+            .act(&p.net, obs, &mut p.rng, ctx.masks, actions)
     }
 
     fn observe(&mut self, step: &StepBatch<'_>, _ctx: &Context) -> Result<()> {

@@ -221,7 +221,8 @@ impl PpoUpdate {
         net.store.bind_into(tape, &mut self.bound);
         let mb = &self.minibatch;
         let obs = tape.leaf(&[mb.len, net.obs_dim], &mb.obs, false)?;
-        let f = net.forward(tape, &self.bound, obs)?;
+        let mask = (!mb.masks.is_empty()).then_some(mb.masks.as_slice());
+        let f = net.forward_masked(tape, &self.bound, obs, mask)?;
         let (lp, ent) = ActorCritic::log_prob_entropy(tape, &f.dist, &mb.actions, &mut self.index)?;
         let value = f.value.ok_or_else(|| RlError::Config {
             key: "critic".into(),

@@ -44,6 +44,11 @@ pub struct RolloutBuffer {
     pub advantages: Vec<f32>,
     /// Advantages + values, `[T, N]`.
     pub returns: Vec<f32>,
+    /// The legal actions at each step, `[T, N, A]`, when the env masks its
+    /// actions (empty otherwise): the update scores actions under the
+    /// masked policy that chose them.
+    #[serde(default)]
+    pub masks: Vec<bool>,
 }
 
 /// One minibatch gathered from a [`RolloutBuffer`].
@@ -63,6 +68,8 @@ pub struct Minibatch {
     pub advantages: Vec<f32>,
     /// Returns.
     pub returns: Vec<f32>,
+    /// Legal actions `[len, A]` (empty without masks).
+    pub masks: Vec<bool>,
 }
 
 impl RolloutBuffer {
@@ -87,6 +94,7 @@ impl RolloutBuffer {
             dones: vec![0.0; n],
             advantages: vec![0.0; n],
             returns: vec![0.0; n],
+            masks: Vec::new(),
         }
     }
 
@@ -148,6 +156,18 @@ impl RolloutBuffer {
             out.advantages.push(self.advantages[i]);
             out.returns.push(self.returns[i]);
         }
+        out.masks.clear();
+        if !self.masks.is_empty() {
+            let a = self.masks.len() / self.len().max(1);
+            for &i in indices {
+                out.masks.extend_from_slice(&self.masks[i * a..(i + 1) * a]);
+            }
+        }
+    }
+
+    /// The legal actions of all T·N transitions, `[T·N, A]`, if masked.
+    pub fn all_masks(&self) -> Option<&[bool]> {
+        (!self.masks.is_empty()).then_some(self.masks.as_slice())
     }
 }
 
@@ -225,12 +245,15 @@ impl Rollout {
         }
     }
 
-    /// Samples actions for `obs` and stores them at the current step.
+    /// Samples actions for `obs` (among each env's legal actions `mask`,
+    /// `[N, A]`, when the env masks them) and stores them at the current
+    /// step.
     pub fn act(
         &mut self,
         net: &ActorCritic,
         obs: &[f32],
         rng: &mut Rng,
+        mask: Option<&[bool]>,
         actions: &mut ActionBatch,
     ) -> Result<()> {
         let b = &mut self.buffer;
@@ -238,6 +261,11 @@ impl Rollout {
         let row = self.t * n;
         b.obs[row * d..(row + n) * d].copy_from_slice(obs);
         b.dones[row..row + n].copy_from_slice(&self.next_done);
+        if let Some(mask) = mask {
+            let a = mask.len() / n.max(1);
+            b.masks.resize(b.len() * a, true);
+            b.masks[row * a..(row + n) * a].copy_from_slice(mask);
+        }
         match &mut self.noise {
             Some(noise) => {
                 // At each rollout's start, and every `sde_sample_freq`
@@ -249,7 +277,7 @@ impl Rollout {
                 }
                 self.acting.act_with_noise(net, obs, noise)?;
             }
-            None => self.acting.act(net, obs, Some(rng))?,
+            None => self.acting.act_masked(net, obs, Some(rng), mask)?,
         }
         b.actions[row * w..(row + n) * w].copy_from_slice(&self.acting.actions);
         b.log_probs[row..row + n].copy_from_slice(&self.acting.log_probs);

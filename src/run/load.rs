@@ -86,9 +86,7 @@ pub fn load_agent(
     let rebuild = |e: RunError| RunError::usage(format!("cannot rebuild the run's agent: {e}"));
     let plan = Plan::resumed(run, None, &toml::Table::new()).map_err(rebuild)?;
     let mut agent = plan.build(run.seed).map_err(rebuild)?.agent;
-    if let Some(id) = &run.run_id {
-        agent.bind_to_run(id);
-    }
+    agent.bind_to_run(run.run_id.as_deref().unwrap_or(""));
     let note = load_file(agent.as_mut(), dir, &dir.join(which.file_name()))?;
     Ok((agent, note))
 }

@@ -72,7 +72,7 @@ pub fn record_gif(
     )?;
     let (mut total, mut out_of_view) = (0.0, 0);
     for t in 1..=limit {
-        let action = agent.act(&obs)?;
+        let action = drl_rl::greedy_in(agent, env.as_ref(), &obs, t == 1)?;
         let step = env.step(action.as_env_action(), &mut obs)?;
         total += step.reward;
         let state = picture(env.as_ref(), &obs);

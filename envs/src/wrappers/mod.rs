@@ -58,6 +58,10 @@ macro_rules! forward_state_and_render {
         fn render(&self) -> Option<String> {
             self.env.render()
         }
+
+        fn action_mask(&self) -> Option<&[bool]> {
+            self.env.action_mask()
+        }
     };
 }
 pub(crate) use forward_state_and_render;

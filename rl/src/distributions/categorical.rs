@@ -3,6 +3,9 @@
 use drl_autograd::{Result, Scalar, Tape, Var};
 use drl_nn::init::{uniform01, Rng};
 
+/// The logit a masked action gets (sb3-contrib's `HUGE_NEG`).
+pub const MASKED_LOGIT: f64 = -1e8;
+
 /// A categorical distribution per row of a logits matrix `[B, A]`.
 #[derive(Clone, Copy, Debug)]
 pub struct Categorical {
@@ -30,6 +33,36 @@ impl Categorical {
             batch,
             actions,
         })
+    }
+
+    /// The distribution with these logits where `mask` (`[B, A]`) allows,
+    /// and none elsewhere: the masked logits are pushed to −10⁸
+    /// (sb3-contrib's `MaskableCategorical`), so a masked action has
+    /// probability 0 (its log-probability −10⁸, finite, so the entropy
+    /// −Σ π log π stays finite) and no gradient reaches it. Without a mask,
+    /// [`Categorical::new`].
+    pub fn masked<S: Scalar>(
+        tape: &mut Tape<S>,
+        logits: Var,
+        mask: Option<&[bool]>,
+    ) -> Result<Categorical> {
+        let Some(mask) = mask else {
+            return Categorical::new(tape, logits);
+        };
+        let shape = tape.shape(logits)?;
+        if shape.numel() != mask.len() {
+            return Err(drl_autograd::Error::InvalidArgument {
+                op: "Categorical::masked",
+                message: format!("{} mask flags for logits {shape}", mask.len()),
+            });
+        }
+        let bias: Vec<S> = mask
+            .iter()
+            .map(|&legal| S::from_f64(if legal { 0.0 } else { MASKED_LOGIT }))
+            .collect();
+        let bias = tape.leaf(shape.dims(), &bias, false)?;
+        let logits = tape.add(logits, bias)?;
+        Categorical::new(tape, logits)
     }
 
     /// The batch size B.
@@ -74,7 +107,12 @@ impl Categorical {
         for row in lp.chunks_exact(self.actions) {
             let u = uniform01(rng);
             let mut acc = 0.0;
-            let mut chosen = self.actions - 1;
+            // Where rounding leaves u past the last sum: the last action
+            // of positive probability (never a masked one).
+            let mut chosen = row
+                .iter()
+                .rposition(|l| l.to_f64().exp() > 0.0)
+                .unwrap_or(0);
             for (a, &l) in row.iter().enumerate() {
                 acc += l.to_f64().exp();
                 if u < acc {

@@ -130,12 +130,14 @@ impl<L: Learner> Independent<L> {
         }
     }
 
-    fn inner(&self, ctx: &Context) -> Context {
+    /// The inner learners' counters (the multi-agent envs do not mask).
+    fn inner(&self, ctx: &Context<'_>) -> Context<'static> {
         let s = self.scale();
         Context {
             global_step: ctx.global_step * s,
             run_length: ctx.run_length * s,
             episodes: ctx.episodes * s,
+            masks: None,
         }
     }
 }
@@ -190,6 +192,7 @@ impl<L: Learner> Learner for Independent<L> {
             num_envs: self.num_envs,
             steps_per_cycle: (inner.steps_per_cycle / self.scale()).max(1),
             normalization: inner.normalization,
+            takes_masks: false,
         }
     }
 

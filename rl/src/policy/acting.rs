@@ -52,11 +52,24 @@ impl PolicyActing {
     /// Acts on `obs` (`[rows, obs_dim]`): samples with `rng`, or takes the
     /// mode (greedy) without one. Fills the action, log-prob and value fields.
     pub fn act(&mut self, net: &ActorCritic, obs: &[f32], rng: Option<&mut Rng>) -> Result<()> {
+        self.act_masked(net, obs, rng, None)
+    }
+
+    /// [`PolicyActing::act`] among each row's legal actions (`mask`,
+    /// `[rows, A]`, for a discrete policy): a masked action is never
+    /// chosen, and the log-probabilities are the masked distribution's.
+    pub fn act_masked(
+        &mut self,
+        net: &ActorCritic,
+        obs: &[f32],
+        rng: Option<&mut Rng>,
+        mask: Option<&[bool]>,
+    ) -> Result<()> {
         let sampling = match rng {
             Some(rng) => Sampling::Independent(rng),
             None => Sampling::Greedy,
         };
-        self.act_by(net, obs, sampling)
+        self.act_by(net, obs, sampling, mask)
     }
 
     /// Acts on `obs` (one row per env) with gSDE's held noise: the mean
@@ -67,14 +80,20 @@ impl PolicyActing {
         obs: &[f32],
         noise: &ExplorationNoise,
     ) -> Result<()> {
-        self.act_by(net, obs, Sampling::Held(noise))
+        self.act_by(net, obs, Sampling::Held(noise), None)
     }
 
-    fn act_by(&mut self, net: &ActorCritic, obs: &[f32], sampling: Sampling<'_>) -> Result<()> {
+    fn act_by(
+        &mut self,
+        net: &ActorCritic,
+        obs: &[f32],
+        sampling: Sampling<'_>,
+        mask: Option<&[bool]>,
+    ) -> Result<()> {
         let rows = obs.len() / net.obs_dim.max(1);
         let (tape, bound) = self.cache.begin(&net.store);
         let x = tape.leaf(&[rows, net.obs_dim], obs, false)?;
-        let f = net.forward(tape, bound, x)?;
+        let f = net.forward_masked(tape, bound, x, mask)?;
         self.features.clear();
         if let Some(z) = f.features {
             self.features.extend_from_slice(tape.value(z)?.data());
@@ -137,8 +156,9 @@ impl PolicyActing {
         net: &ActorCritic,
         obs: &[f32],
         rng: Option<&mut Rng>,
+        mask: Option<&[bool]>,
     ) -> Result<PolicyAction> {
-        self.act(net, obs, rng)?;
+        self.act_masked(net, obs, rng, mask)?;
         Ok(match &net.spec {
             ActionSpec::Discrete(_) => PolicyAction::Discrete(self.discrete[0]),
             ActionSpec::Continuous { .. } => {
@@ -152,7 +172,9 @@ impl PolicyActing {
 
 impl PolicyActing {
     /// [`Learner::predict`](crate::Learner::predict) of a learner of
-    /// `algo` whose policy is `net`: greedy or drawn actions, row by row.
+    /// `algo` whose policy is `net`: greedy or drawn actions, row by row,
+    /// among each row's legal actions when the query has masks (a discrete
+    /// policy's).
     pub fn predict(
         &mut self,
         net: &ActorCritic,
@@ -160,9 +182,16 @@ impl PolicyActing {
         query: &crate::PolicyQuery<'_>,
         rng: &mut Rng,
     ) -> Result<Vec<PolicyAction>> {
+        let actions = match net.spec {
+            ActionSpec::Discrete(n) => n,
+            ActionSpec::Continuous { .. } => 0,
+        };
         query
-            .rows(algo, net.obs_dim, true)?
-            .map(|(obs, _)| self.action(net, obs, (!query.deterministic).then_some(&mut *rng)))
+            .masked_rows(algo, net.obs_dim, actions, true)?
+            .map(|(obs, _, mask)| {
+                let sample = (!query.deterministic).then_some(&mut *rng);
+                self.action(net, obs, sample, mask)
+            })
             .collect()
     }
 }

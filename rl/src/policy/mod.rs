@@ -342,6 +342,18 @@ impl ActorCritic {
 
     /// The policy (and value, if any) of a batch of observations `[B, obs_dim]`.
     pub fn forward(&self, tape: &mut Tape<f32>, bound: &Bound, obs: Var) -> Result<Forward> {
+        self.forward_masked(tape, bound, obs, None)
+    }
+
+    /// [`ActorCritic::forward`] with each row's legal actions (`[B, A]`,
+    /// for a discrete policy; see [`Categorical::masked`]).
+    pub fn forward_masked(
+        &self,
+        tape: &mut Tape<f32>,
+        bound: &Bound,
+        obs: Var,
+        mask: Option<&[bool]>,
+    ) -> Result<Forward> {
         let actor_obs = self.columns(tape, obs, &self.actor_input.clone())?;
         let (features, head) = if self.gsde || self.shared_trunk {
             let (z, head) = self.actor.forward_with_features(tape, bound, actor_obs)?;
@@ -350,7 +362,7 @@ impl ActorCritic {
             (None, self.actor.forward(tape, bound, actor_obs)?)
         };
         let dist = match self.log_std {
-            None => ActionDist::Categorical(Categorical::new(tape, head)?),
+            None => ActionDist::Categorical(Categorical::masked(tape, head, mask)?),
             Some(id) => {
                 let log_std = match features {
                     Some(z) => gsde_log_std(tape, z, bound.var(id)?)?,

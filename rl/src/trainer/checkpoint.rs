@@ -137,7 +137,7 @@ impl<L: Learner> Trainer<L> {
     fn header(&self) -> Vec<(&'static str, String)> {
         let mut metadata = agent::counter_metadata(self.global_step, self.episodes).to_vec();
         metadata.push((RUN_KEY, self.run_name()));
-        if let Some(id) = &self.run_id {
+        if let Some(id) = self.run_id.as_ref().filter(|id| !id.is_empty()) {
             metadata.push((RUN_ID_KEY, id.clone()));
         }
         if let Some(norm) = &self.normalizer {
@@ -159,13 +159,19 @@ impl<L: Learner> Trainer<L> {
         )
     }
 
-    /// Refuses a checkpoint (header `metadata`, at `path`) of another run;
-    /// the note for one written before checkpoints named their run.
+    /// For a trainer bound to a run ([`Agent::bind_to_run`](crate::Agent::bind_to_run)):
+    /// refuses a checkpoint (header `metadata`, at `path`) of another run,
+    /// and gives the note for one written before checkpoints named their
+    /// run. An unbound trainer (a library's agent) loads any checkpoint
+    /// whose tensors fit it.
     fn check_run(
         &self,
         metadata: &std::collections::HashMap<String, String>,
         path: &Path,
     ) -> Result<Option<String>> {
+        let Some(run_id) = &self.run_id else {
+            return Ok(None);
+        };
         let another = |what: String| RlError::Config {
             key: RUN_KEY.into(),
             message: format!("{} is a checkpoint of another run: {what}", path.display()),
@@ -183,9 +189,9 @@ impl<L: Learner> Trainer<L> {
                 )))
             }
         }
-        match (metadata.get(RUN_ID_KEY), &self.run_id) {
-            (Some(theirs), Some(ours)) if theirs != ours => Err(another(format!(
-                "it was written by run {theirs}, this directory is run {ours}"
+        match metadata.get(RUN_ID_KEY) {
+            Some(theirs) if !run_id.is_empty() && theirs != run_id => Err(another(format!(
+                "it was written by run {theirs}, this directory is run {run_id}"
             ))),
             _ => Ok(None),
         }

@@ -54,6 +54,11 @@ pub struct Trainer<L> {
     rewards: Vec<f64>,
     real_rewards: Vec<f64>,
     dones: Vec<bool>,
+    /// The legal actions of the current observations, `[N, n]`, when the
+    /// env masks them (empty otherwise).
+    masks: Vec<bool>,
+    /// Whether the learner takes them ([`LoopShape::takes_masks`](crate::LoopShape)).
+    takes_masks: bool,
     actions: ActionBatch,
     /// Each agent's reward of the step and return so far, `[N, K]`, for a
     /// multi-agent env (empty otherwise).
@@ -75,7 +80,14 @@ impl<L: Learner> Trainer<L> {
     pub fn with_learner(learner: L, source: EnvSource, seed: u64) -> Result<Trainer<L>> {
         let shape = learner.shape();
         let n = shape.num_envs.max(1);
-        let envs = source.make_vec(n)?;
+        let mut envs = source.make_vec(n)?;
+        if !shape.takes_masks && envs.masks_actions(Some(seed))? {
+            return Err(RlError::UnsupportedSpace {
+                algo: learner.algo(),
+                env: source.id().to_string(),
+                space: "it masks its actions, and this algorithm does not take action masks (PPO and A2C do)".into(),
+            });
+        }
         let obs_dim = envs.obs_dim();
         let agents = envs.envs()[0]
             .agents()
@@ -116,6 +128,8 @@ impl<L: Learner> Trainer<L> {
             rewards: vec![0.0; n],
             real_rewards: vec![0.0; n],
             dones: vec![false; n],
+            masks: Vec::new(),
+            takes_masks: shape.takes_masks,
             actions: ActionBatch::default(),
             agent_rewards: vec![0.0; n * agents],
             agent_returns: vec![0.0; n * agents],
@@ -156,11 +170,13 @@ impl<L: Learner> Trainer<L> {
         &mut self.learner
     }
 
-    fn context(&self) -> Context {
+    /// The counters (no masks: [`Trainer::step`] adds the step's).
+    fn context(&self) -> Context<'static> {
         Context {
             global_step: self.global_step,
             run_length: self.run_length.unwrap_or(self.global_step),
             episodes: self.episodes,
+            masks: None,
         }
     }
 
@@ -181,7 +197,11 @@ impl<L: Learner> Trainer<L> {
         let n = self.envs.num_envs();
         let d = self.obs_dim;
         let probe = reporter.stop_probe();
-        let ctx = self.context();
+        let masked = self.takes_masks && self.envs.action_masks(&mut self.masks);
+        let ctx = Context {
+            masks: masked.then_some(self.masks.as_slice()),
+            ..self.context()
+        };
         let (learner, obs, actions) = (&mut self.learner, &self.obs, &mut self.actions);
         crate::interrupt::during(probe.clone(), || learner.act(obs, &ctx, actions))?;
         // A diverged policy shows first in its actions: stop it as a

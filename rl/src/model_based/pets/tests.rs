@@ -23,6 +23,7 @@ fn training_and_evaluation_planners_choose_the_same_actions() {
         global_step: 300,
         run_length: 300,
         episodes: 1,
+        masks: None,
     };
     let pets = agent.learner_mut();
     assert!(pets.fits > 0, "the model was fitted");

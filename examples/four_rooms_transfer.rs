@@ -33,11 +33,7 @@ fn transfer<L: Learner>(mut first: Trainer<L>, mut second: Trainer<L>) -> Result
     for (to, from) in to.tables.iter_mut().zip(&from.tables) {
         to.values.clone_from(from.values);
     }
-    second.learner_mut().loaded(&Context {
-        global_step: 0,
-        run_length: 0,
-        episodes: 0,
-    })?;
+    second.learner_mut().loaded(&Context::default())?;
     let mut after = EpisodeLog::default();
     second.train(u64::MAX / 2, &mut after)?;
     let lengths = |log: &EpisodeLog| log.episodes.iter().map(|e| e.2).collect();

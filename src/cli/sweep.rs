@@ -12,6 +12,14 @@
 //! checkpoints (and finished ones to a larger `--steps`), so a long sweep
 //! can span sessions. The wall time reported is that of this sweep's
 //! training of the run.
+//!
+//! Runs are processes rather than threads of this one: a process adds
+//! about 11 ms to a run (docs/benchmarks.md, "Sweeps: processes, not
+//! threads"), and in return a crash or a memory refusal ends one run, not
+//! the sweep, and each run's pool size, stop handling and memory are its
+//! own. Ctrl-C (or SIGINT to the sweep alone) stops the sweep: no run
+//! starts, each running one stops after a final checkpoint, and the same
+//! command continues.
 
 use super::{CliError, PlotArgs, PlotKind, PlotX, PlotY, SweepArgs};
 use crate::run::StopRequest;

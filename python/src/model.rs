@@ -671,21 +671,18 @@ impl Model {
             outcome.map(|o| (o, dir, steps))
         })?;
         let (result, interrupted) = pending.wait_interruptibly(py, &stop)?;
+        // Whatever the ending, the model is where its worker left it: the
+        // run's end, its last checkpoint, or as it was before.
+        let refreshed = self.refresh(py);
         let python_error = raised
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner)
             .take();
-        if let Some(e) = python_error {
+        if let Some(e) = python_error.or(interrupted) {
             return Err(e);
         }
-        if let Some(raised) = interrupted {
-            // The model is at the run's final checkpoint.
-            self.refresh(py)?;
-            return Err(raised);
-        }
         let (outcome, dir, at) = result.map_err(run_error)?;
-        self.record.num_timesteps.store(at, Ordering::Relaxed);
-        self.refresh(py)?;
+        refreshed?;
         let reason = outcome.stopped.as_ref().map(crate::callbacks::stop_text);
         Ok((at, reason, dir.unwrap_or_default()))
     }

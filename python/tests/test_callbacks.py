@@ -132,8 +132,11 @@ def test_an_exception_in_a_callback_is_raised_by_learn(scratch):
     model = drl.PPO("CartPole-v1", seed=1)
     with pytest.raises(ArithmeticError, match="from the callback"):
         model.learn(2048, callback=Broken())
-    # The model is usable afterwards, and refuses use from inside learn.
+    # Failed before its first checkpoint: the model is as it was.
+    assert model.num_timesteps == 0 and model.run_dir is None
+    # It is usable afterwards, and refuses use from inside learn.
     model.learn(256)
+    assert model.num_timesteps == 256
 
     class Predicts(BaseCallback):
         def _on_step(self):

@@ -42,20 +42,21 @@ use crate::buffers::{annealed_beta, Batch, PrioritySettings};
 use crate::config::{config_struct, named_config, Horizon, OptimizerKind};
 use crate::error::Result;
 pub use crate::exploration::Exploration;
-use crate::exploration::{argmax, boltzmann, epsilon_greedy};
+use crate::exploration::{boltzmann, masked_argmax};
 use crate::learner::{crossed, discrete_actions, Context, Metrics};
 use crate::losses::td_loss;
 pub use crate::losses::Loss;
 use crate::networks::Network;
 use crate::offpolicy::{
-    ActionKind, OffPolicy, OffPolicySettings, ReplaySpec, ReplayUpdate, StepReport, WarmUp,
+    uniform_legal, ActionKind, Mask, OffPolicy, OffPolicySettings, ReplaySpec, ReplayUpdate,
+    StepReport, WarmUp,
 };
 use crate::persist::Persist;
 use crate::schedule::annealed_rate;
 use crate::targets::QTargets;
 use crate::trainer::{EnvSource, EnvSpaces, Trainer};
 use drl_autograd::{side_by_side, Tape};
-use drl_nn::init::Rng;
+use drl_nn::init::{uniform01, Rng};
 use drl_nn::{clip_grad_norm, Bound, Optimizer, ParamStore};
 
 config_struct! {
@@ -213,14 +214,25 @@ impl DqnUpdate {
         Ok(self.acting.tape().value(q)?.data())
     }
 
-    /// ε-greedy (or Boltzmann) at the current ε, on `rng`.
-    fn choose(&mut self, obs: &[f32], rng: &mut Rng) -> Result<usize> {
+    /// ε-greedy (or Boltzmann) at the current ε, on `rng`, among the
+    /// legal actions of `mask`.
+    fn choose(&mut self, obs: &[f32], mask: Mask<'_>, rng: &mut Rng) -> Result<usize> {
         if self.config.exploration == Exploration::Boltzmann {
             let temperature = self.config.exploration_temperature;
-            return Ok(boltzmann(self.q_values(obs)?, temperature, rng));
+            let mut q = self.q_values(obs)?.to_vec();
+            if let Some(mask) = mask {
+                for (v, &legal) in q.iter_mut().zip(mask) {
+                    if !legal {
+                        *v = f32::NEG_INFINITY;
+                    }
+                }
+            }
+            return Ok(boltzmann(&q, temperature, rng));
         }
-        let (epsilon, n) = (self.epsilon, self.num_actions);
-        epsilon_greedy(epsilon, n, rng, || Ok(argmax(self.q_values(obs)?)))
+        if uniform01(rng) < self.epsilon {
+            return Ok(uniform_legal(self.num_actions, mask, rng));
+        }
+        Ok(masked_argmax(self.q_values(obs)?, mask))
     }
 }
 
@@ -244,16 +256,18 @@ impl ReplayUpdate for DqnUpdate {
         }
     }
 
-    /// argmaxₐ Q_θ(s, a), as an index.
-    fn greedy(&mut self, obs: &[f32], out: &mut [f32]) -> Result<()> {
-        out[0] = argmax(self.q_values(obs)?) as f32;
+    /// argmaxₐ Q_θ(s, a) over the legal actions, as an index.
+    fn greedy(&mut self, obs: &[f32], mask: Mask<'_>, out: &mut [f32]) -> Result<()> {
+        out[0] = masked_argmax(self.q_values(obs)?, mask) as f32;
         Ok(())
     }
 
-    /// ε-greedy on Q_θ with ε at `ctx` (or Boltzmann).
+    /// ε-greedy on Q_θ with ε at `ctx` (or Boltzmann), among the legal
+    /// actions.
     fn explore(
         &mut self,
         obs: &[f32],
+        mask: Mask<'_>,
         ctx: &Context,
         rng: &mut Rng,
         out: &mut [f32],
@@ -261,13 +275,13 @@ impl ReplayUpdate for DqnUpdate {
         self.epsilon = self
             .config
             .epsilon(ctx.global_step, ctx.horizon(self.config.total_timesteps));
-        out[0] = self.choose(obs, rng)? as f32;
+        out[0] = self.choose(obs, mask, rng)? as f32;
         Ok(())
     }
 
     /// ε-greedy at the current ε (SB3's `predict(deterministic=False)`).
-    fn drawn(&mut self, obs: &[f32], rng: &mut Rng, out: &mut [f32]) -> Result<()> {
-        out[0] = self.choose(obs, rng)? as f32;
+    fn drawn(&mut self, obs: &[f32], mask: Mask<'_>, rng: &mut Rng, out: &mut [f32]) -> Result<()> {
+        out[0] = self.choose(obs, mask, rng)? as f32;
         Ok(())
     }
 

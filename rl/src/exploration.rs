@@ -52,6 +52,21 @@ pub fn argmax(values: &[f32]) -> usize {
     best
 }
 
+/// The first index of largest value among those `mask` allows (all
+/// without a mask; the first index where it allows none).
+pub fn masked_argmax(values: &[f32], mask: Option<&[bool]>) -> usize {
+    let Some(mask) = mask else {
+        return argmax(values);
+    };
+    let mut best: Option<usize> = None;
+    for (i, (&v, &legal)) in values.iter().zip(mask).enumerate() {
+        if legal && best.is_none_or(|b| v > values[b]) {
+            best = Some(i);
+        }
+    }
+    best.unwrap_or(0)
+}
+
 /// With probability ε a uniformly random one of `n` actions, else
 /// `greedy()` (evaluated only then: the greedy action may cost a forward
 /// pass). One uniform draw decides; a random action costs a second.

@@ -141,6 +141,11 @@ pub struct StepBatch<'a> {
     /// For a multi-agent env ([`drl_envs::JointEnv`]): each agent's own
     /// reward, `[N, K]` (never normalised); empty otherwise.
     pub agent_rewards: &'a [f64],
+    /// For a learner that takes masks, on an env that masks its actions:
+    /// the legal actions in each `real_next_obs`, `[N, A]` (all legal where
+    /// the episode ended: a terminal state is not bootstrapped, and a
+    /// truncated one's mask went with the reset).
+    pub next_masks: Option<&'a [bool]>,
 }
 
 impl StepBatch<'_> {

@@ -137,6 +137,10 @@ impl ReplaySpec {
     }
 }
 
+/// The legal actions of one observation, for discrete actions on an env
+/// that masks them (`None`: every action is legal).
+pub type Mask<'a> = Option<&'a [bool]>;
+
 /// What one gradient step reports to the shell.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct StepReport {
@@ -157,17 +161,24 @@ pub trait ReplayUpdate {
     fn config(&self) -> Result<toml::Table>;
     /// What the shell needs of it.
     fn spec(&self) -> ReplaySpec;
-    /// The greedy action for one observation, into `out`.
-    fn greedy(&mut self, obs: &[f32], out: &mut [f32]) -> Result<()>;
+    /// The greedy action for one observation, into `out`, among the
+    /// legal ones `mask` (for discrete actions on an env that masks them).
+    fn greedy(&mut self, obs: &[f32], mask: Mask<'_>, out: &mut [f32]) -> Result<()>;
     /// The exploring action for one observation at `ctx`, into `out`.
-    fn explore(&mut self, obs: &[f32], ctx: &Context, rng: &mut Rng, out: &mut [f32])
-        -> Result<()>;
+    fn explore(
+        &mut self,
+        obs: &[f32],
+        mask: Mask<'_>,
+        ctx: &Context,
+        rng: &mut Rng,
+        out: &mut [f32],
+    ) -> Result<()>;
     /// An action drawn from the policy for one observation, outside
     /// training (`predict(deterministic=False)`). A deterministic actor's
     /// is its greedy action, as in SB3; a stochastic policy samples.
-    fn drawn(&mut self, obs: &[f32], rng: &mut Rng, out: &mut [f32]) -> Result<()> {
+    fn drawn(&mut self, obs: &[f32], mask: Mask<'_>, rng: &mut Rng, out: &mut [f32]) -> Result<()> {
         let _ = rng;
-        self.greedy(obs, out)
+        self.greedy(obs, mask, out)
     }
     /// A new episode begins (resets temporally correlated noise).
     fn episode_start(&mut self) {}
@@ -254,6 +265,23 @@ impl UnitBox {
     }
 }
 
+/// One of `n` actions drawn uniformly, among the legal ones of `mask` (all
+/// where it has none legal, or there is no mask).
+pub fn uniform_legal(n: usize, mask: Mask<'_>, rng: &mut Rng) -> usize {
+    match mask {
+        Some(mask) if mask.iter().any(|&legal| legal) => {
+            let legal = mask.iter().filter(|&&l| l).count();
+            let pick = rng.random_range(0..legal);
+            mask.iter()
+                .enumerate()
+                .filter(|&(_, &l)| l)
+                .nth(pick)
+                .map_or(0, |(a, _)| a)
+        }
+        _ => rng.random_range(0..n),
+    }
+}
+
 /// The env actions an algorithm's rows stand for.
 #[derive(Debug, Clone, PartialEq)]
 enum ActionAdapter {
@@ -271,10 +299,10 @@ impl ActionAdapter {
         }
     }
 
-    /// A uniformly random row.
-    fn sample(&self, rng: &mut Rng, out: &mut [f32]) {
+    /// A uniformly random row (among the legal actions `mask`).
+    fn sample(&self, rng: &mut Rng, mask: Mask<'_>, out: &mut [f32]) {
         match self {
-            ActionAdapter::Discrete(n) => out[0] = rng.random_range(0..*n) as f32,
+            ActionAdapter::Discrete(n) => out[0] = uniform_legal(*n, mask, rng) as f32,
             ActionAdapter::Unit(_) => {
                 for a in out.iter_mut() {
                     *a = (2.0 * uniform01(rng) - 1.0) as f32;
@@ -425,8 +453,12 @@ impl<L: ReplayUpdate> Learner for OffPolicy<L> {
     fn config(&self) -> Result<toml::Table> {
         self.learner.config()
     }
+    /// Discrete actions take masks (DQN's masked choice and targets).
     fn shape(&self) -> LoopShape {
-        LoopShape::envs(self.spec.num_envs)
+        LoopShape {
+            takes_masks: self.spec.actions == ActionKind::Discrete,
+            ..LoopShape::envs(self.spec.num_envs)
+        }
     }
 
     /// As the warm-up says at first, then by the algorithm's exploration.
@@ -436,14 +468,18 @@ impl<L: ReplayUpdate> Learner for OffPolicy<L> {
         self.chosen.resize(n * w, 0.0);
         let warming = self.spec.warm_up == WarmUp::Uniform
             && ctx.global_step < self.spec.settings.learning_starts;
-        for (row, chosen) in obs
+        let a = ctx.masks.map_or(0, |m| m.len() / n.max(1));
+        for (e, (row, chosen)) in obs
             .chunks_exact(self.obs_dim)
             .zip(self.chosen.chunks_exact_mut(w))
+            .enumerate()
         {
+            let mask = ctx.masks.map(|m| &m[e * a..(e + 1) * a]);
             if warming {
-                self.actions.sample(&mut self.rng, chosen);
+                self.actions.sample(&mut self.rng, mask, chosen);
             } else {
-                self.learner.explore(row, ctx, &mut self.rng, chosen)?;
+                self.learner
+                    .explore(row, mask, ctx, &mut self.rng, chosen)?;
             }
         }
         self.actions.to_env(&self.chosen, actions);
@@ -460,6 +496,10 @@ impl<L: ReplayUpdate> Learner for OffPolicy<L> {
             let action = &self.chosen[e * w..(e + 1) * w];
             let next = &step.real_next_obs[e * d..(e + 1) * d];
             let (terminated, truncated) = (step.terminated[e], step.truncated[e]);
+            let next_mask = step.next_masks.map(|m| {
+                let a = m.len() / step.num_envs();
+                &m[e * a..(e + 1) * a]
+            });
             match self.windows.get_mut(e) {
                 Some(window) => {
                     self.completed.clear();
@@ -473,8 +513,13 @@ impl<L: ReplayUpdate> Learner for OffPolicy<L> {
                         truncated,
                         &mut self.completed,
                     );
+                    // Each completed transition ends at this step's next
+                    // observation, whose mask this is.
                     for t in &self.completed {
-                        self.replay.push(t.as_stored());
+                        self.replay.push(Transition {
+                            next_mask,
+                            ..t.as_stored()
+                        });
                     }
                 }
                 None => self.replay.push(Transition {
@@ -485,6 +530,7 @@ impl<L: ReplayUpdate> Learner for OffPolicy<L> {
                     terminated,
                     truncated,
                     discount: gamma as f32,
+                    next_mask,
                 }),
             }
             if step.done(e) {
@@ -533,11 +579,16 @@ impl<L: ReplayUpdate> Learner for OffPolicy<L> {
     fn predict(&mut self, query: &PolicyQuery<'_>, rng: &mut Rng) -> Result<Vec<PolicyAction>> {
         let mut out = Vec::new();
         let mut row = vec![0.0; self.actions.width()];
-        for (obs, _) in query.rows(self.learner.algo(), self.obs_dim, true)? {
+        let n = match self.actions {
+            ActionAdapter::Discrete(n) => n,
+            ActionAdapter::Unit(_) => 0,
+        };
+        let algo = self.learner.algo();
+        for (obs, _, mask) in query.masked_rows(algo, self.obs_dim, n, true)? {
             if query.deterministic {
-                self.learner.greedy(obs, &mut row)?;
+                self.learner.greedy(obs, mask, &mut row)?;
             } else {
-                self.learner.drawn(obs, rng, &mut row)?;
+                self.learner.drawn(obs, mask, rng, &mut row)?;
             }
             out.push(self.actions.policy_action(&row));
         }

@@ -44,7 +44,7 @@ use crate::error::Result;
 use crate::learner::Context;
 use crate::networks::Critics;
 use crate::networks::{mean_of, scalar};
-use crate::offpolicy::{OffPolicy, OffPolicySettings, ReplaySpec, ReplayUpdate, StepReport};
+use crate::offpolicy::{Mask, OffPolicy, OffPolicySettings, ReplaySpec, ReplayUpdate, StepReport};
 use crate::persist::Persist;
 use crate::targets::batch_targets;
 use crate::trainer::{EnvSource, Trainer};
@@ -256,7 +256,7 @@ impl ReplayUpdate for SacUpdate {
     }
 
     /// tanh(μ_φ(s)).
-    fn greedy(&mut self, obs: &[f32], out: &mut [f32]) -> Result<()> {
+    fn greedy(&mut self, obs: &[f32], _: Mask<'_>, out: &mut [f32]) -> Result<()> {
         let d = self.action_dim;
         let head = self.actor_head(obs)?;
         for (a, &m) in out.iter_mut().zip(&head[..d]) {
@@ -266,7 +266,14 @@ impl ReplayUpdate for SacUpdate {
     }
 
     /// tanh(μ + σ·ε), ε ~ N(0, I).
-    fn explore(&mut self, obs: &[f32], _: &Context, rng: &mut Rng, out: &mut [f32]) -> Result<()> {
+    fn explore(
+        &mut self,
+        obs: &[f32],
+        _: Mask<'_>,
+        _: &Context,
+        rng: &mut Rng,
+        out: &mut [f32],
+    ) -> Result<()> {
         let d = self.action_dim;
         let head = self.actor_head(obs)?;
         for (k, a) in out.iter_mut().enumerate() {
@@ -374,7 +381,7 @@ impl ReplayUpdate for SacUpdate {
     }
 
     /// tanh(μ + σ·ε), as it explores.
-    fn drawn(&mut self, obs: &[f32], rng: &mut Rng, out: &mut [f32]) -> Result<()> {
+    fn drawn(&mut self, obs: &[f32], _: Mask<'_>, rng: &mut Rng, out: &mut [f32]) -> Result<()> {
         let d = self.action_dim;
         let head = self.actor_head(obs)?;
         for (k, a) in out.iter_mut().enumerate() {

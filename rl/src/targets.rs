@@ -145,6 +145,7 @@ impl NStepTransition {
             terminated: self.terminated,
             truncated: self.truncated,
             discount: self.discount as f32,
+            next_mask: None,
         }
     }
 }
@@ -230,6 +231,17 @@ pub struct QTargets {
     pub y: Tensor<f32>,
 }
 
+/// Sets the Q values of illegal actions (`legal`, one flag per value; none:
+/// all legal) to the lowest f32, so that no maximum picks them (and a row
+/// with no legal action stays finite).
+fn mask_out(q: &mut [f32], legal: &[bool]) {
+    for (v, &l) in q.iter_mut().zip(legal) {
+        if !l {
+            *v = f32::MIN;
+        }
+    }
+}
+
 impl QTargets {
     /// Buffers for batches of `batch_size`.
     pub fn new(batch_size: usize) -> Result<QTargets> {
@@ -257,7 +269,9 @@ impl QTargets {
         Ok(tape.value(q)?.data().to_vec())
     }
 
-    /// The targets of `batch` into [`QTargets::y`].
+    /// The targets of `batch` into [`QTargets::y`]; where the batch has
+    /// next-state masks, the maximum (and Double DQN's argmax) runs over
+    /// the legal next actions only.
     pub fn compute(
         &mut self,
         net: &Network,
@@ -267,6 +281,7 @@ impl QTargets {
         double_q: bool,
     ) -> Result<&Tensor<f32>> {
         self.next_target = self.q_of(net, target, &batch.next_obs)?;
+        mask_out(&mut self.next_target, &batch.next_masks);
         let (r, term, disc) = (
             batch.rewards.data(),
             batch.terminated.data(),
@@ -274,6 +289,7 @@ impl QTargets {
         );
         if double_q {
             self.next_online = self.q_of(net, online, &batch.next_obs)?;
+            mask_out(&mut self.next_online, &batch.next_masks);
             double_dqn_targets(
                 r,
                 term,
@@ -292,6 +308,16 @@ impl QTargets {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn masked_next_actions_are_left_out_of_the_bootstrap_maximum() {
+        let mut q = vec![5.0, 1.0, 2.0, -1.0, 7.0, 0.0];
+        mask_out(&mut q, &[false, true, true, true, false, true]);
+        let y = &mut [0.0f32; 2];
+        dqn_targets(&[0.0, 1.0], &[0.0, 0.0], &[0.5, 0.5], &q, y);
+        // max over {1, 2} and over {−1, 0}: 2 and 0.
+        assert_eq!(y, &[1.0, 1.0]);
+    }
 
     #[test]
     fn bootstrap_targets_cut_only_at_termination() {

@@ -1,12 +1,15 @@
 //! Action masks: an env that says which actions are legal
-//! ([`Env::action_mask`]) is played by PPO and A2C among the legal ones
-//! only — in training, in greedy evaluation and in `predict` — and the
-//! learners that do not take masks refuse it before taking a step.
+//! ([`Env::action_mask`]) is played by PPO, A2C and DQN among the legal
+//! ones only — in training, in greedy evaluation and in `predict`; DQN's
+//! targets maximise over the legal next actions — and the learners that do
+//! not take masks refuse it before taking a step.
 
 use drl_envs::{Action, Env, EnvError, PickEach, Space, Step};
 use drl_rl::a2c::{A2c, A2cConfig};
 use drl_rl::dqn::{Dqn, DqnConfig};
+use drl_rl::offpolicy::OffPolicySettings;
 use drl_rl::ppo::{Ppo, PpoConfig};
+use drl_rl::reinforce::{Reinforce, ReinforceConfig};
 use drl_rl::{evaluate, Agent, EnvSource, EpisodeLog, PolicyAction, PolicyQuery, RlError};
 
 /// `PickEach-v0` with its mask hidden: the same game for a policy that
@@ -110,7 +113,37 @@ fn a2c_takes_masks_and_learners_without_them_refuse_a_masked_env() {
     assert!(returns(&log).iter().all(|&r| r == 6.0));
 
     let env = EnvSource::registered("PickEach-v0").unwrap();
-    let err = Dqn::new(DqnConfig::default(), env, 1).err().unwrap();
+    let err = Reinforce::new(ReinforceConfig::default(), env, 1)
+        .err()
+        .unwrap();
     assert!(matches!(err, RlError::UnsupportedSpace { .. }), "{err}");
     assert!(err.to_string().contains("masks its actions"), "{err}");
+}
+
+#[test]
+fn masked_dqn_never_takes_an_illegal_action() {
+    let config = DqnConfig {
+        replay: OffPolicySettings {
+            learning_starts: 200,
+            train_freq: 4,
+            gradient_steps: 1,
+            batch_size: 32,
+            buffer_size: 5_000,
+            ..DqnConfig::default().replay
+        },
+        net_arch: vec![32],
+        n_step: 2,
+        prioritized_replay: true,
+        ..DqnConfig::default()
+    };
+    let mut dqn = Dqn::new(config, EnvSource::registered("PickEach-v0").unwrap(), 3).unwrap();
+    let mut log = EpisodeLog::default();
+    dqn.train(3_000, &mut log).unwrap();
+    assert!(returns(&log).len() > 400);
+    assert!(
+        returns(&log).iter().all(|&r| r == 6.0),
+        "an illegal move in training"
+    );
+    let greedy = evaluate(&mut dqn, 10, 1).unwrap();
+    assert!(greedy.iter().all(|&(r, _)| r == 6.0), "{greedy:?}");
 }

@@ -89,6 +89,7 @@ fn alpha_zero_gives_unit_weights() {
             terminated: false,
             truncated: false,
             discount: 0.99,
+            next_mask: None,
         });
     }
     per.update_priorities(&[0, 3, 5], &[10.0, 0.001, 3.0]);

@@ -29,6 +29,9 @@ pub struct Batch {
     pub indices: Vec<usize>,
     /// `[B]` importance-sampling weights (all 1 for uniform sampling).
     pub weights: Tensor<f32>,
+    /// `[B, A]` the legal actions in each next observation (empty when the
+    /// env does not mask its actions).
+    pub next_masks: Vec<bool>,
 }
 
 impl Batch {
@@ -74,6 +77,9 @@ pub struct Transition<'a> {
     /// The factor on the bootstrap value: γ for a one-step transition, γᵏ
     /// for k steps.
     pub discount: f32,
+    /// The legal actions in `next_obs`, when the env masks its actions (the
+    /// bootstrap maximises over them).
+    pub next_mask: Option<&'a [bool]>,
 }
 
 /// A fixed-capacity ring of transitions.
@@ -89,6 +95,10 @@ pub struct ReplayBuffer {
     terminated: Vec<bool>,
     truncated: Vec<bool>,
     discounts: Vec<f32>,
+    /// Legal actions of each next observation, `[capacity, mask_width]`
+    /// (allocated at the first masked transition; empty otherwise).
+    next_masks: Vec<bool>,
+    mask_width: usize,
     next: usize,
     len: usize,
 }
@@ -109,6 +119,8 @@ impl ReplayBuffer {
             terminated: vec![false; capacity],
             truncated: vec![false; capacity],
             discounts: vec![0.0; capacity],
+            next_masks: Vec::new(),
+            mask_width: 0,
             next: 0,
             len: 0,
         }
@@ -141,6 +153,14 @@ impl ReplayBuffer {
         self.terminated[i] = t.terminated;
         self.truncated[i] = t.truncated;
         self.discounts[i] = t.discount;
+        if let Some(mask) = t.next_mask {
+            if self.mask_width == 0 {
+                self.mask_width = mask.len();
+                self.next_masks = vec![true; self.capacity * mask.len()];
+            }
+            let w = self.mask_width;
+            self.next_masks[i * w..(i + 1) * w].copy_from_slice(mask);
+        }
         self.next = (i + 1) % self.capacity;
         self.len = (self.len + 1).min(self.capacity);
         i
@@ -197,6 +217,13 @@ impl ReplayBuffer {
             batch.terminated.data_mut()[k] = f32::from(u8::from(self.terminated[i]));
             batch.discounts.data_mut()[k] = self.discounts[i];
         }
+        batch.next_masks.clear();
+        let w = self.mask_width;
+        for &i in &batch.indices {
+            batch
+                .next_masks
+                .extend_from_slice(&self.next_masks[i * w..(i + 1) * w]);
+        }
     }
 
     /// Resizes `batch` for `batch_size` samples from this buffer.
@@ -220,6 +247,8 @@ struct Stored<O> {
     terminated: Vec<bool>,
     truncated: Vec<bool>,
     discounts: O,
+    mask_width: usize,
+    next_masks: Vec<bool>,
 }
 
 impl serde::Serialize for ReplayBuffer {
@@ -237,6 +266,9 @@ impl serde::Serialize for ReplayBuffer {
             terminated: self.terminated[..n].to_vec(),
             truncated: self.truncated[..n].to_vec(),
             discounts: &self.discounts[..n],
+            mask_width: self.mask_width,
+            next_masks: self.next_masks[..(n * self.mask_width).min(self.next_masks.len())]
+                .to_vec(),
         }
         .serialize(serializer)
     }
@@ -251,7 +283,8 @@ impl<'de> serde::Deserialize<'de> for ReplayBuffer {
             && (s.next < s.capacity || s.capacity == 0)
             && [s.obs.len(), s.next_obs.len()] == [n * o; 2]
             && s.actions.len() == n * a
-            && [s.terminated.len(), s.truncated.len(), s.discounts.len()] == [n; 3];
+            && [s.terminated.len(), s.truncated.len(), s.discounts.len()] == [n; 3]
+            && s.next_masks.len() == n * s.mask_width;
         if !fits {
             return Err(D::Error::custom(
                 "a replay buffer whose lengths do not fit its capacity and widths",
@@ -265,6 +298,11 @@ impl<'de> serde::Deserialize<'de> for ReplayBuffer {
         buffer.terminated[..n].copy_from_slice(&s.terminated);
         buffer.truncated[..n].copy_from_slice(&s.truncated);
         buffer.discounts[..n].copy_from_slice(&s.discounts);
+        if s.mask_width > 0 {
+            buffer.mask_width = s.mask_width;
+            buffer.next_masks = vec![true; s.capacity * s.mask_width];
+            buffer.next_masks[..n * s.mask_width].copy_from_slice(&s.next_masks);
+        }
         (buffer.next, buffer.len) = (s.next, n);
         Ok(buffer)
     }
@@ -290,6 +328,7 @@ mod tests {
                 terminated,
                 truncated,
                 discount: 0.9,
+                next_mask: None,
             });
         }
         assert_eq!(buf.len(), 2);

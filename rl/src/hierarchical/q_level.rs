@@ -147,6 +147,7 @@ impl Level for QLevel {
             terminated,
             truncated: false,
             discount: gamma,
+            next_mask: None,
         });
     }
 

@@ -266,6 +266,7 @@ impl<L: Learner> Learner for Independent<L> {
                 real_next_obs: &s.real_next_obs,
                 next_obs: &s.next_obs,
                 agent_rewards: &[],
+                next_masks: None,
             };
             self.learners[j].observe(&batch, &inner)?;
         }

@@ -57,6 +57,9 @@ pub struct Trainer<L> {
     /// The legal actions of the current observations, `[N, n]`, when the
     /// env masks them (empty otherwise).
     masks: Vec<bool>,
+    /// The legal actions of the step's next observations (see
+    /// [`StepBatch::next_masks`]).
+    next_masks: Vec<bool>,
     /// Whether the learner takes them ([`LoopShape::takes_masks`](crate::LoopShape)).
     takes_masks: bool,
     actions: ActionBatch,
@@ -85,7 +88,7 @@ impl<L: Learner> Trainer<L> {
             return Err(RlError::UnsupportedSpace {
                 algo: learner.algo(),
                 env: source.id().to_string(),
-                space: "it masks its actions, and this algorithm does not take action masks (PPO and A2C do)".into(),
+                space: "it masks its actions, and this algorithm does not take action masks (PPO, A2C and DQN do)".into(),
             });
         }
         let obs_dim = envs.obs_dim();
@@ -129,6 +132,7 @@ impl<L: Learner> Trainer<L> {
             real_rewards: vec![0.0; n],
             dones: vec![false; n],
             masks: Vec::new(),
+            next_masks: Vec::new(),
             takes_masks: shape.takes_masks,
             actions: ActionBatch::default(),
             agent_rewards: vec![0.0; n * agents],
@@ -263,6 +267,13 @@ impl<L: Learner> Trainer<L> {
             self.real_rewards = raw;
         }
 
+        let next_masked = self.takes_masks && self.envs.action_masks(&mut self.next_masks);
+        if next_masked {
+            let a = self.next_masks.len() / n.max(1);
+            for e in (0..n).filter(|&e| self.dones[e]) {
+                self.next_masks[e * a..(e + 1) * a].fill(true);
+            }
+        }
         let ctx = self.context();
         self.learner.observe(
             &StepBatch {
@@ -273,6 +284,7 @@ impl<L: Learner> Trainer<L> {
                 real_next_obs: &self.real_next_obs,
                 next_obs: &self.next_obs,
                 agent_rewards: &self.agent_rewards,
+                next_masks: next_masked.then_some(self.next_masks.as_slice()),
             },
             &ctx,
         )?;

@@ -228,6 +228,7 @@ impl Learner for PetsLearner {
                 terminated: step.terminated[e],
                 truncated: step.truncated[e],
                 discount: 1.0,
+                next_mask: None,
             });
             if step.done(e) {
                 self.planner.reset();

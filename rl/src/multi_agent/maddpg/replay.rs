@@ -73,6 +73,7 @@ impl JointReplay {
                 terminated,
                 truncated,
                 discount: gamma,
+                next_mask: None,
             });
             for (out, &r) in self.rewards[slot * k..(slot + 1) * k]
                 .iter_mut()

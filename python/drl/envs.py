@@ -1,5 +1,7 @@
 """drl's envs as ``gymnasium.Env`` and ``gymnasium.vector.VectorEnv``."""
 
+import threading
+
 import numpy as np
 import gymnasium as gym
 from gymnasium.vector import AutoresetMode, VectorEnv
@@ -19,7 +21,22 @@ def _options(kwargs):
     return [(k, text(v)) for k, v in kwargs.items()]
 
 
-class DrlEnv(gym.Env):
+class _OwnThread:
+    """An env of drl's lives on the thread that made it (Rust's envs move
+    between threads but are not shared): another thread using it gets a
+    clear ``RuntimeError``, not a Rust panic."""
+
+    def _own_thread(self):
+        self._thread = threading.get_ident()
+
+    def _check_thread(self):
+        if threading.get_ident() != self._thread:
+            raise RuntimeError(
+                f"{self!r} is used from another thread than the one that made it; "
+                "make one env per thread (drl.make / drl.make_vec in that thread)")
+
+
+class DrlEnv(_OwnThread, gym.Env):
     """One of drl's registered envs, stepped in Rust (``drl.make``).
 
     Observations are float32 arrays of the observation space's shape;
@@ -32,6 +49,7 @@ class DrlEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
 
     def __init__(self, env_id, render_mode=None, **kwargs):
+        self._own_thread()
         self._env = _drl.Env(env_id, _options(kwargs))
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', not {render_mode!r}")
@@ -44,14 +62,17 @@ class DrlEnv(gym.Env):
         self.max_episode_steps = self._env.max_episode_steps
 
     def reset(self, *, seed=None, options=None):
+        self._check_thread()
         super().reset(seed=seed)
         return self._env.reset(seed), {}
 
     def step(self, action):
+        self._check_thread()
         obs, reward, terminated, truncated = self._env.step(action)
         return obs, reward, terminated, truncated, {}
 
     def render(self):
+        self._check_thread()
         if self.render_mode == "rgb_array":
             return self._env.render()
         return None
@@ -60,7 +81,7 @@ class DrlEnv(gym.Env):
         return f"<DrlEnv {self.env_id}>"
 
 
-class DrlVectorEnv(VectorEnv):
+class DrlVectorEnv(_OwnThread, VectorEnv):
     """``num_envs`` of drl's envs as one batch (``drl.make_vec``).
 
     Rust writes each step's batch into numpy arrays in place (no per-env
@@ -77,6 +98,7 @@ class DrlVectorEnv(VectorEnv):
         mode = AutoresetMode(autoreset_mode)
         names = {AutoresetMode.NEXT_STEP: "next_step", AutoresetMode.SAME_STEP: "same_step",
                  AutoresetMode.DISABLED: "disabled"}
+        self._own_thread()
         self._env = _drl.VecEnv(env_id, int(num_envs), names[mode], _options(kwargs), parallel)
         self.env_id = env_id
         self.num_envs = int(num_envs)
@@ -94,6 +116,7 @@ class DrlVectorEnv(VectorEnv):
         return array.copy() if self.copy else array
 
     def reset(self, *, seed=None, options=None):
+        self._check_thread()
         seeds = None
         if isinstance(seed, (list, tuple)):
             if len(seed) != self.num_envs:
@@ -108,6 +131,7 @@ class DrlVectorEnv(VectorEnv):
         return self._out(obs), {}
 
     def step(self, actions):
+        self._check_thread()
         if self._discrete:
             actions = np.ascontiguousarray(actions, dtype=np.int64).reshape(self.num_envs)
             out = self._env.step_discrete(actions)

@@ -17,15 +17,17 @@ import numpy as np
 from pettingzoo import ParallelEnv
 
 from . import _drl
+from .envs import _OwnThread
 from .spaces import from_dict
 
 
-class DrlParallelEnv(ParallelEnv):
+class DrlParallelEnv(_OwnThread, ParallelEnv):
     """One of drl's multi-agent envs, stepped in Rust."""
 
     metadata = {"render_modes": [], "is_parallelizable": True}
 
     def __init__(self, env_id):
+        self._own_thread()
         self._env = _drl.ParallelEnv(env_id)
         self.env_id = env_id
         self.metadata = {**DrlParallelEnv.metadata, "name": env_id}
@@ -44,12 +46,14 @@ class DrlParallelEnv(ParallelEnv):
         return from_dict(self._env.action_space(self._index[agent]))
 
     def reset(self, seed=None, options=None):
+        self._check_thread()
         rows = self._env.reset(seed)
         self.agents = list(self._env.agents)
         observations = {a: rows[self._index[a]] for a in self.agents}
         return observations, {a: {} for a in self.agents}
 
     def step(self, actions):
+        self._check_thread()
         unknown = set(actions) - set(self.agents)
         if unknown:
             raise ValueError(f"actions for agents that are not live: {sorted(unknown)}")

@@ -100,3 +100,33 @@ def test_minatar_gives_the_packages_episodes(game, seed):
             a, _ = ours.reset()
             b, _ = theirs.reset()
             np.testing.assert_array_equal(a, as_ours(b))
+
+
+def test_an_env_used_from_another_thread_is_a_runtime_error_not_a_panic():
+    import threading
+
+    import drl.pettingzoo
+
+    envs = [drl.make("CartPole-v1"), drl.make_vec("CartPole-v1", 2),
+            drl.pettingzoo.parallel_env("MPE/simple_spread-v3")]
+    for env in envs:
+        env.reset(seed=1)
+    errors = []
+
+    def use_them():
+        for env, call in zip(envs, [lambda e: e.step(0), lambda e: e.step([0, 0]),
+                                    lambda e: e.reset(seed=2)]):
+            try:
+                call(env)
+                errors.append(None)
+            except BaseException as e:  # noqa: BLE001 - PanicException is a BaseException
+                errors.append(e)
+
+    thread = threading.Thread(target=use_them)
+    thread.start()
+    thread.join()
+    for error in errors:
+        assert type(error) is RuntimeError, repr(error)
+        assert "another thread" in str(error) and "\n" not in str(error)
+    # The thread that made them still steps them.
+    envs[0].step(0)

@@ -23,11 +23,9 @@
 
 use crate::config::{config_struct, named_config, Horizon, OptimizerKind};
 use crate::error::{Result, RlError};
-use crate::learner::{Context, Metrics};
-use crate::on_policy::{OnPolicy, PolicyModel, RolloutSettings, RolloutUpdate};
+use crate::on_policy::{Finished, OnPolicy, PolicyModel, RolloutSettings, RolloutUpdate};
 use crate::policy::{ActorCritic, NetSpec};
 use crate::returns::normalize;
-use crate::rollout::RolloutBuffer;
 use crate::schedule::annealed_rate;
 use crate::trainer::{EnvSource, Trainer};
 use drl_autograd::Tape;
@@ -140,13 +138,12 @@ impl RolloutUpdate for A2cUpdate {
     }
 
     /// L = −mean(Â·log π) − c_ent·mean H + c_v·mean (R − V)², one step.
-    fn update(
-        &mut self,
-        policy: &mut PolicyModel,
-        b: &mut RolloutBuffer,
-        ctx: &Context,
-        metrics: &mut Metrics,
-    ) -> Result<()> {
+    fn update(&mut self, policy: &mut PolicyModel, rollout: Finished<'_>) -> Result<()> {
+        let Finished {
+            buffer: b,
+            ctx,
+            metrics,
+        } = rollout;
         let c = &self.config;
         if c.anneal_lr {
             // The fraction left at the start of this rollout.

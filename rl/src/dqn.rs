@@ -48,7 +48,7 @@ use crate::losses::td_loss;
 pub use crate::losses::Loss;
 use crate::networks::Network;
 use crate::offpolicy::{
-    uniform_legal, ActionKind, Mask, OffPolicy, OffPolicySettings, ReplaySpec, ReplayUpdate,
+    uniform_legal, ActOn, ActionKind, Mask, OffPolicy, OffPolicySettings, ReplaySpec, ReplayUpdate,
     StepReport, WarmUp,
 };
 use crate::persist::Persist;
@@ -257,31 +257,23 @@ impl ReplayUpdate for DqnUpdate {
     }
 
     /// argmaxₐ Q_θ(s, a) over the legal actions, as an index.
-    fn greedy(&mut self, obs: &[f32], mask: Mask<'_>, out: &mut [f32]) -> Result<()> {
-        out[0] = masked_argmax(self.q_values(obs)?, mask) as f32;
+    fn greedy(&mut self, on: ActOn<'_>, out: &mut [f32]) -> Result<()> {
+        out[0] = masked_argmax(self.q_values(on.obs)?, on.mask) as f32;
         Ok(())
     }
 
-    /// ε-greedy on Q_θ with ε at `ctx` (or Boltzmann), among the legal
+    /// ε-greedy on Q_θ with ε at this step (or Boltzmann), among the legal
     /// actions.
-    fn explore(
-        &mut self,
-        obs: &[f32],
-        mask: Mask<'_>,
-        ctx: &Context,
-        rng: &mut Rng,
-        out: &mut [f32],
-    ) -> Result<()> {
-        self.epsilon = self
-            .config
-            .epsilon(ctx.global_step, ctx.horizon(self.config.total_timesteps));
-        out[0] = self.choose(obs, mask, rng)? as f32;
+    fn explore(&mut self, on: ActOn<'_>, rng: &mut Rng, out: &mut [f32]) -> Result<()> {
+        let horizon = on.ctx.horizon(self.config.total_timesteps);
+        self.epsilon = self.config.epsilon(on.ctx.global_step, horizon);
+        out[0] = self.choose(on.obs, on.mask, rng)? as f32;
         Ok(())
     }
 
     /// ε-greedy at the current ε (SB3's `predict(deterministic=False)`).
-    fn drawn(&mut self, obs: &[f32], mask: Mask<'_>, rng: &mut Rng, out: &mut [f32]) -> Result<()> {
-        out[0] = self.choose(obs, mask, rng)? as f32;
+    fn drawn(&mut self, on: ActOn<'_>, rng: &mut Rng, out: &mut [f32]) -> Result<()> {
+        out[0] = self.choose(on.obs, on.mask, rng)? as f32;
         Ok(())
     }
 

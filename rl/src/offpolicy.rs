@@ -141,6 +141,18 @@ impl ReplaySpec {
 /// that masks them (`None`: every action is legal).
 pub type Mask<'a> = Option<&'a [bool]>;
 
+/// What an algorithm chooses an action on: one observation, its legal
+/// actions, and the loop's counters (the defaults outside training).
+#[derive(Debug, Clone, Copy)]
+pub struct ActOn<'a> {
+    /// The observation.
+    pub obs: &'a [f32],
+    /// Its legal actions, where the env masks them.
+    pub mask: Mask<'a>,
+    /// The loop's counters at this step.
+    pub ctx: Context<'a>,
+}
+
 /// What one gradient step reports to the shell.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct StepReport {
@@ -161,24 +173,16 @@ pub trait ReplayUpdate {
     fn config(&self) -> Result<toml::Table>;
     /// What the shell needs of it.
     fn spec(&self) -> ReplaySpec;
-    /// The greedy action for one observation, into `out`, among the
-    /// legal ones `mask` (for discrete actions on an env that masks them).
-    fn greedy(&mut self, obs: &[f32], mask: Mask<'_>, out: &mut [f32]) -> Result<()>;
-    /// The exploring action for one observation at `ctx`, into `out`.
-    fn explore(
-        &mut self,
-        obs: &[f32],
-        mask: Mask<'_>,
-        ctx: &Context,
-        rng: &mut Rng,
-        out: &mut [f32],
-    ) -> Result<()>;
+    /// The greedy action for one observation, into `out`.
+    fn greedy(&mut self, on: ActOn<'_>, out: &mut [f32]) -> Result<()>;
+    /// The exploring action for one observation, into `out`.
+    fn explore(&mut self, on: ActOn<'_>, rng: &mut Rng, out: &mut [f32]) -> Result<()>;
     /// An action drawn from the policy for one observation, outside
     /// training (`predict(deterministic=False)`). A deterministic actor's
     /// is its greedy action, as in SB3; a stochastic policy samples.
-    fn drawn(&mut self, obs: &[f32], mask: Mask<'_>, rng: &mut Rng, out: &mut [f32]) -> Result<()> {
+    fn drawn(&mut self, on: ActOn<'_>, rng: &mut Rng, out: &mut [f32]) -> Result<()> {
         let _ = rng;
-        self.greedy(obs, mask, out)
+        self.greedy(on, out)
     }
     /// A new episode begins (resets temporally correlated noise).
     fn episode_start(&mut self) {}
@@ -478,8 +482,15 @@ impl<L: ReplayUpdate> Learner for OffPolicy<L> {
             if warming {
                 self.actions.sample(&mut self.rng, mask, chosen);
             } else {
-                self.learner
-                    .explore(row, mask, ctx, &mut self.rng, chosen)?;
+                self.learner.explore(
+                    ActOn {
+                        obs: row,
+                        mask,
+                        ctx: *ctx,
+                    },
+                    &mut self.rng,
+                    chosen,
+                )?;
             }
         }
         self.actions.to_env(&self.chosen, actions);
@@ -585,10 +596,15 @@ impl<L: ReplayUpdate> Learner for OffPolicy<L> {
         };
         let algo = self.learner.algo();
         for (obs, _, mask) in query.masked_rows(algo, self.obs_dim, n, true)? {
+            let on = ActOn {
+                obs,
+                mask,
+                ctx: Context::default(),
+            };
             if query.deterministic {
-                self.learner.greedy(obs, mask, &mut row)?;
+                self.learner.greedy(on, &mut row)?;
             } else {
-                self.learner.drawn(obs, mask, rng, &mut row)?;
+                self.learner.drawn(on, rng, &mut row)?;
             }
             out.push(self.actions.policy_action(&row));
         }

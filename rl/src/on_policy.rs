@@ -74,15 +74,19 @@ pub trait RolloutUpdate {
     fn config(&self) -> Result<toml::Table>;
     /// The shape of its rollouts.
     fn settings(&self) -> RolloutSettings;
-    /// Learns from `buffer` (advantages and returns computed), updating
+    /// Learns from the rollout (advantages and returns computed), updating
     /// `policy`; writes its metrics.
-    fn update(
-        &mut self,
-        policy: &mut PolicyModel,
-        buffer: &mut RolloutBuffer,
-        ctx: &Context,
-        metrics: &mut Metrics,
-    ) -> Result<()>;
+    fn update(&mut self, policy: &mut PolicyModel, rollout: Finished<'_>) -> Result<()>;
+}
+
+/// A whole rollout, handed to [`RolloutUpdate::update`].
+pub struct Finished<'a> {
+    /// Its transitions, advantages and returns.
+    pub buffer: &'a mut RolloutBuffer,
+    /// The loop's counters after its last step.
+    pub ctx: &'a Context<'a>,
+    /// Where the update writes its metrics.
+    pub metrics: &'a mut Metrics,
 }
 
 /// The networks, optimizer and generator an on-policy update works on.
@@ -164,8 +168,12 @@ impl<U: RolloutUpdate> Learner for OnPolicy<U> {
         let s = self.settings;
         self.rollout
             .finish(&self.policy.net, s.gamma, s.gae_lambda)?;
-        self.update
-            .update(&mut self.policy, &mut self.rollout.buffer, ctx, metrics)?;
+        let finished = Finished {
+            buffer: &mut self.rollout.buffer,
+            ctx,
+            metrics,
+        };
+        self.update.update(&mut self.policy, finished)?;
         self.rollout.acting.invalidate();
         self.greedy.invalidate();
         Ok(())

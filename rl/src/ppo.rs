@@ -43,12 +43,11 @@
 
 use crate::config::{config_struct, named_config, out_of_range, Horizon};
 use crate::error::{Result, RlError};
-use crate::learner::{Context, Metrics};
 pub use crate::losses::{ppo_loss, PpoBatch, PpoLoss, PpoLossConfig};
-use crate::on_policy::{OnPolicy, PolicyModel, RolloutSettings, RolloutUpdate};
+use crate::on_policy::{Finished, OnPolicy, PolicyModel, RolloutSettings, RolloutUpdate};
 use crate::policy::{ActorCritic, NetSpec};
 use crate::returns::explained_variance;
-use crate::rollout::{permutation, Minibatch, RolloutBuffer};
+use crate::rollout::{permutation, Minibatch};
 use crate::schedule::annealed_rate;
 use crate::trainer::{EnvSource, Trainer};
 use crate::value_norm::ValueNorm;
@@ -296,13 +295,12 @@ impl RolloutUpdate for PpoUpdate {
     /// The learning rate of this iteration, then `update_epochs` passes of
     /// `num_minibatches` shuffled minibatch steps (stopped early past
     /// `target_kl`).
-    fn update(
-        &mut self,
-        policy: &mut PolicyModel,
-        buffer: &mut RolloutBuffer,
-        ctx: &Context,
-        metrics: &mut Metrics,
-    ) -> Result<()> {
+    fn update(&mut self, policy: &mut PolicyModel, rollout: Finished<'_>) -> Result<()> {
+        let Finished {
+            buffer,
+            ctx,
+            metrics,
+        } = rollout;
         let c = &self.config;
         if c.anneal_lr {
             let batch = c.batch_size() as u64;

@@ -41,10 +41,9 @@ use crate::buffers::Batch;
 use crate::config::{config_struct, named_config};
 use crate::distributions::{sac_log_std, TanhGaussian};
 use crate::error::Result;
-use crate::learner::Context;
 use crate::networks::Critics;
 use crate::networks::{mean_of, scalar};
-use crate::offpolicy::{Mask, OffPolicy, OffPolicySettings, ReplaySpec, ReplayUpdate, StepReport};
+use crate::offpolicy::{ActOn, OffPolicy, OffPolicySettings, ReplaySpec, ReplayUpdate, StepReport};
 use crate::persist::Persist;
 use crate::targets::batch_targets;
 use crate::trainer::{EnvSource, Trainer};
@@ -256,9 +255,9 @@ impl ReplayUpdate for SacUpdate {
     }
 
     /// tanh(μ_φ(s)).
-    fn greedy(&mut self, obs: &[f32], _: Mask<'_>, out: &mut [f32]) -> Result<()> {
+    fn greedy(&mut self, on: ActOn<'_>, out: &mut [f32]) -> Result<()> {
         let d = self.action_dim;
-        let head = self.actor_head(obs)?;
+        let head = self.actor_head(on.obs)?;
         for (a, &m) in out.iter_mut().zip(&head[..d]) {
             *a = m.tanh();
         }
@@ -266,16 +265,9 @@ impl ReplayUpdate for SacUpdate {
     }
 
     /// tanh(μ + σ·ε), ε ~ N(0, I).
-    fn explore(
-        &mut self,
-        obs: &[f32],
-        _: Mask<'_>,
-        _: &Context,
-        rng: &mut Rng,
-        out: &mut [f32],
-    ) -> Result<()> {
+    fn explore(&mut self, on: ActOn<'_>, rng: &mut Rng, out: &mut [f32]) -> Result<()> {
         let d = self.action_dim;
-        let head = self.actor_head(obs)?;
+        let head = self.actor_head(on.obs)?;
         for (k, a) in out.iter_mut().enumerate() {
             let std = sac_log_std(f64::from(head[d + k])).exp();
             *a = (f64::from(head[k]) + std * standard_normal(rng)).tanh() as f32;
@@ -381,13 +373,7 @@ impl ReplayUpdate for SacUpdate {
     }
 
     /// tanh(μ + σ·ε), as it explores.
-    fn drawn(&mut self, obs: &[f32], _: Mask<'_>, rng: &mut Rng, out: &mut [f32]) -> Result<()> {
-        let d = self.action_dim;
-        let head = self.actor_head(obs)?;
-        for (k, a) in out.iter_mut().enumerate() {
-            let std = sac_log_std(f64::from(head[d + k])).exp();
-            *a = (f64::from(head[k]) + std * standard_normal(rng)).tanh() as f32;
-        }
-        Ok(())
+    fn drawn(&mut self, on: ActOn<'_>, rng: &mut Rng, out: &mut [f32]) -> Result<()> {
+        self.explore(on, rng, out)
     }
 }

@@ -35,10 +35,9 @@ use crate::buffers::Batch;
 use crate::config::{config_struct, to_table};
 use crate::error::Result;
 use crate::exploration::{ActionNoise, NoiseType};
-use crate::learner::Context;
 use crate::networks::scalar;
 use crate::networks::{deterministic_actor, Critics};
-use crate::offpolicy::{Mask, OffPolicy, OffPolicySettings, ReplaySpec, ReplayUpdate, StepReport};
+use crate::offpolicy::{ActOn, OffPolicy, OffPolicySettings, ReplaySpec, ReplayUpdate, StepReport};
 use crate::persist::Persist;
 use crate::targets::batch_targets;
 use crate::trainer::{EnvSource, Trainer};
@@ -263,23 +262,16 @@ impl ReplayUpdate for Td3Update {
         ReplaySpec::continuous(self.s.loop_settings.clone(), names)
     }
 
-    fn greedy(&mut self, obs: &[f32], _: Mask<'_>, out: &mut [f32]) -> Result<()> {
+    fn greedy(&mut self, on: ActOn<'_>, out: &mut [f32]) -> Result<()> {
         let (tape, bound) = self.acting.begin(&self.actor);
-        let x = tape.leaf(&[1, obs.len()], obs, false)?;
+        let x = tape.leaf(&[1, on.obs.len()], on.obs, false)?;
         let mu = self.actor_net.forward(tape, bound, x)?;
         out.copy_from_slice(&tape.value(mu)?.data()[..self.action_dim]);
         Ok(())
     }
 
-    fn explore(
-        &mut self,
-        obs: &[f32],
-        _: Mask<'_>,
-        _: &Context,
-        rng: &mut Rng,
-        out: &mut [f32],
-    ) -> Result<()> {
-        self.greedy(obs, None, out)?;
+    fn explore(&mut self, on: ActOn<'_>, rng: &mut Rng, out: &mut [f32]) -> Result<()> {
+        self.greedy(on, out)?;
         self.noise.add(rng, out);
         for a in out.iter_mut() {
             *a = a.clamp(-1.0, 1.0);

@@ -25,6 +25,7 @@ class _Adapter:
         self._act = to_dict(env.action_space)
         self._discrete = isinstance(env.action_space, gym.spaces.Discrete)
         self._shape = getattr(env.action_space, "shape", None)
+        self._info_mask = None
 
     def observation_space(self):
         return self._obs
@@ -33,15 +34,28 @@ class _Adapter:
         return self._act
 
     def reset(self, seed):
-        obs, _ = self.env.reset(seed=seed)
+        obs, info = self.env.reset(seed=seed)
+        self._info_mask = info.get("action_mask") if isinstance(info, dict) else None
         return np.asarray(obs, dtype=np.float32).ravel().tolist()
+
+    def action_mask(self):
+        """The legal actions now, as sb3-contrib's MaskablePPO reads them:
+        the env's ``action_masks()``, else the last ``info["action_mask"]``;
+        None for an env that masks nothing."""
+        masks = getattr(self.env, "action_masks", None)
+        if callable(masks):
+            return [bool(m) for m in np.asarray(masks()).ravel()]
+        if self._info_mask is not None:
+            return [bool(m) for m in np.asarray(self._info_mask).ravel()]
+        return None
 
     def step(self, action):
         if self._discrete:
             action = int(action)
         else:
             action = np.asarray(action, dtype=self.env.action_space.dtype).reshape(self._shape)
-        obs, reward, terminated, truncated, _ = self.env.step(action)
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self._info_mask = info.get("action_mask") if isinstance(info, dict) else None
         flat = np.asarray(obs, dtype=np.float32).ravel().tolist()
         return flat, float(reward), bool(terminated), bool(truncated)
 

@@ -47,6 +47,10 @@ struct PythonEnv {
     adapter: Py<PyAny>,
     observation_space: Space,
     action_space: Space,
+    /// The legal actions after the last reset or step, for an env that
+    /// masks them (asked once per reset or step only when its first reset
+    /// said it does).
+    mask: Option<Vec<bool>>,
 }
 
 fn python_error(e: PyErr) -> EnvError {
@@ -68,8 +72,29 @@ impl PythonEnv {
                 adapter,
                 observation_space,
                 action_space,
+                mask: None,
             })
         })
+    }
+
+    /// Asks the adapter for the legal actions (`action_mask()`: None for
+    /// an env that does not mask them).
+    fn ask_mask(&mut self) -> Result<(), EnvError> {
+        self.mask = Python::attach(|py| {
+            self.adapter
+                .call_method0(py, "action_mask")
+                .and_then(|o| o.extract::<Option<Vec<bool>>>(py))
+        })
+        .map_err(python_error)?;
+        if let (Some(mask), Space::Discrete { n }) = (&self.mask, &self.action_space) {
+            if mask.len() != *n {
+                return Err(EnvError::InvalidConfig(format!(
+                    "the Python env's action mask has {} flags for {n} actions",
+                    mask.len()
+                )));
+            }
+        }
+        Ok(())
     }
 
     fn write_obs(values: Vec<f32>, obs: &mut [f32]) -> Result<(), EnvError> {
@@ -101,7 +126,8 @@ impl Env for PythonEnv {
                 .and_then(|o| o.extract(py))
         })
         .map_err(python_error)?;
-        Self::write_obs(values, obs)
+        Self::write_obs(values, obs)?;
+        self.ask_mask()
     }
 
     fn step(&mut self, action: Action<'_>, obs: &mut [f32]) -> Result<Step, EnvError> {
@@ -118,6 +144,9 @@ impl Env for PythonEnv {
             })
             .map_err(python_error)?;
         Self::write_obs(values, obs)?;
+        if self.mask.is_some() {
+            self.ask_mask()?;
+        }
         Ok(Step {
             reward,
             terminated,
@@ -129,6 +158,10 @@ impl Env for PythonEnv {
         Err(EnvError::InvalidConfig(
             "a Python env cannot be observed between steps".into(),
         ))
+    }
+
+    fn action_mask(&self) -> Option<&[bool]> {
+        self.mask.as_deref()
     }
 }
 

@@ -113,3 +113,54 @@ def test_errors_are_python_exceptions_with_drls_message(scratch):
         drl.train("ppo", env="CartPole-v1", steps=300, out="threads", threads=10**6)
     with pytest.raises(ValueError, match="num_envs"):
         drl.make_vec("CartPole-v1", 10**9)
+
+
+class _PickEach(gym.Env):
+    """Six cells, each to be picked once (a repeat ends the game with -1);
+    the legal picks are its ``action_masks()`` (sb3-contrib's way) or, with
+    ``via_info``, ``info["action_mask"]``."""
+
+    def __init__(self, via_info=False):
+        self.observation_space = gym.spaces.Box(0.0, 1.0, (6,), np.float32)
+        self.action_space = gym.spaces.Discrete(6)
+        self.via_info = via_info
+
+    def _out(self):
+        info = {"action_mask": ~self.picked} if self.via_info else {}
+        return self.picked.astype(np.float32), info
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.picked = np.zeros(6, dtype=bool)
+        return self._out()
+
+    def step(self, action):
+        if self.picked[action]:
+            obs, info = self._out()
+            return obs, -1.0, True, False, info
+        self.picked[action] = True
+        obs, info = self._out()
+        return obs, 1.0, bool(self.picked.all()), False, info
+
+    def action_masks(self):
+        return ~self.picked
+
+
+@pytest.mark.parametrize("via_info", [False, True])
+def test_a_python_env_that_masks_its_actions_is_played_among_the_legal_ones(tmp_path, via_info):
+    make = _PickEachInfo if via_info else _PickEach
+    run = drl.train("ppo", make, steps=1024, out=str(tmp_path / "run"), tensorboard=False,
+                    num_envs=2, num_steps=64)
+    returns = [float(row["episode_return"]) for row in
+               csv.DictReader(open(pathlib.Path(run) / "metrics.csv"))]
+    assert len(returns) > 100
+    assert set(returns) == {6.0}, "an illegal pick was made"
+
+
+class _PickEachInfo(_PickEach):
+    """The same game with its mask in ``info`` only."""
+
+    action_masks = None
+
+    def __init__(self):
+        super().__init__(via_info=True)

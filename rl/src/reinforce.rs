@@ -32,7 +32,7 @@
 use crate::agent::PolicyAction;
 use crate::config::{config_enum, config_struct, named_config};
 use crate::error::Result;
-use crate::learner::{ActionBatch, Context, Learner, Metrics, PolicyQuery, StepBatch};
+use crate::learner::{ActionBatch, Context, Learner, LoopShape, Metrics, PolicyQuery, StepBatch};
 use crate::persist::Persist;
 use crate::policy::{ActorCritic, NetSpec, PolicyActing};
 use crate::returns::{bootstrap_truncated, normalize, returns_to_go};
@@ -107,6 +107,8 @@ pub struct ReinforceLearner {
     actions: Vec<f32>,
     rewards: Vec<f32>,
     ends: Vec<f32>,
+    /// The legal actions at each stored step, when the env masks them.
+    masks: Vec<bool>,
     pending: usize,
     // Reused buffers.
     returns: Vec<f32>,
@@ -143,6 +145,7 @@ impl ReinforceLearner {
             actions: Vec::new(),
             rewards: Vec::new(),
             ends: Vec::new(),
+            masks: Vec::new(),
             pending: 0,
             returns: Vec::new(),
             advantages: Vec::new(),
@@ -170,7 +173,8 @@ impl ReinforceLearner {
         self.net.store.bind_into(tape, &mut self.bound);
         let d = self.net.obs_dim;
         let obs = tape.leaf(&[m, d], &self.obs, false)?;
-        let f = self.net.forward(tape, &self.bound, obs)?;
+        let masks = (!self.masks.is_empty()).then_some(self.masks.as_slice());
+        let f = self.net.forward_masked(tape, &self.bound, obs, masks)?;
         let (lp, ent) =
             ActorCritic::log_prob_entropy(tape, &f.dist, &self.actions, &mut self.index)?;
         // The baseline, constant in the policy term.
@@ -257,7 +261,9 @@ impl ReinforceLearner {
             self.net.store.bind_into(&mut tape, &mut bound);
             let n = rows.len();
             let obs = tape.leaf(&[n, d], &self.obs[rows.start * d..rows.end * d], false)?;
-            let f = self.net.forward(&mut tape, &bound, obs)?;
+            let a = self.masks.len() / self.rewards.len().max(1);
+            let masks = (a > 0).then(|| &self.masks[rows.start * a..rows.end * a]);
+            let f = self.net.forward_masked(&mut tape, &bound, obs, masks)?;
             let actions = &self.actions[rows.start * width..rows.end * width];
             let (lp, _) =
                 ActorCritic::log_prob_entropy(&mut tape, &f.dist, actions, &mut self.index)?;
@@ -309,15 +315,26 @@ impl ReinforceLearner {
         ] {
             v.clear();
         }
+        self.masks.clear();
         self.pending = 0;
     }
 }
 
 impl Learner for ReinforceLearner {
     named_config!("reinforce", config);
+    fn shape(&self) -> LoopShape {
+        let discrete = matches!(self.net.spec, crate::policy::ActionSpec::Discrete(_));
+        LoopShape {
+            takes_masks: discrete,
+            ..LoopShape::default()
+        }
+    }
 
-    fn act(&mut self, obs: &[f32], _ctx: &Context, actions: &mut ActionBatch) -> Result<()> {
-        self.acting.act(&self.net, obs, Some(&mut self.rng))?;
+    /// Samples from π(·|s), among the legal actions when the env masks them.
+    fn act(&mut self, obs: &[f32], ctx: &Context, actions: &mut ActionBatch) -> Result<()> {
+        self.acting
+            .act_masked(&self.net, obs, Some(&mut self.rng), ctx.masks)?;
+        self.masks.extend_from_slice(ctx.masks.unwrap_or(&[]));
         self.obs.extend_from_slice(obs);
         self.actions.extend_from_slice(&self.acting.actions);
         self.net.spec.to_env(&self.acting, actions);
@@ -362,6 +379,7 @@ impl Learner for ReinforceLearner {
                 &mut self.actions,
                 &mut self.rewards,
                 &mut self.ends,
+                &mut self.masks,
                 &mut self.pending,
             ])
     }

@@ -1,11 +1,12 @@
 //! Action masks: an env that says which actions are legal
-//! ([`Env::action_mask`]) is played by PPO, A2C and DQN among the legal
+//! ([`Env::action_mask`]) is played by PPO, A2C, REINFORCE and DQN among the legal
 //! ones only — in training, in greedy evaluation and in `predict`; DQN's
 //! targets maximise over the legal next actions — and the learners that do
 //! not take masks refuse it before taking a step.
 
 use drl_envs::{Action, Env, EnvError, PickEach, Space, Step};
 use drl_rl::a2c::{A2c, A2cConfig};
+use drl_rl::actor_critic::{ActorCriticConfig, OneStepActorCritic};
 use drl_rl::dqn::{Dqn, DqnConfig};
 use drl_rl::offpolicy::OffPolicySettings;
 use drl_rl::ppo::{Ppo, PpoConfig};
@@ -101,7 +102,7 @@ fn masked_ppo_never_takes_an_illegal_action_and_beats_unmasked_ppo() {
 }
 
 #[test]
-fn a2c_takes_masks_and_learners_without_them_refuse_a_masked_env() {
+fn a2c_and_reinforce_take_masks_and_learners_without_them_refuse_a_masked_env() {
     let config = A2cConfig {
         num_envs: 4,
         n_steps: 8,
@@ -112,8 +113,18 @@ fn a2c_takes_masks_and_learners_without_them_refuse_a_masked_env() {
     a2c.train(2000, &mut log).unwrap();
     assert!(returns(&log).iter().all(|&r| r == 6.0));
 
+    let config = ReinforceConfig {
+        net_arch: vec![16],
+        ..ReinforceConfig::default()
+    };
+    let mut reinforce =
+        Reinforce::new(config, EnvSource::registered("PickEach-v0").unwrap(), 2).unwrap();
+    let mut log = EpisodeLog::default();
+    reinforce.train(1500, &mut log).unwrap();
+    assert!(returns(&log).iter().all(|&r| r == 6.0));
+
     let env = EnvSource::registered("PickEach-v0").unwrap();
-    let err = Reinforce::new(ReinforceConfig::default(), env, 1)
+    let err = OneStepActorCritic::new(ActorCriticConfig::default(), env, 1)
         .err()
         .unwrap();
     assert!(matches!(err, RlError::UnsupportedSpace { .. }), "{err}");

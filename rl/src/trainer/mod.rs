@@ -88,7 +88,7 @@ impl<L: Learner> Trainer<L> {
             return Err(RlError::UnsupportedSpace {
                 algo: learner.algo(),
                 env: source.id().to_string(),
-                space: "it masks its actions, and this algorithm does not take action masks (PPO, A2C and DQN do)".into(),
+                space: "it masks its actions, and this algorithm does not take action masks (PPO, A2C, DQN and REINFORCE do)".into(),
             });
         }
         let obs_dim = envs.obs_dim();

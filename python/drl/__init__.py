@@ -3,6 +3,7 @@ agents as Stable-Baselines3-shaped models.
 
     import drl
     env = drl.make("CartPole-v1")                 # a gymnasium.Env
+    env = gymnasium.make("drl/CartPole-v1")       # the same, through Gymnasium's registry
     envs = drl.make_vec("CartPole-v1", 16)        # a gymnasium.vector.VectorEnv
     model = drl.PPO("CartPole-v1", seed=1).learn(50_000)
     actions, _ = model.predict(observations)      # one observation or a batch
@@ -13,10 +14,13 @@ agents as Stable-Baselines3-shaped models.
 
 from . import _drl
 from . import callbacks
-from .envs import DrlEnv, DrlVectorEnv, make, make_vec
+from .envs import DrlEnv, DrlVectorEnv, gymnasium_id, make, make_vec, register_with_gymnasium
 from .evaluation import evaluate_policy
 from .model import A2C, DDPG, DQN, PPO, SAC, TD3, Model
 from .training import Policy, load, register, train
+
+
+register_with_gymnasium()
 
 
 def env_ids():
@@ -25,5 +29,5 @@ def env_ids():
 
 
 __all__ = ["A2C", "DDPG", "DQN", "DrlEnv", "DrlVectorEnv", "Model", "PPO", "Policy", "SAC", "TD3",
-           "callbacks", "env_ids", "evaluate_policy", "load", "make", "make_vec", "register",
-           "train"]
+           "callbacks", "env_ids", "evaluate_policy", "gymnasium_id", "load", "make", "make_vec",
+           "register", "train"]

@@ -149,6 +149,29 @@ class DrlVectorEnv(_OwnThread, VectorEnv):
         return f"<DrlVectorEnv {self.env_id} x{self.num_envs}>"
 
 
+def gymnasium_id(env_id):
+    """The id under which Gymnasium knows drl's env ``env_id``: in the
+    ``drl`` namespace, a ``/`` of drl's id as ``-`` (``drl/CartPole-v1``,
+    ``drl/MinAtar-Breakout-v1``)."""
+    return "drl/" + env_id.replace("/", "-")
+
+
+def register_with_gymnasium():
+    """Registers every single-agent env of drl with Gymnasium under
+    :func:`gymnasium_id`, so that ``gym.make("drl/CartPole-v1")``,
+    ``gym.make_vec`` and the tools built on them (rl-zoo, SB3's
+    ``make_vec_env``) find them. drl's own time limit is inside the env, so
+    none is added. Called when ``drl`` is imported; the multi-agent envs are
+    PettingZoo's (``drl.pettingzoo``)."""
+    for env_id in _drl.env_ids():
+        if env_id.startswith("MPE/") or not _drl.env_builtin(env_id):
+            continue
+        name = gymnasium_id(env_id)
+        if name not in gym.registry:
+            gym.register(name, entry_point=DrlEnv, kwargs={"env_id": env_id},
+                         disable_env_checker=True)
+
+
 def make(env_id, render_mode=None, **kwargs):
     """The drl env ``env_id`` as a ``gymnasium.Env`` (``drl.env_ids()`` lists them)."""
     return DrlEnv(env_id, render_mode=render_mode, **kwargs)

@@ -8,8 +8,13 @@ train on them unchanged::
 SB3 resets an env in the step that ends its episode; the last observation
 is in ``infos[i]["terminal_observation"]`` and a time-limit cut is marked
 ``infos[i]["TimeLimit.truncated"]``, as SB3's own ``DummyVecEnv`` reports
-them. Importing this module needs stable-baselines3.
+them, and the finished episode's return, length and time are in
+``infos[i]["episode"]`` as ``VecMonitor`` puts them (so SB3 logs
+``rollout/ep_rew_mean`` without a monitor wrapper). Importing this module
+needs stable-baselines3.
 """
+
+import time
 
 import numpy as np
 from gymnasium.vector import AutoresetMode
@@ -29,10 +34,15 @@ class VecEnv(_Sb3VecEnv):
         self._actions = None
         self._seed = None
         self.env_id = env_id
+        self._returns = np.zeros(num_envs)
+        self._lengths = np.zeros(num_envs, dtype=np.int64)
+        self._start = time.perf_counter()
 
     def reset(self):
         obs, _ = self._envs.reset(seed=self._seed)
         self._seed = None
+        self._returns[:] = 0.0
+        self._lengths[:] = 0
         return obs.copy()
 
     def seed(self, seed=None):
@@ -45,11 +55,18 @@ class VecEnv(_Sb3VecEnv):
     def step_wait(self):
         obs, rewards, terminated, truncated, info = self._envs.step(self._actions)
         dones = terminated | truncated
+        self._returns += rewards
+        self._lengths += 1
         infos = [{} for _ in range(self.num_envs)]
         if info:
             for i in np.flatnonzero(info["_final_obs"]):
                 infos[i]["terminal_observation"] = info["final_obs"][i]
                 infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+        for i in np.flatnonzero(dones):
+            infos[i]["episode"] = {"r": float(self._returns[i]), "l": int(self._lengths[i]),
+                                   "t": round(time.perf_counter() - self._start, 6)}
+            self._returns[i] = 0.0
+            self._lengths[i] = 0
         return obs.copy(), rewards.astype(np.float32), dones, infos
 
     def close(self):

@@ -130,3 +130,16 @@ def test_an_env_used_from_another_thread_is_a_runtime_error_not_a_panic():
         assert "another thread" in str(error) and "\n" not in str(error)
     # The thread that made them still steps them.
     envs[0].step(0)
+
+
+def test_drl_envs_are_in_gymnasiums_registry_under_the_drl_namespace():
+    env = gym.make("drl/CartPole-v1")
+    check_env(env.unwrapped)
+    obs, _ = env.reset(seed=3)
+    direct, _ = drl.make("CartPole-v1").reset(seed=3)
+    assert np.array_equal(obs, direct)
+    assert drl.gymnasium_id("MinAtar/Breakout-v1") in gym.registry
+    assert not any(name.startswith("drl/MPE") for name in gym.registry)
+    envs = gym.make_vec("drl/CartPole-v1", num_envs=2, vectorization_mode="sync")
+    batch, _ = envs.reset(seed=1)
+    assert batch.shape == (2, 4)

@@ -83,3 +83,15 @@ def test_runs_in_one_process_each_size_their_own_compute_pool(tmp_path):
         run = drl.train("ppo", env="CartPole-v1", steps=256, seed=1,
                         out=str(tmp_path / f"threads-{threads}"), threads=threads)
         assert (run / "checkpoint.safetensors").exists()
+
+
+def test_sb3s_ppo_on_drls_vec_env_logs_episode_returns_without_a_monitor():
+    sb3 = pytest.importorskip("stable_baselines3", reason="stable-baselines3 is not installed")
+    import drl.sb3
+
+    env = drl.sb3.VecEnv("CartPole-v1", 4)
+    model = sb3.PPO("MlpPolicy", env, n_steps=64, batch_size=64, n_epochs=1, seed=1)
+    model.learn(512)
+    assert len(model.ep_info_buffer) > 0
+    episode = model.ep_info_buffer[0]
+    assert episode["l"] >= 1 and episode["r"] == float(episode["l"])

@@ -92,7 +92,8 @@ pub use mpe::{
     simple_spread, simple_tag, SimpleSpread, SimpleSpreadConfig, SimpleTag, SimpleTagConfig,
 };
 pub use multi_agent::{
-    make_parallel, parallel_registry, AgentSteps, Entity, EntityKind, JointEnv, ParallelEnv,
+    make_parallel, make_parallel_with, parallel_registry, AgentSteps, Entity, EntityKind, JointEnv,
+    ParallelEnv,
 };
 pub use pick_each::PickEach;
 pub use registry::{

@@ -17,7 +17,7 @@ import numpy as np
 from pettingzoo import ParallelEnv
 
 from . import _drl
-from .envs import _OwnThread
+from .envs import _OwnThread, _options
 from .spaces import from_dict
 
 
@@ -26,9 +26,9 @@ class DrlParallelEnv(_OwnThread, ParallelEnv):
 
     metadata = {"render_modes": [], "is_parallelizable": True}
 
-    def __init__(self, env_id):
+    def __init__(self, env_id, **kwargs):
         self._own_thread()
-        self._env = _drl.ParallelEnv(env_id)
+        self._env = _drl.ParallelEnv(env_id, _options(kwargs))
         self.env_id = env_id
         self.metadata = {**DrlParallelEnv.metadata, "name": env_id}
         self.render_mode = None
@@ -76,6 +76,9 @@ class DrlParallelEnv(_OwnThread, ParallelEnv):
         pass
 
 
-def parallel_env(env_id):
-    """The drl multi-agent env ``env_id`` as a PettingZoo ``ParallelEnv``."""
-    return DrlParallelEnv(env_id)
+def parallel_env(env_id, **kwargs):
+    """The drl multi-agent env ``env_id`` as a PettingZoo ``ParallelEnv``,
+    with PettingZoo's keyword arguments (``N``, ``local_ratio`` and
+    ``max_cycles`` for simple_spread; ``num_good``, ``num_adversaries``,
+    ``num_obstacles`` and ``max_cycles`` for simple_tag)."""
+    return DrlParallelEnv(env_id, **kwargs)

@@ -32,10 +32,17 @@ pub struct ParallelEnv {
 
 #[pymethods]
 impl ParallelEnv {
-    /// `ParallelEnv(id)`: a registered multi-agent id (`MPE/...`).
+    /// `ParallelEnv(id, options=None)`: a registered multi-agent id
+    /// (`MPE/...`), with PettingZoo's keyword arguments as text pairs.
     #[new]
-    fn new(id: &str) -> PyResult<ParallelEnv> {
-        let env = drl::envs::make_parallel(id).map_err(env_error)?;
+    #[pyo3(signature = (id, options = None))]
+    fn new(id: &str, options: Option<Vec<(String, String)>>) -> PyResult<ParallelEnv> {
+        let options = options.unwrap_or_default();
+        let pairs: Vec<(&str, &str)> = options
+            .iter()
+            .map(|(k, v)| (k.as_str(), v.as_str()))
+            .collect();
+        let env = drl::envs::make_parallel_with(id, &pairs).map_err(env_error)?;
         let n = env.num_agents();
         let mut offsets = vec![0];
         for i in 0..n {

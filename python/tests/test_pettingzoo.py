@@ -32,3 +32,15 @@ def test_an_episode_runs_to_its_time_limit_and_seeds_repeat():
         steps += 1
     assert steps == 25 and all(truncations.values())
     assert env.state().shape == env.state_space.shape
+
+
+def test_parallel_env_takes_pettingzoos_keyword_arguments():
+    import drl.pettingzoo
+
+    env = drl.pettingzoo.parallel_env("MPE/simple_spread-v3", N=4, max_cycles=10)
+    observations, _ = env.reset(seed=1)
+    assert len(observations) == 4 and len(env.possible_agents) == 4
+    tag = drl.pettingzoo.parallel_env("MPE/simple_tag-v3", num_good=2, num_adversaries=2)
+    assert len(tag.possible_agents) == 4
+    with pytest.raises(ValueError, match="takes no option"):
+        drl.pettingzoo.parallel_env("MPE/simple_spread-v3", n=4)

@@ -381,6 +381,71 @@ pub fn parallel_registry() -> &'static [&'static str] {
     ]
 }
 
+/// A built-in multi-agent env with PettingZoo's keyword arguments given as
+/// text: `make_parallel_with("MPE/simple_spread-v3", &[("N", "4")])` is
+/// `simple_spread_v3.parallel_env(N=4)`. simple_spread takes `N`,
+/// `local_ratio`, `max_cycles`; simple_tag takes `num_good`,
+/// `num_adversaries`, `num_obstacles`, `max_cycles` (`continuous_actions`
+/// is the id's). No options is [`make_parallel`]; an unknown key or a bad
+/// value is an [`EnvError::InvalidConfig`] naming it.
+pub fn make_parallel_with(
+    id: &str,
+    options: &[(&str, &str)],
+) -> Result<Box<dyn ParallelEnv>, EnvError> {
+    use crate::mpe::{simple_spread, simple_tag, SimpleSpreadConfig, SimpleTagConfig};
+    if options.is_empty() {
+        return make_parallel(id);
+    }
+    fn parse<T: std::str::FromStr>(id: &str, key: &str, value: &str) -> Result<T, EnvError> {
+        value.parse().map_err(|_| {
+            EnvError::InvalidConfig(format!("{id}: {key}={value:?} is not a valid {key}"))
+        })
+    }
+    let unknown = |key: &str, known: &str| {
+        EnvError::InvalidConfig(format!("{id} takes no option {key:?} (it takes {known})"))
+    };
+    let continuous = id.contains("continuous");
+    Ok(match id {
+        "MPE/simple_spread-v3" | "MPE/simple_spread_continuous-v3" => {
+            let mut config = SimpleSpreadConfig {
+                continuous_actions: continuous,
+                ..SimpleSpreadConfig::default()
+            };
+            for &(key, value) in options {
+                match key {
+                    "N" => config.n = parse(id, key, value)?,
+                    "local_ratio" => config.local_ratio = parse(id, key, value)?,
+                    "max_cycles" => config.max_cycles = parse(id, key, value)?,
+                    _ => return Err(unknown(key, "N, local_ratio, max_cycles")),
+                }
+            }
+            Box::new(simple_spread(config)?)
+        }
+        "MPE/simple_tag-v3" | "MPE/simple_tag_continuous-v3" => {
+            let mut config = SimpleTagConfig {
+                continuous_actions: continuous,
+                ..SimpleTagConfig::default()
+            };
+            for &(key, value) in options {
+                match key {
+                    "num_good" => config.num_good = parse(id, key, value)?,
+                    "num_adversaries" => config.num_adversaries = parse(id, key, value)?,
+                    "num_obstacles" => config.num_obstacles = parse(id, key, value)?,
+                    "max_cycles" => config.max_cycles = parse(id, key, value)?,
+                    _ => {
+                        return Err(unknown(
+                            key,
+                            "num_good, num_adversaries, num_obstacles, max_cycles",
+                        ))
+                    }
+                }
+            }
+            Box::new(simple_tag(config)?)
+        }
+        _ => return make_parallel(id),
+    })
+}
+
 /// A built-in multi-agent env by id, with its default settings
 /// (`MPE/simple_spread-v3`: 3 agents, discrete actions;
 /// `MPE/simple_tag-v3`: 3 adversaries, 1 good agent, 2 obstacles, discrete
@@ -413,6 +478,27 @@ pub fn make_parallel(id: &str) -> Result<Box<dyn ParallelEnv>, EnvError> {
 mod tests {
     use super::*;
     use crate::mpe::{simple_spread, SimpleSpreadConfig};
+
+    #[test]
+    fn pettingzoo_keyword_arguments_configure_the_mpe_envs() {
+        let four = make_parallel_with("MPE/simple_spread-v3", &[("N", "4")]).unwrap();
+        assert_eq!(four.num_agents(), 4);
+        let tag = make_parallel_with(
+            "MPE/simple_tag-v3",
+            &[("num_good", "2"), ("num_adversaries", "2")],
+        )
+        .unwrap();
+        assert_eq!(tag.num_agents(), 4);
+        let err = make_parallel_with("MPE/simple_spread-v3", &[("n", "4")])
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            err.contains("\"n\"") && err.contains("N, local_ratio"),
+            "{err}"
+        );
+        assert!(make_parallel_with("MPE/simple_spread-v3", &[("N", "four")]).is_err());
+    }
 
     #[test]
     fn joint_actions_need_exactly_the_live_agents() {

@@ -154,6 +154,7 @@ fn prioritized_replay_probabilities_and_weights() {
                 terminated: false,
                 truncated: false,
                 discount: 0.99,
+                next_mask: None,
             });
         }
         let slots: Vec<usize> = (0..n).collect();

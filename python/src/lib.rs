@@ -73,6 +73,15 @@ pub(crate) fn space_dict<'py>(py: Python<'py>, space: &Space) -> PyResult<Bound<
 }
 
 /// The shape of a space's elements as numpy holds them.
+/// Keyword arguments as the `(key, value)` text pairs drl's `make_with`
+/// and `make_parallel_with` take.
+pub(crate) fn option_pairs(options: &[(String, String)]) -> Vec<(&str, &str)> {
+    options
+        .iter()
+        .map(|(k, v)| (k.as_str(), v.as_str()))
+        .collect()
+}
+
 pub(crate) fn element_shape(space: &Space) -> Vec<usize> {
     match space {
         Space::Box { shape, .. } => shape.clone(),
@@ -163,11 +172,7 @@ impl Env {
     #[pyo3(signature = (id, options = None))]
     fn new(id: &str, options: Option<Vec<(String, String)>>) -> PyResult<Env> {
         let options = options.unwrap_or_default();
-        let pairs: Vec<(&str, &str)> = options
-            .iter()
-            .map(|(k, v)| (k.as_str(), v.as_str()))
-            .collect();
-        let env = drl::envs::make_with(id, &pairs).map_err(env_error)?;
+        let env = drl::envs::make_with(id, &option_pairs(&options)).map_err(env_error)?;
         let obs_shape = element_shape(env.observation_space());
         let action_space = env.action_space().clone();
         Ok(Env {

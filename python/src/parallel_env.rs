@@ -38,11 +38,8 @@ impl ParallelEnv {
     #[pyo3(signature = (id, options = None))]
     fn new(id: &str, options: Option<Vec<(String, String)>>) -> PyResult<ParallelEnv> {
         let options = options.unwrap_or_default();
-        let pairs: Vec<(&str, &str)> = options
-            .iter()
-            .map(|(k, v)| (k.as_str(), v.as_str()))
-            .collect();
-        let env = drl::envs::make_parallel_with(id, &pairs).map_err(env_error)?;
+        let env =
+            drl::envs::make_parallel_with(id, &crate::option_pairs(&options)).map_err(env_error)?;
         let n = env.num_agents();
         let mut offsets = vec![0];
         for i in 0..n {

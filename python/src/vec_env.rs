@@ -137,10 +137,7 @@ impl VecEnv {
             )));
         }
         let options = options.unwrap_or_default();
-        let pairs: Vec<(&str, &str)> = options
-            .iter()
-            .map(|(k, v)| (k.as_str(), v.as_str()))
-            .collect();
+        let pairs = crate::option_pairs(&options);
         let mut slots = Vec::with_capacity(num_envs);
         for _ in 0..num_envs {
             let env = drl::envs::make_with(id, &pairs).map_err(env_error)?;

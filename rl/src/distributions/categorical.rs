@@ -107,20 +107,22 @@ impl Categorical {
         for row in lp.chunks_exact(self.actions) {
             let u = uniform01(rng);
             let mut acc = 0.0;
-            // Where rounding leaves u past the last sum: the last action
-            // of positive probability (never a masked one).
-            let mut chosen = row
-                .iter()
-                .rposition(|l| l.to_f64().exp() > 0.0)
-                .unwrap_or(0);
+            let mut chosen = None;
             for (a, &l) in row.iter().enumerate() {
                 acc += l.to_f64().exp();
                 if u < acc {
-                    chosen = a;
+                    chosen = Some(a);
                     break;
                 }
             }
-            out.push(chosen);
+            // Where rounding leaves u past the last sum: the last action
+            // of positive probability (never a masked one).
+            let last = || {
+                row.iter()
+                    .rposition(|l| l.to_f64().exp() > 0.0)
+                    .unwrap_or(0)
+            };
+            out.push(chosen.unwrap_or_else(last));
         }
         Ok(())
     }

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import drl
+from conftest import Corridor
 
 
 def metrics(run):
@@ -54,27 +55,6 @@ def test_load_acts_as_drl_eval_does(scratch):
         total += reward
         done = terminated or truncated
     assert total > 100, total
-
-
-class Corridor(gym.Env):
-    """Walk right from cell 0 to cell 5 (reward 1); 30 steps at most."""
-
-    def __init__(self):
-        self.observation_space = gym.spaces.Box(0.0, 5.0, shape=(1,), dtype=np.float32)
-        self.action_space = gym.spaces.Discrete(2)
-        self.position, self.t = 0, 0
-
-    def reset(self, *, seed=None, options=None):
-        super().reset(seed=seed)
-        self.position, self.t = 0, 0
-        return np.array([0.0], dtype=np.float32), {}
-
-    def step(self, action):
-        self.position = max(0, self.position + (1 if action == 1 else -1))
-        self.t += 1
-        at_goal = self.position == 5
-        obs = np.array([self.position], dtype=np.float32)
-        return obs, float(at_goal), at_goal, self.t >= 30 and not at_goal, {}
 
 
 def test_every_agent_trains_on_a_users_gymnasium_env(scratch):

@@ -24,7 +24,7 @@
 use crate::config::{config_struct, named_config, Horizon, OptimizerKind};
 use crate::error::{Result, RlError};
 use crate::on_policy::{Finished, OnPolicy, PolicyModel, RolloutSettings, RolloutUpdate};
-use crate::policy::{ActorCritic, NetSpec};
+use crate::policy::{ActorCritic, NetSpec, PolicyShape};
 use crate::returns::normalize;
 use crate::schedule::annealed_rate;
 use crate::trainer::{EnvSource, Trainer};
@@ -60,12 +60,6 @@ config_struct! {
         rms_prop_eps: f64 = 1e-5 => positive,
         /// Normalise the advantages of each update.
         normalize_advantage: bool = false,
-        /// Hidden widths of the actor and of the critic (tanh).
-        net_arch: Vec<usize> = vec![64, 64] => positive,
-        /// One trunk for both: the critic is a linear value head on the actor's last hidden layer.
-        shared_trunk: bool = false,
-        /// Initial log-std of a Gaussian policy (continuous actions).
-        log_std_init: f64 = 0.0 => finite,
         /// State-dependent exploration (gSDE, Raffin et al. 2022) for a Gaussian policy: log-std becomes an [H, D] matrix over the actor's last hidden features, noise held over several steps.
         use_sde: bool = false,
         /// With use_sde: env steps between draws of the exploration matrices (0: once per rollout, SB3's -1).
@@ -75,6 +69,7 @@ config_struct! {
         /// Scale rewards by the running std of the discounted return (SB3's VecNormalize).
         normalize_reward: bool = false,
     }
+    flatten policy: PolicyShape = PolicyShape::default();
 }
 
 /// An A2C agent: the shared loop around the on-policy learner with A2C's update.
@@ -88,8 +83,7 @@ impl A2c {
             let mut rng = drl_nn::init::rng(seed);
             let net_arch = NetSpec {
                 gsde: config.use_sde,
-                shared_trunk: config.shared_trunk,
-                ..NetSpec::cleanrl(&config.net_arch, config.log_std_init, true)
+                ..config.policy.net_spec(true)
             };
             let net = ActorCritic::for_spaces("a2c", spaces, &net_arch, &mut rng)?;
             // RMSprop's ε is the config's (SB3: 1e-5), Adam's PyTorch's 1e-8.

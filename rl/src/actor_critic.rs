@@ -29,7 +29,7 @@ use crate::distributions::ActionDist;
 use crate::error::{Result, RlError};
 use crate::learner::{ActionBatch, Context, Learner, LoopShape, Metrics, PolicyQuery, StepBatch};
 use crate::persist::Persist;
-use crate::policy::{ActorCritic, Forward, NetSpec, PolicyActing};
+use crate::policy::{ActorCritic, Forward, PolicyActing, PolicyShape};
 use crate::schedule::annealed_rate;
 use crate::trainer::{EnvSource, EnvSpaces, Trainer};
 use drl_autograd::Tape;
@@ -55,13 +55,8 @@ config_struct! {
         vf_coef: f64 = 1.0 => non_negative,
         /// Global gradient-norm clip (L2; 0: none).
         max_grad_norm: f64 = 0.5 => non_negative,
-        /// Hidden widths of the actor and of the critic (tanh).
-        net_arch: Vec<usize> = vec![64, 64] => positive,
-        /// One trunk for both: the critic is a linear value head on the actor's last hidden layer.
-        shared_trunk: bool = false,
-        /// Initial log-std of a Gaussian policy (continuous actions).
-        log_std_init: f64 = 0.0 => finite,
     }
+    flatten policy: PolicyShape = PolicyShape::default();
 }
 
 /// A one-step actor-critic agent: the shared loop around [`ActorCriticLearner`].
@@ -105,10 +100,7 @@ impl ActorCriticLearner {
     ) -> Result<ActorCriticLearner> {
         crate::config::AlgoConfig::validate(&config)?;
         let mut rng = drl_nn::init::rng(seed);
-        let net_arch = NetSpec {
-            shared_trunk: config.shared_trunk,
-            ..NetSpec::cleanrl(&config.net_arch, config.log_std_init, true)
-        };
+        let net_arch = config.policy.net_spec(true);
         let net = ActorCritic::for_spaces("actor-critic", spaces, &net_arch, &mut rng)?;
         let n = config.num_envs;
         Ok(ActorCriticLearner {

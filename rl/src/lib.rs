@@ -129,6 +129,7 @@ pub mod prelude {
         Idqn, IdqnConfig, Ippo, IppoConfig, Maddpg, MaddpgConfig, Mappo, MappoConfig,
     };
     pub use crate::offpolicy::OffPolicySettings;
+    pub use crate::policy::{HiddenActivation, NetArch, PolicyShape};
     pub use crate::ppo::{Ppo, PpoConfig};
     pub use crate::reinforce::{Reinforce, ReinforceConfig};
     pub use crate::sac::{Sac, SacConfig};

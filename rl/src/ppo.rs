@@ -45,7 +45,7 @@ use crate::config::{config_struct, named_config, out_of_range, Horizon};
 use crate::error::{Result, RlError};
 pub use crate::losses::{ppo_loss, PpoBatch, PpoLoss, PpoLossConfig};
 use crate::on_policy::{Finished, OnPolicy, PolicyModel, RolloutSettings, RolloutUpdate};
-use crate::policy::{ActorCritic, NetSpec};
+use crate::policy::{ActorCritic, NetSpec, PolicyShape};
 use crate::returns::explained_variance;
 use crate::rollout::{permutation, Minibatch};
 use crate::schedule::annealed_rate;
@@ -89,12 +89,6 @@ config_struct! {
         max_grad_norm: f64 = 0.5 => positive,
         /// Stop the epochs once the approximate KL exceeds this (0: never).
         target_kl: f64 = 0.0 => non_negative,
-        /// Hidden widths of the actor and of the critic (tanh).
-        net_arch: Vec<usize> = vec![64, 64] => positive,
-        /// One trunk for both: the critic is a linear value head on the actor's last hidden layer.
-        shared_trunk: bool = false,
-        /// Initial log-std of a Gaussian policy (continuous actions).
-        log_std_init: f64 = 0.0 => finite,
         /// State-dependent exploration (gSDE, Raffin et al. 2022) for a Gaussian policy: log-std becomes an [H, D] matrix over the actor's last hidden features, noise held over several steps.
         use_sde: bool = false,
         /// With use_sde: env steps between draws of the exploration matrices (0: once per rollout, SB3's -1).
@@ -108,6 +102,7 @@ config_struct! {
         /// Scale rewards by the running std of the discounted return (SB3's VecNormalize).
         normalize_reward: bool = false,
     }
+    flatten policy: PolicyShape = PolicyShape::default();
     also check_more;
 }
 
@@ -158,8 +153,7 @@ impl Ppo {
             let mut rng = drl_nn::init::rng(seed);
             let net_arch = NetSpec {
                 gsde: config.use_sde,
-                shared_trunk: config.shared_trunk,
-                ..NetSpec::cleanrl(&config.net_arch, config.log_std_init, true)
+                ..config.policy.net_spec(true)
             };
             let mut net = ActorCritic::for_spaces("ppo", spaces, &net_arch, &mut rng)?;
             net.value_norm = config.value_norm.then(ValueNorm::new);

@@ -34,7 +34,7 @@ use crate::config::{config_enum, config_struct, named_config};
 use crate::error::Result;
 use crate::learner::{ActionBatch, Context, Learner, LoopShape, Metrics, PolicyQuery, StepBatch};
 use crate::persist::Persist;
-use crate::policy::{ActorCritic, NetSpec, PolicyActing};
+use crate::policy::{ActorCritic, PolicyActing, PolicyShape};
 use crate::returns::{bootstrap_truncated, normalize, returns_to_go};
 use crate::trainer::{EnvSource, EnvSpaces, Trainer};
 use drl_autograd::Tape;
@@ -62,13 +62,10 @@ config_struct! {
         vf_coef: f64 = 0.5 => non_negative,
         /// Global gradient-norm clip (L2; 0: none).
         max_grad_norm: f64 = 0.0 => non_negative,
-        /// Hidden widths of the policy (and value) network (tanh).
-        net_arch: Vec<usize> = vec![64, 64] => positive,
-        /// Initial log-std of a Gaussian policy (continuous actions).
-        log_std_init: f64 = 0.0 => finite,
         /// Report grad_variance, the variance of the single-episode policy-gradient estimate across each update's episodes (one more backward pass per episode).
         measure_grad_variance: bool = false,
     }
+    flatten policy: PolicyShape = PolicyShape::default();
 }
 
 config_enum! {
@@ -134,7 +131,7 @@ impl ReinforceLearner {
         crate::config::AlgoConfig::validate(&config)?;
         let mut rng = drl_nn::init::rng(seed);
         let critic = config.baseline == Baseline::Value;
-        let net_arch = NetSpec::cleanrl(&config.net_arch, config.log_std_init, critic);
+        let net_arch = config.policy.net_spec(critic);
         let net = ActorCritic::for_spaces("reinforce", spaces, &net_arch, &mut rng)?;
         Ok(ReinforceLearner {
             optimizer: Box::new(Adam::new(config.learning_rate)),

@@ -80,8 +80,9 @@ pub struct SacUpdate {
     config: SacConfig,
     action_dim: usize,
     target_entropy: f64,
-    actor_net: Sequential,
+    /// The actor's parameters.
     actor: ParamStore<f32>,
+    policy: SquashedPolicy,
     critics: Critics,
     critics_target: Critics,
     /// log α, one value.
@@ -96,34 +97,78 @@ pub struct SacUpdate {
     actor_tape: Tape<f32>,
     critic_tape: Tape<f32>,
     target_tape: Tape<f32>,
-    actor_bound: Bound,
     critic_bound: Bound,
-    noise: Tensor<f32>,
     next_values: Vec<f32>,
     targets: Tensor<f32>,
 }
 
-/// What [`SacUpdate::policy`] records.
+/// SAC's actor on a training tape: the network, where its parameters are
+/// bound, and the noise ε of the last reparameterised sample.
+struct SquashedPolicy {
+    net: Sequential,
+    bound: Bound,
+    noise: Tensor<f32>,
+}
+
+/// What [`SquashedPolicy::sample`] records.
 struct PolicySample {
+    /// The observations' var.
+    obs: Var,
+    /// ã = tanh(u), `[B, D]`.
     action: Var,
+    /// log π(ã|s), `[B]`.
     log_prob: Var,
+}
+
+impl SquashedPolicy {
+    /// Resets `tape`, binds the actor's parameters `params` and records
+    /// ã = tanh(u), u = μ + σ·ε, and log π(ã|s) `[B]` for `obs` `[B, O]`,
+    /// ε drawn from `rng`.
+    fn sample(
+        &mut self,
+        tape: &mut Tape<f32>,
+        params: &ParamStore<f32>,
+        obs: &Tensor<f32>,
+        rng: &mut Rng,
+    ) -> Result<PolicySample> {
+        tape.reset();
+        params.bind_into(tape, &mut self.bound);
+        let obs = tape.input(obs);
+        let out = self.net.forward(tape, &self.bound, obs)?;
+        let d = self.noise.dims()[1];
+        let mean = tape.narrow(out, 1, 0, d)?;
+        let raw = tape.narrow(out, 1, d, d)?;
+        let dist = TanhGaussian::sac_head(tape, mean, raw)?;
+        for e in self.noise.data_mut() {
+            *e = standard_normal(rng) as f32;
+        }
+        let eps = tape.input(&self.noise);
+        let u = dist.rsample(tape, eps)?;
+        let action = dist.action(tape, u, None)?;
+        let log_prob = dist.log_prob(tape, u, None)?;
+        Ok(PolicySample {
+            obs,
+            action,
+            log_prob,
+        })
+    }
 }
 
 impl Sac {
     /// A SAC agent on `env` (a bounded box action space).
     pub fn new(config: SacConfig, env: EnvSource, seed: u64) -> Result<Sac> {
         crate::config::AlgoConfig::validate(&config)?;
-        crate::offpolicy::agent(
-            &config.replay.clone(),
-            |obs_dim, action_dim| SacUpdate::new(config, obs_dim, action_dim, seed),
-            env,
-            seed,
-        )
+        let replay = config.replay.clone();
+        crate::offpolicy::agent(&replay, env, seed, |dims| {
+            SacUpdate::new(config, dims, seed)
+        })
     }
 }
 
 impl SacUpdate {
-    fn new(config: SacConfig, obs_dim: usize, action_dim: usize, seed: u64) -> Result<SacUpdate> {
+    /// The networks and optimizers for observations of `obs_dim` floats
+    /// and actions of `action_dim`.
+    fn new(config: SacConfig, (obs_dim, action_dim): (usize, usize), seed: u64) -> Result<Self> {
         let mut rng = drl_nn::init::rng(seed);
         let mut sizes = vec![obs_dim];
         sizes.extend(&config.net_arch);
@@ -144,7 +189,11 @@ impl SacUpdate {
         Ok(SacUpdate {
             action_dim,
             target_entropy: -(action_dim as f64),
-            actor_net,
+            policy: SquashedPolicy {
+                net: actor_net,
+                bound: Bound::new(),
+                noise: Tensor::zeros(&[batch, action_dim])?,
+            },
             actor,
             critics_target: critics.clone(),
             critics,
@@ -158,9 +207,7 @@ impl SacUpdate {
             actor_tape: Tape::new(),
             critic_tape: Tape::new(),
             target_tape: Tape::inference(),
-            actor_bound: Bound::new(),
             critic_bound: Bound::new(),
-            noise: Tensor::zeros(&[batch, action_dim])?,
             next_values: Vec::with_capacity(batch),
             targets: Tensor::zeros(&[batch])?,
             config,
@@ -182,55 +229,22 @@ impl SacUpdate {
     fn actor_head(&mut self, obs: &[f32]) -> Result<&[f32]> {
         let (tape, bound) = self.acting.begin(&self.actor);
         let x = tape.leaf(&[1, obs.len()], obs, false)?;
-        let out = self.actor_net.forward(tape, bound, x)?;
+        let out = self.policy.net.forward(tape, bound, x)?;
         Ok(self.acting.tape().value(out)?.data())
-    }
-
-    /// Records ã = tanh(u), u = μ + σ·ε, and log π(ã|s) `[B]` for `obs`
-    /// on `tape` (the actor bound into `bound`), ε drawn into `noise`.
-    fn policy(
-        tape: &mut Tape<f32>,
-        net: &Sequential,
-        bound: &Bound,
-        obs: Var,
-        noise: &mut Tensor<f32>,
-        rng: &mut Rng,
-    ) -> Result<PolicySample> {
-        let out = net.forward(tape, bound, obs)?;
-        let d = noise.dims()[1];
-        let mean = tape.narrow(out, 1, 0, d)?;
-        let raw = tape.narrow(out, 1, d, d)?;
-        let dist = TanhGaussian::sac_head(tape, mean, raw)?;
-        for e in noise.data_mut() {
-            *e = standard_normal(rng) as f32;
-        }
-        let eps = tape.input(noise);
-        let u = dist.rsample(tape, eps)?;
-        let action = dist.action(tape, u, None)?;
-        let log_prob = dist.log_prob(tape, u, None)?;
-        Ok(PolicySample { action, log_prob })
     }
 
     /// The soft target y for the batch, into `self.targets`.
     fn compute_targets(&mut self, batch: &Batch, alpha: f64, rng: &mut Rng) -> Result<()> {
         let tape = &mut self.target_tape;
-        tape.reset();
-        self.actor.bind_into(tape, &mut self.actor_bound);
-        let next_obs = tape.input(&batch.next_obs);
-        let next = Self::policy(
-            tape,
-            &self.actor_net,
-            &self.actor_bound,
-            next_obs,
-            &mut self.noise,
-            rng,
-        )?;
+        let next = self
+            .policy
+            .sample(tape, &self.actor, &batch.next_obs, rng)?;
         self.critics_target
             .store
             .bind_into(tape, &mut self.critic_bound);
         let q = self
             .critics_target
-            .min_q(tape, &self.critic_bound, next_obs, next.action)?;
+            .min_q(tape, &self.critic_bound, next.obs, next.action)?;
         self.next_values.clear();
         let (q, lp) = (tape.value(q)?.data(), tape.value(next.log_prob)?.data());
         self.next_values
@@ -283,17 +297,7 @@ impl ReplayUpdate for SacUpdate {
         let (mut alpha_loss, mut entropy) = (self.last[1], self.last[2]);
         if actor_turn {
             let tape = &mut self.actor_tape;
-            tape.reset();
-            self.actor.bind_into(tape, &mut self.actor_bound);
-            let obs = tape.input(&batch.obs);
-            let s = Self::policy(
-                tape,
-                &self.actor_net,
-                &self.actor_bound,
-                obs,
-                &mut self.noise,
-                rng,
-            )?;
+            let s = self.policy.sample(tape, &self.actor, &batch.obs, rng)?;
             let mean_log_prob = mean_of(tape, s.log_prob)?;
             entropy = -mean_log_prob;
             let log_alpha = alpha.ln();
@@ -306,7 +310,7 @@ impl ReplayUpdate for SacUpdate {
                 }
                 self.alpha_optimizer.step(&mut self.log_alpha)?;
             }
-            sample = Some((obs, s));
+            sample = Some(s);
         }
         // 3–4: the soft target and the critic step.
         self.compute_targets(batch, alpha, rng)?;
@@ -320,20 +324,20 @@ impl ReplayUpdate for SacUpdate {
         self.critic_steps += 1;
         // 5: the actor step through the updated critics.
         let mut actor_loss = self.last[0];
-        if let Some((obs, s)) = sample {
+        if let Some(s) = sample {
             let tape = &mut self.actor_tape;
             tape.set_grad_enabled(false);
             self.critics.store.bind_into(tape, &mut self.critic_bound);
             tape.set_grad_enabled(true);
             let min_q = self
                 .critics
-                .min_q(tape, &self.critic_bound, obs, s.action)?;
+                .min_q(tape, &self.critic_bound, s.obs, s.action)?;
             let scaled = tape.mul_scalar(s.log_prob, alpha as f32)?;
             let diff = tape.sub(scaled, min_q)?;
             let loss = tape.mean_all(diff)?;
             actor_loss = scalar(tape, loss)?;
             tape.backward(loss)?;
-            self.actor.take_grads(tape, &self.actor_bound)?;
+            self.actor.take_grads(tape, &self.policy.bound)?;
             self.actor_optimizer.step(&mut self.actor)?;
             self.acting.invalidate();
         }

@@ -20,12 +20,11 @@ pub fn dqn_targets<S: Scalar>(
     q_next_target: &[S],
     out: &mut [S],
 ) {
-    let actions = q_next_target.len() / rewards.len().max(1);
-    for (b, y) in out.iter_mut().enumerate() {
-        let row = &q_next_target[b * actions..(b + 1) * actions];
-        let best = row[1..].iter().fold(row[0], |m, &v| m.max(v));
-        *y = rewards[b] + discounts[b] * (S::ONE - terminated[b]) * best;
+    let actions = (q_next_target.len() / rewards.len().max(1)).max(1);
+    for (y, row) in out.iter_mut().zip(q_next_target.chunks_exact(actions)) {
+        *y = row[1..].iter().fold(row[0], |m, &v| m.max(v));
     }
+    bootstrap_in_place(rewards, terminated, discounts, out);
 }
 
 /// Double DQN (van Hasselt, Guez & Silver 2016): the online net picks the
@@ -39,18 +38,16 @@ pub fn double_dqn_targets<S: Scalar>(
     q_next_online: &[S],
     out: &mut [S],
 ) {
-    let actions = q_next_target.len() / rewards.len().max(1);
-    for (b, y) in out.iter_mut().enumerate() {
-        let online = &q_next_online[b * actions..(b + 1) * actions];
-        let mut pick = 0;
-        for (a, &q) in online.iter().enumerate() {
-            if q > online[pick] {
-                pick = a;
-            }
-        }
-        *y = rewards[b]
-            + discounts[b] * (S::ONE - terminated[b]) * q_next_target[b * actions + pick];
+    let actions = (q_next_target.len() / rewards.len().max(1)).max(1);
+    let rows = q_next_target
+        .chunks_exact(actions)
+        .zip(q_next_online.chunks_exact(actions));
+    for (y, (target, online)) in out.iter_mut().zip(rows) {
+        // The first of equal maxima, as torch.argmax.
+        let pick = (1..actions).fold(0, |p, a| if online[a] > online[p] { a } else { p });
+        *y = target[pick];
     }
+    bootstrap_in_place(rewards, terminated, discounts, out);
 }
 
 /// The one-step target of the continuous-control critics (DDPG, TD3, SAC):
@@ -64,8 +61,20 @@ pub fn bootstrap_targets<S: Scalar>(
     next_values: &[S],
     out: &mut [S],
 ) {
-    for (b, y) in out.iter_mut().enumerate() {
-        *y = rewards[b] + discounts[b] * (S::ONE - terminated[b]) * next_values[b];
+    out.copy_from_slice(&next_values[..out.len()]);
+    bootstrap_in_place(rewards, terminated, discounts, out);
+}
+
+/// y = r + γ(1 − terminated)·V(s′), with V(s′) in `values` on entry and y
+/// there on return: the one rule every target above ends in.
+fn bootstrap_in_place<S: Scalar>(
+    rewards: &[S],
+    terminated: &[S],
+    discounts: &[S],
+    values: &mut [S],
+) {
+    for (b, v) in values.iter_mut().enumerate() {
+        *v = rewards[b] + discounts[b] * (S::ONE - terminated[b]) * *v;
     }
 }
 

@@ -144,22 +144,19 @@ impl Td3 {
         env: EnvSource,
         seed: u64,
     ) -> Result<Td3> {
-        crate::offpolicy::agent(
-            &s.loop_settings.clone(),
-            |obs_dim, action_dim| Td3Update::new(s, obs_dim, action_dim, seed),
-            env,
-            seed,
-        )
+        let replay = s.loop_settings.clone();
+        crate::offpolicy::agent(&replay, env, seed, |dims| Td3Update::new(s, dims, seed))
     }
 }
 
 impl Td3Update {
+    /// The networks and optimizers for observations of `obs_dim` floats
+    /// and actions of `action_dim`.
     fn new(
         s: DeterministicSettings,
-        obs_dim: usize,
-        action_dim: usize,
+        (obs_dim, action_dim): (usize, usize),
         seed: u64,
-    ) -> Result<Td3Update> {
+    ) -> Result<Self> {
         let mut rng = drl_nn::init::rng(seed);
         let mut actor = ParamStore::new();
         let actor_net =

@@ -9,6 +9,7 @@ use drl_rl::a2c::{A2c, A2cConfig};
 use drl_rl::actor_critic::{ActorCriticConfig, OneStepActorCritic};
 use drl_rl::dqn::{Dqn, DqnConfig};
 use drl_rl::offpolicy::OffPolicySettings;
+use drl_rl::policy::NetArch;
 use drl_rl::ppo::{Ppo, PpoConfig};
 use drl_rl::reinforce::{Reinforce, ReinforceConfig};
 use drl_rl::{evaluate, Agent, EnvSource, EpisodeLog, PolicyAction, PolicyQuery, RlError};
@@ -113,10 +114,8 @@ fn a2c_and_reinforce_take_masks_and_learners_without_them_refuse_a_masked_env() 
     a2c.train(2000, &mut log).unwrap();
     assert!(returns(&log).iter().all(|&r| r == 6.0));
 
-    let config = ReinforceConfig {
-        net_arch: vec![16],
-        ..ReinforceConfig::default()
-    };
+    let mut config = ReinforceConfig::default();
+    config.policy.net_arch = NetArch::Shared(vec![16]);
     let mut reinforce =
         Reinforce::new(config, EnvSource::registered("PickEach-v0").unwrap(), 2).unwrap();
     let mut log = EpisodeLog::default();

@@ -8,7 +8,7 @@ use drl_envs::task::{task_rules, TaskRules};
 use drl_envs::{Action, Env, StateDtype};
 use drl_nn::init::Rng;
 use drl_rl::model_based::planner::{
-    cem_maximize, CemScratch, Planner, PlannerKind, PlannerSettings, PlanningModel,
+    cem_maximize, CemScratch, ImaginedStep, Planner, PlannerKind, PlannerSettings, PlanningModel,
 };
 use drl_rl::model_based::{Pets, PetsConfig};
 use drl_rl::{evaluate, Agent, EnvSource, Silent};
@@ -99,15 +99,14 @@ impl PlanningModel for TruePendulum {
         3
     }
     fn begin(&mut self, _rows: usize, _particles: usize, _rng: &mut Rng) {}
-    fn step(
-        &mut self,
-        obs: &[f32],
-        actions: &[f32],
-        _rng: &mut Rng,
-        next_obs: &mut [f32],
-        rewards: &mut [f64],
-        terminal: &mut [bool],
-    ) -> drl_rl::Result<()> {
+    fn step(&mut self, step: ImaginedStep<'_>, _rng: &mut Rng) -> drl_rl::Result<()> {
+        let ImaginedStep {
+            obs,
+            actions,
+            next_obs,
+            rewards,
+            terminal,
+        } = step;
         for r in 0..rewards.len() {
             let s = &obs[r * 3..(r + 1) * 3];
             let theta = f64::from(s[1]).atan2(f64::from(s[0]));

@@ -153,7 +153,8 @@ fn from_table<C: DeserializeOwned>(table: &toml::Table) -> std::result::Result<C
         .map_err(|e: toml::de::Error| e.message().to_string())
 }
 
-/// A `--set` value read as TOML (`1e-3`, `true`, `[64, 64]`, `"adam"`); text
+/// A `--set` value read as TOML (`1e-3`, `true`, `[64, 64]`, `"adam"`,
+/// `{ pi = [64], vf = [256] }`); text
 /// that is not a TOML value is a string (`adam`), and a bare list of
 /// numbers (`64,64`) an array.
 pub fn value_from_text(text: &str) -> toml::Value {
@@ -161,7 +162,7 @@ pub fn value_from_text(text: &str) -> toml::Value {
     let parse = |t: &str| -> Option<toml::Value> {
         let table: toml::Table = format!("v = {t}").parse().ok()?;
         match table.get("v")? {
-            toml::Value::Table(_) | toml::Value::Datetime(_) => None,
+            toml::Value::Datetime(_) => None,
             value => Some(value.clone()),
         }
     };
@@ -272,7 +273,7 @@ pub fn batch_fits(batch_size: usize, buffer_size: usize) -> Result<()> {
 /// `up_to(max)`); derives serde, `Default`, `Clone`
 /// and [`AlgoConfig`], whose `validate` checks each range and then, when
 /// the struct names one after `also`, a method of the checks that involve
-/// several fields. After the fields, `flatten name: Type = default;`
+/// several fields. After the fields, each `flatten name: Type = default;`
 /// embeds a group of settings several algorithms share (its keys stay at
 /// the top level, as SB3 names them).
 macro_rules! config_struct {
@@ -281,7 +282,7 @@ macro_rules! config_struct {
         pub struct $name:ident {
             $( #[doc = $doc:literal] $field:ident : $t:ty = $default:expr $(=> $range:ident $(($($arg:expr),+))?)? ),* $(,)?
         }
-        $(flatten $group:ident : $gt:ty = $gdefault:expr;)?
+        $(flatten $group:ident : $gt:ty = $gdefault:expr;)*
         $(also $check:ident;)?
     ) => {
         $(#[$meta])*
@@ -293,12 +294,12 @@ macro_rules! config_struct {
                 #[doc = concat!("The settings of [`", stringify!($gt), "`], at the top level.")]
                 #[serde(flatten)]
                 pub $group: $gt,
-            )?
+            )*
         }
 
         impl Default for $name {
             fn default() -> Self {
-                $name { $( $field: $default, )* $( $group: $gdefault, )? }
+                $name { $( $field: $default, )* $( $group: $gdefault, )* }
             }
         }
 
@@ -309,13 +310,13 @@ macro_rules! config_struct {
                 DOCS.get_or_init(|| {
                     #[allow(unused_mut)]
                     let mut docs = vec![$( $crate::config::FieldDoc { name: stringify!($field), doc: $doc }, )*];
-                    $( docs.extend_from_slice(<$gt as $crate::config::AlgoConfig>::docs()); )?
+                    $( docs.extend_from_slice(<$gt as $crate::config::AlgoConfig>::docs()); )*
                     docs
                 })
             }
             fn validate(&self) -> $crate::Result<()> {
                 $($( $crate::config::ranges::$range(stringify!($field), &self.$field $($(, $arg)+)?)?; )?)*
-                $( $crate::config::AlgoConfig::validate(&self.$group)?; )?
+                $( $crate::config::AlgoConfig::validate(&self.$group)?; )*
                 $( self.$check()?; )?
                 Ok(())
             }

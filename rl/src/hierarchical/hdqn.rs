@@ -10,9 +10,9 @@
 //! ([`TabularLevel`]), for teaching.
 
 use super::hierarchy::{Hierarchy, HierarchySettings};
-use super::q_level::{LevelSettings, QLevel};
+use super::q_level::{Level, LevelSettings, QLevel};
 use super::tabular_level::TabularLevel;
-use crate::config::{config_struct, to_table};
+use crate::config::{config_struct, to_table, AlgoConfig};
 use crate::error::Result;
 use crate::trainer::{EnvSource, Trainer};
 
@@ -58,11 +58,8 @@ impl Hdqn {
     /// A fresh agent on `env`, whose observations must be one-hot states
     /// and whose actions discrete.
     pub fn new(config: HdqnConfig, env: EnvSource, seed: u64) -> Result<Hdqn> {
-        crate::config::AlgoConfig::validate(&config)?;
-        let table = to_table(&config)?;
-        Trainer::build(env, seed, |spaces| {
-            let actions = crate::learner::discrete_actions("h-dqn", spaces)?;
-            let goals = crate::learner::one_hot_states("h-dqn", spaces)?;
+        let settings = config.hierarchy.clone();
+        hierarchy_agent("h-dqn", &config, settings, (env, seed), |goals, actions| {
             let mut rng = drl_nn::init::rng(seed);
             let level = LevelSettings {
                 hidden: config.net_arch.clone(),
@@ -73,12 +70,7 @@ impl Hdqn {
             };
             let meta = QLevel::new(level.clone(), goals, goals, &mut rng)?;
             let controller = QLevel::new(level, 2 * goals, actions, &mut rng)?;
-            Ok(Hierarchy::new(
-                ("h-dqn", table),
-                config.hierarchy,
-                (meta, controller),
-                seed,
-            ))
+            Ok((meta, controller))
         })
     }
 }
@@ -89,21 +81,39 @@ pub type HierarchicalQ = Trainer<Hierarchy<TabularLevel>>;
 impl HierarchicalQ {
     /// A fresh agent on `env` (one-hot state observations, discrete actions).
     pub fn new(config: HierarchicalQConfig, env: EnvSource, seed: u64) -> Result<HierarchicalQ> {
-        crate::config::AlgoConfig::validate(&config)?;
-        let table = to_table(&config)?;
-        Trainer::build(env, seed, |spaces| {
-            let actions = crate::learner::discrete_actions("hierarchical-q", spaces)?;
-            let goals = crate::learner::one_hot_states("hierarchical-q", spaces)?;
-            let (alpha, gamma) = (config.alpha, config.gamma);
-            let meta = TabularLevel::new(&[goals], goals, alpha, gamma)?;
-            let controller = TabularLevel::new(&[goals, goals], actions, alpha, gamma)?;
-            let name = ("hierarchical-q", table);
-            Ok(Hierarchy::new(
-                name,
-                config.hierarchy,
-                (meta, controller),
-                seed,
-            ))
-        })
+        let settings = config.hierarchy.clone();
+        let (alpha, gamma) = (config.alpha, config.gamma);
+        hierarchy_agent(
+            "hierarchical-q",
+            &config,
+            settings,
+            (env, seed),
+            |goals, actions| {
+                let meta = TabularLevel::new(&[goals], goals, alpha, gamma)?;
+                let controller = TabularLevel::new(&[goals, goals], actions, alpha, gamma)?;
+                Ok((meta, controller))
+            },
+        )
     }
+}
+
+/// The hierarchy `algo` on envs from `env` (one-hot state observations,
+/// discrete actions), after `config` is checked: `levels(goals, actions)`
+/// builds the meta-controller and the controller for that many goals (the
+/// env's states) and actions.
+fn hierarchy_agent<L: Level>(
+    algo: &'static str,
+    config: &impl AlgoConfig,
+    settings: HierarchySettings,
+    (env, seed): (EnvSource, u64),
+    levels: impl FnOnce(usize, usize) -> Result<(L, L)>,
+) -> Result<Trainer<Hierarchy<L>>> {
+    config.validate()?;
+    let table = to_table(config)?;
+    Trainer::build(env, seed, |spaces| {
+        let actions = crate::learner::discrete_actions(algo, spaces)?;
+        let goals = crate::learner::one_hot_states(algo, spaces)?;
+        let levels = levels(goals, actions)?;
+        Ok(Hierarchy::new((algo, table), settings, levels, seed))
+    })
 }

@@ -19,7 +19,7 @@
 //! terminal stops earning.
 
 use super::ensemble::DynamicsEnsemble;
-use super::planner::PlanningModel;
+use super::planner::{ImaginedStep, PlanningModel};
 use crate::error::{Result, RlError};
 use crate::offpolicy::UnitBox;
 use drl_envs::task::TaskRules;
@@ -144,15 +144,14 @@ impl PlanningModel for Imagination<'_> {
             .extend((0..rows).map(|r| (r % b.particles) % members));
     }
 
-    fn step(
-        &mut self,
-        obs: &[f32],
-        actions: &[f32],
-        rng: &mut Rng,
-        next_obs: &mut [f32],
-        rewards: &mut [f64],
-        terminal: &mut [bool],
-    ) -> Result<()> {
+    fn step(&mut self, step: ImaginedStep<'_>, rng: &mut Rng) -> Result<()> {
+        let ImaginedStep {
+            obs,
+            actions,
+            next_obs,
+            rewards,
+            terminal,
+        } = step;
         let (o, d, f) = (
             self.obs_dim,
             self.coding.unit_dim(),

@@ -53,18 +53,25 @@ pub trait PlanningModel {
     /// assigns particles to members here).
     fn begin(&mut self, rows: usize, particles: usize, rng: &mut Rng);
 
-    /// One step of every row: from observations `obs` (`[rows, obs_dim]`)
-    /// and actions `actions` in [−1, 1]ᴰ (`[rows, D]`), the next
-    /// observations, the rewards and whether each next state is terminal.
-    fn step(
-        &mut self,
-        obs: &[f32],
-        actions: &[f32],
-        rng: &mut Rng,
-        next_obs: &mut [f32],
-        rewards: &mut [f64],
-        terminal: &mut [bool],
-    ) -> Result<()>;
+    /// One step of every row of `step`: the next observations, the
+    /// rewards and whether each next state is terminal.
+    fn step(&mut self, step: ImaginedStep<'_>, rng: &mut Rng) -> Result<()>;
+}
+
+/// One imagined step of `rows` rows: what it starts from and where it
+/// writes.
+#[derive(Debug)]
+pub struct ImaginedStep<'a> {
+    /// The observations, `[rows, obs_dim]`.
+    pub obs: &'a [f32],
+    /// The actions in [−1, 1]ᴰ, `[rows, D]`.
+    pub actions: &'a [f32],
+    /// Out: the next observations, `[rows, obs_dim]`.
+    pub next_obs: &'a mut [f32],
+    /// Out: the reward of each row's step.
+    pub rewards: &'a mut [f64],
+    /// Out: whether each row's next state is terminal.
+    pub terminal: &'a mut [bool],
 }
 
 /// The search's settings.
@@ -327,14 +334,14 @@ impl Planner {
                 let c = r / p;
                 action.copy_from_slice(&candidates[(c * h + step) * d..(c * h + step + 1) * d]);
             }
-            model.step(
-                &self.obs,
-                &self.actions,
-                rng,
-                &mut self.next_obs,
-                &mut self.rewards,
-                &mut self.terminal,
-            )?;
+            let step = ImaginedStep {
+                obs: &self.obs,
+                actions: &self.actions,
+                next_obs: &mut self.next_obs,
+                rewards: &mut self.rewards,
+                terminal: &mut self.terminal,
+            };
+            model.step(step, rng)?;
             for r in 0..rows {
                 if self.alive[r] {
                     self.returns[r] += self.rewards[r];

@@ -45,7 +45,7 @@ use crate::trainer::{EnvSource, Trainer};
 use crate::value_norm::ValueNorm;
 use crate::EnvSpaces;
 use drl_envs::Space;
-use drl_nn::{Activation, Adam};
+use drl_nn::Adam;
 
 /// PPO's settings for MPE's 25-step episodes, after MAPPO's (Yu et al.
 /// 2022, MPE): lr 7e-4, γ 0.99, λ 0.95, 10 epochs over one minibatch,
@@ -219,13 +219,8 @@ fn multi_ppo(
                     (0..actor_width, critic.clone()),
                     ActionSpec::from_space(algo, spaces.id, view.action)?,
                     &NetSpec {
-                        hidden: ppo.net_arch.clone(),
-                        activation: Activation::Tanh,
-                        orthogonal: true,
-                        critic: true,
-                        log_std_init: ppo.log_std_init,
                         gsde: ppo.use_sde,
-                        shared_trunk: ppo.shared_trunk,
+                        ..ppo.policy.net_spec(true)
                     },
                     &mut rng,
                 )?;

@@ -127,20 +127,20 @@ pub fn check_replay(buffer_size: usize, obs_dim: usize, action_width: usize) -> 
     crate::memory::check("replay buffer", "buffer_size", bytes)
 }
 
-/// The continuous-control learner `build(obs_dim, action_dim)` makes, on
+/// The continuous-control learner `build((obs_dim, action_dim))` makes, on
 /// envs from `env` (a bounded box action space) in the shared loop; the
 /// replay buffer of `settings` is checked to fit in memory before
 /// anything is built.
 pub fn agent<L: ReplayUpdate>(
     settings: &OffPolicySettings,
-    build: impl FnOnce(usize, usize) -> Result<L>,
     env: EnvSource,
     seed: u64,
+    build: impl FnOnce((usize, usize)) -> Result<L>,
 ) -> Result<Trainer<OffPolicy<L>>> {
     Trainer::build(env, seed, |spaces| {
         let (obs_dim, action_dim) = (spaces.observation.flat_dim(), spaces.action.flat_dim());
         check_replay(settings.buffer_size, obs_dim, action_dim)?;
-        let learner = build(obs_dim, action_dim)?;
+        let learner = build((obs_dim, action_dim))?;
         // A stream apart from the one that initialised the networks.
         OffPolicy::new(learner, spaces, drl_nn::init::rng(seed ^ 0x05ee_d0ff_901c))
     })

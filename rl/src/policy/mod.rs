@@ -28,6 +28,8 @@ use std::ops::Range;
 
 mod acting;
 pub use acting::PolicyActing;
+mod shape;
+pub use shape::{HiddenActivation, NetArch, PolicyShape};
 
 /// The action space of an on-policy agent.
 #[derive(Debug, Clone, PartialEq)]
@@ -84,9 +86,12 @@ impl ActionSpec {
 /// How to build an [`ActorCritic`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct NetSpec {
-    /// Hidden widths of both networks (after the convolution on image
+    /// Hidden widths of the actor, and of the critic unless
+    /// `critic_hidden` says otherwise (after the convolution on image
     /// observations).
     pub hidden: Vec<usize>,
+    /// The critic's own hidden widths (`None`: the actor's).
+    pub critic_hidden: Option<Vec<usize>>,
     /// The hidden activation of an MLP (a CNN uses ReLU).
     pub activation: Activation,
     /// CleanRL's orthogonal init (gains √2 hidden, 0.01 policy head, 1
@@ -113,6 +118,7 @@ impl NetSpec {
     pub fn cleanrl(hidden: &[usize], log_std_init: f64, critic: bool) -> NetSpec {
         NetSpec {
             hidden: hidden.to_vec(),
+            critic_hidden: None,
             activation: Activation::Tanh,
             orthogonal: true,
             critic,
@@ -206,11 +212,11 @@ impl ActorCritic {
         )
     }
 
-    fn build(
+    fn build<'a>(
         obs: ObsShape,
         (actor_input, critic_input): (Range<usize>, Range<usize>),
         spec: ActionSpec,
-        net: &NetSpec,
+        net: &'a NetSpec,
         rng: &mut Rng,
     ) -> Result<ActorCritic> {
         let obs_dim = obs.flat_dim();
@@ -223,15 +229,16 @@ impl ActorCritic {
             ActionSpec::Continuous { low, .. } => low.len(),
         };
         let network =
-            |obs: ObsShape, outputs: usize, (hidden_init, head_init): (LayerInit, LayerInit)| {
-                NetworkSpec {
-                    obs,
-                    hidden: &net.hidden,
-                    outputs,
-                    activation: net.activation,
-                    hidden_init,
-                    head_init,
-                }
+            |obs: ObsShape,
+             hidden: &'a [usize],
+             outputs: usize,
+             (hidden_init, head_init): (LayerInit, LayerInit)| NetworkSpec {
+                obs,
+                hidden,
+                outputs,
+                activation: net.activation,
+                hidden_init,
+                head_init,
             };
         let inits = |head_gain: f64| {
             if net.orthogonal {
@@ -250,9 +257,16 @@ impl ActorCritic {
                 message: "a shared trunk needs a critic that reads what the actor reads".into(),
             });
         }
+        let critic_hidden = net.critic_hidden.as_deref().unwrap_or(&net.hidden);
+        if shared_trunk && critic_hidden != net.hidden.as_slice() {
+            return Err(RlError::Config {
+                key: "shared_trunk".into(),
+                message: "a shared trunk needs one net_arch for the actor and the critic".into(),
+            });
+        }
         let own_critic = net.critic && !shared_trunk;
-        let actor_spec = network(input_shape(&actor_input), outputs, inits(0.01));
-        let critic_spec = network(input_shape(&critic_input), 1, inits(1.0));
+        let actor_spec = network(input_shape(&actor_input), &net.hidden, outputs, inits(0.01));
+        let critic_spec = network(input_shape(&critic_input), critic_hidden, 1, inits(1.0));
         // Both networks are checked together before either is allocated.
         let both = if own_critic {
             actor_spec

@@ -118,3 +118,76 @@ fn a_shared_trunk_needs_a_critic_that_reads_what_the_actor_reads() {
     )
     .is_err());
 }
+
+/// Each parameter's name and shape.
+fn shapes(net: &ActorCritic) -> Vec<(String, Vec<usize>)> {
+    net.store
+        .iter()
+        .map(|p| (p.name().to_string(), p.value().dims().to_vec()))
+        .collect()
+}
+
+#[test]
+fn net_arch_per_head_gives_the_actor_and_the_critic_their_own_widths() {
+    let table = crate::config::overrides_table(&[
+        ("net_arch".into(), "{ pi = [8], vf = [5, 3] }".into()),
+        ("activation".into(), "relu".into()),
+        ("ortho_init".into(), "false".into()),
+    ]);
+    let layer = crate::config::Layer {
+        source: "--set",
+        table: &table,
+    };
+    let shape: PolicyShape = crate::config::merge(&PolicyShape::default(), &[layer]).unwrap();
+    let spec = shape.net_spec(true);
+    assert_eq!(spec.activation, Activation::Relu);
+    assert!(!spec.orthogonal);
+    let mut rng = drl_nn::init::rng(3);
+    let net =
+        ActorCritic::new(ObsShape::Flat(4), ActionSpec::Discrete(2), &spec, &mut rng).unwrap();
+    let shapes = shapes(&net);
+    let widths = |prefix: &str| -> Vec<usize> {
+        shapes
+            .iter()
+            .filter(|(name, dims)| {
+                name.starts_with(prefix) && name.ends_with("weight") && dims.len() == 2
+            })
+            .map(|(_, dims)| dims[0])
+            .collect()
+    };
+    assert_eq!(widths("actor."), vec![8, 2], "{shapes:?}");
+    assert_eq!(widths("critic."), vec![5, 3, 1], "{shapes:?}");
+
+    let shared = PolicyShape {
+        shared_trunk: true,
+        ..shape
+    };
+    let err = ActorCritic::new(
+        ObsShape::Flat(4),
+        ActionSpec::Discrete(2),
+        &shared.net_spec(true),
+        &mut rng,
+    )
+    .err()
+    .unwrap();
+    assert!(err.to_string().contains("one net_arch"), "{err}");
+}
+
+#[test]
+fn a_policy_shape_is_refused_with_its_key_when_a_width_is_zero_or_the_activation_unknown() {
+    for (key, value) in [
+        ("net_arch", "{ pi = [8], vf = [0] }"),
+        ("activation", "swish"),
+    ] {
+        let table = crate::config::overrides_table(&[(key.into(), value.into())]);
+        let layer = crate::config::Layer {
+            source: "--set",
+            table: &table,
+        };
+        let err = crate::config::merge(&PolicyShape::default(), &[layer]).unwrap_err();
+        assert!(
+            matches!(&err, RlError::Config { key: k, .. } if k == key),
+            "{err}"
+        );
+    }
+}

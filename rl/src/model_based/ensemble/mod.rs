@@ -77,7 +77,7 @@ impl Members {
     /// Member `e`'s outputs for the standardised rows `x`: the mean
     /// `[B, T]` and, for a probabilistic member, the raw log-variance
     /// (before its bounds).
-    fn forward_raw<S: Scalar>(
+    fn forward<S: Scalar>(
         &self,
         tape: &mut Tape<S>,
         bound: &Bound,
@@ -90,25 +90,6 @@ impl Members {
         }
         let t = self.targets;
         Ok((tape.narrow(out, 1, 0, t)?, Some(tape.narrow(out, 1, t, t)?)))
-    }
-
-    /// Member `e`'s prediction for the standardised rows `x`: the mean
-    /// `[B, T]` and, for a probabilistic member, the bounded log-variance.
-    fn forward<S: Scalar>(
-        &self,
-        tape: &mut Tape<S>,
-        bound: &Bound,
-        e: usize,
-        x: Var,
-    ) -> Result<(Var, Option<Var>)> {
-        let (mean, raw) = self.forward_raw(tape, bound, e, x)?;
-        match (raw, self.logvar_bounds) {
-            (Some(raw), Some((max_id, min_id))) => {
-                let (max, min) = (bound.var(max_id)?, bound.var(min_id)?);
-                Ok((mean, Some(bounded_log_variance(tape, raw, max, min)?)))
-            }
-            _ => Ok((mean, None)),
-        }
     }
 
     /// The training loss of one minibatch: Σ over members of member e's
@@ -124,9 +105,13 @@ impl Members {
     ) -> Result<Var> {
         let mut total = None;
         for (e, (&x, &y)) in inputs.iter().zip(targets).enumerate() {
-            let member = match self.forward(tape, bound, e, x)? {
-                (mean, Some(log_var)) => gaussian_nll(tape, mean, log_var, y)?,
-                (mean, None) => tape.mse_loss(mean, y)?,
+            let member = match (self.forward(tape, bound, e, x)?, self.logvar_bounds) {
+                ((mean, Some(raw)), Some((max_id, min_id))) => {
+                    let (max, min) = (bound.var(max_id)?, bound.var(min_id)?);
+                    let log_var = bounded_log_variance(tape, raw, max, min)?;
+                    gaussian_nll(tape, mean, log_var, y)?
+                }
+                ((mean, _), _) => tape.mse_loss(mean, y)?,
             };
             total = Some(match total {
                 Some(sum) => tape.add(sum, member)?,

@@ -20,7 +20,7 @@ impl DynamicsEnsemble {
         for e in 0..self.spec.members {
             let (tape, bound) = self.acting.begin(&self.store);
             let input = tape.leaf(&[n, i_dim], x, false)?;
-            let (mean, _) = self.members.forward_raw(tape, bound, e, input)?;
+            let (mean, _) = self.members.forward(tape, bound, e, input)?;
             let values = tape.value(mean)?.data();
             for (o, v) in out.iter_mut().zip(&values[..n * t_dim]) {
                 *o += scale * v;
@@ -83,7 +83,7 @@ impl DynamicsEnsemble {
             let (tape, bound) = self.acting.begin(&self.store);
             let rows = &self.grouped[start * i_dim..(start + count) * i_dim];
             let input = tape.leaf(&[count, i_dim], rows, false)?;
-            let (mean, raw) = self.members.forward_raw(tape, bound, e, input)?;
+            let (mean, raw) = self.members.forward(tape, bound, e, input)?;
             let mean = tape.value(mean)?.data();
             let block = &mut self.outputs[start * t_dim..(start + count) * t_dim];
             block.copy_from_slice(&mean[..count * t_dim]);

@@ -90,12 +90,15 @@ class DrlVectorEnv(_OwnThread, VectorEnv):
     default) copies of them. ``autoreset_mode`` is Gymnasium 1.x's:
     ``NEXT_STEP`` (default), ``SAME_STEP`` (``infos["final_obs"]`` and
     ``infos["_final_obs"]`` hold the last observations) or ``DISABLED``
-    (``reset(options={"reset_mask": mask})``).
+    (``reset(options={"reset_mask": mask})``). ``render_mode="rgb_array"``
+    makes ``render()`` draw every env.
     """
 
     def __init__(self, env_id, num_envs, autoreset_mode=AutoresetMode.NEXT_STEP, copy=True,
-                 parallel=None, **kwargs):
+                 parallel=None, render_mode=None, **kwargs):
         mode = AutoresetMode(autoreset_mode)
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', not {render_mode!r}")
         names = {AutoresetMode.NEXT_STEP: "next_step", AutoresetMode.SAME_STEP: "same_step",
                  AutoresetMode.DISABLED: "disabled"}
         self._own_thread()
@@ -103,8 +106,10 @@ class DrlVectorEnv(_OwnThread, VectorEnv):
         self.env_id = env_id
         self.num_envs = int(num_envs)
         self.copy = copy
-        self.metadata = {"autoreset_mode": mode, "render_modes": []}
-        self.render_mode = None
+        if render_mode == "rgb_array" and not self._env.can_render:
+            raise ValueError(f"{env_id} cannot be drawn: render_mode must be None")
+        self.metadata = {"autoreset_mode": mode, "render_modes": ["rgb_array"]}
+        self.render_mode = render_mode
         self.single_observation_space = from_dict(self._env.single_observation_space)
         self.single_action_space = from_dict(self._env.single_action_space)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
@@ -144,6 +149,15 @@ class DrlVectorEnv(_OwnThread, VectorEnv):
             infos = {"final_obs": final_obs.copy(), "_final_obs": final_mask.copy()}
         return (self._out(obs), self._out(rewards), self._out(terminated),
                 self._out(truncated), infos)
+
+    def render(self):
+        """With ``render_mode="rgb_array"``, each env's picture of its
+        current state (a tuple of ``[height, width, 3]`` uint8 arrays, as
+        Gymnasium's vector envs); None otherwise."""
+        self._check_thread()
+        if self.render_mode != "rgb_array":
+            return None
+        return tuple(self._env.render(i) for i in range(self.num_envs))
 
     def __repr__(self):
         return f"<DrlVectorEnv {self.env_id} x{self.num_envs}>"

@@ -34,7 +34,7 @@ import gymnasium as gym
 from . import _drl
 from .envs import DrlEnv
 from .spaces import from_dict, to_dict
-from .training import _is_known, _registered_spaces, register
+from .training import _is_known, _registered_spaces, is_parallel_env, register
 
 _FORMAT = 1
 """The format of a saved model's ``drl_model.json``."""
@@ -59,8 +59,9 @@ def _plain(value):
 def _resolve_env(env):
     """``(env id, kind, observation space dict, action space dict)`` for a
     drl id, a ``drl.make`` env, a ``gymnasium.Env`` or a callable returning
-    one; ``kind`` is ``"drl"`` for drl's own envs, ``"python"`` for envs
-    registered from Python (stepped through Python)."""
+    one, or a PettingZoo ``ParallelEnv`` (its joint view, for the
+    multi-agent algorithms); ``kind`` is ``"drl"`` for drl's own envs,
+    ``"python"`` for envs registered from Python (stepped through Python)."""
     if type(env) is DrlEnv and not env._env.options:
         env = env.env_id
     if isinstance(env, str):
@@ -71,12 +72,13 @@ def _resolve_env(env):
             probe = _drl.Env(env)
             obs, act = probe.observation_space, probe.action_space
         return env, ("drl" if builtin else "python"), _plain(obs), _plain(act)
-    if isinstance(env, gym.Env) or callable(env):
+    if isinstance(env, gym.Env) or is_parallel_env(env) or callable(env):
         env_id = register(env)
         obs, act = _registered_spaces[env_id]
         return env_id, "python", _plain(obs), _plain(act)
     raise TypeError(
-        f"env must be a drl env id, a gymnasium.Env or a callable returning one, not "
+        f"env must be a drl env id, a gymnasium.Env, a PettingZoo ParallelEnv or a callable "
+        f"returning one, not "
         f"{type(env).__name__}")
 
 

@@ -24,11 +24,19 @@ from .envs import DrlVectorEnv
 
 
 class VecEnv(_Sb3VecEnv):
-    """``num_envs`` copies of the drl env ``env_id`` for SB3."""
+    """``num_envs`` copies of the drl env ``env_id`` for SB3.
 
-    def __init__(self, env_id, num_envs, **kwargs):
+    ``render_mode="rgb_array"`` makes ``render()`` tile every env's picture
+    (SB3's ``get_images``). The attributes ``get_attr`` reads and
+    ``set_attr`` writes are the vector env's own, the same for every env
+    (drl's envs have no Python object each); ``env_method`` runs
+    ``render`` (each env's picture) and ``get_wrapper_attr`` (``get_attr``).
+    """
+
+    def __init__(self, env_id, num_envs, render_mode=None, **kwargs):
         self._envs = DrlVectorEnv(env_id, num_envs, autoreset_mode=AutoresetMode.SAME_STEP,
-                                  copy=False, **kwargs)
+                                  copy=False, render_mode=render_mode, **kwargs)
+        self.render_mode = render_mode
         super().__init__(num_envs, self._envs.single_observation_space,
                          self._envs.single_action_space)
         self._actions = None
@@ -78,8 +86,22 @@ class VecEnv(_Sb3VecEnv):
     def set_attr(self, attr_name, value, indices=None):
         setattr(self, attr_name, value)
 
+    def get_images(self):
+        frames = self._envs.render()
+        if frames is None:
+            raise ValueError("images need render_mode='rgb_array'")
+        return list(frames)
+
     def env_method(self, method_name, *args, indices=None, **kwargs):
-        raise AttributeError(f"drl's envs have no per-env method {method_name}")
+        indices = self._indices(indices)
+        if method_name == "render":
+            frames = self.get_images()
+            return [frames[i] for i in indices]
+        if method_name == "get_wrapper_attr":
+            return self.get_attr(*args, indices=indices, **kwargs)
+        raise AttributeError(
+            f"drl's envs have no Python object each, so no method {method_name!r}: "
+            f"env_method runs 'render' and 'get_wrapper_attr'")
 
     def env_is_wrapped(self, wrapper_class, indices=None):
         return [False for _ in self._indices(indices)]

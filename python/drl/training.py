@@ -73,41 +73,129 @@ def _is_known(env_id):
         return False
 
 
+class _ParallelAdapter:
+    """A PettingZoo ``ParallelEnv`` seen through drl's multi-agent env
+    contract: every possible agent's observation concatenated in agent
+    order (zeros for agents not live), one action or None per possible
+    agent. Its global state is ``env.state()`` when the env declares a
+    ``state_space``, else the concatenated observations."""
+
+    def __init__(self, env):
+        self.env = env
+        self.names = list(env.possible_agents)
+        self._observation = [env.observation_space(a) for a in self.names]
+        self._action = [env.action_space(a) for a in self.names]
+        self._dims = [int(gym.spaces.flatdim(space)) for space in self._observation]
+        declared = getattr(env, "state_space", None)
+        self._has_state = isinstance(declared, gym.spaces.Space)
+        self._state = to_dict(declared) if self._has_state else to_dict(
+            gym.spaces.Box(-np.inf, np.inf, shape=(sum(self._dims),), dtype=np.float32))
+        self._last = [0.0] * sum(self._dims)
+
+    def possible_agents(self):
+        return self.names
+
+    def observation_space(self, i):
+        return to_dict(self._observation[i])
+
+    def action_space(self, i):
+        return to_dict(self._action[i])
+
+    def state_space(self):
+        return self._state
+
+    def _rows(self, observations):
+        rows = []
+        for name, dim in zip(self.names, self._dims):
+            if name in observations:
+                rows.append(np.asarray(observations[name], dtype=np.float32).ravel())
+            else:
+                rows.append(np.zeros(dim, dtype=np.float32))
+        self._last = np.concatenate(rows).tolist()
+        return self._last
+
+    def _live(self):
+        index = {name: i for i, name in enumerate(self.names)}
+        return [index[a] for a in self.env.agents]
+
+    def reset(self, seed):
+        observations, _ = self.env.reset(seed=seed)
+        return self._rows(observations), self._live()
+
+    def step(self, actions):
+        live = set(self.env.agents)
+        chosen = {}
+        for name, space, action in zip(self.names, self._action, actions):
+            if action is None or name not in live:
+                continue
+            if isinstance(space, gym.spaces.Discrete):
+                chosen[name] = int(action)
+            else:
+                chosen[name] = np.asarray(action, dtype=space.dtype).reshape(space.shape)
+        observations, rewards, terminations, truncations, _ = self.env.step(chosen)
+        terminated = [bool(terminations.get(n, False)) for n in self.names]
+        truncated = [bool(truncations.get(n, False)) for n in self.names]
+        still = [i for i in self._live() if not (terminated[i] or truncated[i])]
+        return (self._rows(observations), [float(rewards.get(n, 0.0)) for n in self.names],
+                terminated, truncated, [n in chosen for n in self.names], still)
+
+    def state(self):
+        if self._has_state:
+            return np.asarray(self.env.state(), dtype=np.float32).ravel().tolist()
+        return self._last
+
+
+def is_parallel_env(env):
+    """Whether ``env`` looks like a PettingZoo ``ParallelEnv`` (an object
+    with ``possible_agents`` and per-agent space methods, not a Gymnasium
+    env), so that importing pettingzoo is not needed to tell."""
+    return (not isinstance(env, gym.Env) and hasattr(env, "possible_agents")
+            and callable(getattr(env, "observation_space", None))
+            and callable(getattr(env, "step", None)))
+
+
 def register(env, env_id=None):
     """Registers a user's env under a drl id and returns the id.
 
-    ``env`` is a ``gymnasium.Env`` (each copy drl makes beyond the first is
-    a ``copy.deepcopy`` of it) or a callable that returns a new one. Its
-    time limit, if any, is its own (wrap it in ``TimeLimit``). Without
-    ``env_id`` the id is ``python/<ClassName>-<n>``, the first ``n`` that
-    no env of this process has."""
-    spaces = {}
+    ``env`` is a ``gymnasium.Env`` or a PettingZoo ``ParallelEnv`` (each
+    copy drl makes beyond the first is a ``copy.deepcopy`` of it), or a
+    callable that returns a new one. Its time limit, if any, is its own
+    (wrap it in ``TimeLimit``). A ``ParallelEnv`` is registered in its joint
+    view, which drl's multi-agent algorithms (``ippo``, ``mappo``,
+    ``idqn``, ``maddpg``) train on. Without ``env_id`` the id is
+    ``python/<ClassName>-<n>``, the first ``n`` that no env of this process
+    has."""
+    if isinstance(env, gym.Env) or is_parallel_env(env):
+        first, make = env, lambda: copy.deepcopy(env)
+        name = type(getattr(env, "unwrapped", env)).__name__
+    elif callable(env):
+        # Its first env says which kind it makes, and is the first copy.
+        first, make = env(), env
+        name = getattr(env, "__name__", "env")
+    else:
+        raise TypeError("env must be a drl id, a gymnasium.Env, a PettingZoo ParallelEnv or a "
+                        "callable returning one")
+    parallel = is_parallel_env(first)
+    pending, spaces = [first], {}
 
-    def adapter(instance):
+    def factory():
+        instance = pending.pop() if pending else make()
+        if parallel:
+            return _ParallelAdapter(instance)
         made = _Adapter(instance)
         spaces.setdefault("both", (made.observation_space(), made.action_space()))
         return made
 
-    if isinstance(env, gym.Env):
-        first = [env]
-
-        def factory():
-            return adapter(first.pop() if first else copy.deepcopy(env))
-
-        name = type(env.unwrapped).__name__
-    elif callable(env):
-        def factory():
-            return adapter(env())
-
-        name = getattr(env, "__name__", "env")
-    else:
-        raise TypeError("env must be a drl id, a gymnasium.Env or a callable returning one")
     if env_id is None:
         env_id = f"python/{name}-{next(_registered)}"
         while _is_known(env_id):
             env_id = f"python/{name}-{next(_registered)}"
-    _drl.register_env(env_id, factory, None, f"the Python env {name}")
-    _registered_spaces[env_id] = spaces["both"]
+    description = f"the Python {'multi-agent ' if parallel else ''}env {name}"
+    if parallel:
+        _registered_spaces[env_id] = _drl.register_parallel_env(env_id, factory, None, description)
+    else:
+        _drl.register_env(env_id, factory, None, description)
+        _registered_spaces[env_id] = spaces["both"]
     return env_id
 
 

@@ -12,7 +12,9 @@
 //!   of it on a thread of the model's own compute pool ([`worker`]).
 //! * `register_env`: a Python env factory as a drl env id, so every agent
 //!   trains on a user's `gymnasium.Env` (stepped through Python), and
-//!   `register_saved_spaces`, the env of a model loaded without it.
+//!   `register_saved_spaces`, the env of a model loaded without it;
+//!   `register_parallel_env`, a user's PettingZoo `ParallelEnv` in its
+//!   joint view, for the multi-agent algorithms.
 //! * [`Policy`]: a trained run's greedy policy (`drl.load`).
 //! * [`ParallelEnv`]: the multi-agent envs with PettingZoo's Parallel API
 //!   semantics (`drl.pettingzoo.parallel_env`).
@@ -28,6 +30,7 @@ mod params;
 mod policy;
 mod training;
 mod user_env;
+mod user_parallel_env;
 mod vec_env;
 mod worker;
 
@@ -259,26 +262,45 @@ impl Env {
 
     /// The picture of the current state, `[height, width, 3]` `uint8`.
     fn render<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<u8>>> {
-        let scene = self
-            .scene
-            .ok_or_else(|| PyValueError::new_err(format!("{} cannot be drawn", self.id)))?;
-        let (w, h) = scene.size();
-        let canvas = self.canvas.get_or_insert_with(|| Canvas::new(w, h));
-        let state: Vec<f64> = if scene.draws_observation() {
-            self.obs.iter().map(|&v| f64::from(v)).collect()
-        } else {
-            self.env.state().to_vec()
-        };
-        scene.draw(&state, None, canvas);
-        let rgb: Vec<u8> = canvas
-            .rgba()
-            .chunks_exact(4)
-            .flat_map(|p| [p[0], p[1], p[2]])
-            .collect();
-        PyArray1::from_vec(py, rgb)
-            .reshape([h, w, 3])
-            .map_err(|e| PyRuntimeError::new_err(e.to_string()))
+        picture(
+            py,
+            &self.id,
+            self.scene,
+            &mut self.canvas,
+            &*self.env,
+            &self.obs,
+        )
     }
+}
+
+/// The picture of `env`'s current state (its last observation `obs`), by
+/// the scene of the env `id`, as `[height, width, 3]` `uint8`; `canvas` is
+/// made at the scene's size on first use and reused.
+pub(crate) fn picture<'py>(
+    py: Python<'py>,
+    id: &str,
+    scene: Option<Scene>,
+    canvas: &mut Option<Canvas>,
+    env: &dyn drl::envs::Env,
+    obs: &[f32],
+) -> PyResult<Bound<'py, PyArray3<u8>>> {
+    let scene = scene.ok_or_else(|| PyValueError::new_err(format!("{id} cannot be drawn")))?;
+    let (w, h) = scene.size();
+    let canvas = canvas.get_or_insert_with(|| Canvas::new(w, h));
+    let state: Vec<f64> = if scene.draws_observation() {
+        obs.iter().map(|&v| f64::from(v)).collect()
+    } else {
+        env.state().to_vec()
+    };
+    scene.draw(&state, None, canvas);
+    let rgb: Vec<u8> = canvas
+        .rgba()
+        .chunks_exact(4)
+        .flat_map(|p| [p[0], p[1], p[2]])
+        .collect();
+    PyArray1::from_vec(py, rgb)
+        .reshape([h, w, 3])
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))
 }
 
 impl Env {
@@ -320,5 +342,9 @@ fn _drl(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(training::train, m)?)?;
     m.add_function(wrap_pyfunction!(env_ids, m)?)?;
     m.add_function(wrap_pyfunction!(user_env::register_env, m)?)?;
+    m.add_function(wrap_pyfunction!(
+        user_parallel_env::register_parallel_env,
+        m
+    )?)?;
     Ok(())
 }

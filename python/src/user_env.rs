@@ -14,7 +14,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 /// A space from the dict form.
-fn space_from(d: &Bound<'_, PyAny>) -> PyResult<Space> {
+pub(crate) fn space_from(d: &Bound<'_, PyAny>) -> PyResult<Space> {
     let d = d.cast::<PyDict>()?;
     let get = |key: &str| -> PyResult<Bound<'_, PyAny>> {
         d.get_item(key)?.ok_or_else(|| {
@@ -53,7 +53,8 @@ struct PythonEnv {
     mask: Option<Vec<bool>>,
 }
 
-fn python_error(e: PyErr) -> EnvError {
+/// A Python exception raised inside an env, as drl's env error.
+pub(crate) fn python_error(e: PyErr) -> EnvError {
     EnvError::InvalidConfig(format!("the Python env raised: {e}"))
 }
 
@@ -183,10 +184,16 @@ pub fn register_env(
         max_episode_steps,
         move || match PythonEnv::new(&factory) {
             Ok(env) => Box::new(env) as Box<dyn Env>,
-            Err(e) => Box::new(BrokenEnv(e.to_string())),
+            Err(e) => broken(e.to_string()),
         },
     )
     .map_err(crate::env_error)
+}
+
+/// What a factory that failed after its first success builds: an env
+/// whose every call says `why`.
+pub(crate) fn broken(why: String) -> Box<dyn Env> {
+    Box::new(BrokenEnv(why))
 }
 
 /// What a factory that failed after its first success builds: every call

@@ -16,8 +16,9 @@
 //! its generator, so the results do not depend on it.
 
 use crate::{element_shape, env_error, space_dict};
+use drl::draw::{Canvas, Scene};
 use drl::envs::{Action, Env, EnvError, Space, Step};
-use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{PyArray1, PyArray3, PyArrayDyn, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -86,7 +87,10 @@ enum Actions<'a> {
 /// drl envs as one batch (`drl.make_vec`).
 #[pyclass(module = "drl._drl", unsendable)]
 pub struct VecEnv {
+    id: String,
     slots: Vec<Slot>,
+    scene: Option<Scene>,
+    canvas: Option<Canvas>,
     mode: Autoreset,
     obs_shape: Vec<usize>,
     observation_space: Space,
@@ -163,6 +167,9 @@ impl VecEnv {
             Ok(PyArrayDyn::<f32>::zeros(py, batch_shape.clone(), false).unbind())
         };
         Ok(VecEnv {
+            id: id.to_string(),
+            scene: Scene::for_env(id).ok(),
+            canvas: None,
             obs: zeros(py)?,
             final_obs: zeros(py)?,
             final_mask: PyArray1::from_vec(py, vec![false; num_envs]).unbind(),
@@ -185,6 +192,29 @@ impl VecEnv {
     #[getter]
     fn num_envs(&self) -> usize {
         self.slots.len()
+    }
+
+    /// Whether its envs can be drawn (`render`).
+    #[getter]
+    fn can_render(&self) -> bool {
+        self.scene.is_some()
+    }
+
+    /// The picture of env `i`'s current state, `[height, width, 3]` `uint8`.
+    fn render<'py>(&mut self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyArray3<u8>>> {
+        let n = self.slots.len();
+        let slot = self
+            .slots
+            .get(i)
+            .ok_or_else(|| PyValueError::new_err(format!("env {i} of {n} envs")))?;
+        crate::picture(
+            py,
+            &self.id,
+            self.scene,
+            &mut self.canvas,
+            &*slot.env,
+            &slot.obs,
+        )
     }
 
     /// One env's observation space, as a dict.

@@ -1,7 +1,12 @@
-"""drl.pettingzoo: PettingZoo's own API test passes on every MPE id."""
+"""drl.pettingzoo: PettingZoo's own API test passes on every MPE id, and
+drl's multi-agent algorithms train on a user's ParallelEnv."""
 
+import functools
+
+import gymnasium
 import numpy as np
 import pytest
+from pettingzoo import ParallelEnv
 from pettingzoo.test import parallel_api_test
 
 import drl
@@ -44,3 +49,62 @@ def test_parallel_env_takes_pettingzoos_keyword_arguments():
     assert len(tag.possible_agents) == 4
     with pytest.raises(ValueError, match="takes no option"):
         drl.pettingzoo.parallel_env("MPE/simple_spread-v3", n=4)
+
+
+class Cues(ParallelEnv):
+    """Two agents, ten steps: each step each agent sees a cue (one-hot of 0
+    or 1, drawn apart for each agent) and earns 1 for naming it. The cue is
+    in the observation, so the task needs no memory: a policy that reads it
+    scores 10 an episode, one that guesses about 5."""
+
+    metadata = {"name": "cues_v0"}
+
+    def __init__(self):
+        self.possible_agents = ["left", "right"]
+        self.agents = []
+        self._rng = np.random.default_rng(0)
+        self._cues = {}
+        self._t = 0
+
+    @functools.lru_cache(maxsize=None)
+    def observation_space(self, agent):
+        return gymnasium.spaces.Box(0.0, 1.0, shape=(2,), dtype=np.float32)
+
+    @functools.lru_cache(maxsize=None)
+    def action_space(self, agent):
+        return gymnasium.spaces.Discrete(2)
+
+    def _observe(self):
+        self._cues = {a: int(self._rng.integers(2)) for a in self.agents}
+        return {a: np.eye(2, dtype=np.float32)[c] for a, c in self._cues.items()}
+
+    def reset(self, seed=None, options=None):
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        self.agents, self._t = list(self.possible_agents), 0
+        return self._observe(), {a: {} for a in self.agents}
+
+    def step(self, actions):
+        rewards = {a: float(actions[a] == self._cues[a]) for a in self.agents}
+        self._t += 1
+        done = self._t >= 10
+        terminations = {a: False for a in self.agents}
+        truncations = {a: done for a in self.agents}
+        observations = self._observe()
+        infos = {a: {} for a in self.agents}
+        if done:
+            self.agents = []
+        return observations, rewards, terminations, truncations, infos
+
+
+def test_mappo_trains_on_a_parallel_env_written_here(scratch):
+    env = Cues()
+    parallel_api_test(Cues(), num_cycles=20)
+    model = drl.Model("mappo", env, seed=1, num_envs=4, num_steps=50)
+    assert model.env_id.startswith("python/Cues-")
+    model.learn(8_000)
+    # The team's episode return is the agents' mean: 10 reads every cue.
+    assert model.logger.name_to_value["rollout/ep_rew_mean"] >= 9.0
+    ippo = drl.Model("ippo", Cues, seed=1)    # a callable making the env works too
+    ippo.learn(1_600)
+    assert ippo.num_timesteps == 1_600

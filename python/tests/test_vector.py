@@ -95,3 +95,34 @@ def test_sb3s_ppo_on_drls_vec_env_logs_episode_returns_without_a_monitor():
     assert len(model.ep_info_buffer) > 0
     episode = model.ep_info_buffer[0]
     assert episode["l"] >= 1 and episode["r"] == float(episode["l"])
+
+
+def test_a_vector_env_draws_each_env_with_rgb_array():
+    envs = drl.make_vec("CartPole-v1", 3, render_mode="rgb_array")
+    envs.reset(seed=0)
+    frames = envs.render()
+    assert len(frames) == 3
+    assert all(f.dtype == np.uint8 and f.ndim == 3 and f.shape[2] == 3 for f in frames)
+    one = drl.make("CartPole-v1", render_mode="rgb_array")
+    one.reset(seed=0)
+    assert np.array_equal(frames[0], one.render())
+    assert not np.array_equal(frames[0], frames[1])    # env 1 is seeded 0 + 1
+    assert drl.make_vec("CartPole-v1", 2).render() is None
+    with pytest.raises(ValueError, match="render_mode"):
+        drl.make_vec("CartPole-v1", 2, render_mode="human")
+
+
+def test_sb3s_vec_env_renders_and_runs_the_env_methods_drl_envs_have():
+    pytest.importorskip("stable_baselines3", reason="stable-baselines3 is not installed")
+    import drl.sb3
+
+    env = drl.sb3.VecEnv("CartPole-v1", 2, render_mode="rgb_array")
+    env.reset()
+    assert env.render_mode == "rgb_array"
+    images = env.get_images()
+    assert len(images) == 2 and images[0].shape[2] == 3
+    assert [f.shape for f in env.env_method("render", indices=[1])] == [images[1].shape]
+    assert env.render().ndim == 3                      # SB3 tiles the images
+    assert env.get_attr("env_id") == ["CartPole-v1", "CartPole-v1"]
+    with pytest.raises(AttributeError, match="render"):
+        env.env_method("seed_everything")

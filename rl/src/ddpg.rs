@@ -21,11 +21,14 @@
 //!
 //! This is TD3's update ([`crate::td3`]) with one critic, no target policy
 //! smoothing and no delay, which is how SB3 builds DDPG; the code lives
-//! there once. The names are CleanRL's; the defaults are rl-zoo's tuned
-//! Pendulum-v1 settings for SB3's DDPG (lr 1e-3, γ 0.98, 200k buffer, 10k
-//! warm-up steps, Gaussian noise 0.1) with one gradient step per env step
-//! and CleanRL's 256-256 networks; the paper's (and the chapter's) 400-300
-//! are `--set net_arch=[400,300]`.
+//! there once. The names are CleanRL's; the defaults are SB3's DDPG (lr
+//! 1e-3, γ 0.99, 1M buffer, 100 warm-up steps, batch 256, τ 0.005, one
+//! gradient step per env step) with CleanRL's Gaussian exploration noise 0.1
+//! (SB3 adds none unless asked, and a deterministic policy without noise
+//! does not explore) and CleanRL's 256-256 networks; the paper's (and the
+//! chapter's) 400-300 are `--set net_arch=[400,300]`. On the envs
+//! rl-baselines3-zoo tunes (Pendulum-v1: γ 0.98, 200k buffer, 10k warm-up
+//! steps) a run starts from its settings ([`crate::presets`]).
 
 use crate::config::{config_struct, to_table};
 use crate::error::Result;
@@ -35,7 +38,7 @@ use crate::td3::{DeterministicSettings, Td3};
 use crate::trainer::EnvSource;
 
 config_struct! {
-    /// Hyperparameters of DDPG (CleanRL's names; rl-zoo's Pendulum-v1 defaults).
+    /// Hyperparameters of DDPG (CleanRL's names; SB3's defaults, CleanRL's noise).
     pub struct DdpgConfig {
         /// Adam's step size for the actor and the critic (CleanRL: 3e-4).
         learning_rate: f64 = 1e-3 => positive,
@@ -48,7 +51,7 @@ config_struct! {
         /// Hidden widths of the actor and of the critic (ReLU; the paper: [400, 300]).
         net_arch: Vec<usize> = vec![256, 256] => positive,
     }
-    flatten replay: OffPolicySettings = OffPolicySettings::rl_zoo_pendulum();
+    flatten replay: OffPolicySettings = OffPolicySettings::default();
 }
 
 /// DDPG: the TD3 learner with one critic, no smoothing, no delay. Its

@@ -19,14 +19,21 @@
 //! decays it as ε_f + (ε_0 − ε_f)·e^(−t/τ) with τ = that span / ln 100 (so
 //! it is within 1 % of the way at the same step), and `"boltzmann"` samples
 //! a ∝ exp(Q(s, a)/T) at the constant temperature `exploration_temperature`
-//! (exercise 16.1's comparison). The defaults are rl-zoo's tuned
-//! CartPole-v1 settings for SB3's DQN (the names are SB3's) with one
-//! addition: the learning rate falls linearly to 0 over the run
-//! (`anneal_lr`, as PPO's). With rl-zoo's constant rate CartPole runs reach
-//! 500 and then oscillate, so the final policy depends on where the run
-//! stops; annealed over rl-zoo's 50k steps, 4 of 5 seeds end at 500 and the
-//! fifth at 456 (constant: 4 of 5, one at 94). Over 100k steps neither
-//! settles (docs/benchmarks.md). `anneal_lr=false` restores rl-zoo's rate.
+//! (exercise 16.1's comparison). The names are SB3's. The defaults are
+//! general settings for an env no one tuned for: SB3's `DQN` (a training
+//! round every 4 steps, ε from 1 to 0.05, [64, 64], Huber loss, gradient
+//! norm 10) with a faster learner than SB3's Atari-minded values, measured
+//! better on three envs without a preset (docs/benchmarks.md, "Defaults on
+//! envs without a preset"): lr 1e-3 (SB3: 1e-4), the target copied every
+//! 500 steps (10,000), a 100k buffer (1M), 1,000 warm-up steps (100),
+//! batch 64 (32), ε decayed over the first 20 % (10 %). On the envs
+//! rl-baselines3-zoo tunes a run starts from its settings
+//! ([`crate::presets`]), on CartPole-v1 with one addition: the learning rate
+//! falls linearly to 0 over the run (`anneal_lr`, as PPO's). With rl-zoo's
+//! constant rate CartPole runs reach 500 and then oscillate, so the final
+//! policy depends on where the run stops; annealed over rl-zoo's 50k steps,
+//! 4 of 5 seeds end at 500 and the fifth at 456 (constant: 4 of 5, one at
+//! 94). Over 100k steps neither settles (docs/benchmarks.md).
 //!
 //! The network comes from [`crate::networks`]: an MLP with `net_arch`
 //! hidden layers on flat observations, the MinAtar CNN (conv 16 3×3, then
@@ -60,16 +67,16 @@ use drl_nn::init::{uniform01, Rng};
 use drl_nn::{clip_grad_norm, Bound, Optimizer, ParamStore};
 
 config_struct! {
-    /// Hyperparameters of DQN (rl-zoo's CartPole-v1 settings; SB3's names).
+    /// Hyperparameters of DQN (SB3's names; general defaults, see the module doc).
     pub struct DqnConfig {
         /// Env steps the exploration, β and learning-rate schedules span ("auto": the run's length).
         total_timesteps: Horizon = Horizon::Auto,
         /// Parallel envs, each step one transition of each (CleanRL: 1).
         num_envs: usize = 1 => count(crate::config::MAX_ENVS),
         /// The optimizer's step size.
-        learning_rate: f64 = 2.3e-3 => positive,
-        /// Anneal the learning rate linearly to 0 over total_timesteps (an addition to rl-zoo's settings).
-        anneal_lr: bool = true,
+        learning_rate: f64 = 1e-3 => positive,
+        /// Anneal the learning rate linearly to 0 over total_timesteps.
+        anneal_lr: bool = false,
         /// "adam" or "rmsprop".
         optimizer: OptimizerKind = OptimizerKind::Adam,
         /// The optimizer's ε (Adam: inside the bias-corrected denominator; RMSprop: added to √v).
@@ -79,15 +86,15 @@ config_struct! {
         /// Centered RMSprop (divides by the gradient's running standard deviation).
         rmsprop_centered: bool = false,
         /// Env steps between target-net updates.
-        target_update_interval: u64 = 10 => positive,
+        target_update_interval: u64 = 500 => positive,
         /// Fraction of total_timesteps over which ε falls to its final value.
-        exploration_fraction: f64 = 0.16 => unit_interval,
+        exploration_fraction: f64 = 0.2 => unit_interval,
         /// Env steps over which ε falls to its final value (0: use exploration_fraction).
         exploration_steps: u64 = 0,
         /// ε at the start.
         exploration_initial_eps: f64 = 1.0 => unit_interval,
         /// ε after the decay.
-        exploration_final_eps: f64 = 0.04 => unit_interval,
+        exploration_final_eps: f64 = 0.05 => unit_interval,
         /// The exploring policy: "epsilon-linear", "epsilon-exponential" or "boltzmann".
         exploration: Exploration = Exploration::EpsilonLinear,
         /// Boltzmann's temperature T, in units of Q (only for exploration = "boltzmann").
@@ -95,7 +102,7 @@ config_struct! {
         /// Global gradient-norm clip (L2; 0: no clipping).
         max_grad_norm: f64 = 10.0 => non_negative,
         /// Hidden layer widths of the Q network (ReLU between them; after the conv on image observations).
-        net_arch: Vec<usize> = vec![256, 256] => positive,
+        net_arch: Vec<usize> = vec![64, 64] => positive,
         /// Use the Double-DQN target.
         double_q: bool = false,
         /// Sample by priority (proportional PER) instead of uniformly.
@@ -117,8 +124,8 @@ config_struct! {
         batch_size: 64,
         gamma: 0.99,
         tau: 1.0,
-        train_freq: 256,
-        gradient_steps: 128,
+        train_freq: 4,
+        gradient_steps: 1,
     };
 }
 

@@ -26,14 +26,17 @@
 //! `sde_sample_freq` steps ([`crate::distributions::gsde`]), clipped to the
 //! action bounds at the env.
 //!
-//! The names are CleanRL's. The defaults are rl-zoo's tuned CartPole-v1
-//! settings for SB3's PPO (8 envs × 32 steps, one minibatch of 256, 20
-//! epochs, lr 1e-3 annealed, γ 0.98, λ 0.8, no entropy bonus; its clip-range
-//! annealing is left out), with which `drl train ppo` reaches a return of
-//! 500 on CartPole-v1 within its default 100,000 steps on every seed tried
-//! (1–5), in about 4 s. [`PpoConfig::cleanrl`] gives CleanRL `ppo.py`'s
+//! The names are CleanRL's. The defaults are SB3's `PPO` (one env × 2,048
+//! steps, 32 minibatches of 64, 10 epochs, lr 3e-4 constant, γ 0.99, λ 0.95,
+//! no entropy bonus, no value clipping): general settings for an env no one
+//! tuned for (measured on three such envs in docs/benchmarks.md, "Defaults
+//! on envs without a preset"). On the envs rl-baselines3-zoo tunes a run
+//! starts from its settings instead ([`crate::presets`]): on CartPole-v1 (8
+//! envs × 32 steps, one minibatch of 256, 20 epochs, lr 1e-3 annealed, γ
+//! 0.98, λ 0.8) `drl train ppo` reaches a return of 500 within its 100,000
+//! steps on every seed tried (1–5), in about 4 s. [`PpoConfig::cleanrl`] gives CleanRL `ppo.py`'s
 //! defaults exactly (4 envs × 128 steps, 4 minibatches, 4 epochs, lr 2.5e-4,
-//! γ 0.99, λ 0.95, ent_coef 0.01), each also noted on its field; with them
+//! γ 0.99, λ 0.95, ent_coef 0.01, annealed, value clipping), each also noted on its field; with them
 //! CartPole-v1 reaches greedy returns of 460–485 at 100,000 steps (seeds 1–5).
 //!
 //! On image observations actor and critic are each the MinAtar CNN (conv 16
@@ -55,32 +58,32 @@ use drl_autograd::{Tape, Var};
 use drl_nn::{clip_grad_norm, Adam, Bound};
 
 config_struct! {
-    /// Hyperparameters of PPO (CleanRL `ppo.py`'s names; rl-zoo's CartPole-v1 defaults).
+    /// Hyperparameters of PPO (CleanRL `ppo.py`'s names; SB3's defaults).
     pub struct PpoConfig {
         /// Env steps the learning rate anneals over ("auto": the run's length).
         total_timesteps: Horizon = Horizon::Auto,
         /// Adam's initial step size (CleanRL: 2.5e-4).
-        learning_rate: f64 = 1e-3 => positive,
+        learning_rate: f64 = 3e-4 => positive,
         /// Parallel envs N (CleanRL: 4).
-        num_envs: usize = 8 => count(crate::config::MAX_ENVS),
-        /// Steps per env per rollout T (CleanRL: 128).
-        num_steps: usize = 32 => count(crate::config::MAX_ITEMS),
-        /// Anneal the learning rate linearly to 0 over total_timesteps.
-        anneal_lr: bool = true,
-        /// Discount factor γ (CleanRL: 0.99).
-        gamma: f64 = 0.98 => unit_interval,
-        /// GAE λ (CleanRL: 0.95).
-        gae_lambda: f64 = 0.8 => unit_interval,
-        /// Minibatches per epoch, each N·T / num_minibatches transitions (CleanRL: 4).
-        num_minibatches: usize = 1 => count(crate::config::MAX_ITEMS),
-        /// Passes over each rollout (CleanRL: 4).
-        update_epochs: usize = 20 => count(crate::config::MAX_REPEATS),
+        num_envs: usize = 1 => count(crate::config::MAX_ENVS),
+        /// Steps per env per rollout T (SB3's n_steps; CleanRL: 128).
+        num_steps: usize = 2048 => count(crate::config::MAX_ITEMS),
+        /// Anneal the learning rate linearly to 0 over total_timesteps (CleanRL: true).
+        anneal_lr: bool = false,
+        /// Discount factor γ.
+        gamma: f64 = 0.99 => unit_interval,
+        /// GAE λ.
+        gae_lambda: f64 = 0.95 => unit_interval,
+        /// Minibatches per epoch, each N·T / num_minibatches transitions (SB3: batch_size 64 of 2048; CleanRL: 4).
+        num_minibatches: usize = 32 => count(crate::config::MAX_ITEMS),
+        /// Passes over each rollout (SB3's n_epochs; CleanRL: 4).
+        update_epochs: usize = 10 => count(crate::config::MAX_REPEATS),
         /// Normalise advantages per minibatch.
         norm_adv: bool = true,
         /// The surrogate clipping ε.
         clip_coef: f64 = 0.2 => non_negative,
-        /// Clip the value loss around the old values (by clip_coef).
-        clip_vloss: bool = true,
+        /// Clip the value loss around the old values (by clip_coef; CleanRL: true, SB3: off).
+        clip_vloss: bool = false,
         /// Entropy bonus coefficient (CleanRL: 0.01).
         ent_coef: f64 = 0.0 => non_negative,
         /// Value loss coefficient.
@@ -132,6 +135,8 @@ impl PpoConfig {
             num_minibatches: 4,
             update_epochs: 4,
             ent_coef: 0.01,
+            anneal_lr: true,
+            clip_vloss: true,
             ..PpoConfig::default()
         }
     }

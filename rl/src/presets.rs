@@ -97,3 +97,21 @@ pub fn pairs() -> Result<Vec<(String, String)>> {
     }
     Ok(out)
 }
+
+/// `algo`'s typed config as a run on `env` starts from it: the struct's
+/// defaults with the env's preset laid over them, or the defaults alone
+/// when the env has none (what `drl train ALGO --env ID` trains with
+/// before a config file and `--set`). `C` must be `algo`'s config type.
+pub fn config_for<C: crate::AlgoConfig>(algo: &str, env: &crate::EnvSource) -> Result<C> {
+    let (obs_space, _) = env.spaces()?;
+    match preset(algo, env.id(), &obs_space)? {
+        Some(p) => crate::config::merge(
+            &C::default(),
+            &[crate::config::Layer {
+                source: "the preset",
+                table: &p.table,
+            }],
+        ),
+        None => Ok(C::default()),
+    }
+}

@@ -23,11 +23,13 @@
 //! onto the env's bounds by [`crate::offpolicy`].
 //!
 //! The names are CleanRL's (SB3's `train_freq` and `gradient_steps` added).
-//! The defaults are rl-zoo's tuned Pendulum-v1 settings for SB3's TD3
-//! (lr 1e-3, γ 0.98, 200k buffer, 10k warm-up steps, Gaussian noise 0.1),
-//! with one gradient step per env step (rl-zoo trains once per episode with
-//! as many gradient steps as the episode had steps: the same count) and
-//! CleanRL's 256-256 networks (rl-zoo: 400-300, `--set net_arch=[400,300]`).
+//! The defaults are SB3's TD3 (lr 1e-3, γ 0.99, 1M buffer, 100 warm-up
+//! steps, batch 256, τ 0.005, one gradient step per env step, policy delay
+//! 2, smoothing noise 0.2 clipped at 0.5) with CleanRL's Gaussian
+//! exploration noise 0.1 (SB3 adds none unless asked) and CleanRL's 256-256
+//! networks (rl-zoo: 400-300, `--set net_arch=[400,300]`). On the envs
+//! rl-baselines3-zoo tunes (Pendulum-v1: γ 0.98, 200k buffer, 10k warm-up
+//! steps) a run starts from its settings ([`crate::presets`]).
 //! [`crate::ddpg`] is this update with one critic, no smoothing and no delay.
 
 use crate::acting::ActingCache;
@@ -46,7 +48,7 @@ use drl_nn::init::{standard_normal, Rng};
 use drl_nn::{Adam, Bound, Optimizer, ParamStore, Sequential};
 
 config_struct! {
-    /// Hyperparameters of TD3 (CleanRL's names; rl-zoo's Pendulum-v1 defaults).
+    /// Hyperparameters of TD3 (CleanRL's names; SB3's defaults, CleanRL's noise).
     pub struct Td3Config {
         /// Adam's step size for the actor and the critics (CleanRL: 3e-4).
         learning_rate: f64 = 1e-3 => positive,
@@ -63,7 +65,7 @@ config_struct! {
         /// Hidden widths of the actor and of each critic (ReLU; rl-zoo Pendulum: [400, 300]).
         net_arch: Vec<usize> = vec![256, 256] => positive,
     }
-    flatten replay: OffPolicySettings = OffPolicySettings::rl_zoo_pendulum();
+    flatten replay: OffPolicySettings = OffPolicySettings::default();
 }
 
 /// The switches that make the update TD3's or DDPG's.

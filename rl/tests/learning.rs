@@ -65,8 +65,8 @@ fn sarsa_and_expected_sarsa_reach_the_goal_by_a_shortest_path() {
 }
 
 #[test]
-fn dqn_balances_cartpole() {
-    let config = DqnConfig::default();
+fn dqn_balances_cartpole_from_its_rl_zoo_preset() {
+    let config: DqnConfig = drl_rl::presets::config_for("dqn", &env("CartPole-v1")).unwrap();
     let mut agent = Dqn::new(config, env("CartPole-v1"), 1).unwrap();
     let mut log = EpisodeLog::default();
     agent.train(50_000, &mut log).unwrap();

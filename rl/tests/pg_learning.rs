@@ -42,11 +42,12 @@ fn run(name: &str, agent: &mut dyn Agent, steps: u64) -> (EpisodeLog, f64) {
     (log, ret)
 }
 
-/// PPO with its defaults (rl-zoo's CartPole settings) solves CartPole-v1
-/// within 100,000 steps; the CI bar is 195.
+/// PPO from its rl-zoo CartPole preset (what `drl train ppo` starts from)
+/// solves CartPole-v1 within 100,000 steps; the CI bar is 195.
 #[test]
-fn ppo_solves_cartpole() {
-    let mut agent = Ppo::new(PpoConfig::default(), cartpole(), 1).unwrap();
+fn ppo_solves_cartpole_from_its_rl_zoo_preset() {
+    let config: PpoConfig = drl_rl::presets::config_for("ppo", &cartpole()).unwrap();
+    let mut agent = Ppo::new(config, cartpole(), 1).unwrap();
     let (_, ret) = run("ppo", &mut agent, 100_000);
     assert!(ret >= 475.0, "ppo eval {ret}");
 }

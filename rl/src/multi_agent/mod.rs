@@ -66,6 +66,7 @@ pub fn ppo_for_mpe() -> PpoConfig {
         ent_coef: 0.01,
         max_grad_norm: 10.0,
         value_norm: true,
+        clip_vloss: true,
         ..PpoConfig::default()
     }
 }

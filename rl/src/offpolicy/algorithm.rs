@@ -14,7 +14,7 @@ config_struct! {
     /// What every replay-based algorithm sets (SB3's `OffPolicyAlgorithm`):
     /// the buffer, when and how often to learn, the discount and the target
     /// update coefficient. DQN, DDPG, TD3 and SAC embed it in their configs;
-    /// its defaults are SB3's SAC's (rl-zoo's Pendulum-v1 settings for SAC).
+    /// its defaults are SB3's SAC's, TD3's and DDPG's.
     /// A config literal starts from the algorithm's own group
     /// (`..DqnConfig::default().replay`), not from these.
     pub struct OffPolicySettings {
@@ -37,18 +37,6 @@ config_struct! {
 }
 
 impl OffPolicySettings {
-    /// rl-zoo's Pendulum-v1 settings for SB3's DDPG and TD3: a 200k buffer,
-    /// 10k warm-up steps, batch 256, γ 0.98, τ 0.005, one gradient step per
-    /// env step.
-    pub fn rl_zoo_pendulum() -> OffPolicySettings {
-        OffPolicySettings {
-            buffer_size: 200_000,
-            learning_starts: 10_000,
-            gamma: 0.98,
-            ..OffPolicySettings::default()
-        }
-    }
-
     fn batch_fits_buffer(&self) -> Result<()> {
         crate::config::batch_fits(self.batch_size, self.buffer_size)
     }

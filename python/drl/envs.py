@@ -174,16 +174,20 @@ def register_with_gymnasium():
     """Registers every single-agent env of drl with Gymnasium under
     :func:`gymnasium_id`, so that ``gym.make("drl/CartPole-v1")``,
     ``gym.make_vec`` and the tools built on them (rl-zoo, SB3's
-    ``make_vec_env``) find them. drl's own time limit is inside the env, so
-    none is added. Called when ``drl`` is imported; the multi-agent envs are
-    PettingZoo's (``drl.pettingzoo``)."""
+    ``make_vec_env``) find them. Each spec names the env's time limit and
+    reward threshold; drl's time limit is inside the env, so Gymnasium's
+    ``TimeLimit`` (which ``make`` adds for the spec's ``max_episode_steps``)
+    cuts at the same step. Called when ``drl`` is imported; the multi-agent
+    envs are PettingZoo's (``drl.pettingzoo``)."""
     for env_id in _drl.env_ids():
         if env_id.startswith("MPE/") or not _drl.env_builtin(env_id):
             continue
         name = gymnasium_id(env_id)
         if name not in gym.registry:
+            max_episode_steps, reward_threshold = _drl.env_limits(env_id)
             gym.register(name, entry_point=DrlEnv, kwargs={"env_id": env_id},
-                         disable_env_checker=True)
+                         max_episode_steps=max_episode_steps,
+                         reward_threshold=reward_threshold, disable_env_checker=True)
 
 
 def make(env_id, render_mode=None, **kwargs):

@@ -90,7 +90,9 @@ def evaluate_policy(model, env, n_eval_episodes=10, deterministic=True, render=F
     episode_lengths)``, as SB3's ``evaluate_policy``.
 
     ``env`` is a ``gymnasium.Env``, a drl env id (made with ``drl.make``),
-    a Gymnasium vector env or an SB3 ``VecEnv``; ``model`` anything with
+    a Gymnasium vector env, an SB3 ``VecEnv`` or a PettingZoo
+    ``ParallelEnv`` (for a multi-agent model: played in its joint view, an
+    episode's reward the team's mean); ``model`` anything with
     SB3's ``predict`` (a drl model, or an SB3 one). Resets are unseeded, as
     SB3's; an episode's return and length are the env's ``info["episode"]``
     when a Monitor-style wrapper reports them. ``callback(locals,
@@ -99,6 +101,12 @@ def evaluate_policy(model, env, n_eval_episodes=10, deterministic=True, render=F
     """
     if int(n_eval_episodes) < 1:
         raise ValueError(f"n_eval_episodes must be at least 1, got {n_eval_episodes}")
+    from .training import is_parallel_env, register
+
+    if is_parallel_env(env):
+        # A PettingZoo env plays in its joint view, as the multi-agent
+        # models act: the team's mean reward per step.
+        env = register(env)
     if isinstance(env, str):
         from .envs import make
 
@@ -110,8 +118,8 @@ def evaluate_policy(model, env, n_eval_episodes=10, deterministic=True, render=F
         rewards, lengths = _episodes_on_vector_env(model, env, int(n_eval_episodes),
                                                    deterministic, render, callback)
     else:
-        raise TypeError(f"evaluate_policy takes a gymnasium.Env, a drl env id or a vector env, "
-                        f"not {type(env).__name__}")
+        raise TypeError(f"evaluate_policy takes a gymnasium.Env, a drl env id, a vector env or a "
+                        f"PettingZoo ParallelEnv, not {type(env).__name__}")
     mean, std = float(np.mean(rewards)), float(np.std(rewards))
     if reward_threshold is not None:
         assert mean > reward_threshold, (

@@ -24,14 +24,18 @@ from .spaces import from_dict
 class DrlParallelEnv(_OwnThread, ParallelEnv):
     """One of drl's multi-agent envs, stepped in Rust."""
 
-    metadata = {"render_modes": [], "is_parallelizable": True}
+    metadata = {"render_modes": ["rgb_array"], "is_parallelizable": True, "render_fps": 10}
 
-    def __init__(self, env_id, **kwargs):
+    def __init__(self, env_id, render_mode=None, **kwargs):
         self._own_thread()
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', not {render_mode!r}")
         self._env = _drl.ParallelEnv(env_id, _options(kwargs))
+        if render_mode == "rgb_array" and not self._env.can_render:
+            raise ValueError(f"{env_id} cannot be drawn: render_mode must be None")
         self.env_id = env_id
         self.metadata = {**DrlParallelEnv.metadata, "name": env_id}
-        self.render_mode = None
+        self.render_mode = render_mode
         self.possible_agents = list(self._env.possible_agents)
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
         self.state_space = from_dict(self._env.state_space())
@@ -70,15 +74,22 @@ class DrlParallelEnv(_OwnThread, ParallelEnv):
         return self._env.state()
 
     def render(self):
-        return None
+        """With ``render_mode="rgb_array"``, the picture of the current
+        state (every body on the plane, as drl's GIFs draw it), a
+        ``[height, width, 3]`` uint8 array; None otherwise."""
+        self._check_thread()
+        if self.render_mode != "rgb_array":
+            return None
+        return self._env.render()
 
     def close(self):
         pass
 
 
-def parallel_env(env_id, **kwargs):
+def parallel_env(env_id, render_mode=None, **kwargs):
     """The drl multi-agent env ``env_id`` as a PettingZoo ``ParallelEnv``,
     with PettingZoo's keyword arguments (``N``, ``local_ratio`` and
     ``max_cycles`` for simple_spread; ``num_good``, ``num_adversaries``,
-    ``num_obstacles`` and ``max_cycles`` for simple_tag)."""
-    return DrlParallelEnv(env_id, **kwargs)
+    ``num_obstacles`` and ``max_cycles`` for simple_tag) and
+    ``render_mode=None|"rgb_array"``."""
+    return DrlParallelEnv(env_id, render_mode=render_mode, **kwargs)

@@ -284,15 +284,27 @@ pub(crate) fn picture<'py>(
     env: &dyn drl::envs::Env,
     obs: &[f32],
 ) -> PyResult<Bound<'py, PyArray3<u8>>> {
+    let state: Vec<f64> = match scene {
+        Some(scene) if scene.draws_observation() => obs.iter().map(|&v| f64::from(v)).collect(),
+        _ => env.state().to_vec(),
+    };
+    draw_state(py, id, scene, canvas, &state)
+}
+
+/// The picture of `state` (what the scene of the env `id` draws) as
+/// `[height, width, 3]` `uint8`; `canvas` is made at the scene's size on
+/// first use and reused.
+pub(crate) fn draw_state<'py>(
+    py: Python<'py>,
+    id: &str,
+    scene: Option<Scene>,
+    canvas: &mut Option<Canvas>,
+    state: &[f64],
+) -> PyResult<Bound<'py, PyArray3<u8>>> {
     let scene = scene.ok_or_else(|| PyValueError::new_err(format!("{id} cannot be drawn")))?;
     let (w, h) = scene.size();
     let canvas = canvas.get_or_insert_with(|| Canvas::new(w, h));
-    let state: Vec<f64> = if scene.draws_observation() {
-        obs.iter().map(|&v| f64::from(v)).collect()
-    } else {
-        env.state().to_vec()
-    };
-    scene.draw(&state, None, canvas);
+    scene.draw(state, None, canvas);
     let rgb: Vec<u8> = canvas
         .rgba()
         .chunks_exact(4)
@@ -327,6 +339,14 @@ fn env_builtin(id: &str) -> PyResult<bool> {
     Ok(drl::envs::env_info(id).map_err(env_error)?.builtin)
 }
 
+/// `(max_episode_steps, reward_threshold)` of the env `id`, as
+/// Gymnasium's `EnvSpec` names them (None where it has none).
+#[pyfunction]
+fn env_limits(id: &str) -> PyResult<(Option<usize>, Option<f64>)> {
+    let info = drl::envs::env_info(id).map_err(env_error)?;
+    Ok((info.max_episode_steps, info.reward_threshold))
+}
+
 /// The Python module.
 #[pymodule]
 fn _drl(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -336,6 +356,7 @@ fn _drl(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<ParallelEnv>()?;
     m.add_class::<Model>()?;
     m.add_function(wrap_pyfunction!(model::read_parameters, m)?)?;
+    m.add_function(wrap_pyfunction!(env_limits, m)?)?;
     m.add_function(wrap_pyfunction!(model::checkpoint_files, m)?)?;
     m.add_function(wrap_pyfunction!(user_env::register_saved_spaces, m)?)?;
     m.add_function(wrap_pyfunction!(env_builtin, m)?)?;

@@ -85,7 +85,8 @@ struct Core {
     /// Hyperparameters laid over the run's own when it is resumed (given
     /// to `load`).
     resume_overrides: drl::toml::Table,
-    agent: Box<dyn Agent>,
+    /// The model's agent; taken only while a `learn` runs it.
+    agent: Option<Box<dyn Agent>>,
     origin: Origin,
     run_dir: Option<PathBuf>,
     /// Fresh runs made so far (each after the first is seeded one further).
@@ -94,6 +95,11 @@ struct Core {
     scratch: PathBuf,
     /// The preset its config started from, if any.
     preset: Option<String>,
+}
+
+/// The error of a model whose agent a failed `learn` could not give back.
+fn lost() -> RunError {
+    failed("the model lost its agent in a learn that failed: make or load it again")
 }
 
 fn usage(e: impl std::fmt::Display) -> RunError {
@@ -105,11 +111,21 @@ fn failed(e: impl std::fmt::Display) -> RunError {
 }
 
 impl Core {
+    /// The model's agent.
+    fn agent_mut(&mut self) -> Result<&mut (dyn Agent + 'static), RunError> {
+        self.agent.as_deref_mut().ok_or_else(lost)
+    }
+
+    /// The model's agent, to read.
+    fn agent(&self) -> Result<&dyn Agent, RunError> {
+        self.agent.as_deref().ok_or_else(lost)
+    }
+
     /// Hands this agent's networks, optimizer state and normalisation to
     /// `to`, the counters at zero.
     fn hand_over(&mut self, to: &mut dyn Agent) -> Result<(), RunError> {
         let path = self.scratch.join("hand-over.safetensors");
-        self.agent.save_policy(&path).map_err(failed)?;
+        self.agent_mut()?.save_policy(&path).map_err(failed)?;
         let mut weights = Weights::read(&path).map_err(failed)?;
         weights.as_fresh_start();
         weights.write(&path).map_err(failed)?;
@@ -120,11 +136,30 @@ impl Core {
         })
     }
 
+    /// After a learn that ended without a checkpoint to go back to: an
+    /// untrained model's agent built anew from `untrained` (its plan and
+    /// seed: the model as it was), else `left`, the agent as the run left
+    /// it. Does nothing when the model has its agent.
+    fn restore_untrained(
+        &mut self,
+        untrained: Option<(drl::run::Plan, u64)>,
+        left: Option<Box<dyn Agent>>,
+    ) -> Result<(), RunError> {
+        if self.agent.is_some() {
+            return Ok(());
+        }
+        self.agent = match (untrained, left) {
+            (Some((plan, seed)), _) => Some(plan.build(seed)?.agent),
+            (None, left) => left,
+        };
+        Ok(())
+    }
+
     /// Puts the agent back to its run's last checkpoint (after a run that
     /// failed or was stopped inside an update), if there is one.
     fn back_to_checkpoint(&mut self, dir: &Path) -> Result<(), RunError> {
         if dir.join(CHECKPOINT).is_file() {
-            self.agent = drl::run::load(dir, Checkpoint::Last)?.agent;
+            self.agent = Some(drl::run::load(dir, Checkpoint::Last)?.agent);
             self.origin = Origin::Run;
             self.run_dir = Some(dir.to_path_buf());
         }
@@ -144,18 +179,53 @@ impl Core {
             (Some(dir), false) if self.origin == Origin::Run => Some(dir.clone()),
             _ => None,
         };
+        // The model's own agent runs when it can (its envs then are made
+        // once for all its learns): a fresh model's first run, and a run
+        // continued without new hyperparameters. Otherwise the run builds
+        // its agent, and a fresh one takes the model's parameters.
+        // A fresh model's agent, if it runs: on a failure before the run's
+        // first checkpoint, a new build of it is the model as it was.
+        let mut untrained: Option<(drl::run::Plan, u64)> = None;
         let mut run = match continuing {
+            Some(dir) if self.resume_overrides.is_empty() => {
+                let to = self.agent()?.global_step().saturating_add(job.steps);
+                let agent = self
+                    .agent
+                    .take()
+                    .ok_or_else(|| failed("the model has no agent"))?;
+                match Run::resume_with(&dir, agent, Some(to), options(dir.clone())) {
+                    Ok(run) => run,
+                    Err(e) => {
+                        self.back_to_checkpoint(&dir)?;
+                        return Err(e);
+                    }
+                }
+            }
             Some(dir) => {
-                let to = self.agent.global_step().saturating_add(job.steps);
+                let to = self.agent()?.global_step().saturating_add(job.steps);
                 Run::resume(&dir, Some(to), &self.resume_overrides, options(dir.clone()))?
             }
             None => {
                 let seed = self.spec.seed.wrapping_add(self.fresh_runs);
                 let plan = self.spec.plan(seed, Some(job.steps))?;
-                let mut run = Run::create(plan, options(job.fresh_dir.clone()))?;
-                if self.origin != Origin::Built {
+                let run = if self.origin == Origin::Built && self.fresh_runs == 0 {
+                    let agent = self
+                        .agent
+                        .take()
+                        .ok_or_else(|| failed("the model has no agent"))?;
+                    untrained = Some((plan.clone(), seed));
+                    match Run::create_with(plan, agent, options(job.fresh_dir.clone())) {
+                        Ok(run) => run,
+                        Err(e) => {
+                            self.restore_untrained(untrained, None)?;
+                            return Err(e);
+                        }
+                    }
+                } else {
+                    let mut run = Run::create(plan, options(job.fresh_dir.clone()))?;
                     self.hand_over(run.agent_mut())?;
-                }
+                    run
+                };
                 self.fresh_runs += 1;
                 run
             }
@@ -176,16 +246,18 @@ impl Core {
             // the last checkpoint, as a resumed run would be.
             Ok(outcome) if outcome.stopped == Some(StopReason::Requested) => {
                 self.back_to_checkpoint(&dir)?;
+                self.restore_untrained(untrained, Some(agent))?;
                 Ok(outcome)
             }
             Ok(outcome) => {
-                self.agent = agent;
+                self.agent = Some(agent);
                 self.origin = Origin::Run;
                 self.run_dir = Some(dir);
                 Ok(outcome)
             }
             Err(e) => {
                 self.back_to_checkpoint(&dir)?;
+                self.restore_untrained(untrained, Some(agent))?;
                 Err(e)
             }
         }
@@ -197,7 +269,7 @@ impl Core {
         std::fs::create_dir_all(dir)
             .map_err(|e| usage(format!("cannot create {}: {e}", dir.display())))?;
         let path = dir.join(CHECKPOINT);
-        self.agent
+        self.agent_mut()?
             .save(&path)
             .map_err(|e| failed(format!("cannot save the model: {e}")))?;
         match (&self.run_dir, self.origin) {
@@ -210,7 +282,7 @@ impl Core {
             _ => {
                 use drl::toml::Value;
                 let plan = self.spec.plan(self.spec.seed, None)?;
-                let steps = plan.steps.max(self.agent.global_step()).max(1);
+                let steps = plan.steps.max(self.agent()?.global_step()).max(1);
                 let int = |n: u64| Value::Integer(i64::try_from(n).unwrap_or(i64::MAX));
                 let mut config = drl::toml::Table::new();
                 config.insert("algo".into(), Value::from(plan.spec.name));
@@ -226,7 +298,7 @@ impl Core {
                 );
                 config.insert(
                     "hyperparameters".into(),
-                    Value::Table(self.agent.config().map_err(failed)?),
+                    Value::Table(self.agent()?.config().map_err(failed)?),
                 );
                 drl::run_dir::write_atomic(&dir.join(CONFIG), config.to_string().as_bytes())
                     .map_err(failed)?;
@@ -240,7 +312,7 @@ impl Core {
     /// The agent's parameters (networks and optimizer state).
     fn parameters(&mut self) -> Result<Weights, RunError> {
         let path = self.scratch.join("parameters.safetensors");
-        self.agent.save_policy(&path).map_err(failed)?;
+        self.agent_mut()?.save_policy(&path).map_err(failed)?;
         Weights::read(&path).map_err(failed)
     }
 
@@ -259,18 +331,18 @@ impl Core {
                 let mut weights = Weights::read(&path).map_err(failed)?;
                 weights.replace(values, exact).map_err(usage)?;
                 weights.write(&path).map_err(failed)?;
-                if let Err(e) = self.agent.load(&path) {
+                if let Err(e) = self.agent_mut()?.load(&path) {
                     drl::nn::checkpoint::write_atomic(&path, &before).map_err(failed)?;
                     return Err(usage(format!("set_parameters: {e}")));
                 }
             }
             _ => {
                 let path = self.scratch.join("set-parameters.safetensors");
-                self.agent.save_policy(&path).map_err(failed)?;
+                self.agent_mut()?.save_policy(&path).map_err(failed)?;
                 let mut weights = Weights::read(&path).map_err(failed)?;
                 weights.replace(values, exact).map_err(usage)?;
                 weights.write(&path).map_err(failed)?;
-                self.agent
+                self.agent_mut()?
                     .load(&path)
                     .map_err(|e| usage(format!("set_parameters: {e}")))?;
                 self.origin = Origin::Changed;
@@ -387,12 +459,12 @@ struct Described {
 
 fn describe(core: &Core) -> Result<Described, RunError> {
     Ok(Described {
-        algo: core.agent.algo().to_string(),
+        algo: core.agent()?.algo().to_string(),
         env: core.spec.env.clone(),
         seed: core.spec.seed,
         preset: core.preset.clone(),
-        config: core.agent.config().map_err(failed)?,
-        num_timesteps: core.agent.global_step(),
+        config: core.agent()?.config().map_err(failed)?,
+        num_timesteps: core.agent()?.global_step(),
     })
 }
 
@@ -505,7 +577,7 @@ impl Model {
             Ok(Core {
                 spec,
                 resume_overrides: drl::toml::Table::new(),
-                agent,
+                agent: Some(agent),
                 origin: Origin::Built,
                 run_dir: None,
                 fresh_runs: 0,
@@ -563,7 +635,7 @@ impl Model {
                     overrides: hyperparameters,
                 },
                 resume_overrides: overrides,
-                agent: loaded.agent,
+                agent: Some(loaded.agent),
                 origin: Origin::Run,
                 run_dir: Some(run_dir),
                 fresh_runs: 0,
@@ -667,7 +739,7 @@ impl Model {
             let outcome = core.learn(job);
             drop(python);
             let dir = core.run_dir.clone();
-            let steps = core.agent.global_step();
+            let steps = core.agent()?.global_step();
             outcome.map(|o| (o, dir, steps))
         })?;
         let (result, interrupted) = pending.wait_interruptibly(py, &stop)?;
@@ -718,7 +790,7 @@ impl Model {
             } else {
                 query.stochastic()
             };
-            let actions = core.agent.predict(&query).map_err(usage)?;
+            let actions = core.agent_mut()?.predict(&query).map_err(usage)?;
             Actions::of(actions)
         })?;
         Ok(match actions {

@@ -3,8 +3,10 @@
 //! `pettingzoo.ParallelEnv`).
 
 use crate::{env_error, space_dict, ActionBuffer};
+use drl::draw::{Canvas, Scene};
+use drl::envs::multi_agent::Entity;
 use drl::envs::{AgentSteps, Space};
-use numpy::PyArray1;
+use numpy::{PyArray1, PyArray3};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -22,7 +24,11 @@ type StepRows<'py> = (
 /// One drl multi-agent env.
 #[pyclass(module = "drl._drl", unsendable)]
 pub struct ParallelEnv {
+    id: String,
     env: Box<dyn drl::envs::ParallelEnv>,
+    scene: Option<Scene>,
+    canvas: Option<Canvas>,
+    entities: Vec<Entity>,
     obs: Vec<f32>,
     offsets: Vec<usize>,
     actions: Vec<ActionBuffer>,
@@ -46,6 +52,10 @@ impl ParallelEnv {
             offsets.push(offsets[i] + env.observation_space(i).flat_dim());
         }
         Ok(ParallelEnv {
+            id: id.to_string(),
+            scene: Scene::for_env(id).ok(),
+            canvas: None,
+            entities: Vec::new(),
             obs: vec![0.0; env.total_obs_dim()],
             offsets,
             actions: vec![ActionBuffer::default(); n],
@@ -145,6 +155,23 @@ impl ParallelEnv {
         let mut state = vec![0.0; self.env.state_space().flat_dim()];
         self.env.state(&mut state).map_err(env_error)?;
         Ok(PyArray1::from_vec(py, state))
+    }
+
+    /// Whether the env can be drawn (`render`).
+    #[getter]
+    fn can_render(&self) -> bool {
+        self.scene.is_some()
+    }
+
+    /// The picture of the current state (every body on the plane),
+    /// `[height, width, 3]` `uint8`, as the run's GIFs draw it.
+    fn render<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<u8>>> {
+        self.env.entities(&mut self.entities);
+        let mut state = Vec::with_capacity(self.entities.len() * Entity::WIDTH);
+        for entity in &self.entities {
+            entity.encode(&mut state);
+        }
+        crate::draw_state(py, &self.id, self.scene, &mut self.canvas, &state)
     }
 }
 

@@ -176,17 +176,20 @@ pub fn register_env(
     max_episode_steps: Option<usize>,
     description: &str,
 ) -> PyResult<()> {
-    // Build one now, so that a broken factory fails here, not in training.
-    PythonEnv::new(&factory)?;
-    drl::envs::register(
-        id,
-        description,
-        max_episode_steps,
-        move || match PythonEnv::new(&factory) {
+    // Build one now, so that a broken factory fails here, not in training;
+    // it is the first env the registry hands out, so none is made in vain.
+    let first = std::sync::Mutex::new(Some(PythonEnv::new(&factory)?));
+    drl::envs::register(id, description, max_episode_steps, move || {
+        let made = first
+            .lock()
+            .ok()
+            .and_then(|mut first| first.take())
+            .map_or_else(|| PythonEnv::new(&factory), Ok);
+        match made {
             Ok(env) => Box::new(env) as Box<dyn Env>,
             Err(e) => broken(e.to_string()),
-        },
-    )
+        }
+    })
     .map_err(crate::env_error)
 }
 

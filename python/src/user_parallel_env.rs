@@ -232,14 +232,21 @@ pub fn register_parallel_env<'py>(
     max_episode_steps: Option<usize>,
     description: &str,
 ) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyDict>)> {
-    // Build one now, so that a broken factory fails here, not in training.
+    // Build one now, so that a broken factory fails here, not in training;
+    // it is the first env the registry hands out, so none is made in vain.
     let first = joint(&factory)?;
     let spaces = (
         crate::space_dict(py, first.observation_space())?,
         crate::space_dict(py, first.action_space())?,
     );
+    let first = std::sync::Mutex::new(Some(first));
     drl::envs::register(id, description, max_episode_steps, move || {
-        match joint(&factory) {
+        let made = first
+            .lock()
+            .ok()
+            .and_then(|mut first| first.take())
+            .map_or_else(|| joint(&factory), Ok);
+        match made {
             Ok(env) => Box::new(env) as Box<dyn Env>,
             Err(e) => crate::user_env::broken(e.to_string()),
         }

@@ -143,3 +143,14 @@ def test_drl_envs_are_in_gymnasiums_registry_under_the_drl_namespace():
     envs = gym.make_vec("drl/CartPole-v1", num_envs=2, vectorization_mode="sync")
     batch, _ = envs.reset(seed=1)
     assert batch.shape == (2, 4)
+    # The spec names the time limit and the threshold; drl's own limit and
+    # Gymnasium's TimeLimit end the episode at the same step.
+    spec = gym.spec("drl/CartPole-v1")
+    assert (spec.max_episode_steps, spec.reward_threshold) == (500, 475.0)
+    env = gym.make("drl/MountainCar-v0")
+    env.reset(seed=0)
+    for step in range(1, 201):
+        _, _, terminated, truncated, _ = env.step(1)
+        if terminated or truncated:
+            break
+    assert (step, truncated) == (200, True)

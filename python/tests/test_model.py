@@ -71,6 +71,33 @@ def test_ppo_on_cartpole_saved_loads_in_a_fresh_process_and_predicts_a_batch_as_
     assert mean > 150, mean
 
 
+@pytest.mark.parametrize("name, env_id, steps", [
+    ("PPO", "CartPole-v1", 4_096), ("A2C", "CartPole-v1", 2_000), ("DQN", "CartPole-v1", 2_000),
+    ("SAC", "Pendulum-v1", 600), ("TD3", "Pendulum-v1", 600), ("DDPG", "Pendulum-v1", 600)])
+def test_sb3s_script_runs_unchanged_but_for_the_class_name(scratch, name, env_id, steps):
+    cls = getattr(drl, name)
+    model = cls("MlpPolicy", env_id, seed=1, verbose=0)
+    # SB3's eval_freq counts vector steps: twice in the run.
+    model.learn(steps, callback=drl.callbacks.EvalCallback(
+        eval_freq=steps // 2 // model.n_envs, n_eval_episodes=1, best_model_save_path="best",
+        log_path="logs"))
+    assert (scratch / "best" / "best_model.zip").exists()
+    assert (scratch / "logs" / "evaluations.npz").exists()
+    model.save(f"{name}_model")
+    batch = observations(env_id, 8)
+    np.save("batch.npy", batch)
+    out = run_python(f"""
+        import json, numpy as np, drl
+        model = drl.{name}.load("{name}_model")
+        actions, _ = model.predict(np.load("batch.npy"), deterministic=True)
+        print(json.dumps(actions.tolist()))
+    """, scratch)
+    actions, _ = model.predict(batch, deterministic=True)
+    assert json.loads(out) == actions.tolist()
+    mean, std = drl.evaluate_policy(model, env_id, n_eval_episodes=2)
+    assert np.isfinite(mean) and std >= 0
+
+
 def test_learn_then_learn_more_without_reset_gives_the_numbers_of_one_learn(scratch):
     # The learning rate anneals over total_timesteps, given up front.
     first = drl.PPO("CartPole-v1", seed=5, total_timesteps=4096)
@@ -356,3 +383,27 @@ def test_load_takes_new_hyperparameters_and_set_env_a_new_env(scratch):
     assert model.num_timesteps == 800
     with pytest.raises(ValueError, match="other spaces"):
         model.set_env("CartPole-v1")
+
+
+def test_a_model_makes_only_the_envs_it_steps_once_for_all_its_learns(scratch):
+    made = []
+
+    class Counted(Corridor):
+        def __init__(self):
+            super().__init__()
+            made.append(self)
+
+    dqn = drl.DQN(Counted, seed=1, learning_starts=50)
+    dqn.learn(300)
+    dqn.learn(300, reset_num_timesteps=False)
+    assert len(made) == 1
+    made.clear()
+    ppo = drl.PPO(Counted, seed=1, num_envs=3, num_steps=32, num_minibatches=2)
+    ppo.learn(96)
+    ppo.learn(96, reset_num_timesteps=False)
+    assert len(made) == 3
+    # An evaluation during training steps one more env of its own.
+    made.clear()
+    ppo.learn(96, reset_num_timesteps=False,
+              callback=drl.callbacks.EvalCallback(eval_freq=32, n_eval_episodes=1))
+    assert len(made) == 1

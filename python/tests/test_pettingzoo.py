@@ -51,6 +51,19 @@ def test_parallel_env_takes_pettingzoos_keyword_arguments():
         drl.pettingzoo.parallel_env("MPE/simple_spread-v3", n=4)
 
 
+def test_an_mpe_env_renders_rgb_array_pictures_of_its_bodies():
+    env = drl.pettingzoo.parallel_env("MPE/simple_spread-v3", render_mode="rgb_array", N=2)
+    env.reset(seed=0)
+    first = env.render()
+    assert first.dtype == np.uint8 and first.ndim == 3 and first.shape[2] == 3
+    for _ in range(5):
+        env.step({a: 4 for a in env.agents})
+    assert not np.array_equal(first, env.render())        # the agents moved
+    assert drl.pettingzoo.parallel_env("MPE/simple_spread-v3").render() is None
+    with pytest.raises(ValueError, match="render_mode"):
+        drl.pettingzoo.parallel_env("MPE/simple_spread-v3", render_mode="human")
+
+
 class Cues(ParallelEnv):
     """Two agents, ten steps: each step each agent sees a cue (one-hot of 0
     or 1, drawn apart for each agent) and earns 1 for naming it. The cue is
@@ -102,9 +115,21 @@ def test_mappo_trains_on_a_parallel_env_written_here(scratch):
     parallel_api_test(Cues(), num_cycles=20)
     model = drl.Model("mappo", env, seed=1, num_envs=4, num_steps=50)
     assert model.env_id.startswith("python/Cues-")
-    model.learn(8_000)
+    model.learn(8_000, callback=drl.callbacks.EvalCallback(eval_freq=500, n_eval_episodes=3,
+                                                           best_model_save_path="best"))
+    assert (scratch / "best" / "best_model.zip").exists()
     # The team's episode return is the agents' mean: 10 reads every cue.
     assert model.logger.name_to_value["rollout/ep_rew_mean"] >= 9.0
+    # SB3's script, as for the single-agent models: evaluate, save, load
+    # (given the env: its class is the user's), predict a batch.
+    mean, _ = drl.evaluate_policy(model, Cues(), n_eval_episodes=5)
+    assert mean >= 9.5
+    model.save("mappo_cues")
+    loaded = drl.Model.load("mappo_cues", env=Cues())
+    batch = np.stack([np.zeros(loaded.observation_space.shape, dtype=np.float32)] * 3)
+    actions, _ = loaded.predict(batch, deterministic=True)
+    assert actions.shape == (3, 2)
+    assert np.array_equal(actions, model.predict(batch, deterministic=True)[0])
     ippo = drl.Model("ippo", Cues, seed=1)    # a callable making the env works too
     ippo.learn(1_600)
     assert ippo.num_timesteps == 1_600

@@ -91,6 +91,10 @@ pub trait Agent {
     fn begin_episode(&mut self) {}
     /// A fresh env like the ones it trains on (for evaluation).
     fn make_env(&self) -> Result<Box<dyn Env>>;
+    /// Where the agents' rows lie in its env's observations, for a
+    /// multi-agent env seen as one; None for one agent. Read without
+    /// making an env.
+    fn env_agents(&self) -> Option<&drl_envs::multi_agent::AgentLayout>;
     /// Writes the networks, optimizer state and counters atomically.
     fn save(&mut self, path: &Path) -> Result<()>;
     /// Writes the networks and counters only (no run state, no replay

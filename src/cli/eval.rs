@@ -72,7 +72,7 @@ pub fn run(args: EvalArgs) -> Result<(), CliError> {
         eprintln!("note: {note}");
     }
     let failed = |e: drl_rl::RlError| CliError::failed(format!("evaluation failed: {e}"));
-    let layout = agent.make_env()?.agents().cloned();
+    let layout = agent.env_agents().cloned();
     if layout.is_none() && !args.random.is_empty() {
         return Err(CliError::usage(format!(
             "--random: {} has one agent",

@@ -247,14 +247,51 @@ pub struct Run {
     notes: Vec<String>,
 }
 
+/// Checks that `agent` is where the checkpoint at `path` stopped, for a
+/// run resumed with the agent in memory.
+fn check_in_memory(agent: &dyn Agent, path: &Path) -> Result<()> {
+    let metadata = drl_nn::checkpoint::read_metadata(path).map_err(|e| {
+        RunError::usage(format!("cannot resume with the agent in memory: {e}"))
+    })?;
+    let step = metadata.get("drl.global_step").and_then(|s| s.parse::<u64>().ok());
+    if step != Some(agent.global_step()) {
+        return Err(RunError::usage(format!(
+            "cannot resume with the agent in memory: it is at step {}, the checkpoint in {} at {}",
+            agent.global_step(),
+            path.display(),
+            step.map_or("an unknown step".into(), |s| s.to_string())
+        )));
+    }
+    Ok(())
+}
+
 impl Run {
     /// A fresh run of `plan` in `options.dir`: creates the directory, takes
     /// its lock, writes `config.toml` and the CSV headers. A directory that
     /// already holds a run is refused (continue it with [`Run::resume`]).
     pub fn create(plan: Plan, options: RunOptions) -> Result<Run> {
         check_options(&options, &plan.env)?;
-        let dir = options.dir.clone();
         let built = plan.build(plan.seed)?;
+        Run::create_built(plan, built, options)
+    }
+
+    /// [`Run::create`] training `agent`, built for `plan`'s algorithm and
+    /// env and never trained (its counters at zero), instead of a new one:
+    /// its envs are the run's, so none is made again.
+    pub fn create_with(plan: Plan, agent: Box<dyn Agent>, options: RunOptions) -> Result<Run> {
+        if agent.global_step() != 0 {
+            return Err(RunError::usage(format!(
+                "a fresh run needs an agent at step 0, not {}",
+                agent.global_step()
+            )));
+        }
+        let built = plan.adopt(agent)?;
+        Run::create_built(plan, built, options)
+    }
+
+    fn create_built(plan: Plan, built: plan::Built, options: RunOptions) -> Result<Run> {
+        check_options(&options, &plan.env)?;
+        let dir = options.dir.clone();
         std::fs::create_dir_all(&dir)
             .map_err(|e| RunError::usage(format!("cannot create {}: {e}", dir.display())))?;
         // Locked before looking, so that of two runs started on one
@@ -282,6 +319,28 @@ impl Run {
         overrides: &toml::Table,
         options: RunOptions,
     ) -> Result<Run> {
+        Run::resume_from(dir, (steps, overrides), options, None)
+    }
+
+    /// [`Run::resume`] training `agent`, the agent whose state the run's
+    /// checkpoint holds, as it is in memory (an SB3-style model's, which
+    /// keeps its envs from one `learn` to the next), instead of one
+    /// rebuilt from the checkpoint; its step must be the checkpoint's.
+    pub fn resume_with(
+        dir: &Path,
+        agent: Box<dyn Agent>,
+        steps: Option<u64>,
+        options: RunOptions,
+    ) -> Result<Run> {
+        Run::resume_from(dir, (steps, &toml::Table::new()), options, Some(agent))
+    }
+
+    fn resume_from(
+        dir: &Path,
+        (steps, overrides): (Option<u64>, &toml::Table),
+        options: RunOptions,
+        agent: Option<Box<dyn Agent>>,
+    ) -> Result<Run> {
         let stored = RunConfig::read(dir).map_err(|e| match e {
             run_dir::RunDirError::Io { path, source }
                 if source.kind() == std::io::ErrorKind::NotFound =>
@@ -292,14 +351,20 @@ impl Run {
         })?;
         let plan = Plan::resumed(&stored, steps, overrides)?;
         check_options(&options, &plan.env)?;
-        let mut built = plan.build(plan.seed)?;
+        let in_memory = agent.is_some();
+        let mut built = match agent {
+            Some(agent) => plan.adopt(agent)?,
+            None => plan.build(plan.seed)?,
+        };
         let lock = RunLock::acquire(dir).map_err(RunError::usage)?;
         // A run written before runs had ids takes one now.
         let run_id = stored.run_id.clone().unwrap_or_else(new_run_id);
         built.agent.bind_to_run(&run_id);
         let mut notes = Vec::new();
         let checkpoint = dir.join(run_dir::CHECKPOINT);
-        if checkpoint.exists() {
+        if in_memory {
+            check_in_memory(built.agent.as_ref(), &checkpoint)?;
+        } else if checkpoint.exists() {
             notes.extend(load_file(built.agent.as_mut(), dir, &checkpoint)?);
         } else {
             notes.push(format!(
@@ -380,8 +445,7 @@ impl Run {
 
         let start_step = agent.global_step();
         let agent_names = agent
-            .make_env()?
-            .agents()
+            .env_agents()
             .map(|layout| layout.names.clone())
             .unwrap_or_default();
         let metrics_path = dir.join(run_dir::METRICS);

@@ -20,7 +20,7 @@ use std::path::Path;
 pub const DEFAULT_SEED: u64 = 1;
 
 /// A resolved run, before its agent is built.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct Plan {
     /// The algorithm.
     pub spec: &'static AlgoSpec,
@@ -34,6 +34,9 @@ pub struct Plan {
     pub preset: Option<String>,
     /// The resolved hyperparameters: the algorithm's config struct serialized.
     pub config: toml::Table,
+    /// Where its envs come from (the one source the plan read the env's
+    /// spaces from, so that building the agent makes no env twice).
+    pub source: EnvSource,
 }
 
 /// A built agent and the length of its run.
@@ -175,6 +178,7 @@ impl Plan {
             steps,
             preset: preset.map(|p: Preset| p.name),
             config,
+            source,
         };
         Ok((plan, file))
     }
@@ -208,6 +212,7 @@ impl Plan {
             steps: steps.unwrap_or(run.steps),
             preset: run.preset.clone(),
             config,
+            source: EnvSource::registered(&run.env)?,
         })
     }
 
@@ -215,8 +220,22 @@ impl Plan {
     /// the run is `steps` rounded up to whole update cycles, and the
     /// agent's schedules span it.
     pub fn build(&self, seed: u64) -> Result<Built, RunError> {
-        let env = EnvSource::registered(&self.env)?;
-        let mut agent = self.spec.build(&self.config, env, seed)?;
+        self.adopt(self.spec.build(&self.config, self.source.clone(), seed)?)
+    }
+
+    /// The run-length rule applied to an agent built elsewhere for this
+    /// plan's algorithm and env (an SB3-style model's own agent, which
+    /// keeps its envs from one `learn` to the next).
+    pub fn adopt(&self, mut agent: Box<dyn Agent>) -> Result<Built, RunError> {
+        if agent.algo() != self.spec.name || agent.env_id() != self.env {
+            return Err(RunError::usage(format!(
+                "an agent of {} on {} cannot run a plan of {} on {}",
+                agent.algo(),
+                agent.env_id(),
+                self.spec.name,
+                self.env
+            )));
+        }
         let cycle = agent.steps_per_cycle().max(1);
         if cycle > self.steps {
             return Err(RunError::usage(format!(

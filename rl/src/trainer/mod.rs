@@ -400,6 +400,10 @@ impl<L: Learner> Agent for Trainer<L> {
         self.source.make()
     }
 
+    fn env_agents(&self) -> Option<&drl_envs::multi_agent::AgentLayout> {
+        self.envs.envs().first().and_then(|env| env.agents())
+    }
+
     /// Writes the networks, optimizers, counters and normalisation
     /// statistics, and beside them the run state and the replay buffer
     /// ([`crate::run_state`]).

@@ -250,10 +250,11 @@ pub struct Run {
 /// Checks that `agent` is where the checkpoint at `path` stopped, for a
 /// run resumed with the agent in memory.
 fn check_in_memory(agent: &dyn Agent, path: &Path) -> Result<()> {
-    let metadata = drl_nn::checkpoint::read_metadata(path).map_err(|e| {
-        RunError::usage(format!("cannot resume with the agent in memory: {e}"))
-    })?;
-    let step = metadata.get("drl.global_step").and_then(|s| s.parse::<u64>().ok());
+    let metadata = drl_nn::checkpoint::read_metadata(path)
+        .map_err(|e| RunError::usage(format!("cannot resume with the agent in memory: {e}")))?;
+    let step = metadata
+        .get("drl.global_step")
+        .and_then(|s| s.parse::<u64>().ok());
     if step != Some(agent.global_step()) {
         return Err(RunError::usage(format!(
             "cannot resume with the agent in memory: it is at step {}, the checkpoint in {} at {}",

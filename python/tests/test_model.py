@@ -407,3 +407,40 @@ def test_a_model_makes_only_the_envs_it_steps_once_for_all_its_learns(scratch):
     ppo.learn(96, reset_num_timesteps=False,
               callback=drl.callbacks.EvalCallback(eval_freq=32, n_eval_episodes=1))
     assert len(made) == 1
+
+
+class MultiIdentity(gym.Env):
+    """SB3's IdentityEnvMultiDiscrete(3), observed one-hot: reward 1 when
+    the action repeats the state (a fresh one each step), 100 steps."""
+
+    def __init__(self):
+        self.action_space = gym.spaces.MultiDiscrete([3, 3])
+        self.observation_space = gym.spaces.Box(0.0, 1.0, shape=(6,), dtype=np.float32)
+        self.state, self.t = np.zeros(2, dtype=np.int64), 0
+
+    def _obs(self):
+        obs = np.zeros(6, dtype=np.float32)
+        obs[self.state[0]] = obs[3 + self.state[1]] = 1.0
+        return obs
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.state, self.t = self.np_random.integers(3, size=2), 0
+        return self._obs(), {}
+
+    def step(self, action):
+        reward = float(np.array_equal(np.asarray(action), self.state))
+        self.state, self.t = self.np_random.integers(3, size=2), self.t + 1
+        return self._obs(), reward, False, self.t >= 100, {}
+
+
+@pytest.mark.parametrize("cls", [drl.PPO, drl.A2C])
+def test_a_multi_discrete_action_space_trains_as_in_sb3s_test(scratch, cls):
+    model = cls(MultiIdentity(), seed=1, gamma=0.5)
+    model.learn(3_000)
+    env = MultiIdentity()
+    env.reset(seed=5)
+    drl.evaluate_policy(model, env, n_eval_episodes=20, reward_threshold=90)
+    obs, _ = env.reset()
+    assert model.predict(obs)[0].shape == (2,)
+    assert model.predict(np.stack([obs] * 4))[0].shape == (4, 2)

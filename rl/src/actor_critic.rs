@@ -142,7 +142,7 @@ impl Learner for ActorCriticLearner {
         actions.discrete.clear();
         actions.continuous.clear();
         match &f.dist {
-            ActionDist::Categorical(c) => {
+            ActionDist::Categorical(c) | ActionDist::MultiCategorical(c, _) => {
                 c.sample(tape, &mut self.rng, &mut self.discrete)?;
                 self.actions.extend(self.discrete.iter().map(|&a| a as f32));
                 actions.discrete.extend_from_slice(&self.discrete);

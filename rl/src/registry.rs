@@ -165,6 +165,9 @@ use crate::td3::{Td3, Td3Config};
 
 const TABULAR: &str = "discrete (tabular observations)";
 const BOTH: &str = "discrete, continuous";
+/// The policy-gradient learners: one categorical per component of a
+/// multi-discrete action.
+const POLICY: &str = "discrete, multi-discrete, continuous";
 const MULTI: &str = "multi-agent, discrete, continuous";
 
 static ALGOS: &[AlgoSpec] = &[
@@ -183,13 +186,13 @@ static ALGOS: &[AlgoSpec] = &[
         "PETS (Chua et al. 2018): CEM or random-shooting MPC on a bootstrapped ensemble of probabilistic dynamics models, trajectory sampling"),
     spec!("dqn", "CartPole-v1", 50_000, "discrete", DqnConfig, Dqn::new,
         "DQN (Mnih et al. 2015) with Double-DQN (van Hasselt et al. 2016) and prioritized replay (Schaul et al. 2016) switches"),
-    spec!("reinforce", "CartPole-v1", 200_000, BOTH, ReinforceConfig, Reinforce::new,
+    spec!("reinforce", "CartPole-v1", 200_000, POLICY, ReinforceConfig, Reinforce::new,
         "REINFORCE (Williams 1992): Monte-Carlo policy gradient with reward-to-go and a none/mean/value baseline"),
-    spec!("actor-critic", "CartPole-v1", 200_000, BOTH, ActorCriticConfig, OneStepActorCritic::new,
+    spec!("actor-critic", "CartPole-v1", 200_000, POLICY, ActorCriticConfig, OneStepActorCritic::new,
         "one-step actor-critic (Sutton & Barto 2018, 13.5): the TD error drives actor and critic"),
-    spec!("a2c", "CartPole-v1", 200_000, BOTH, A2cConfig, A2c::new,
+    spec!("a2c", "CartPole-v1", 200_000, POLICY, A2cConfig, A2c::new,
         "A2C (Mnih et al. 2016): synchronous advantage actor-critic on n-step rollouts"),
-    spec!("ppo", "CartPole-v1", 100_000, BOTH, PpoConfig, Ppo::new,
+    spec!("ppo", "CartPole-v1", 100_000, POLICY, PpoConfig, Ppo::new,
         "PPO (Schulman et al. 2017): clipped surrogate, GAE, minibatch epochs (CleanRL ppo.py)"),
     spec!("ddpg", "Pendulum-v1", 20_000, "continuous", DdpgConfig, Ddpg::new,
         "DDPG (Lillicrap et al. 2016): deterministic actor, Q critic, Gaussian or OU exploration noise, soft targets"),

@@ -95,7 +95,9 @@ fn fitting_algorithms(env_id: &str) -> String {
     let multi_agent = env.agents().is_some();
     let kind = match env.action_space() {
         drl_envs::Space::Discrete { .. } => "discrete",
-        drl_envs::Space::MultiDiscrete { .. } => "discrete",
+        // A multi-agent env's joint action: each agent's is discrete.
+        drl_envs::Space::MultiDiscrete { .. } if multi_agent => "discrete",
+        drl_envs::Space::MultiDiscrete { .. } => "multi-discrete",
         drl_envs::Space::Box { .. } => "continuous",
     };
     let names: Vec<&str> = drl_rl::algos()

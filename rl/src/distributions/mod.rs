@@ -51,6 +51,10 @@ const HALF_LOG_2PI: f64 = 0.918_938_533_204_672_8;
 pub enum ActionDist {
     /// Discrete actions.
     Categorical(Categorical),
+    /// K independent discrete components per row: a categorical over the
+    /// `[B·K]` (row, component) pairs, row-major; a row's log-probability
+    /// and entropy are the sums over its K.
+    MultiCategorical(Categorical, usize),
     /// Continuous actions.
     Gaussian(DiagGaussian),
 }

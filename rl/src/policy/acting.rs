@@ -99,10 +99,13 @@ impl PolicyActing {
             self.features.extend_from_slice(tape.value(z)?.data());
         }
         match (&f.dist, sampling) {
-            (ActionDist::Categorical(c), Sampling::Independent(rng)) => {
-                c.sample(tape, rng, &mut self.discrete)?
+            (
+                ActionDist::Categorical(c) | ActionDist::MultiCategorical(c, _),
+                Sampling::Independent(rng),
+            ) => c.sample(tape, rng, &mut self.discrete)?,
+            (ActionDist::Categorical(c) | ActionDist::MultiCategorical(c, _), _) => {
+                c.mode(tape, &mut self.discrete)?
             }
-            (ActionDist::Categorical(c), _) => c.mode(tape, &mut self.discrete)?,
             (ActionDist::Gaussian(g), Sampling::Independent(rng)) => {
                 g.sample(tape, rng, &mut self.continuous)?
             }
@@ -114,7 +117,7 @@ impl PolicyActing {
         }
         self.actions.clear();
         match &f.dist {
-            ActionDist::Categorical(_) => {
+            ActionDist::Categorical(_) | ActionDist::MultiCategorical(..) => {
                 self.actions.extend(self.discrete.iter().map(|&a| a as f32))
             }
             ActionDist::Gaussian(_) => self.actions.extend_from_slice(&self.continuous),
@@ -161,6 +164,7 @@ impl PolicyActing {
         self.act_masked(net, obs, rng, mask)?;
         Ok(match &net.spec {
             ActionSpec::Discrete(_) => PolicyAction::Discrete(self.discrete[0]),
+            ActionSpec::MultiDiscrete(_) => PolicyAction::MultiDiscrete(self.discrete.clone()),
             ActionSpec::Continuous { .. } => {
                 let mut a = self.continuous.clone();
                 net.spec.clip(&mut a);
@@ -184,7 +188,7 @@ impl PolicyActing {
     ) -> Result<Vec<PolicyAction>> {
         let actions = match net.spec {
             ActionSpec::Discrete(n) => n,
-            ActionSpec::Continuous { .. } => 0,
+            ActionSpec::MultiDiscrete(_) | ActionSpec::Continuous { .. } => 0,
         };
         query
             .masked_rows(algo, net.obs_dim, actions, true)?
@@ -202,7 +206,9 @@ impl ActionSpec {
     /// `ClipAction`; the unclipped sample is what is stored and scored).
     pub fn to_env(&self, acting: &PolicyActing, out: &mut crate::learner::ActionBatch) {
         match self {
-            ActionSpec::Discrete(_) => out.discrete.clone_from(&acting.discrete),
+            ActionSpec::Discrete(_) | ActionSpec::MultiDiscrete(_) => {
+                out.discrete.clone_from(&acting.discrete)
+            }
             ActionSpec::Continuous { .. } => {
                 out.continuous.clone_from(&acting.continuous);
                 self.clip(&mut out.continuous);

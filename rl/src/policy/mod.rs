@@ -36,6 +36,10 @@ pub use shape::{HiddenActivation, NetArch, PolicyShape};
 pub enum ActionSpec {
     /// `n` discrete actions.
     Discrete(usize),
+    /// One of `nvec[k]` actions for each component k (Gymnasium's
+    /// `MultiDiscrete`): independent categoricals, whose log-probabilities
+    /// and entropies add up (SB3's `MultiCategoricalDistribution`).
+    MultiDiscrete(Vec<usize>),
     /// A box of `low.len()` components; actions are clipped to it before
     /// they reach the env (CleanRL's `ClipAction`), stored unclipped.
     Continuous {
@@ -51,6 +55,9 @@ impl ActionSpec {
     pub fn from_space(algo: &'static str, env_id: &str, space: &Space) -> Result<ActionSpec> {
         match space {
             Space::Discrete { n } if *n > 0 => Ok(ActionSpec::Discrete(*n)),
+            Space::MultiDiscrete { nvec } if !nvec.is_empty() && nvec.iter().all(|&n| n > 0) => {
+                Ok(ActionSpec::MultiDiscrete(nvec.clone()))
+            }
             Space::Box { low, high, .. } if !low.is_empty() => Ok(ActionSpec::Continuous {
                 low: low.clone(),
                 high: high.clone(),
@@ -63,12 +70,36 @@ impl ActionSpec {
         }
     }
 
-    /// Values per action in a flat buffer (1 for discrete, D for continuous).
+    /// Values per action in a flat buffer (1 for discrete, K for K
+    /// components, D for continuous).
     pub fn width(&self) -> usize {
         match self {
             ActionSpec::Discrete(_) => 1,
+            ActionSpec::MultiDiscrete(nvec) => nvec.len(),
             ActionSpec::Continuous { low, .. } => low.len(),
         }
+    }
+
+    /// The policy head's outputs: logits per action, K·max(nvec) logits
+    /// for K components (a component with fewer actions has the rest
+    /// masked out), or the D means.
+    pub fn outputs(&self) -> usize {
+        match self {
+            ActionSpec::Discrete(n) => *n,
+            ActionSpec::MultiDiscrete(nvec) => nvec.len() * nvec.iter().copied().max().unwrap_or(0),
+            ActionSpec::Continuous { low, .. } => low.len(),
+        }
+    }
+
+    /// For K components: which of each row's K·max(nvec) logits are
+    /// actions, for `rows` rows.
+    fn component_mask(nvec: &[usize], rows: usize) -> Vec<bool> {
+        let widest = nvec.iter().copied().max().unwrap_or(0);
+        let row: Vec<bool> = nvec
+            .iter()
+            .flat_map(|&n| (0..widest).map(move |a| a < n))
+            .collect();
+        row.repeat(rows)
     }
 
     /// Clips continuous actions (`[B, D]` row-major) to the bounds in place.
@@ -224,10 +255,7 @@ impl ActorCritic {
             ObsShape::Flat(_) => ObsShape::Flat(range.len()),
             image => image,
         };
-        let outputs = match &spec {
-            ActionSpec::Discrete(n) => *n,
-            ActionSpec::Continuous { low, .. } => low.len(),
-        };
+        let outputs = spec.outputs();
         let network =
             |obs: ObsShape,
              hidden: &'a [usize],
@@ -311,7 +339,7 @@ impl ActorCritic {
                     Tensor::full(&[rows, low.len()], net.log_std_init as f32)?,
                 )?)
             }
-            ActionSpec::Discrete(_) => None,
+            ActionSpec::Discrete(_) | ActionSpec::MultiDiscrete(_) => None,
         };
         Ok(ActorCritic {
             spec,
@@ -375,9 +403,24 @@ impl ActorCritic {
         } else {
             (None, self.actor.forward(tape, bound, actor_obs)?)
         };
-        let dist = match self.log_std {
-            None => ActionDist::Categorical(Categorical::masked(tape, head, mask)?),
-            Some(id) => {
+        let dist = match (self.log_std, &self.spec) {
+            (None, ActionSpec::MultiDiscrete(nvec)) => {
+                if mask.is_some() {
+                    return Err(RlError::Invalid(
+                        "action masks are for one discrete action, not a multi-discrete one".into(),
+                    ));
+                }
+                // One categorical per (row, component): [B, K·max] as
+                // [B·K, max], the padding masked out.
+                let rows = tape.shape(head)?.dims()[0];
+                let widest = nvec.iter().copied().max().unwrap_or(0) as isize;
+                let per_component = tape.reshape(head, &[-1, widest])?;
+                let padding = ActionSpec::component_mask(nvec, rows);
+                let c = Categorical::masked(tape, per_component, Some(&padding))?;
+                ActionDist::MultiCategorical(c, nvec.len())
+            }
+            (None, _) => ActionDist::Categorical(Categorical::masked(tape, head, mask)?),
+            (Some(id), _) => {
                 let log_std = match features {
                     Some(z) => gsde_log_std(tape, z, bound.var(id)?)?,
                     None => bound.var(id)?,
@@ -428,6 +471,20 @@ impl ActorCritic {
                 index.extend(actions.iter().map(|&a| a as usize));
                 let lp = c.log_prob(tape, index)?;
                 Ok((lp, c.entropy(tape)?))
+            }
+            ActionDist::MultiCategorical(c, components) => {
+                index.clear();
+                index.extend(actions.iter().map(|&a| a as usize));
+                // Per (row, component), then Σ over the K components.
+                let k = *components as isize;
+                let lp = c.log_prob(tape, index)?;
+                let lp = tape.reshape(lp, &[-1, k])?;
+                let entropy = c.entropy(tape)?;
+                let entropy = tape.reshape(entropy, &[-1, k])?;
+                Ok((
+                    tape.sum(lp, Some(1), false)?,
+                    tape.sum(entropy, Some(1), false)?,
+                ))
             }
             ActionDist::Gaussian(g) => {
                 let x = tape.leaf(&[g.batch(), g.dim()], actions, false)?;

@@ -79,6 +79,7 @@ pub mod snapshot;
 mod space;
 pub mod stochastic_mdp;
 pub mod task;
+pub mod toy_text;
 pub mod vec_env;
 pub mod wrappers;
 
@@ -102,5 +103,6 @@ pub use registry::{
 };
 pub use space::Space;
 pub use stochastic_mdp::StochasticMdp;
+pub use toy_text::ToyText;
 pub use vec_env::{EpisodeStats, VecAction, VecEnv};
 pub use wrappers::{NormalizeSettings, VecNormalize, VecNormalizeState};

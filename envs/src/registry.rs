@@ -62,6 +62,28 @@ fn joint(id: &str) -> Box<dyn Env> {
     Box::new(env)
 }
 
+fn frozen_lake() -> Box<dyn Env> {
+    Box::new(
+        crate::toy_text::ToyText::frozen_lake(&crate::toy_text::FROZEN_LAKE_4X4, true, 1.0 / 3.0)
+            .expect("Gymnasium's 4x4 map is valid"),
+    )
+}
+
+fn frozen_lake_8x8() -> Box<dyn Env> {
+    Box::new(
+        crate::toy_text::ToyText::frozen_lake(&crate::toy_text::FROZEN_LAKE_8X8, true, 1.0 / 3.0)
+            .expect("Gymnasium's 8x8 map is valid"),
+    )
+}
+
+fn cliff_walking() -> Box<dyn Env> {
+    Box::new(crate::toy_text::ToyText::cliff_walking(false))
+}
+
+fn cliff_walking_slippery() -> Box<dyn Env> {
+    Box::new(crate::toy_text::ToyText::cliff_walking(true))
+}
+
 static REGISTRY: &[EnvSpec] = &[
     EnvSpec {
         id: "CartPole-v1",
@@ -104,6 +126,34 @@ static REGISTRY: &[EnvSpec] = &[
         max_episode_steps: Some(100),
         reward_threshold: None,
         constructor: boxed::<GridWorld>,
+    },
+    EnvSpec {
+        id: "FrozenLake-v1",
+        description: "cross a slippery 4x4 frozen lake from S to G past the holes (Gymnasium's toy text; 4 actions, Discrete(16) obs)",
+        max_episode_steps: Some(100),
+        reward_threshold: Some(0.70),
+        constructor: frozen_lake,
+    },
+    EnvSpec {
+        id: "FrozenLake8x8-v1",
+        description: "the 8x8 frozen lake (Gymnasium's toy text; 4 actions, Discrete(64) obs)",
+        max_episode_steps: Some(200),
+        reward_threshold: Some(0.85),
+        constructor: frozen_lake_8x8,
+    },
+    EnvSpec {
+        id: "CliffWalking-v1",
+        description: "walk along a cliff from the bottom left to the bottom right, -1 a step, -100 and back to the start off the cliff (Sutton & Barto 6.6; 4 actions, Discrete(48) obs)",
+        max_episode_steps: None,
+        reward_threshold: None,
+        constructor: cliff_walking,
+    },
+    EnvSpec {
+        id: "CliffWalkingSlippery-v1",
+        description: "CliffWalking where each move may slip to either side, 1/3 each (4 actions, Discrete(48) obs)",
+        max_episode_steps: None,
+        reward_threshold: None,
+        constructor: cliff_walking_slippery,
     },
     EnvSpec {
         id: "PickEach-v0",
@@ -366,8 +416,26 @@ pub fn make_with(id: &str, options: &[(&str, &str)]) -> Result<Box<dyn Env>, Env
 
 /// The bare env `id` with keyword arguments, for the envs that take any.
 fn configured(id: &str, options: &[(&str, &str)]) -> Result<Box<dyn Env>, EnvError> {
-    if id == "FourRooms-v0" {
-        return Ok(Box::new(FourRooms::with_options(options)?));
+    use crate::toy_text::{ToyText, FROZEN_LAKE_4X4, FROZEN_LAKE_8X8};
+    match id {
+        "FourRooms-v0" => return Ok(Box::new(FourRooms::with_options(options)?)),
+        "FrozenLake-v1" => {
+            return Ok(Box::new(ToyText::frozen_lake_with(
+                &FROZEN_LAKE_4X4,
+                options,
+            )?))
+        }
+        "FrozenLake8x8-v1" => {
+            return Ok(Box::new(ToyText::frozen_lake_with(
+                &FROZEN_LAKE_8X8,
+                options,
+            )?))
+        }
+        "CliffWalking-v1" => return Ok(Box::new(ToyText::cliff_walking_with(false, options)?)),
+        "CliffWalkingSlippery-v1" => {
+            return Ok(Box::new(ToyText::cliff_walking_with(true, options)?))
+        }
+        _ => {}
     }
     #[cfg(feature = "box2d")]
     {

@@ -60,16 +60,21 @@ class DrlEnv(_OwnThread, gym.Env):
         self.observation_space = from_dict(self._env.observation_space)
         self.action_space = from_dict(self._env.action_space)
         self.max_episode_steps = self._env.max_episode_steps
+        self._discrete_obs = isinstance(self.observation_space, gym.spaces.Discrete)
+
+    def _observation(self, obs):
+        # A Discrete observation is an int, as Gymnasium's toy-text envs give.
+        return int(obs) if self._discrete_obs else obs
 
     def reset(self, *, seed=None, options=None):
         self._check_thread()
         super().reset(seed=seed)
-        return self._env.reset(seed), {}
+        return self._observation(self._env.reset(seed)), {}
 
     def step(self, action):
         self._check_thread()
         obs, reward, terminated, truncated = self._env.step(action)
-        return obs, reward, terminated, truncated, {}
+        return self._observation(obs), reward, terminated, truncated, {}
 
     def render(self):
         self._check_thread()
@@ -120,6 +125,12 @@ class DrlVectorEnv(_OwnThread, VectorEnv):
     def _out(self, array):
         return array.copy() if self.copy else array
 
+    def _obs(self, array):
+        # Discrete observations are integers, as Gymnasium batches them.
+        if isinstance(self.single_observation_space, gym.spaces.Discrete):
+            return array.astype(np.int64)
+        return self._out(array)
+
     def reset(self, *, seed=None, options=None):
         self._check_thread()
         seeds = None
@@ -133,7 +144,7 @@ class DrlVectorEnv(_OwnThread, VectorEnv):
         if seed is not None:
             self._np_random, self._np_random_seed = gym.utils.seeding.np_random(seed)
         obs = self._env.reset(seed, seeds, mask)
-        return self._out(obs), {}
+        return self._obs(obs), {}
 
     def step(self, actions):
         self._check_thread()
@@ -147,7 +158,7 @@ class DrlVectorEnv(_OwnThread, VectorEnv):
         infos = self._empty
         if final_mask.any():
             infos = {"final_obs": final_obs.copy(), "_final_obs": final_mask.copy()}
-        return (self._out(obs), self._out(rewards), self._out(terminated),
+        return (self._obs(obs), self._out(rewards), self._out(terminated),
                 self._out(truncated), infos)
 
     def render(self):

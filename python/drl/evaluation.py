@@ -17,6 +17,10 @@ def _episodes_on_env(model, env, n_eval_episodes, deterministic, render, callbac
         while not done:
             action, _ = model.predict(obs, episode_start=np.array([start]),
                                       deterministic=deterministic)
+            if isinstance(env.action_space, gym.spaces.Discrete):
+                # An int, as a Gymnasium env takes a discrete action (the
+                # toy-text envs index their tables with it).
+                action = int(action)
             obs, reward, terminated, truncated, info = env.step(action)
             total += float(reward)
             length += 1

@@ -389,8 +389,14 @@ class Model:
         policy as it explores (training is unaffected); ``episode_start``
         marks, per observation, the first of an episode. Box actions are
         clipped to the action space, as SB3 does."""
-        obs = np.asarray(observation, dtype=np.float32)
-        shape = self.observation_space.shape
+        if isinstance(self.observation_space, gym.spaces.Discrete):
+            # drl's learners read a discrete observation one-hot.
+            states = np.asarray(observation, dtype=np.int64)
+            obs = np.eye(self.observation_space.n, dtype=np.float32)[states - self.observation_space.start]
+            shape = (int(self.observation_space.n),)
+        else:
+            obs = np.asarray(observation, dtype=np.float32)
+            shape = self.observation_space.shape
         if obs.shape == shape:
             single, batch = True, obs.reshape(1, -1)
         elif obs.ndim == len(shape) + 1 and obs.shape[1:] == shape:

@@ -154,3 +154,33 @@ def test_drl_envs_are_in_gymnasiums_registry_under_the_drl_namespace():
         if terminated or truncated:
             break
     assert (step, truncated) == (200, True)
+
+
+@pytest.mark.parametrize("env_id, kwargs", [("FrozenLake-v1", {}), ("FrozenLake-v1", {"is_slippery": False}),
+                                            ("FrozenLake8x8-v1", {}), ("CliffWalkingSlippery-v1", {})])
+def test_the_toy_text_envs_are_gymnasiums_with_integer_observations(env_id, kwargs):
+    ours, theirs = drl.make(env_id, **kwargs), gym.make(env_id, **kwargs)
+    check_env(ours)
+    assert ours.observation_space == theirs.observation_space
+    rng = np.random.default_rng(3)
+    for seed in [0, 5]:
+        a, _ = ours.reset(seed=seed)
+        b, _ = theirs.reset(seed=seed)
+        assert a == b and isinstance(a, int)
+        for _ in range(60):
+            action = int(rng.integers(4))
+            got, want = ours.step(action), theirs.step(action)
+            assert got[:4] == want[:4]
+            if got[2] or got[3]:
+                break
+
+
+def test_a_model_on_frozen_lake_predicts_from_the_integer_state(scratch):
+    model = drl.PPO(gym.make("FrozenLake-v1", is_slippery=False), seed=1)
+    model.learn(20_000)
+    action, _ = model.predict(0)
+    assert action.shape == () and 0 <= int(action) < 4
+    assert model.predict(np.array([0, 1, 2]))[0].shape == (3,)
+    mean, _ = drl.evaluate_policy(model, gym.make("FrozenLake-v1", is_slippery=False),
+                                  n_eval_episodes=5)
+    assert mean == 1.0

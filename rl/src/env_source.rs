@@ -2,6 +2,7 @@
 
 use crate::error::Result;
 use drl_envs::multi_agent::AgentLayout;
+use drl_envs::wrappers::OneHot;
 use drl_envs::{Env, EnvError, Space, VecEnv};
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
@@ -11,7 +12,9 @@ type Factory = dyn Fn() -> std::result::Result<Box<dyn Env>, EnvError> + Send + 
 /// Where a trainer's envs come from: a name and a factory that makes one
 /// fresh env per call. The registry is one way to get one
 /// ([`EnvSource::registered`]); any env of the user's is as good
-/// ([`EnvSource::new`]).
+/// ([`EnvSource::new`]). An env with `Discrete(n)` observations (the toy
+/// text grids) is seen through [`OneHot`]: its learners read the one-hot
+/// vector, as SB3's do.
 ///
 /// Each env is made once: the first one made to read the spaces (which
 /// are then remembered) is kept, unstepped, and handed out by the next
@@ -68,7 +71,17 @@ impl EnvSource {
         Ok(source.clone())
     }
 
+    /// A source of `factory`'s envs, those with `Discrete` observations
+    /// seen one-hot ([`OneHot`]): every learner reads a vector.
     fn from_factory(id: &str, factory: Arc<Factory>) -> EnvSource {
+        let factory: Arc<Factory> = Arc::new(move || {
+            let env = factory()?;
+            if matches!(env.observation_space(), Space::Discrete { .. }) {
+                Ok(Box::new(OneHot::new(env)?) as Box<dyn Env>)
+            } else {
+                Ok(env)
+            }
+        });
         EnvSource {
             id: id.to_string(),
             factory,

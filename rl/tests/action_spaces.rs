@@ -112,8 +112,10 @@ fn passes(scores: &[f64]) -> bool {
 fn ppo_and_a2c_learn_sb3s_multi_discrete_identity_on_four_of_five_seeds() {
     let ppo: Vec<f64> = (1..=5)
         .map(|seed| {
-            let mut config = PpoConfig::default();
-            config.gamma = 0.5;
+            let config = PpoConfig {
+                gamma: 0.5,
+                ..PpoConfig::default()
+            };
             score(Ppo::new(config, identity(&[3, 3]), seed).unwrap(), 3000)
         })
         .collect();
@@ -121,8 +123,10 @@ fn ppo_and_a2c_learn_sb3s_multi_discrete_identity_on_four_of_five_seeds() {
     assert!(passes(&ppo), "PPO {ppo:?}");
     let a2c: Vec<f64> = (1..=5)
         .map(|seed| {
-            let mut config = A2cConfig::default();
-            config.gamma = 0.5;
+            let config = A2cConfig {
+                gamma: 0.5,
+                ..A2cConfig::default()
+            };
             score(A2c::new(config, identity(&[3, 3]), seed).unwrap(), 3000)
         })
         .collect();
@@ -133,8 +137,12 @@ fn ppo_and_a2c_learn_sb3s_multi_discrete_identity_on_four_of_five_seeds() {
 #[test]
 fn components_of_different_sizes_never_choose_a_padded_action() {
     // [4, 2]: the second component's head has two padded logits.
-    let mut config = PpoConfig::default();
-    (config.gamma, config.num_steps, config.num_minibatches) = (0.5, 256, 4);
+    let config = PpoConfig {
+        gamma: 0.5,
+        num_steps: 256,
+        num_minibatches: 4,
+        ..PpoConfig::default()
+    };
     let mut agent = Ppo::new(config, identity(&[4, 2]), 1).unwrap();
     let mut obs = vec![0.0; 6];
     let mut env = Identity::new(&[4, 2]);

@@ -17,6 +17,12 @@ pub fn parity_dir() -> PathBuf {
     data_dir("DRL_PARITY_DIR", "tests/data/parity")
 }
 
+/// Gymnasium's toy-text episodes: `$DRL_TOYTEXT_PARITY_DIR`, or the in-repo
+/// copy (recorded by `tests/data/toy_text/make_toy_text_parity.py`).
+pub fn toy_text_dir() -> PathBuf {
+    data_dir("DRL_TOYTEXT_PARITY_DIR", "tests/data/toy_text")
+}
+
 fn data_dir(var: &str, default: &str) -> PathBuf {
     match std::env::var_os(var) {
         Some(dir) => PathBuf::from(dir),

@@ -26,6 +26,7 @@
 mod action;
 mod frame_stack;
 mod normalize;
+mod one_hot;
 mod record_episode_statistics;
 mod running_mean_std;
 mod time_limit;
@@ -34,6 +35,7 @@ mod vec_normalize;
 pub use action::{ClipAction, RescaleAction};
 pub use frame_stack::{FramePadding, FrameStack};
 pub use normalize::{NormalizeObservation, NormalizeReward};
+pub use one_hot::OneHot;
 pub use record_episode_statistics::{EpisodeRecord, RecordEpisodeStatistics};
 pub use running_mean_std::RunningMeanStd;
 pub use time_limit::TimeLimit;

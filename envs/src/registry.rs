@@ -76,6 +76,10 @@ fn frozen_lake_8x8() -> Box<dyn Env> {
     )
 }
 
+fn taxi() -> Box<dyn Env> {
+    Box::new(crate::toy_text::ToyText::taxi(false, 0.8).expect("the dry taxi is valid"))
+}
+
 fn cliff_walking() -> Box<dyn Env> {
     Box::new(crate::toy_text::ToyText::cliff_walking(false))
 }
@@ -154,6 +158,13 @@ static REGISTRY: &[EnvSpec] = &[
         max_episode_steps: None,
         reward_threshold: None,
         constructor: cliff_walking_slippery,
+    },
+    EnvSpec {
+        id: "Taxi-v4",
+        description: "pick a passenger up at one of four stands and drop them at another (Dietterich 2000; 6 actions, Discrete(500) obs)",
+        max_episode_steps: Some(200),
+        reward_threshold: Some(8.0),
+        constructor: taxi,
     },
     EnvSpec {
         id: "PickEach-v0",
@@ -432,6 +443,7 @@ fn configured(id: &str, options: &[(&str, &str)]) -> Result<Box<dyn Env>, EnvErr
             )?))
         }
         "CliffWalking-v1" => return Ok(Box::new(ToyText::cliff_walking_with(false, options)?)),
+        "Taxi-v4" => return Ok(Box::new(ToyText::taxi_with(options)?)),
         "CliffWalkingSlippery-v1" => {
             return Ok(Box::new(ToyText::cliff_walking_with(true, options)?))
         }

@@ -1,6 +1,9 @@
 //! Gymnasium's toy-text grid worlds, ported exactly (Gymnasium 1.4.0's
-//! `frozen_lake.py` and `cliffwalking.py`): `FrozenLake-v1`,
-//! `FrozenLake8x8-v1`, `CliffWalking-v1` and `CliffWalkingSlippery-v1`.
+//! `frozen_lake.py`, `cliffwalking.py` and `taxi.py`): `FrozenLake-v1`,
+//! `FrozenLake8x8-v1`, `CliffWalking-v1`, `CliffWalkingSlippery-v1` and
+//! `Taxi-v4` (its `fickle_passenger` option is not ported, and the action
+//! mask Gymnasium puts in Taxi's infos is not the env's mask here: a
+//! learner may take any action, as on Gymnasium's env).
 //!
 //! Each is a table of transitions `P[s][a] = [(p, s′, r, terminated), …]`
 //! built as Gymnasium builds it; a step draws u = `np_random.random()` and
@@ -49,7 +52,9 @@ pub struct ToyText {
     name: &'static str,
     transitions: Vec<Vec<Vec<Outcome>>>,
     initial: Vec<f64>,
-    /// Rows and columns of the grid, for `state()` and `set_state`.
+    /// Rows and columns of the state table as a grid, for `state()` and
+    /// `set_state`: the map's (Taxi: 25 taxi cells × 20 passenger and
+    /// destination pairs).
     shape: (usize, usize),
     observation_space: Space,
     action_space: Space,
@@ -302,6 +307,175 @@ impl ToyText {
             }
         }
         Ok(ToyText::cliff_walking(slippery))
+    }
+
+    /// Taxi (Dietterich 2000; Gymnasium's `Taxi-v4`): a 5×5 grid with
+    /// walls, four stands R, G, Y, B; pick the passenger up at one and drop
+    /// them at another. The state `((row·5 + col)·5 + passenger)·4 +
+    /// destination` (passenger 4: in the taxi), 500 in all; actions south
+    /// 0, north 1, east 2, west 3, pickup 4, dropoff 5. Every step costs −1,
+    /// an illegal pickup or dropoff −10; delivering pays 20 and ends the
+    /// episode; the start is uniform over the 300 states with the
+    /// passenger waiting at a stand other than the destination. On a rainy
+    /// road (`is_rainy`) a move goes where intended with probability
+    /// `rainy_probability` (0.8) and to either side with half the rest.
+    pub fn taxi(is_rainy: bool, rainy_probability: f64) -> Result<ToyText, EnvError> {
+        if !(0.0..=1.0).contains(&rainy_probability) {
+            return Err(EnvError::InvalidConfig(format!(
+                "Taxi rainy_probability must be in [0, 1], got {rainy_probability}"
+            )));
+        }
+        const MAP: [&str; 7] = [
+            "+---------+",
+            "|R: | : :G|",
+            "| : | : : |",
+            "| : : : : |",
+            "| | : | : |",
+            "|Y| : |B: |",
+            "+---------+",
+        ];
+        const STANDS: [(usize, usize); 4] = [(0, 0), (0, 4), (4, 0), (4, 3)];
+        let desc: Vec<&[u8]> = MAP.iter().map(|r| r.as_bytes()).collect();
+        let encode = |row: usize, col: usize, pass: usize, dest: usize| {
+            ((row * 5 + col) * 5 + pass) * 4 + dest
+        };
+        // Whether the wall east (west) of (row, col) is open.
+        let east_open = |row: usize, col: usize| desc[1 + row][2 * col + 2] == b':';
+        let west_open = |row: usize, col: usize| desc[1 + row][2 * col] == b':';
+        let pickup = |taxi: (usize, usize), pass: usize| -> (usize, f64) {
+            if pass < 4 && taxi == STANDS[pass] {
+                (4, -1.0)
+            } else {
+                (pass, -10.0)
+            }
+        };
+        let dropoff = |taxi: (usize, usize), pass: usize, dest: usize| -> (usize, f64, bool) {
+            if taxi == STANDS[dest] && pass == 4 {
+                (dest, 20.0, true)
+            } else if pass == 4 && STANDS.contains(&taxi) {
+                let stand = STANDS.iter().position(|&l| l == taxi).unwrap_or(pass);
+                (stand, -1.0, false)
+            } else {
+                (pass, -10.0, false)
+            }
+        };
+        // A sideways slip on a rainy road: blocked by the walls it meets.
+        let slide = |row: usize, col: usize, (dr, dc): (isize, isize)| -> (usize, usize) {
+            let r = (row as isize + dr).clamp(0, 4) as usize;
+            let c = (col as isize + dc).clamp(0, 4) as usize;
+            if (dc == 1 && desc[1 + r][2 * c] != b':')
+                || (dc == -1 && desc[1 + r][2 * c + 2] != b':')
+            {
+                (row, col)
+            } else {
+                (r, c)
+            }
+        };
+        let lateral = (1.0 - rainy_probability) / 2.0;
+        let mut transitions = vec![Vec::new(); 500];
+        let mut initial = vec![0.0; 500];
+        for row in 0..5 {
+            for col in 0..5 {
+                for pass in 0..5 {
+                    for dest in 0..4 {
+                        let state = encode(row, col, pass, dest);
+                        if pass < 4 && pass != dest {
+                            initial[state] += 1.0;
+                        }
+                        let taxi = (row, col);
+                        let actions = (0..6)
+                            .map(|action| {
+                                let (mut r, mut c, mut p) = (row, col, pass);
+                                let (mut reward, mut done) = (-1.0, false);
+                                let can_move = match action {
+                                    0 => row < 4,
+                                    1 => row > 0,
+                                    2 => east_open(row, col),
+                                    3 => west_open(row, col),
+                                    _ => false,
+                                };
+                                match action {
+                                    0 => r = (row + 1).min(4),
+                                    1 => r = row.saturating_sub(1),
+                                    2 if can_move => c = (col + 1).min(4),
+                                    3 if can_move => c = col.saturating_sub(1),
+                                    4 => (p, reward) = pickup(taxi, pass),
+                                    5 => (p, reward, done) = dropoff(taxi, pass, dest),
+                                    _ => {}
+                                }
+                                let intended = encode(r, c, p, dest);
+                                if !is_rainy || action > 3 {
+                                    return vec![(1.0, intended, reward, done)];
+                                }
+                                // Rainy: (intended, left, right) as Gymnasium's table.
+                                let sides: [(isize, isize); 2] = match action {
+                                    0 => [(0, 1), (0, -1)],
+                                    1 => [(0, -1), (0, 1)],
+                                    2 => [(-1, 0), (1, 0)],
+                                    _ => [(1, 0), (-1, 0)],
+                                };
+                                let (intended, left, right) = if can_move {
+                                    let step: (isize, isize) = match action {
+                                        0 => (1, 0),
+                                        1 => (-1, 0),
+                                        2 => (0, 1),
+                                        _ => (0, -1),
+                                    };
+                                    let r = (row as isize + step.0).clamp(0, 4) as usize;
+                                    let c = (col as isize + step.1).clamp(0, 4) as usize;
+                                    let (lr, lc) = slide(row, col, sides[0]);
+                                    let (rr, rc) = slide(row, col, sides[1]);
+                                    (
+                                        encode(r, c, p, dest),
+                                        encode(lr, lc, p, dest),
+                                        encode(rr, rc, p, dest),
+                                    )
+                                } else {
+                                    (state, state, state)
+                                };
+                                vec![
+                                    (rainy_probability, intended, -1.0, done),
+                                    (lateral, left, -1.0, done),
+                                    (lateral, right, -1.0, done),
+                                ]
+                            })
+                            .collect();
+                        transitions[state] = actions;
+                    }
+                }
+            }
+        }
+        let total: f64 = initial.iter().sum();
+        for p in &mut initial {
+            *p /= total;
+        }
+        let mut taxi = ToyText::new("Taxi", (25, 20), transitions, initial);
+        taxi.action_space = Space::Discrete { n: 6 };
+        Ok(taxi)
+    }
+
+    /// Taxi with Gymnasium's keyword arguments as text: `is_rainy`,
+    /// `rainy_probability` (`fickle_passenger` is not ported).
+    pub fn taxi_with(options: &[(&str, &str)]) -> Result<ToyText, EnvError> {
+        let (mut rainy, mut probability) = (false, 0.8);
+        for &(key, value) in options {
+            match key {
+                "is_rainy" => rainy = parse_bool("Taxi", key, value)?,
+                "rainy_probability" => {
+                    probability = value.trim().parse().map_err(|_| {
+                        EnvError::InvalidConfig(format!(
+                            "Taxi rainy_probability={value:?} is not a number"
+                        ))
+                    })?
+                }
+                _ => {
+                    return Err(EnvError::InvalidConfig(format!(
+                        "Taxi has no option {key:?} (it takes is_rainy, rainy_probability; fickle_passenger is not ported)"
+                    )))
+                }
+            }
+        }
+        ToyText::taxi(rainy, probability)
     }
 
     /// The state's index.

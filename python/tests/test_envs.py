@@ -157,7 +157,8 @@ def test_drl_envs_are_in_gymnasiums_registry_under_the_drl_namespace():
 
 
 @pytest.mark.parametrize("env_id, kwargs", [("FrozenLake-v1", {}), ("FrozenLake-v1", {"is_slippery": False}),
-                                            ("FrozenLake8x8-v1", {}), ("CliffWalkingSlippery-v1", {})])
+                                            ("FrozenLake8x8-v1", {}), ("CliffWalkingSlippery-v1", {}),
+                                            ("Taxi-v4", {}), ("Taxi-v4", {"is_rainy": True})])
 def test_the_toy_text_envs_are_gymnasiums_with_integer_observations(env_id, kwargs):
     ours, theirs = drl.make(env_id, **kwargs), gym.make(env_id, **kwargs)
     check_env(ours)
@@ -168,7 +169,7 @@ def test_the_toy_text_envs_are_gymnasiums_with_integer_observations(env_id, kwar
         b, _ = theirs.reset(seed=seed)
         assert a == b and isinstance(a, int)
         for _ in range(60):
-            action = int(rng.integers(4))
+            action = int(rng.integers(ours.action_space.n))
             got, want = ours.step(action), theirs.step(action)
             assert got[:4] == want[:4]
             if got[2] or got[3]:

@@ -66,3 +66,27 @@ fn neural_agents_read_the_discrete_state_one_hot() {
     dqn.train(20_000, &mut Silent).unwrap();
     assert_eq!(success(&mut dqn, 20), 1.0);
 }
+
+#[test]
+fn q_learning_learns_to_deliver_every_taxi_passenger() {
+    let config = TabularConfig {
+        alpha: 0.5,
+        ..q_learning(5_000)
+    };
+    let taxi = EnvSource::registered("Taxi-v4").unwrap();
+    let mut agent = QLearning::new(config, taxi, 1).unwrap();
+    agent.train(u64::MAX, &mut Silent).unwrap();
+    let eval = evaluate(&mut agent, 200, 3).unwrap();
+    let mean = eval.iter().map(|e| e.0).sum::<f64>() / eval.len() as f64;
+    let worst = eval.iter().map(|e| e.0).fold(f64::INFINITY, f64::min);
+    let longest = eval.iter().map(|e| e.1).max().unwrap_or(0);
+    eprintln!("Taxi-v4: worst greedy return {worst}, longest episode {longest} steps");
+    eprintln!("Taxi-v4: greedy mean return {mean} (Gymnasium's threshold 8, optimum 8.46)");
+    // Every greedy episode delivers (a return of 3 or more is a delivery
+    // within 18 steps); the mean (7.8 at seed 1) is below Gymnasium's
+    // threshold of 8, as the table is not yet optimal everywhere.
+    assert!(
+        worst >= 0.0 && mean >= 7.5,
+        "greedy mean return {mean}, worst {worst}"
+    );
+}

@@ -26,6 +26,8 @@ ENVS = [
     ("FrozenLake8x8-v1", {}),
     ("CliffWalking-v1", {}),
     ("CliffWalkingSlippery-v1", {}),
+    ("Taxi-v4", {}),
+    ("Taxi-v4", {"is_rainy": True}),
 ]
 SEEDS = [0, 1, 7, 42]
 EPISODES = 3
@@ -46,7 +48,7 @@ def main(path):
                               "initial_obs": int(obs), "actions": [], "observations": [],
                               "rewards": [], "terminated": [], "truncated": []}
                     for _ in range(MAX_STEPS):
-                        action = int(actions_rng.integers(4))
+                        action = int(actions_rng.integers(env.action_space.n))
                         obs, reward, terminated, truncated, _ = env.step(action)
                         record["actions"].append(action)
                         record["observations"].append(int(obs))

@@ -182,17 +182,15 @@ impl Core {
         // The model's own agent runs when it can (its envs then are made
         // once for all its learns): a fresh model's first run, and a run
         // continued without new hyperparameters. Otherwise the run builds
-        // its agent, and a fresh one takes the model's parameters.
-        // A fresh model's agent, if it runs: on a failure before the run's
-        // first checkpoint, a new build of it is the model as it was.
+        // its agent, and a fresh one takes the model's parameters. When a
+        // fresh model's agent runs, `untrained` keeps how to build it again:
+        // after a failure before the run's first checkpoint, a new build is
+        // the model as it was.
         let mut untrained: Option<(drl::run::Plan, u64)> = None;
         let mut run = match continuing {
             Some(dir) if self.resume_overrides.is_empty() => {
                 let to = self.agent()?.global_step().saturating_add(job.steps);
-                let agent = self
-                    .agent
-                    .take()
-                    .ok_or_else(|| failed("the model has no agent"))?;
+                let agent = self.agent.take().ok_or_else(lost)?;
                 match Run::resume_with(&dir, agent, Some(to), options(dir.clone())) {
                     Ok(run) => run,
                     Err(e) => {
@@ -209,10 +207,7 @@ impl Core {
                 let seed = self.spec.seed.wrapping_add(self.fresh_runs);
                 let plan = self.spec.plan(seed, Some(job.steps))?;
                 let run = if self.origin == Origin::Built && self.fresh_runs == 0 {
-                    let agent = self
-                        .agent
-                        .take()
-                        .ok_or_else(|| failed("the model has no agent"))?;
+                    let agent = self.agent.take().ok_or_else(lost)?;
                     untrained = Some((plan.clone(), seed));
                     match Run::create_with(plan, agent, options(job.fresh_dir.clone())) {
                         Ok(run) => run,

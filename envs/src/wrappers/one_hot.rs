@@ -14,6 +14,7 @@ use crate::space::{check_obs_len, Space};
 pub struct OneHot<E> {
     env: E,
     space: Space,
+    /// The inner env's observation (the state's index), as scratch.
     index: [f32; 1],
 }
 
@@ -89,8 +90,8 @@ impl<E: Env> Env for OneHot<E> {
     }
 
     fn restore(&mut self, snapshot: &[u8]) -> Result<(), EnvError> {
-        self.env.restore(snapshot)?;
-        self.env.observe(&mut self.index)
+        // `index` is scratch, overwritten by the next reset or step.
+        self.env.restore(snapshot)
     }
 }
 

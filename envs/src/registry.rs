@@ -425,6 +425,17 @@ pub fn make_with(id: &str, options: &[(&str, &str)]) -> Result<Box<dyn Env>, Env
     ))
 }
 
+/// A boolean keyword argument given as text (`true`/`false` in any case,
+/// or `1`/`0`, as `gymnasium.make`'s booleans reach drl from the command
+/// line and from Python); None for anything else.
+pub(crate) fn option_bool(value: &str) -> Option<bool> {
+    match value.to_ascii_lowercase().as_str() {
+        "true" | "1" => Some(true),
+        "false" | "0" => Some(false),
+        _ => None,
+    }
+}
+
 /// The bare env `id` with keyword arguments, for the envs that take any.
 fn configured(id: &str, options: &[(&str, &str)]) -> Result<Box<dyn Env>, EnvError> {
     use crate::toy_text::{ToyText, FROZEN_LAKE_4X4, FROZEN_LAKE_8X8};

@@ -491,13 +491,9 @@ impl ToyText {
 }
 
 fn parse_bool(env: &str, key: &str, value: &str) -> Result<bool, EnvError> {
-    match value.trim() {
-        "true" | "True" | "1" => Ok(true),
-        "false" | "False" | "0" => Ok(false),
-        other => Err(EnvError::InvalidConfig(format!(
-            "{env} {key}={other:?} is not true or false"
-        ))),
-    }
+    crate::registry::option_bool(value).ok_or_else(|| {
+        EnvError::InvalidConfig(format!("{env} {key}={value:?} is not true or false"))
+    })
 }
 
 impl Env for ToyText {

@@ -53,6 +53,16 @@ struct PythonEnv {
     mask: Option<Vec<bool>>,
 }
 
+/// An action as the Python adapter takes it: an int, or a list of floats
+/// or ints.
+pub(crate) fn py_action(py: Python<'_>, action: Action<'_>) -> PyResult<Py<PyAny>> {
+    Ok(match action {
+        Action::Discrete(a) => a.into_pyobject(py)?.into_any().unbind(),
+        Action::Continuous(v) => v.to_vec().into_pyobject(py)?.into_any().unbind(),
+        Action::MultiDiscrete(v) => v.to_vec().into_pyobject(py)?.into_any().unbind(),
+    })
+}
+
 /// A Python exception raised inside an env, as drl's env error.
 pub(crate) fn python_error(e: PyErr) -> EnvError {
     EnvError::InvalidConfig(format!("the Python env raised: {e}"))
@@ -134,13 +144,8 @@ impl Env for PythonEnv {
     fn step(&mut self, action: Action<'_>, obs: &mut [f32]) -> Result<Step, EnvError> {
         let (values, reward, terminated, truncated): (Vec<f32>, f64, bool, bool) =
             Python::attach(|py| {
-                let action = match action {
-                    Action::Discrete(a) => a.into_pyobject(py)?.into_any().unbind(),
-                    Action::Continuous(v) => v.to_vec().into_pyobject(py)?.into_any().unbind(),
-                    Action::MultiDiscrete(v) => v.to_vec().into_pyobject(py)?.into_any().unbind(),
-                };
                 self.adapter
-                    .call_method1(py, "step", (action,))
+                    .call_method1(py, "step", (py_action(py, action)?,))
                     .and_then(|o| o.extract(py))
             })
             .map_err(python_error)?;

@@ -13,7 +13,7 @@
 //! (observations, rewards, terminations, truncations, acted, live)` for
 //! one action or None per possible agent, and `state() -> list[float]`.
 
-use crate::user_env::{python_error, space_from};
+use crate::user_env::{py_action, python_error, space_from};
 use drl::envs::multi_agent::{AgentSteps, JointEnv, ParallelEnv};
 use drl::envs::{Action, Env, EnvError, Space};
 use pyo3::prelude::*;
@@ -142,43 +142,27 @@ impl ParallelEnv for PythonParallelEnv {
         out.check_len(k)?;
         let (values, rewards, terminations, truncations, acted, live): StepResult =
             Python::attach(|py| {
-                let mut list = Vec::with_capacity(actions.len());
-                for action in actions {
-                    list.push(match action {
-                        None => py.None(),
-                        Some(Action::Discrete(a)) => a.into_pyobject(py)?.into_any().unbind(),
-                        Some(Action::Continuous(v)) => {
-                            v.to_vec().into_pyobject(py)?.into_any().unbind()
-                        }
-                        Some(Action::MultiDiscrete(v)) => {
-                            v.to_vec().into_pyobject(py)?.into_any().unbind()
-                        }
-                    });
-                }
+                let list = actions
+                    .iter()
+                    .map(|action| match action {
+                        None => Ok(py.None()),
+                        Some(action) => py_action(py, *action),
+                    })
+                    .collect::<PyResult<Vec<_>>>()?;
                 self.adapter
                     .call_method1(py, "step", (list,))
                     .and_then(|o| o.extract(py))
             })
             .map_err(python_error)?;
-        for (what, len) in [
-            ("rewards", rewards.len()),
-            ("terminations", terminations.len()),
-            ("truncations", truncations.len()),
-            ("acted", acted.len()),
-        ] {
-            if len != k {
-                return Err(EnvError::WrongLength {
-                    what,
-                    expected: k,
-                    got: len,
-                });
-            }
-        }
+        let steps = AgentSteps {
+            rewards,
+            terminations,
+            truncations,
+            acted,
+        };
+        steps.check_len(k)?;
         self.keep(values, live, obs)?;
-        out.rewards.copy_from_slice(&rewards);
-        out.terminations.copy_from_slice(&terminations);
-        out.truncations.copy_from_slice(&truncations);
-        out.acted.copy_from_slice(&acted);
+        *out = steps;
         Ok(())
     }
 

@@ -235,11 +235,8 @@ impl LunarLanderConfig {
             let bad = |kind: &str| {
                 EnvError::InvalidConfig(format!("LunarLander option {key}={value:?} is not {kind}"))
             };
-            let parse_bool = |value: &str| match value.to_ascii_lowercase().as_str() {
-                "true" | "1" => Ok(true),
-                "false" | "0" => Ok(false),
-                _ => Err(bad("a boolean")),
-            };
+            let parse_bool =
+                |value: &str| crate::registry::option_bool(value).ok_or_else(|| bad("a boolean"));
             let parse_f64 = |value: &str| value.trim().parse::<f64>().map_err(|_| bad("a number"));
             match key {
                 "continuous" => self.continuous = parse_bool(value)?,
